@@ -1,0 +1,21 @@
+//! Joint hierarchies, poses and motions for choreo.
+//!
+//! A [`Skeleton`] is a tree of named joints stored parent-first; a [`Pose`] gives the root
+//! translation and one local unit quaternion per joint (thesis §3.2.1: `M = (v0, q0, …, qM)`);
+//! a [`Motion`] is a skeleton, a pose per frame and a frame time. [`forward_kinematics`] turns a
+//! pose into `world_from_joint` transforms.
+//!
+//! Geometry here is `f64` (glam `DVec3`/`DQuat`) so that file round trips and cross-format
+//! comparisons hold to 1e-6; rendering code converts to `f32` at its boundary.
+
+mod fk;
+mod motion;
+mod skeleton;
+mod transform;
+
+pub use fk::{forward_kinematics, joint_positions, ForwardKinematics};
+pub use motion::{Motion, Pose};
+pub use skeleton::{Joint, JointIndex, Skeleton, SkeletonError};
+pub use transform::RigidTransform;
+
+pub use glam::{DQuat, DVec3};
