@@ -8,6 +8,7 @@
 //! Geometry here is `f64` (glam `DVec3`/`DQuat`) so that file round trips and cross-format
 //! comparisons hold to 1e-6; rendering code converts to `f32` at its boundary.
 
+pub mod data;
 mod fk;
 mod motion;
 mod skeleton;
