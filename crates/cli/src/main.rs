@@ -1,1 +1,42 @@
-fn main() {}
+//! `choreo`: the command-line tool for computational choreography.
+
+mod convert;
+mod demo;
+mod info;
+mod motion_io;
+mod silhouette;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+/// Computational choreography of several actors: motion files, skinned bodies, silhouettes.
+#[derive(Parser)]
+#[command(name = "choreo", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Describe a motion (.bvh, .amc with its .asf) or a mesh (.gltf, .glb).
+    Info(info::InfoArgs),
+    /// Convert motion files (AMC→BVH, BVH→BVH with another channel order or frame rate,
+    /// BVH+body→animated glTF).
+    Convert(convert::ConvertArgs),
+    /// Render an orthographic silhouette of a (posed) skinned body to PNG on the CPU.
+    Silhouette(silhouette::SilhouetteArgs),
+    /// The main job on embedded defaults: pose the embedded body, write silhouettes and an
+    /// animated two-character glTF.
+    Demo(demo::DemoArgs),
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Info(args) => info::run(&args),
+        Command::Convert(args) => convert::run(&args),
+        Command::Silhouette(args) => silhouette::run(&args),
+        Command::Demo(args) => demo::run(&args),
+    }
+}

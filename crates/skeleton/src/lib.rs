@@ -11,6 +11,7 @@
 pub mod data;
 mod fk;
 mod motion;
+pub mod pose_json;
 mod skeleton;
 mod transform;
 
