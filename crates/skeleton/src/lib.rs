@@ -8,7 +8,13 @@
 //! Geometry here is `f64` (glam `DVec3`/`DQuat`) so that file round trips and cross-format
 //! comparisons hold to 1e-6; rendering code converts to `f32` at its boundary.
 
+pub mod asf_amc;
+pub mod bvh;
+pub mod convention;
 pub mod data;
+pub mod euler;
+pub mod resample;
+pub mod retarget;
 mod fk;
 mod motion;
 mod skeleton;
