@@ -74,7 +74,7 @@ impl Convention {
             Convention::CmuRaw
         } else if has("LeftHandIndex1") {
             Convention::CmuMotionBuilder2010
-        } else if has("LFingers") || (has("LHipJoint") && has("LeftUpLeg")) {
+        } else if has("LFingers") || has("LeftHandFinger1") || (has("Hips") && has("LeftUpLeg")) {
             Convention::CmuMotionBuilder2008
         } else {
             Convention::Unknown

@@ -103,3 +103,264 @@ fn amc_matches_bvh_02_05() {
 fn amc_matches_bvh_09_01() {
     check_trial("09", "09_01");
 }
+
+// ---------------------------------------------------------------- BVH import
+
+use skeleton::bvh::{BvhImport, BvhWriteOptions, parse_bvh, write_bvh_file_with_channels, write_bvh_with_channels};
+use skeleton::convention::{metres_per_unit, rest_height, to_canonical};
+use skeleton::euler::RotationOrder;
+use skeleton::retarget::retarget;
+use skeleton::{DQuat, DVec3, Joint, Skeleton};
+
+fn mocap() -> PathBuf {
+    test_assets_dir().join("mocap")
+}
+
+fn all_bvh(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            all_bvh(&path, out);
+        } else if path.extension().is_some_and(|e| e == "bvh") {
+            out.push(path);
+        }
+    }
+}
+
+fn import(rel: &str, opts: &BvhOptions) -> BvhImport {
+    read_bvh(&mocap().join(rel), opts).unwrap()
+}
+
+#[test]
+fn every_bvh_under_mocap_parses() {
+    let mut files = Vec::new();
+    all_bvh(&mocap(), &mut files);
+    files.sort();
+    assert!(files.len() >= 35, "found {} files", files.len());
+    for path in &files {
+        let bvh = read_bvh(path, &BvhOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+        let m = &bvh.motion;
+        assert!(m.frame_count() > 0, "{}", path.display());
+        assert_eq!(bvh.channels.len(), m.skeleton.len());
+        let channels: usize = bvh.channels.iter().map(|c| c.len()).sum();
+        assert!(channels >= 6);
+        assert!(m.poses.iter().all(|p| p.rotations.len() == m.skeleton.len()));
+        assert!(m.poses.iter().all(|p| p.rotations.iter().all(|q| q.is_normalized())));
+        println!(
+            "{}: {} joints, {} frames, {:.3} fps, {:?}",
+            path.display(),
+            m.skeleton.len(),
+            m.frame_count(),
+            m.fps(),
+            Convention::detect(&m.skeleton)
+        );
+    }
+}
+
+#[test]
+fn cmu_01_01_has_2752_frames_at_120_fps() {
+    let bvh = import("cmu_mb2008/01_01.bvh", &BvhOptions::default());
+    assert_eq!(bvh.motion.frame_count(), 2752);
+    assert!((bvh.motion.fps() - 120.0).abs() < 0.01, "{}", bvh.motion.fps());
+    assert!(bvh.warnings.is_empty(), "{:?}", bvh.warnings);
+    assert_eq!(Convention::detect(&bvh.motion.skeleton), Convention::CmuMotionBuilder2008);
+    assert_eq!(bvh.channels[0].rotation_order(), Some(RotationOrder::ZYX));
+}
+
+#[test]
+fn boxing_toes_is_100_fps_with_row_count_warning() {
+    let bvh = import("other/Boxing_Toes.bvh", &BvhOptions::default());
+    assert!((bvh.motion.fps() - 100.0).abs() < 1e-9);
+    assert_eq!(bvh.motion.frame_count(), 3070);
+    assert_eq!(bvh.warnings.len(), 1);
+    let w = &bvh.warnings[0];
+    assert!(w.contains("Boxing_Toes.bvh") && w.contains("3069") && w.contains("3070"), "{w}");
+    assert_eq!(Convention::detect(&bvh.motion.skeleton), Convention::Biovision);
+    assert_eq!(bvh.motion.skeleton.len(), 21);
+    assert_eq!(bvh.channels[1].rotation_order(), Some(RotationOrder::ZXY));
+}
+
+#[test]
+fn daz_16_01_header_says_30_fps_and_override_gives_120() {
+    let plain = import("cmu_daz/16_01.bvh", &BvhOptions::default());
+    assert!((plain.motion.fps() - 30.0).abs() < 0.01);
+    let fixed = import("cmu_daz/16_01.bvh", &BvhOptions { fps_override: Some(120.0) });
+    assert!((fixed.motion.fps() - 120.0).abs() < 1e-9);
+    assert_eq!(fixed.motion.frame_count(), plain.motion.frame_count());
+    assert!((fixed.motion.duration() * 4.0 - plain.motion.duration()).abs() < 1e-3);
+    assert_eq!(Convention::detect(&plain.motion.skeleton), Convention::CmuRaw);
+}
+
+#[test]
+fn daz_files_mix_rotation_orders() {
+    let bvh = import("cmu_daz/09_01.bvh", &BvhOptions::default());
+    assert_eq!(bvh.motion.skeleton.len(), 43);
+    assert_eq!(bvh.channels[0].rotation_order(), Some(RotationOrder::ZYX));
+    assert_eq!(bvh.channels[1].rotation_order(), Some(RotationOrder::ZXY));
+    assert_eq!(Convention::detect(&bvh.motion.skeleton), Convention::CmuDaz);
+}
+
+// ---------------------------------------------------------------- round trips
+
+fn size(m: &Motion) -> f64 {
+    rest_height(&m.skeleton).max(1e-9)
+}
+
+/// Max world-position difference over all joints and frames, relative to skeleton size.
+fn relative_difference(a: &Motion, b: &Motion) -> f64 {
+    assert_eq!(a.frame_count(), b.frame_count());
+    assert_eq!(a.skeleton.len(), b.skeleton.len());
+    let mut worst = 0.0f64;
+    for (pa, pb) in a.poses.iter().zip(&b.poses) {
+        let wa = joint_positions(&a.skeleton, pa);
+        let wb = joint_positions(&b.skeleton, pb);
+        for (x, y) in wa.iter().zip(&wb) {
+            worst = worst.max((*x - *y).length());
+        }
+    }
+    worst / size(a)
+}
+
+fn round_trip(rel: &str, order: Option<RotationOrder>) -> f64 {
+    let first = import(rel, &BvhOptions::default());
+    let opts = BvhWriteOptions { rotation_order: order, precision: 6 };
+    let text = write_bvh_with_channels(&first.motion, &first.channels, &opts);
+    let second = parse_bvh(&text, "round-trip", &BvhOptions::default()).unwrap();
+    assert!((second.motion.frame_time - first.motion.frame_time).abs() < 1e-15);
+    match order {
+        None => assert_eq!(second.channels, first.channels),
+        Some(o) => assert!(second.channels.iter().all(|c| c.rotation_order() == Some(o))),
+    }
+    let names_a: Vec<_> = first.motion.skeleton.joints().iter().map(|j| &j.name).collect();
+    let names_b: Vec<_> = second.motion.skeleton.joints().iter().map(|j| &j.name).collect();
+    assert_eq!(names_a, names_b);
+    relative_difference(&first.motion, &second.motion)
+}
+
+#[test]
+fn bvh_round_trip_keeps_layout_and_positions() {
+    for rel in ["cmu/02_05.bvh", "cmu_daz/09_01.bvh", "other/Boxing_Toes.bvh", "fixtures/test_simple.bvh"] {
+        let err = round_trip(rel, None);
+        println!("{rel}: round-trip relative error {err:.3e}");
+        assert!(err < 1e-6, "{rel}: {err}");
+    }
+}
+
+#[test]
+fn bvh_round_trip_with_changed_rotation_order() {
+    for order in [RotationOrder::XYZ, RotationOrder::YZX, RotationOrder::ZXY] {
+        let err = round_trip("cmu/09_01.bvh", Some(order));
+        println!("09_01 as {order}: relative error {err:.3e}");
+        assert!(err < 1e-6, "{order}: {err}");
+    }
+}
+
+#[test]
+fn bvh_file_write_is_atomic_and_reads_back() {
+    let first = import("cmu/16_35.bvh", &BvhOptions::default());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("out.bvh");
+    write_bvh_file_with_channels(&path, &first.motion, &first.channels, &BvhWriteOptions::default())
+        .unwrap();
+    assert!(!dir.path().join("out.bvh.tmp").exists());
+    let second = read_bvh(&path, &BvhOptions::default()).unwrap();
+    assert!(relative_difference(&first.motion, &second.motion) < 1e-6);
+}
+
+#[test]
+fn position_channels_on_inner_joints_round_trip() {
+    let text = "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Yrotation Xrotation Zrotation\n JOINT B\n {\n  OFFSET 0 1 0\n  CHANNELS 4 Yposition Xrotation Xposition Zrotation\n  End Site\n  {\n   OFFSET 0 2 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.5\n1 2 3 10 20 30 5 45 7 -60\r\n0 0 0 0 0 0 1 0 0 0\n";
+    let bvh = parse_bvh(text, "inline", &BvhOptions::default()).unwrap();
+    let p = &bvh.motion.poses[0];
+    assert_eq!(p.root_translation, DVec3::new(1.0, 2.0, 3.0));
+    let lt = p.local_translations.as_ref().unwrap();
+    assert_eq!(lt[1], DVec3::new(7.0, 5.0, 0.0), "missing Z keeps the offset's 0");
+    // Rotation of B: Xrotation 45 then Zrotation -60, listed order.
+    let expected = DQuat::from_rotation_x(45f64.to_radians()) * DQuat::from_rotation_z((-60f64).to_radians());
+    assert!(p.rotations[1].angle_between(expected) < 1e-12);
+    let out = write_bvh_with_channels(&bvh.motion, &bvh.channels, &BvhWriteOptions::default());
+    let back = parse_bvh(&out, "again", &BvhOptions::default()).unwrap();
+    assert!(relative_difference(&bvh.motion, &back.motion) < 1e-9);
+    assert_eq!(bvh.motion.poses[1].local_translations.as_ref().unwrap()[1], DVec3::new(0.0, 1.0, 0.0));
+}
+
+// ---------------------------------------------------------------- conventions
+
+/// World positions of joints kept by `to_canonical` equal the originals, for every frame used.
+fn assert_canonical_keeps_world(m: &Motion, stride: usize) -> Motion {
+    let canon = to_canonical(m).unwrap();
+    let conv = Convention::detect(&m.skeleton);
+    for k in (0..m.frame_count()).step_by(stride) {
+        let wa = joint_positions(&m.skeleton, &m.poses[k]);
+        let wb = joint_positions(&canon.skeleton, &canon.poses[k]);
+        for (ja, joint) in m.skeleton.joints().iter().enumerate() {
+            if let Some(c) = canonical_name(conv, &joint.name) {
+                let jb = canon.skeleton.find(c).unwrap();
+                assert!((wa[ja] - wb[jb]).length() < 1e-9 * size(m), "{} frame {k}", joint.name);
+            }
+        }
+    }
+    canon
+}
+
+#[test]
+fn canonical_mapping_of_every_convention() {
+    let cases = [
+        ("cmu/02_05.bvh", Convention::CmuMotionBuilder2010, 31),
+        ("cmu_mb2008/01_01.bvh", Convention::CmuMotionBuilder2008, 31),
+        ("cmu_daz/16_01.bvh", Convention::CmuRaw, 31),
+        ("cmu_daz/09_01.bvh", Convention::CmuDaz, 25),
+        ("other/Boxing_Toes.bvh", Convention::Biovision, 21),
+    ];
+    for (rel, conv, kept) in cases {
+        let bvh = import(rel, &BvhOptions::default());
+        assert_eq!(Convention::detect(&bvh.motion.skeleton), conv, "{rel}");
+        let canon = assert_canonical_keeps_world(&bvh.motion, 37);
+        assert_eq!(canon.skeleton.len(), kept, "{rel}");
+        assert_eq!(canon.skeleton.joint(0).unwrap().name, "Hips");
+        assert_eq!(Convention::detect(&canon.skeleton), Convention::CmuMotionBuilder2008);
+        println!(
+            "{rel}: height {:.2} units, {} m/unit",
+            rest_height(&bvh.motion.skeleton),
+            metres_per_unit(&bvh.motion.skeleton, conv)
+        );
+    }
+    let amc = read_asf_amc(&cmu().join("asfamc/09/09.asf"), &cmu().join("asfamc/09/09_01.amc")).unwrap();
+    let canon = assert_canonical_keeps_world(&amc.motion, 7);
+    assert_eq!(canon.skeleton.len(), 31);
+}
+
+#[test]
+fn dropping_an_inner_joint_folds_it_into_its_children() {
+    // Rename Spine (between LowerBack and Spine1) to a name no convention knows.
+    let bvh = import("cmu/02_05.bvh", &BvhOptions::default());
+    let names = bvh
+        .motion
+        .skeleton
+        .joints()
+        .iter()
+        .map(|j| if j.name == "Spine" { "Extra".to_string() } else { j.name.clone() })
+        .collect();
+    let skeleton = bvh.motion.skeleton.renamed(names).unwrap();
+    let motion = Motion { skeleton, ..bvh.motion.clone() };
+    let canon = assert_canonical_keeps_world(&motion, 11);
+    assert_eq!(canon.skeleton.len(), 30);
+    assert!(canon.skeleton.find("Spine").is_none());
+    let spine1 = canon.skeleton.find("Spine1").unwrap();
+    assert_eq!(canon.skeleton.joint(spine1).unwrap().parent, canon.skeleton.find("LowerBack"));
+}
+
+#[test]
+fn metres_per_unit_by_convention_and_height() {
+    let cmu_bvh = import("cmu/02_05.bvh", &BvhOptions::default());
+    let m = metres_per_unit(&cmu_bvh.motion.skeleton, Convention::CmuMotionBuilder2010);
+    assert!((m - 0.05644).abs() < 1e-4);
+    let daz = import("cmu_daz/09_01.bvh", &BvhOptions::default());
+    assert_eq!(metres_per_unit(&daz.motion.skeleton, Convention::CmuDaz), 0.01);
+    // The same skeleton expressed in metres, centimetres and inches.
+    let s = &cmu_bvh.motion.skeleton;
+    let u = skeleton::convention::CMU_METRES_PER_UNIT;
+    assert_eq!(metres_per_unit(&s.scaled(u), Convention::Unknown), 1.0);
+    assert_eq!(metres_per_unit(&s.scaled(u * 100.0), Convention::Unknown), 0.01);
+    assert_eq!(metres_per_unit(&s.scaled(u / 0.0254), Convention::Unknown), 0.0254);
+}
