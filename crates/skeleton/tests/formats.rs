@@ -364,3 +364,74 @@ fn metres_per_unit_by_convention_and_height() {
     assert_eq!(metres_per_unit(&s.scaled(u * 100.0), Convention::Unknown), 0.01);
     assert_eq!(metres_per_unit(&s.scaled(u / 0.0254), Convention::Unknown), 0.0254);
 }
+
+// ---------------------------------------------------------------- retargeting
+
+/// The body's joint hierarchy from the glb's JSON chunk (node names, translations, children).
+fn body_skeleton() -> Skeleton {
+    let bytes = std::fs::read(test_assets_dir().join("body/makehuman_cmu_mb.glb")).unwrap();
+    let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + len]).unwrap();
+    let nodes = json["nodes"].as_array().unwrap();
+    let hips = nodes.iter().position(|n| n["name"] == "Hips").unwrap();
+    let mut joints = Vec::new();
+    let mut queue = std::collections::VecDeque::from([(hips, None::<usize>)]);
+    while let Some((node, parent)) = queue.pop_front() {
+        let n = &nodes[node];
+        assert!(n.get("rotation").is_none(), "rest rotations are identity");
+        let t: Vec<f64> = n["translation"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let index = joints.len();
+        joints.push(Joint {
+            name: n["name"].as_str().unwrap().to_string(),
+            parent,
+            offset: DVec3::new(t[0], t[1], t[2]),
+            end_site: None,
+        });
+        for c in n["children"].as_array().into_iter().flatten() {
+            queue.push_back((c.as_u64().unwrap() as usize, Some(index)));
+        }
+    }
+    Skeleton::new(joints).unwrap()
+}
+
+#[test]
+fn retargeted_bone_directions_follow_the_source() {
+    let body = body_skeleton();
+    assert_eq!(body.len(), 31);
+    let bvh = import("cmu/02_05.bvh", &BvhOptions::default());
+    let src = Motion {
+        poses: bvh.motion.poses.iter().step_by(150).cloned().collect(),
+        ..bvh.motion.clone()
+    };
+    let out = retarget(&src, &body).unwrap();
+    assert_eq!(out.frame_count(), src.frame_count());
+    let conv = Convention::detect(&src.skeleton);
+    let source_of = |name: &str| {
+        src.skeleton.joints().iter().position(|j| canonical_name(conv, &j.name) == Some(name)).unwrap()
+    };
+    let mut worst = 0.0f64;
+    let mut checked = 0;
+    for (k, pose) in out.poses.iter().enumerate() {
+        let wt = joint_positions(&body, pose);
+        let ws = joint_positions(&src.skeleton, &src.poses[k]);
+        for (jt, joint) in body.joints().iter().enumerate() {
+            let kids: Vec<usize> = body.children(jt).collect();
+            let [child] = kids[..] else { continue };
+            let (js, cs) = (source_of(&joint.name), source_of(&body.joint(child).unwrap().name));
+            let dt = wt[child] - wt[jt];
+            let ds = ws[cs] - ws[js];
+            let angle = dt.angle_between(ds).to_degrees();
+            worst = worst.max(angle);
+            checked += 1;
+            assert!(angle < 1.0, "frame {k} {}: {angle}°", joint.name);
+        }
+    }
+    println!("retarget: {checked} single-child bones, worst direction error {worst:.2e}°");
+    assert!(checked >= 12 * out.frame_count());
+    // Root height scales by the hip-height ratio.
+    let ratio = skeleton::retarget::hip_height(&body) / skeleton::retarget::hip_height(&src.skeleton);
+    let hip_t = joint_positions(&body, &out.poses[3])[0];
+    let hip_s = joint_positions(&src.skeleton, &src.poses[3])[0];
+    assert!((hip_t - hip_s * ratio).length() < 1e-9);
+    assert!((0.8..1.2).contains(&(ratio / skeleton::convention::CMU_METRES_PER_UNIT)), "{ratio}");
+}
