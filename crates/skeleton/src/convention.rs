@@ -217,7 +217,9 @@ pub fn rest_height(skeleton: &Skeleton) -> f64 {
 /// units, 50–100 → inches, 100–300 → centimetres, 500–3000 → millimetres (else metres).
 pub fn metres_per_unit(skeleton: &Skeleton, convention: Convention) -> f64 {
     match convention {
-        Convention::CmuMotionBuilder2008 | Convention::CmuMotionBuilder2010 | Convention::CmuRaw
+        Convention::CmuMotionBuilder2008
+        | Convention::CmuMotionBuilder2010
+        | Convention::CmuRaw
             if (20.0..50.0).contains(&rest_height(skeleton)) =>
         {
             CMU_METRES_PER_UNIT
@@ -244,7 +246,10 @@ pub fn metres_per_unit(skeleton: &Skeleton, convention: Convention) -> f64 {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ConventionError {
     #[error("root joint '{name}' has no canonical name under convention {convention:?}")]
-    RootNotMapped { name: String, convention: Convention },
+    RootNotMapped {
+        name: String,
+        convention: Convention,
+    },
     #[error("joints '{first}' and '{second}' both map to canonical '{canonical}'")]
     Duplicate {
         canonical: &'static str,
@@ -287,7 +292,10 @@ pub fn fold_joints(
         .collect();
     for (a, &ja) in kept.iter().enumerate() {
         for &jb in kept.iter().skip(a + 1) {
-            let (na, nb) = (names.get(ja).copied().flatten(), names.get(jb).copied().flatten());
+            let (na, nb) = (
+                names.get(ja).copied().flatten(),
+                names.get(jb).copied().flatten(),
+            );
             if let (Some(na), Some(nb)) = (na, nb)
                 && na == nb
             {
@@ -340,11 +348,21 @@ pub fn fold_joints(
                 .any(|c| new_index.get(c).copied().flatten().is_some());
             let end_site = joint.end_site.or_else(|| {
                 (!has_kept_child)
-                    .then(|| skel.children(j).next().and_then(|c| skel.joint(c)).map(|c| c.offset))
+                    .then(|| {
+                        skel.children(j)
+                            .next()
+                            .and_then(|c| skel.joint(c))
+                            .map(|c| c.offset)
+                    })
                     .flatten()
             });
             Joint {
-                name: names.get(j).copied().flatten().unwrap_or_default().to_string(),
+                name: names
+                    .get(j)
+                    .copied()
+                    .flatten()
+                    .unwrap_or_default()
+                    .to_string(),
                 parent: kept_parent[k],
                 offset,
                 end_site,

@@ -13,10 +13,10 @@ pub mod bvh;
 pub mod convention;
 pub mod data;
 pub mod euler;
-pub mod resample;
-pub mod retarget;
 mod fk;
 mod motion;
+pub mod resample;
+pub mod retarget;
 mod skeleton;
 mod transform;
 

@@ -130,7 +130,11 @@ pub fn retarget(source: &Motion, target: &Skeleton) -> Result<Motion, RetargetEr
         })
         .collect();
     let hs = hip_height(&source.skeleton);
-    let ratio = if hs > 0.0 { hip_height(target) / hs } else { 1.0 };
+    let ratio = if hs > 0.0 {
+        hip_height(target) / hs
+    } else {
+        1.0
+    };
     let target_root_offset = target.joint(0).map_or(DVec3::ZERO, |j| j.offset);
     let mut fk = ForwardKinematics::default();
     let mut world = vec![DQuat::IDENTITY; target.len()];
@@ -147,7 +151,9 @@ pub fn retarget(source: &Motion, target: &Skeleton) -> Result<Motion, RetargetEr
                     .and_then(|p| world.get(p).copied())
                     .unwrap_or(DQuat::IDENTITY);
                 let w = match matches.get(jt).copied().flatten().and_then(|js| ws.get(js)) {
-                    Some(t) => (t.rotation * correction.get(jt).copied().unwrap_or_default()).normalize(),
+                    Some(t) => {
+                        (t.rotation * correction.get(jt).copied().unwrap_or_default()).normalize()
+                    }
                     None => parent_world,
                 };
                 if let Some(slot) = world.get_mut(jt) {

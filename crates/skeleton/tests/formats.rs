@@ -14,7 +14,11 @@ fn cmu() -> PathBuf {
 /// Max distance (mm) per canonical joint between AMC frame k and BVH frame k + 1 (the Hahne
 /// BVH starts with an added T-pose frame), over all frames.
 fn max_error_mm(amc: &Motion, metres_per_unit: f64, bvh: &Motion) -> Vec<(&'static str, f64)> {
-    assert_eq!(bvh.frame_count(), amc.frame_count() + 1, "BVH has one extra T-pose frame");
+    assert_eq!(
+        bvh.frame_count(),
+        amc.frame_count() + 1,
+        "BVH has one extra T-pose frame"
+    );
     let conv_a = Convention::detect(&amc.skeleton);
     let conv_b = Convention::detect(&bvh.skeleton);
     assert_eq!(conv_a, Convention::CmuRaw);
@@ -33,7 +37,11 @@ fn max_error_mm(amc: &Motion, metres_per_unit: f64, bvh: &Motion) -> Vec<(&'stat
             Some((ja, jb, c))
         })
         .collect();
-    assert_eq!(pairs.len(), 31, "every canonical joint is mapped in both files");
+    assert_eq!(
+        pairs.len(),
+        31,
+        "every canonical joint is mapped in both files"
+    );
     let mut max = vec![0.0f64; pairs.len()];
     for k in 0..amc.frame_count() {
         let pa = joint_positions(&amc.skeleton, &amc.poses[k]);
@@ -47,8 +55,20 @@ fn max_error_mm(amc: &Motion, metres_per_unit: f64, bvh: &Motion) -> Vec<(&'stat
 
 /// The joints whose chain to the root passes only through bones the converter kept.
 const UNSHIFTED: [&str; 14] = [
-    "Hips", "LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RHipJoint",
-    "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase", "LowerBack", "Spine", "Spine1",
+    "Hips",
+    "LHipJoint",
+    "LeftUpLeg",
+    "LeftLeg",
+    "LeftFoot",
+    "LeftToeBase",
+    "RHipJoint",
+    "RightUpLeg",
+    "RightLeg",
+    "RightFoot",
+    "RightToeBase",
+    "LowerBack",
+    "Spine",
+    "Spine1",
 ];
 
 /// AMC against the CMU (Hahne) BVH of the same trial.
@@ -73,7 +93,10 @@ fn check_trial(subject: &str, trial: &str) {
         if UNSHIFTED.contains(name) {
             assert!(*e < 1.0, "{trial} {name}: {e} mm");
         } else {
-            assert!(*e > 100.0, "{trial} {name}: expected the converter's thorax/wrist shift, got {e} mm");
+            assert!(
+                *e > 100.0,
+                "{trial} {name}: expected the converter's thorax/wrist shift, got {e} mm"
+            );
         }
     }
 
@@ -88,7 +111,10 @@ fn check_trial(subject: &str, trial: &str) {
     let collapsed = asf_amc_motion(&asf, &amc, "asf", "amc").unwrap();
     let errors = max_error_mm(&collapsed.motion, collapsed.length_unit_metres, &bvh.motion);
     let worst = errors.iter().map(|e| e.1).fold(0.0, f64::max);
-    println!("{trial}: max error over all 31 joints and {} frames: {worst:.4} mm", amc.frames.len());
+    println!(
+        "{trial}: max error over all 31 joints and {} frames: {worst:.4} mm",
+        amc.frames.len()
+    );
     for (name, e) in &errors {
         assert!(*e < 1.0, "{trial} {name}: {e} mm");
     }
@@ -106,7 +132,9 @@ fn amc_matches_bvh_09_01() {
 
 // ---------------------------------------------------------------- BVH import
 
-use skeleton::bvh::{BvhImport, BvhWriteOptions, parse_bvh, write_bvh_file_with_channels, write_bvh_with_channels};
+use skeleton::bvh::{
+    BvhImport, BvhWriteOptions, parse_bvh, write_bvh_file_with_channels, write_bvh_with_channels,
+};
 use skeleton::convention::{metres_per_unit, rest_height, to_canonical};
 use skeleton::euler::RotationOrder;
 use skeleton::retarget::retarget;
@@ -144,8 +172,16 @@ fn every_bvh_under_mocap_parses() {
         assert_eq!(bvh.channels.len(), m.skeleton.len());
         let channels: usize = bvh.channels.iter().map(|c| c.len()).sum();
         assert!(channels >= 6);
-        assert!(m.poses.iter().all(|p| p.rotations.len() == m.skeleton.len()));
-        assert!(m.poses.iter().all(|p| p.rotations.iter().all(|q| q.is_normalized())));
+        assert!(
+            m.poses
+                .iter()
+                .all(|p| p.rotations.len() == m.skeleton.len())
+        );
+        assert!(
+            m.poses
+                .iter()
+                .all(|p| p.rotations.iter().all(|q| q.is_normalized()))
+        );
         println!(
             "{}: {} joints, {} frames, {:.3} fps, {:?}",
             path.display(),
@@ -161,9 +197,16 @@ fn every_bvh_under_mocap_parses() {
 fn cmu_01_01_has_2752_frames_at_120_fps() {
     let bvh = import("cmu_mb2008/01_01.bvh", &BvhOptions::default());
     assert_eq!(bvh.motion.frame_count(), 2752);
-    assert!((bvh.motion.fps() - 120.0).abs() < 0.01, "{}", bvh.motion.fps());
+    assert!(
+        (bvh.motion.fps() - 120.0).abs() < 0.01,
+        "{}",
+        bvh.motion.fps()
+    );
     assert!(bvh.warnings.is_empty(), "{:?}", bvh.warnings);
-    assert_eq!(Convention::detect(&bvh.motion.skeleton), Convention::CmuMotionBuilder2008);
+    assert_eq!(
+        Convention::detect(&bvh.motion.skeleton),
+        Convention::CmuMotionBuilder2008
+    );
     assert_eq!(bvh.channels[0].rotation_order(), Some(RotationOrder::ZYX));
 }
 
@@ -174,8 +217,14 @@ fn boxing_toes_is_100_fps_with_row_count_warning() {
     assert_eq!(bvh.motion.frame_count(), 3070);
     assert_eq!(bvh.warnings.len(), 1);
     let w = &bvh.warnings[0];
-    assert!(w.contains("Boxing_Toes.bvh") && w.contains("3069") && w.contains("3070"), "{w}");
-    assert_eq!(Convention::detect(&bvh.motion.skeleton), Convention::Biovision);
+    assert!(
+        w.contains("Boxing_Toes.bvh") && w.contains("3069") && w.contains("3070"),
+        "{w}"
+    );
+    assert_eq!(
+        Convention::detect(&bvh.motion.skeleton),
+        Convention::Biovision
+    );
     assert_eq!(bvh.motion.skeleton.len(), 21);
     assert_eq!(bvh.channels[1].rotation_order(), Some(RotationOrder::ZXY));
 }
@@ -184,11 +233,19 @@ fn boxing_toes_is_100_fps_with_row_count_warning() {
 fn daz_16_01_header_says_30_fps_and_override_gives_120() {
     let plain = import("cmu_daz/16_01.bvh", &BvhOptions::default());
     assert!((plain.motion.fps() - 30.0).abs() < 0.01);
-    let fixed = import("cmu_daz/16_01.bvh", &BvhOptions { fps_override: Some(120.0) });
+    let fixed = import(
+        "cmu_daz/16_01.bvh",
+        &BvhOptions {
+            fps_override: Some(120.0),
+        },
+    );
     assert!((fixed.motion.fps() - 120.0).abs() < 1e-9);
     assert_eq!(fixed.motion.frame_count(), plain.motion.frame_count());
     assert!((fixed.motion.duration() * 4.0 - plain.motion.duration()).abs() < 1e-3);
-    assert_eq!(Convention::detect(&plain.motion.skeleton), Convention::CmuRaw);
+    assert_eq!(
+        Convention::detect(&plain.motion.skeleton),
+        Convention::CmuRaw
+    );
 }
 
 #[test]
@@ -223,23 +280,48 @@ fn relative_difference(a: &Motion, b: &Motion) -> f64 {
 
 fn round_trip(rel: &str, order: Option<RotationOrder>) -> f64 {
     let first = import(rel, &BvhOptions::default());
-    let opts = BvhWriteOptions { rotation_order: order, precision: 6 };
+    let opts = BvhWriteOptions {
+        rotation_order: order,
+        precision: 6,
+    };
     let text = write_bvh_with_channels(&first.motion, &first.channels, &opts);
     let second = parse_bvh(&text, "round-trip", &BvhOptions::default()).unwrap();
     assert!((second.motion.frame_time - first.motion.frame_time).abs() < 1e-15);
     match order {
         None => assert_eq!(second.channels, first.channels),
-        Some(o) => assert!(second.channels.iter().all(|c| c.rotation_order() == Some(o))),
+        Some(o) => assert!(
+            second
+                .channels
+                .iter()
+                .all(|c| c.rotation_order() == Some(o))
+        ),
     }
-    let names_a: Vec<_> = first.motion.skeleton.joints().iter().map(|j| &j.name).collect();
-    let names_b: Vec<_> = second.motion.skeleton.joints().iter().map(|j| &j.name).collect();
+    let names_a: Vec<_> = first
+        .motion
+        .skeleton
+        .joints()
+        .iter()
+        .map(|j| &j.name)
+        .collect();
+    let names_b: Vec<_> = second
+        .motion
+        .skeleton
+        .joints()
+        .iter()
+        .map(|j| &j.name)
+        .collect();
     assert_eq!(names_a, names_b);
     relative_difference(&first.motion, &second.motion)
 }
 
 #[test]
 fn bvh_round_trip_keeps_layout_and_positions() {
-    for rel in ["cmu/02_05.bvh", "cmu_daz/09_01.bvh", "other/Boxing_Toes.bvh", "fixtures/test_simple.bvh"] {
+    for rel in [
+        "cmu/02_05.bvh",
+        "cmu_daz/09_01.bvh",
+        "other/Boxing_Toes.bvh",
+        "fixtures/test_simple.bvh",
+    ] {
         let err = round_trip(rel, None);
         println!("{rel}: round-trip relative error {err:.3e}");
         assert!(err < 1e-6, "{rel}: {err}");
@@ -260,8 +342,13 @@ fn bvh_file_write_is_atomic_and_reads_back() {
     let first = import("cmu/16_35.bvh", &BvhOptions::default());
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("out.bvh");
-    write_bvh_file_with_channels(&path, &first.motion, &first.channels, &BvhWriteOptions::default())
-        .unwrap();
+    write_bvh_file_with_channels(
+        &path,
+        &first.motion,
+        &first.channels,
+        &BvhWriteOptions::default(),
+    )
+    .unwrap();
     assert!(!dir.path().join("out.bvh.tmp").exists());
     let second = read_bvh(&path, &BvhOptions::default()).unwrap();
     assert!(relative_difference(&first.motion, &second.motion) < 1e-6);
@@ -274,14 +361,22 @@ fn position_channels_on_inner_joints_round_trip() {
     let p = &bvh.motion.poses[0];
     assert_eq!(p.root_translation, DVec3::new(1.0, 2.0, 3.0));
     let lt = p.local_translations.as_ref().unwrap();
-    assert_eq!(lt[1], DVec3::new(7.0, 5.0, 0.0), "missing Z keeps the offset's 0");
+    assert_eq!(
+        lt[1],
+        DVec3::new(7.0, 5.0, 0.0),
+        "missing Z keeps the offset's 0"
+    );
     // Rotation of B: Xrotation 45 then Zrotation -60, listed order.
-    let expected = DQuat::from_rotation_x(45f64.to_radians()) * DQuat::from_rotation_z((-60f64).to_radians());
+    let expected =
+        DQuat::from_rotation_x(45f64.to_radians()) * DQuat::from_rotation_z((-60f64).to_radians());
     assert!(p.rotations[1].angle_between(expected) < 1e-12);
     let out = write_bvh_with_channels(&bvh.motion, &bvh.channels, &BvhWriteOptions::default());
     let back = parse_bvh(&out, "again", &BvhOptions::default()).unwrap();
     assert!(relative_difference(&bvh.motion, &back.motion) < 1e-9);
-    assert_eq!(bvh.motion.poses[1].local_translations.as_ref().unwrap()[1], DVec3::new(0.0, 1.0, 0.0));
+    assert_eq!(
+        bvh.motion.poses[1].local_translations.as_ref().unwrap()[1],
+        DVec3::new(0.0, 1.0, 0.0)
+    );
 }
 
 // ---------------------------------------------------------------- conventions
@@ -296,7 +391,11 @@ fn assert_canonical_keeps_world(m: &Motion, stride: usize) -> Motion {
         for (ja, joint) in m.skeleton.joints().iter().enumerate() {
             if let Some(c) = canonical_name(conv, &joint.name) {
                 let jb = canon.skeleton.find(c).unwrap();
-                assert!((wa[ja] - wb[jb]).length() < 1e-9 * size(m), "{} frame {k}", joint.name);
+                assert!(
+                    (wa[ja] - wb[jb]).length() < 1e-9 * size(m),
+                    "{} frame {k}",
+                    joint.name
+                );
             }
         }
     }
@@ -318,14 +417,21 @@ fn canonical_mapping_of_every_convention() {
         let canon = assert_canonical_keeps_world(&bvh.motion, 37);
         assert_eq!(canon.skeleton.len(), kept, "{rel}");
         assert_eq!(canon.skeleton.joint(0).unwrap().name, "Hips");
-        assert_eq!(Convention::detect(&canon.skeleton), Convention::CmuMotionBuilder2008);
+        assert_eq!(
+            Convention::detect(&canon.skeleton),
+            Convention::CmuMotionBuilder2008
+        );
         println!(
             "{rel}: height {:.2} units, {} m/unit",
             rest_height(&bvh.motion.skeleton),
             metres_per_unit(&bvh.motion.skeleton, conv)
         );
     }
-    let amc = read_asf_amc(&cmu().join("asfamc/09/09.asf"), &cmu().join("asfamc/09/09_01.amc")).unwrap();
+    let amc = read_asf_amc(
+        &cmu().join("asfamc/09/09.asf"),
+        &cmu().join("asfamc/09/09_01.amc"),
+    )
+    .unwrap();
     let canon = assert_canonical_keeps_world(&amc.motion, 7);
     assert_eq!(canon.skeleton.len(), 31);
 }
@@ -339,15 +445,27 @@ fn dropping_an_inner_joint_folds_it_into_its_children() {
         .skeleton
         .joints()
         .iter()
-        .map(|j| if j.name == "Spine" { "Extra".to_string() } else { j.name.clone() })
+        .map(|j| {
+            if j.name == "Spine" {
+                "Extra".to_string()
+            } else {
+                j.name.clone()
+            }
+        })
         .collect();
     let skeleton = bvh.motion.skeleton.renamed(names).unwrap();
-    let motion = Motion { skeleton, ..bvh.motion.clone() };
+    let motion = Motion {
+        skeleton,
+        ..bvh.motion.clone()
+    };
     let canon = assert_canonical_keeps_world(&motion, 11);
     assert_eq!(canon.skeleton.len(), 30);
     assert!(canon.skeleton.find("Spine").is_none());
     let spine1 = canon.skeleton.find("Spine1").unwrap();
-    assert_eq!(canon.skeleton.joint(spine1).unwrap().parent, canon.skeleton.find("LowerBack"));
+    assert_eq!(
+        canon.skeleton.joint(spine1).unwrap().parent,
+        canon.skeleton.find("LowerBack")
+    );
 }
 
 #[test]
@@ -356,13 +474,22 @@ fn metres_per_unit_by_convention_and_height() {
     let m = metres_per_unit(&cmu_bvh.motion.skeleton, Convention::CmuMotionBuilder2010);
     assert!((m - 0.05644).abs() < 1e-4);
     let daz = import("cmu_daz/09_01.bvh", &BvhOptions::default());
-    assert_eq!(metres_per_unit(&daz.motion.skeleton, Convention::CmuDaz), 0.01);
+    assert_eq!(
+        metres_per_unit(&daz.motion.skeleton, Convention::CmuDaz),
+        0.01
+    );
     // The same skeleton expressed in metres, centimetres and inches.
     let s = &cmu_bvh.motion.skeleton;
     let u = skeleton::convention::CMU_METRES_PER_UNIT;
     assert_eq!(metres_per_unit(&s.scaled(u), Convention::Unknown), 1.0);
-    assert_eq!(metres_per_unit(&s.scaled(u * 100.0), Convention::Unknown), 0.01);
-    assert_eq!(metres_per_unit(&s.scaled(u / 0.0254), Convention::Unknown), 0.0254);
+    assert_eq!(
+        metres_per_unit(&s.scaled(u * 100.0), Convention::Unknown),
+        0.01
+    );
+    assert_eq!(
+        metres_per_unit(&s.scaled(u / 0.0254), Convention::Unknown),
+        0.0254
+    );
 }
 
 // ---------------------------------------------------------------- retargeting
@@ -379,7 +506,12 @@ fn body_skeleton() -> Skeleton {
     while let Some((node, parent)) = queue.pop_front() {
         let n = &nodes[node];
         assert!(n.get("rotation").is_none(), "rest rotations are identity");
-        let t: Vec<f64> = n["translation"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let t: Vec<f64> = n["translation"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         let index = joints.len();
         joints.push(Joint {
             name: n["name"].as_str().unwrap().to_string(),
@@ -407,7 +539,11 @@ fn retargeted_bone_directions_follow_the_source() {
     assert_eq!(out.frame_count(), src.frame_count());
     let conv = Convention::detect(&src.skeleton);
     let source_of = |name: &str| {
-        src.skeleton.joints().iter().position(|j| canonical_name(conv, &j.name) == Some(name)).unwrap()
+        src.skeleton
+            .joints()
+            .iter()
+            .position(|j| canonical_name(conv, &j.name) == Some(name))
+            .unwrap()
     };
     let mut worst = 0.0f64;
     let mut checked = 0;
@@ -417,7 +553,10 @@ fn retargeted_bone_directions_follow_the_source() {
         for (jt, joint) in body.joints().iter().enumerate() {
             let kids: Vec<usize> = body.children(jt).collect();
             let [child] = kids[..] else { continue };
-            let (js, cs) = (source_of(&joint.name), source_of(&body.joint(child).unwrap().name));
+            let (js, cs) = (
+                source_of(&joint.name),
+                source_of(&body.joint(child).unwrap().name),
+            );
             let dt = wt[child] - wt[jt];
             let ds = ws[cs] - ws[js];
             let angle = dt.angle_between(ds).to_degrees();
@@ -429,9 +568,13 @@ fn retargeted_bone_directions_follow_the_source() {
     println!("retarget: {checked} single-child bones, worst direction error {worst:.2e}°");
     assert!(checked >= 12 * out.frame_count());
     // Root height scales by the hip-height ratio.
-    let ratio = skeleton::retarget::hip_height(&body) / skeleton::retarget::hip_height(&src.skeleton);
+    let ratio =
+        skeleton::retarget::hip_height(&body) / skeleton::retarget::hip_height(&src.skeleton);
     let hip_t = joint_positions(&body, &out.poses[3])[0];
     let hip_s = joint_positions(&src.skeleton, &src.poses[3])[0];
     assert!((hip_t - hip_s * ratio).length() < 1e-9);
-    assert!((0.8..1.2).contains(&(ratio / skeleton::convention::CMU_METRES_PER_UNIT)), "{ratio}");
+    assert!(
+        (0.8..1.2).contains(&(ratio / skeleton::convention::CMU_METRES_PER_UNIT)),
+        "{ratio}"
+    );
 }

@@ -49,88 +49,267 @@ fn empty_and_truncated_bvh() {
         assert!(msg.contains("expected 'HIERARCHY'"));
     }
     let (e, msg) = bvh_err("truncated_header.bvh");
-    assert!(matches!(e, BvhError::UnexpectedEof { line: 10, .. }), "{e:?}");
-    assert!(msg.contains("expected 'JOINT', 'End Site' or '}', found end of file"), "{msg}");
+    assert!(
+        matches!(e, BvhError::UnexpectedEof { line: 10, .. }),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("expected 'JOINT', 'End Site' or '}', found end of file"),
+        "{msg}"
+    );
     let (e, msg) = bvh_err("missing_motion.bvh");
-    assert!(matches!(e, BvhError::UnexpectedEof { line: 16, .. }), "{e:?}");
+    assert!(
+        matches!(e, BvhError::UnexpectedEof { line: 16, .. }),
+        "{e:?}"
+    );
     assert!(msg.contains("expected 'MOTION'"), "{msg}");
     let (e, msg) = bvh_err("truncated_motion.bvh");
-    assert!(matches!(e, BvhError::ValueCount { line: 20, expected: 9, found: 6, .. }), "{e:?}");
-    assert!(msg.contains("motion line has 6 values, expected 9"), "{msg}");
+    assert!(
+        matches!(
+            e,
+            BvhError::ValueCount {
+                line: 20,
+                expected: 9,
+                found: 6,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("motion line has 6 values, expected 9"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn wrong_channels() {
     let (e, msg) = bvh_err("channel_count_7.bvh");
-    assert!(matches!(e, BvhError::ChannelCount { line: 9, column: 12, .. }), "{e:?}");
-    assert!(msg.contains("expected CHANNELS count 0 to 6, found 7"), "{msg}");
+    assert!(
+        matches!(
+            e,
+            BvhError::ChannelCount {
+                line: 9,
+                column: 12,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("expected CHANNELS count 0 to 6, found 7"),
+        "{msg}"
+    );
     let (e, msg) = bvh_err("unknown_channel.bvh");
-    assert!(matches!(e, BvhError::UnknownChannel { line: 9, column: 24, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            BvhError::UnknownChannel {
+                line: 9,
+                column: 24,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(msg.contains("found 'Wrotation'"), "{msg}");
     let (e, msg) = bvh_err("duplicate_channel.bvh");
-    assert!(matches!(e, BvhError::DuplicateChannel { line: 9, .. }), "{e:?}");
-    assert!(msg.contains("channel Zrotation listed twice for joint 'Chest'"), "{msg}");
+    assert!(
+        matches!(e, BvhError::DuplicateChannel { line: 9, .. }),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("channel Zrotation listed twice for joint 'Chest'"),
+        "{msg}"
+    );
     let (e, msg) = bvh_err("too_many_values.bvh");
-    assert!(matches!(e, BvhError::ValueCount { line: 20, column: 20, expected: 9, found: 10, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            BvhError::ValueCount {
+                line: 20,
+                column: 20,
+                expected: 9,
+                found: 10,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(msg.contains("has 10 values, expected 9"), "{msg}");
     let (e, _) = bvh_err("too_few_values.bvh");
-    assert!(matches!(e, BvhError::ValueCount { line: 19, expected: 9, found: 8, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            BvhError::ValueCount {
+                line: 19,
+                expected: 9,
+                found: 8,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
 }
 
 #[test]
 fn bad_structure() {
     let (e, msg) = bvh_err("missing_brace.bvh");
-    assert!(matches!(e, BvhError::Syntax { line: 8, column: 3, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            BvhError::Syntax {
+                line: 8,
+                column: 3,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(msg.contains("expected '{', found 'OFFSET'"), "{msg}");
     let (e, msg) = bvh_err("duplicate_joint.bvh");
     assert!(matches!(e, BvhError::Skeleton { line: 6, .. }), "{e:?}");
     assert!(msg.contains("'Hips' appears twice"), "{msg}");
     let (e, msg) = bvh_err("bad_number.bvh");
-    assert!(matches!(e, BvhError::Syntax { line: 12, column: 13, .. }), "{e:?}");
-    assert!(msg.contains("expected an End Site OFFSET value, found '3x'"), "{msg}");
+    assert!(
+        matches!(
+            e,
+            BvhError::Syntax {
+                line: 12,
+                column: 13,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("expected an End Site OFFSET value, found '3x'"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn bad_values() {
     let (e, msg) = bvh_err("nan_value.bvh");
-    assert!(matches!(e, BvhError::NonFinite { line: 20, column: 10, .. }), "{e:?}");
-    assert!(msg.contains("expected a finite number, found 'nan'"), "{msg}");
+    assert!(
+        matches!(
+            e,
+            BvhError::NonFinite {
+                line: 20,
+                column: 10,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("expected a finite number, found 'nan'"),
+        "{msg}"
+    );
     let (e, msg) = bvh_err("huge_value.bvh");
-    assert!(matches!(e, BvhError::OutOfRange { line: 20, column: 12, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            BvhError::OutOfRange {
+                line: 20,
+                column: 12,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(msg.contains("found '1e400'"), "{msg}");
     let (e, msg) = bvh_err("huge_offset.bvh");
     assert!(matches!(e, BvhError::OutOfRange { line: 8, .. }), "{e:?}");
-    assert!(msg.contains("expected a magnitude below 1e9, found '5e15'"), "{msg}");
+    assert!(
+        msg.contains("expected a magnitude below 1e9, found '5e15'"),
+        "{msg}"
+    );
     let (e, msg) = bvh_err("zero_frame_time.bvh");
-    assert!(matches!(e, BvhError::BadFrameTime { line: 18, column: 13, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            BvhError::BadFrameTime {
+                line: 18,
+                column: 13,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(msg.contains("expected a positive frame time"), "{msg}");
-    let fixed = read_bvh(&corpus("zero_frame_time.bvh"), &BvhOptions { fps_override: Some(60.0) }).unwrap();
+    let fixed = read_bvh(
+        &corpus("zero_frame_time.bvh"),
+        &BvhOptions {
+            fps_override: Some(60.0),
+        },
+    )
+    .unwrap();
     assert!((fixed.motion.fps() - 60.0).abs() < 1e-12);
 }
 
 #[test]
 fn bad_utf8_bvh_reports_byte_offset() {
     let (e, msg) = bvh_err("bad_utf8.bvh");
-    assert!(matches!(e, BvhError::InvalidUtf8 { offset: 117, line: 6, column: 10, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            BvhError::InvalidUtf8 {
+                offset: 117,
+                line: 6,
+                column: 10,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(msg.contains("invalid UTF-8 at byte offset 117"), "{msg}");
 }
 
 #[test]
 fn malformed_asf() {
     let (e, msg) = amc_err("bad_dof.asf", "valid.amc");
-    assert!(matches!(e, AsfAmcError::UnknownDof { line: 20, column: 12, .. }), "{e:?}");
-    assert!(msg.contains("bad_dof.asf") && msg.contains("expected a dof name (rx ry rz tx ty tz l), found 'rw'"), "{msg}");
+    assert!(
+        matches!(
+            e,
+            AsfAmcError::UnknownDof {
+                line: 20,
+                column: 12,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("bad_dof.asf")
+            && msg.contains("expected a dof name (rx ry rz tx ty tz l), found 'rw'"),
+        "{msg}"
+    );
     let (e, msg) = amc_err("missing_hierarchy.asf", "valid.amc");
     assert!(matches!(e, AsfAmcError::MissingSection { .. }), "{e:?}");
     assert!(msg.contains("expected a ':hierarchy' section"), "{msg}");
     let (e, msg) = amc_err("unknown_bone_hierarchy.asf", "valid.amc");
-    assert!(matches!(e, AsfAmcError::UnknownBone { line: 37, .. }), "{e:?}");
+    assert!(
+        matches!(e, AsfAmcError::UnknownBone { line: 37, .. }),
+        "{e:?}"
+    );
     assert!(msg.contains("found 'neck'"), "{msg}");
     let (e, msg) = amc_err("unterminated_bone.asf", "valid.amc");
     assert!(matches!(e, AsfAmcError::UnexpectedEof { .. }), "{e:?}");
     assert!(msg.contains("expected 'end' of bone 'head'"), "{msg}");
     let (e, msg) = amc_err("bad_utf8.asf", "valid.amc");
-    assert!(matches!(e, AsfAmcError::InvalidUtf8 { offset: 47, line: 3, column: 8, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            AsfAmcError::InvalidUtf8 {
+                offset: 47,
+                line: 3,
+                column: 8,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(msg.contains("bad_utf8.asf"), "{msg}");
 }
 
@@ -140,21 +319,84 @@ fn malformed_amc() {
     assert!(matches!(e, AsfAmcError::Empty { .. }), "{e:?}");
     assert!(msg.contains("empty.amc"), "{msg}");
     let (e, msg) = amc_err("valid.asf", "missing_bone_value.amc");
-    assert!(matches!(e, AsfAmcError::ValueCount { line: 9, expected: 3, found: 2, .. }), "{e:?}");
-    assert!(msg.contains("bone 'spine' has 2 values, expected 3"), "{msg}");
+    assert!(
+        matches!(
+            e,
+            AsfAmcError::ValueCount {
+                line: 9,
+                expected: 3,
+                found: 2,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("bone 'spine' has 2 values, expected 3"),
+        "{msg}"
+    );
     let (e, msg) = amc_err("valid.asf", "missing_bone.amc");
-    assert!(matches!(e, AsfAmcError::MissingBone { frame: 2, .. }), "{e:?}");
-    assert!(msg.contains("frame 2 has no values for bone 'head'"), "{msg}");
+    assert!(
+        matches!(e, AsfAmcError::MissingBone { frame: 2, .. }),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("frame 2 has no values for bone 'head'"),
+        "{msg}"
+    );
     let (e, msg) = amc_err("valid.asf", "unknown_bone.amc");
-    assert!(matches!(e, AsfAmcError::UnknownBone { line: 6, column: 1, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            AsfAmcError::UnknownBone {
+                line: 6,
+                column: 1,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(msg.contains("found 'neck'"), "{msg}");
     let (e, _) = amc_err("valid.asf", "nan_value.amc");
-    assert!(matches!(e, AsfAmcError::NonFinite { line: 6, column: 6, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            AsfAmcError::NonFinite {
+                line: 6,
+                column: 6,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     let (e, _) = amc_err("valid.asf", "huge_value.amc");
-    assert!(matches!(e, AsfAmcError::OutOfRange { line: 6, column: 6, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            AsfAmcError::OutOfRange {
+                line: 6,
+                column: 6,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     let (e, msg) = amc_err("valid.asf", "no_frame_number.amc");
-    assert!(matches!(e, AsfAmcError::Syntax { line: 3, column: 1, .. }), "{e:?}");
-    assert!(msg.contains("expected a frame number, found 'root'"), "{msg}");
+    assert!(
+        matches!(
+            e,
+            AsfAmcError::Syntax {
+                line: 3,
+                column: 1,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        msg.contains("expected a frame number, found 'root'"),
+        "{msg}"
+    );
 }
 
 #[test]

@@ -59,7 +59,9 @@ pub fn parse_amc(text: &str, source: &str, asf: &Asf) -> Result<Amc, AsfAmcError
         Ok(frame)
     };
     for line in &all {
-        let Some(head) = line.toks.first() else { continue };
+        let Some(head) = line.toks.first() else {
+            continue;
+        };
         if head.text.starts_with(':') {
             match head.text.to_ascii_uppercase().as_str() {
                 ":FULLY-SPECIFIED" => amc.fully_specified = true,
@@ -85,19 +87,21 @@ pub fn parse_amc(text: &str, source: &str, asf: &Asf) -> Result<Amc, AsfAmcError
         let Some(frame) = current.as_mut() else {
             return Err(syntax(file, line.no, head, "a frame number"));
         };
-        let seg = *segment.get(head.text).ok_or_else(|| AsfAmcError::UnknownBone {
-            file: file.to_string(),
-            line: line.no,
-            column: head.column,
-            name: head.text.to_string(),
-        })?;
+        let seg = *segment
+            .get(head.text)
+            .ok_or_else(|| AsfAmcError::UnknownBone {
+                file: file.to_string(),
+                line: line.no,
+                column: head.column,
+                name: head.text.to_string(),
+            })?;
         let expected = dof_counts.get(seg).copied().unwrap_or(0);
         let found = line.toks.len() - 1;
         if found != expected {
-            let column = line
-                .toks
-                .get(expected + 1)
-                .map_or_else(|| line.toks.last().map_or(1, |t| t.column + t.text.len()), |t| t.column);
+            let column = line.toks.get(expected + 1).map_or_else(
+                || line.toks.last().map_or(1, |t| t.column + t.text.len()),
+                |t| t.column,
+            );
             return Err(AsfAmcError::ValueCount {
                 file: file.to_string(),
                 line: line.no,

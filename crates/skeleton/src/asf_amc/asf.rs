@@ -73,7 +73,8 @@ fn order_token(file: &str, line: &Line, index: usize) -> Result<RotationOrder, A
         expected: "an axis order such as XYZ".to_string(),
         found: "end of line".to_string(),
     })?;
-    RotationOrder::parse(tok.text).ok_or_else(|| syntax(file, line.no, tok, "an axis order such as XYZ"))
+    RotationOrder::parse(tok.text)
+        .ok_or_else(|| syntax(file, line.no, tok, "an axis order such as XYZ"))
 }
 
 /// Parses ASF text; `source` names the file in errors.
@@ -107,7 +108,9 @@ pub fn parse_asf(text: &str, source: &str) -> Result<Asf, AsfAmcError> {
     let mut bone: Option<AsfBone> = None;
     let mut pending_limits = 0usize;
     for line in &all {
-        let Some(head) = line.toks.first() else { continue };
+        let Some(head) = line.toks.first() else {
+            continue;
+        };
         let key = head.text;
         if key.starts_with(':') {
             if let Some(b) = &bone {
@@ -132,7 +135,12 @@ pub fn parse_asf(text: &str, source: &str) -> Result<Asf, AsfAmcError> {
                 "length" => {
                     let v = numbers::<1>(file, line, "length")?[0];
                     if v <= 0.0 {
-                        return Err(syntax(file, line.no, line.toks.get(1).unwrap_or(head), "a positive length unit"));
+                        return Err(syntax(
+                            file,
+                            line.no,
+                            line.toks.get(1).unwrap_or(head),
+                            "a positive length unit",
+                        ));
                     }
                     asf.units.length = v;
                 }
@@ -149,12 +157,20 @@ pub fn parse_asf(text: &str, source: &str) -> Result<Asf, AsfAmcError> {
             ":root" => match key.to_ascii_lowercase().as_str() {
                 "order" => asf.root.order = dof_list(file, line, 1)?,
                 "axis" => asf.root.axis = order_token(file, line, 1)?,
-                "position" => asf.root.position = DVec3::from_array(numbers::<3>(file, line, "position")?),
+                "position" => {
+                    asf.root.position = DVec3::from_array(numbers::<3>(file, line, "position")?)
+                }
                 "orientation" => {
-                    asf.root.orientation = DVec3::from_array(numbers::<3>(file, line, "orientation")?)
+                    asf.root.orientation =
+                        DVec3::from_array(numbers::<3>(file, line, "orientation")?)
                 }
                 _ => {
-                    return Err(syntax(file, line.no, head, "'order', 'axis', 'position' or 'orientation'"));
+                    return Err(syntax(
+                        file,
+                        line.no,
+                        head,
+                        "'order', 'axis', 'position' or 'orientation'",
+                    ));
                 }
             },
             ":bonedata" => {
@@ -207,10 +223,17 @@ pub fn parse_asf(text: &str, source: &str) -> Result<Asf, AsfAmcError> {
                         match other {
                             "id" => b.id = line.toks.get(1).and_then(|t| t.text.parse().ok()),
                             "name" => {
-                                b.name = line.toks.get(1).map(|t| t.text.to_string()).unwrap_or_default();
+                                b.name = line
+                                    .toks
+                                    .get(1)
+                                    .map(|t| t.text.to_string())
+                                    .unwrap_or_default();
                                 b.line = line.no;
                             }
-                            "direction" => b.direction = DVec3::from_array(numbers::<3>(file, line, "direction")?),
+                            "direction" => {
+                                b.direction =
+                                    DVec3::from_array(numbers::<3>(file, line, "direction")?)
+                            }
                             "length" => b.length = numbers::<1>(file, line, "length")?[0],
                             "axis" => {
                                 b.axis = numbers::<3>(file, line, "axis")?;
@@ -239,7 +262,11 @@ pub fn parse_asf(text: &str, source: &str) -> Result<Asf, AsfAmcError> {
                 _ => asf.hierarchy.push((
                     line.no,
                     key.to_string(),
-                    line.toks.iter().skip(1).map(|t| t.text.to_string()).collect(),
+                    line.toks
+                        .iter()
+                        .skip(1)
+                        .map(|t| t.text.to_string())
+                        .collect(),
                 )),
             },
             _ => {}

@@ -76,7 +76,9 @@ pub enum AsfAmcError {
     },
     #[error("{file}: expected a '{section}' section")]
     MissingSection { file: String, section: String },
-    #[error("{file}:{line}: frame {frame} has no values for bone '{bone}' (expected {expected} values)")]
+    #[error(
+        "{file}:{line}: frame {frame} has no values for bone '{bone}' (expected {expected} values)"
+    )]
     MissingBone {
         file: String,
         line: usize,

@@ -64,7 +64,11 @@ pub fn number(file: &str, line: usize, tok: &Tok, what: &str) -> Result<f64, Asf
 }
 
 /// `n` numbers following the keyword at token 0 of `line`.
-pub fn numbers<const N: usize>(file: &str, line: &Line, what: &str) -> Result<[f64; N], AsfAmcError> {
+pub fn numbers<const N: usize>(
+    file: &str,
+    line: &Line,
+    what: &str,
+) -> Result<[f64; N], AsfAmcError> {
     let mut out = [0.0; N];
     for (k, slot) in out.iter_mut().enumerate() {
         let tok = line.toks.get(k + 1).ok_or_else(|| AsfAmcError::Syntax {

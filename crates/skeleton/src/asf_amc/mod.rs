@@ -210,8 +210,16 @@ pub fn asf_amc_motion(
 ) -> Result<AsfAmcImport, AsfAmcError> {
     let (skeleton, joint_of) = asf_skeleton(asf, asf_source)?;
     let degrees = amc.degrees.unwrap_or(asf.units.angle_degrees);
-    let to_deg = if degrees { 1.0 } else { 180.0 / std::f64::consts::PI };
-    let axis_deg = if asf.units.angle_degrees { 1.0 } else { 180.0 / std::f64::consts::PI };
+    let to_deg = if degrees {
+        1.0
+    } else {
+        180.0 / std::f64::consts::PI
+    };
+    let axis_deg = if asf.units.angle_degrees {
+        1.0
+    } else {
+        180.0 / std::f64::consts::PI
+    };
     let axis_of = |seg: usize| -> DQuat {
         match seg.checked_sub(1).and_then(|k| asf.bones.get(k)) {
             None => axis_rotation(asf.root.axis, (asf.root.orientation * axis_deg).to_array()),
@@ -225,18 +233,28 @@ pub fn asf_amc_motion(
             Some(b) => &b.dofs,
         }
     };
-    let translating = asf
-        .bones
+    let translating = asf.bones.iter().any(|b| {
+        b.dofs
+            .iter()
+            .any(|d| matches!(d, Dof::Tx | Dof::Ty | Dof::Tz | Dof::L))
+    });
+    let root_translates = asf
+        .root
+        .order
         .iter()
-        .any(|b| b.dofs.iter().any(|d| matches!(d, Dof::Tx | Dof::Ty | Dof::Tz | Dof::L)));
-    let root_translates = asf.root.order.iter().any(|d| matches!(d, Dof::Tx | Dof::Ty | Dof::Tz));
+        .any(|d| matches!(d, Dof::Tx | Dof::Ty | Dof::Tz));
     let n = skeleton.len();
     let mut warnings = vec![format!(
         "{amc_source}: AMC files carry no frame rate; assuming {AMC_DEFAULT_FPS} fps"
     )];
     let mut poses = Vec::with_capacity(amc.frames.len());
     for (k, frame) in amc.frames.iter().enumerate() {
-        if k > 0 && amc.frames.get(k - 1).is_some_and(|p| p.number + 1 != frame.number) {
+        if k > 0
+            && amc
+                .frames
+                .get(k - 1)
+                .is_some_and(|p| p.number + 1 != frame.number)
+        {
             warnings.push(format!(
                 "{amc_source}:{}: frame {} does not follow frame {}",
                 frame.line,
@@ -246,16 +264,28 @@ pub fn asf_amc_motion(
         }
         let mut pose = Pose::identity(n);
         let mut growth: Vec<(usize, usize, f64)> = Vec::new();
-        let mut locals = translating.then(|| skeleton.joints().iter().map(|j| j.offset).collect::<Vec<_>>());
+        let mut locals = translating.then(|| {
+            skeleton
+                .joints()
+                .iter()
+                .map(|j| j.offset)
+                .collect::<Vec<_>>()
+        });
         for (seg, values) in frame.values.iter().enumerate() {
-            let Some(&j) = joint_of.get(seg) else { continue };
+            let Some(&j) = joint_of.get(seg) else {
+                continue;
+            };
             let (m, t, l) = dof_motion(dofs_of(seg), values, to_deg);
             let cq = c.get(seg).copied().unwrap_or_default();
             if let Some(slot) = pose.rotations.get_mut(j) {
                 *slot = (cq * m * cq.conjugate()).normalize();
             }
             if seg == 0 {
-                pose.root_translation = if root_translates { t } else { asf.root.position };
+                pose.root_translation = if root_translates {
+                    t
+                } else {
+                    asf.root.position
+                };
                 continue;
             }
             if let Some(locals) = locals.as_mut() {

@@ -90,7 +90,9 @@ pub enum BvhError {
     },
     #[error("{file}: fps override must be positive and finite, found {fps}")]
     BadFpsOverride { file: String, fps: f64 },
-    #[error("{file}:{line}:{column}: motion line has {found} values, expected {expected} (one per channel)")]
+    #[error(
+        "{file}:{line}:{column}: motion line has {found} values, expected {expected} (one per channel)"
+    )]
     ValueCount {
         file: String,
         line: usize,

@@ -14,8 +14,8 @@ pub use error::BvhError;
 pub use parse::{parse_bvh, parse_bvh_bytes, read_bvh};
 pub use write::{write_bvh, write_bvh_file, write_bvh_file_with_channels, write_bvh_with_channels};
 
-use crate::euler::{Axis, RotationOrder};
 use crate::Motion;
+use crate::euler::{Axis, RotationOrder};
 
 /// Import options.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -1,5 +1,5 @@
-use super::{BvhError, BvhImport, BvhOptions, Channel, JointChannels};
 use super::text::{Cursor, Token, ValueError, parse_value, utf8_text};
+use super::{BvhError, BvhImport, BvhOptions, Channel, JointChannels};
 use crate::{Joint, Motion, Pose, Skeleton};
 use glam::{DQuat, DVec3};
 use std::collections::HashSet;
@@ -15,7 +15,11 @@ pub fn read_bvh(path: &Path, opts: &BvhOptions) -> Result<BvhImport, BvhError> {
 }
 
 /// Parses BVH from raw bytes; invalid UTF-8 is reported with its byte offset, line and column.
-pub fn parse_bvh_bytes(bytes: &[u8], source: &str, opts: &BvhOptions) -> Result<BvhImport, BvhError> {
+pub fn parse_bvh_bytes(
+    bytes: &[u8],
+    source: &str,
+    opts: &BvhOptions,
+) -> Result<BvhImport, BvhError> {
     let text = utf8_text(bytes).map_err(|e| BvhError::InvalidUtf8 {
         file: source.to_string(),
         offset: e.offset,
@@ -322,10 +326,7 @@ impl<'a> Parser<'a> {
 
     fn motion_rows(&mut self, joints: &[RawJoint]) -> Result<Vec<Pose>, BvhError> {
         let expected: usize = joints.iter().map(|j| j.channels.len()).sum();
-        let animated_offsets = joints
-            .iter()
-            .skip(1)
-            .any(|j| j.channels.has_position());
+        let animated_offsets = joints.iter().skip(1).any(|j| j.channels.has_position());
         let offsets: Vec<DVec3> = joints.iter().map(|j| j.offset).collect();
         let mut values = Vec::with_capacity(expected);
         let mut poses = Vec::new();
@@ -344,7 +345,13 @@ impl<'a> Parser<'a> {
                         found: line.split_ascii_whitespace().count(),
                     });
                 }
-                values.push(value_at(self.file, tok, line_no, column, "a channel value")?);
+                values.push(value_at(
+                    self.file,
+                    tok,
+                    line_no,
+                    column,
+                    "a channel value",
+                )?);
             }
             if values.is_empty() {
                 continue;
@@ -358,13 +365,24 @@ impl<'a> Parser<'a> {
                     found: values.len(),
                 });
             }
-            poses.push(pose_from_values(joints, &offsets, animated_offsets, &values));
+            poses.push(pose_from_values(
+                joints,
+                &offsets,
+                animated_offsets,
+                &values,
+            ));
         }
         Ok(poses)
     }
 }
 
-fn value_at(file: &str, text: &str, line: usize, column: usize, what: &str) -> Result<f64, BvhError> {
+fn value_at(
+    file: &str,
+    text: &str,
+    line: usize,
+    column: usize,
+    what: &str,
+) -> Result<f64, BvhError> {
     parse_value(text).map_err(|e| match e {
         ValueError::NotANumber => BvhError::Syntax {
             file: file.to_string(),

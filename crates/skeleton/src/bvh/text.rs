@@ -156,7 +156,13 @@ mod tests {
         let got: Vec<_> = t.iter().map(|t| (t.text, t.line, t.column)).collect();
         assert_eq!(
             got,
-            vec![("A", 1, 1), ("bb", 2, 2), ("{", 2, 4), ("c", 2, 6), ("}", 2, 7)]
+            vec![
+                ("A", 1, 1),
+                ("bb", 2, 2),
+                ("{", 2, 4),
+                ("c", 2, 6),
+                ("}", 2, 7)
+            ]
         );
     }
 
@@ -165,7 +171,10 @@ mod tests {
         assert_eq!(parse_value(".5"), Ok(0.5));
         assert_eq!(parse_value("nan"), Err(ValueError::NonFinite));
         assert_eq!(parse_value("-inf"), Err(ValueError::NonFinite));
-        assert_eq!(parse_value("1e400"), Err(ValueError::OutOfRange(VALUE_LIMIT)));
+        assert_eq!(
+            parse_value("1e400"),
+            Err(ValueError::OutOfRange(VALUE_LIMIT))
+        );
         assert_eq!(parse_value("2e9"), Err(ValueError::OutOfRange(VALUE_LIMIT)));
         assert_eq!(parse_value("x"), Err(ValueError::NotANumber));
     }
@@ -173,6 +182,13 @@ mod tests {
     #[test]
     fn utf8_error_position() {
         let e = utf8_text(b"ab\ncd\xffe").unwrap_err();
-        assert_eq!(e, Utf8Position { offset: 5, line: 2, column: 3 });
+        assert_eq!(
+            e,
+            Utf8Position {
+                offset: 5,
+                line: 2,
+                column: 3
+            }
+        );
     }
 }

@@ -1,6 +1,6 @@
 use super::{BvhError, BvhWriteOptions, Channel, JointChannels};
-use crate::euler::{Axis, RotationOrder};
 use crate::Motion;
+use crate::euler::{Axis, RotationOrder};
 use glam::{DQuat, DVec3};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -34,11 +34,12 @@ pub fn write_bvh_with_channels(
     for pose in &motion.poses {
         row.clear();
         for (j, layout) in layouts.iter().enumerate() {
-            let angles = orders
-                .get(j)
-                .copied()
-                .flatten()
-                .map(|o| (o, o.from_quat(pose.rotations.get(j).copied().unwrap_or_default())));
+            let angles = orders.get(j).copied().flatten().map(|o| {
+                (
+                    o,
+                    o.from_quat(pose.rotations.get(j).copied().unwrap_or_default()),
+                )
+            });
             let translation = if j == 0 {
                 pose.root_translation
             } else {
@@ -67,7 +68,11 @@ pub fn write_bvh_with_channels(
 }
 
 /// Writes [`write_bvh`] output atomically (`path.tmp`, then rename).
-pub fn write_bvh_file(path: &Path, motion: &Motion, opts: &BvhWriteOptions) -> Result<(), BvhError> {
+pub fn write_bvh_file(
+    path: &Path,
+    motion: &Motion,
+    opts: &BvhWriteOptions,
+) -> Result<(), BvhError> {
     write_bvh_file_with_channels(path, motion, &[], opts)
 }
 
@@ -124,9 +129,8 @@ fn layout_for(
         None => JointChannels::rotations(default_order),
     };
     if !layout.has_position() && animates_translation(motion, j) {
-        let mut channels: Vec<Channel> = [Axis::X, Axis::Y, Axis::Z]
-            .map(Channel::Position)
-            .to_vec();
+        let mut channels: Vec<Channel> =
+            [Axis::X, Axis::Y, Axis::Z].map(Channel::Position).to_vec();
         channels.extend(layout.channels);
         layout.channels = channels;
     }
@@ -138,10 +142,11 @@ fn layout_for(
             Channel::Position(_) => None,
         })
         .collect();
-    let rotated = motion
-        .poses
-        .iter()
-        .any(|p| p.rotations.get(j).is_some_and(|q| q.dot(DQuat::IDENTITY).abs() < 1.0 - 1e-15));
+    let rotated = motion.poses.iter().any(|p| {
+        p.rotations
+            .get(j)
+            .is_some_and(|q| q.dot(DQuat::IDENTITY).abs() < 1.0 - 1e-15)
+    });
     let new_order = match order {
         Some(o) => Some(o),
         None if rotations.len() == 3 => None,
@@ -184,7 +189,12 @@ fn write_hierarchy(out: &mut String, motion: &Motion, layouts: &[JointChannels],
         Close(usize),
     }
     let mut stack = vec![Step::Open(0, 0)];
-    let v3 = |v: DVec3| format!("{:.*} {:.*} {:.*}", precision, v.x, precision, v.y, precision, v.z);
+    let v3 = |v: DVec3| {
+        format!(
+            "{:.*} {:.*} {:.*}",
+            precision, v.x, precision, v.y, precision, v.z
+        )
+    };
     while let Some(step) = stack.pop() {
         match step {
             Step::Open(j, depth) => {
