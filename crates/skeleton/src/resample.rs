@@ -2,17 +2,27 @@
 
 use crate::{Motion, Pose};
 
+/// Upper bound on the resampled frame count (about 10 days at 120 fps).
+pub const MAX_FRAMES: usize = 100_000_000;
+
 /// Resamples `motion` to `fps`: frames at `t = i / fps` for `i = 0 ..= floor(duration * fps)`,
 /// each interpolated between the two surrounding source frames.
 ///
-/// Returns the motion unchanged when `fps` is not positive and finite or it has no frames.
+/// Returns the motion unchanged when `fps` is not positive and finite, it has no frames, or the
+/// result would exceed [`MAX_FRAMES`].
 pub fn resample(motion: &Motion, fps: f64) -> Motion {
-    if !(fps.is_finite() && fps > 0.0) || motion.poses.is_empty() || motion.frame_time <= 0.0 {
+    // Small tolerance so that e.g. 2 s at 30 fps gives 61 frames despite rounding.
+    let frames = (motion.duration() * fps + 1e-9).floor() + 1.0;
+    if !(fps.is_finite() && fps > 0.0)
+        || motion.poses.is_empty()
+        || motion.frame_time <= 0.0
+        || !frames.is_finite()
+        || frames > MAX_FRAMES as f64
+    {
         return motion.clone();
     }
     let last = motion.poses.len() - 1;
-    // Small tolerance so that e.g. 2 s at 30 fps gives 61 frames despite rounding.
-    let count = (motion.duration() * fps + 1e-9).floor() as usize + 1;
+    let count = frames as usize;
     let poses = (0..count)
         .map(|i| {
             let u = i as f64 / fps / motion.frame_time;

@@ -578,3 +578,69 @@ fn retargeted_bone_directions_follow_the_source() {
         "{ratio}"
     );
 }
+
+// ---------------------------------------------------------------- property: write → parse
+
+mod prop {
+    use super::*;
+    use proptest::prelude::*;
+    use skeleton::Pose;
+    use skeleton::bvh::write_bvh;
+
+    fn chain() -> Skeleton {
+        let j = |name: &str, parent, offset: DVec3, end_site| Joint {
+            name: name.into(),
+            parent,
+            offset,
+            end_site,
+        };
+        Skeleton::new(vec![
+            j("Hips", None, DVec3::ZERO, None),
+            j("Spine", Some(0), DVec3::new(0.0, 2.0, 0.1), None),
+            j(
+                "Head",
+                Some(1),
+                DVec3::new(0.3, 2.5, 0.0),
+                Some(DVec3::new(0.0, 1.0, 0.0)),
+            ),
+            j(
+                "Leg",
+                Some(0),
+                DVec3::new(1.0, -3.0, 0.0),
+                Some(DVec3::new(0.0, -3.0, 0.5)),
+            ),
+        ])
+        .unwrap()
+    }
+
+    fn quat() -> impl Strategy<Value = DQuat> {
+        (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
+            .prop_filter("non-zero", |(x, y, z, w)| {
+                x * x + y * y + z * z + w * w > 1e-3
+            })
+            .prop_map(|(x, y, z, w)| DQuat::from_xyzw(x, y, z, w).normalize())
+    }
+
+    proptest! {
+        #[test]
+        fn random_poses_survive_export_in_any_order(
+            qs in proptest::collection::vec(quat(), 8),
+            t in (-50.0f64..50.0, -50.0f64..50.0, -50.0f64..50.0),
+            o in 0usize..6,
+        ) {
+            let skeleton = chain();
+            let poses = qs.chunks(4).map(|c| Pose {
+                root_translation: DVec3::new(t.0, t.1, t.2),
+                rotations: c.to_vec(),
+                local_translations: None,
+            }).collect();
+            let motion = Motion { skeleton, poses, frame_time: 1.0 / 120.0 };
+            let order = RotationOrder::ALL[o];
+            let text = write_bvh(&motion, &BvhWriteOptions { rotation_order: Some(order), precision: 6 });
+            let back = parse_bvh(&text, "prop", &BvhOptions::default()).unwrap();
+            prop_assert!(back.channels.iter().all(|c| c.rotation_order() == Some(order)));
+            let err = relative_difference(&motion, &back.motion);
+            prop_assert!(err < 1e-6, "{}", err);
+        }
+    }
+}

@@ -86,6 +86,18 @@ pub fn read_asf_amc(asf: &Path, amc: &Path) -> Result<AsfAmcImport, AsfAmcError>
     asf_amc_motion(&parsed_asf, &parsed_amc, &asf_name, &amc_name)
 }
 
+/// Parses ASF and AMC text (e.g. for fuzzing) into a motion.
+pub fn parse_asf_amc(
+    asf: &str,
+    amc: &str,
+    asf_source: &str,
+    amc_source: &str,
+) -> Result<AsfAmcImport, AsfAmcError> {
+    let parsed_asf = parse_asf(asf, asf_source)?;
+    let parsed_amc = parse_amc(amc, amc_source, &parsed_asf)?;
+    asf_amc_motion(&parsed_asf, &parsed_amc, asf_source, amc_source)
+}
+
 /// Skeleton of an ASF (joint 0 = `root`, then bones depth-first) and, per segment
 /// (0 = root, `k + 1` = `asf.bones[k]`), its joint index.
 pub fn asf_skeleton(asf: &Asf, source: &str) -> Result<(Skeleton, Vec<usize>), AsfAmcError> {
@@ -115,7 +127,9 @@ pub fn asf_skeleton(asf: &Asf, source: &str) -> Result<(Skeleton, Vec<usize>), A
                     problem: "is given a second parent".to_string(),
                 });
             }
-            has_parent[c] = true;
+            if let Some(slot) = has_parent.get_mut(c) {
+                *slot = true;
+            }
             if let Some(list) = children.get_mut(p) {
                 list.push(c);
             }
@@ -124,13 +138,12 @@ pub fn asf_skeleton(asf: &Asf, source: &str) -> Result<(Skeleton, Vec<usize>), A
     // Depth-first from the root, children in hierarchy order.
     let mut joint_of = vec![usize::MAX; segments];
     let mut joints: Vec<Joint> = Vec::with_capacity(segments);
-    let mut stack = vec![(0usize, None::<usize>)];
-    while let Some((seg, parent_joint)) = stack.pop() {
+    let mut stack = vec![(0usize, None::<usize>, None::<usize>)];
+    while let Some((seg, parent_joint, parent_seg)) = stack.pop() {
         let kids = children.get(seg).cloned().unwrap_or_default();
         let (name, offset, end_site) = match seg.checked_sub(1).and_then(|k| asf.bones.get(k)) {
             None => ("root".to_string(), DVec3::ZERO, None),
             Some(b) => {
-                let parent_seg = parent_joint.and_then(|pj| joint_of.iter().position(|&j| j == pj));
                 let offset = parent_seg
                     .and_then(|ps| ps.checked_sub(1))
                     .and_then(|k| asf.bones.get(k))
@@ -150,7 +163,7 @@ pub fn asf_skeleton(asf: &Asf, source: &str) -> Result<(Skeleton, Vec<usize>), A
             end_site,
         });
         for &c in kids.iter().rev() {
-            stack.push((c, Some(j)));
+            stack.push((c, Some(j), Some(seg)));
         }
     }
     if let Some(k) = joint_of.iter().position(|&j| j == usize::MAX) {
