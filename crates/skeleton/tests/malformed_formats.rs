@@ -1,7 +1,7 @@
 //! Every file in the workspace-root `tests/malformed/` corpus is answered by a specific error.
 
-use skeleton::asf_amc::{AsfAmcError, read_asf_amc};
-use skeleton::bvh::{BvhError, BvhOptions, read_bvh};
+use skeleton::asf_amc::{AsfAmcError, parse_asf_amc, read_asf_amc};
+use skeleton::bvh::{BvhError, BvhOptions, parse_bvh, read_bvh};
 use skeleton::data::workspace_root;
 use std::path::PathBuf;
 
@@ -412,4 +412,74 @@ fn every_corpus_file_is_covered() {
         assert!(source.contains(&format!("\"{n}\"")), "{n} has no test");
     }
     assert!(names.len() >= 30);
+}
+
+#[test]
+fn every_prefix_of_a_valid_bvh_is_answered() {
+    let text = std::fs::read_to_string(corpus("valid.bvh")).unwrap();
+    // Prefixes "0", "0.", "0.0", "0.00" of the frame time "0.0083333" read as a zero frame time.
+    let time_value = text.find("Frame Time: ").unwrap() + "Frame Time: 0.00".len();
+    for cut in 0..text.len() {
+        let result = parse_bvh(&text[..cut], "prefix", &BvhOptions::default());
+        match result {
+            Ok(bvh) => {
+                assert!(cut > time_value, "cut {cut} inside the header parsed");
+                // Only the final newline may be missing for both frames to be complete.
+                if bvh.motion.frame_count() == 2 {
+                    assert_eq!(cut, text.len() - 1);
+                    assert!(bvh.warnings.is_empty());
+                } else {
+                    assert!(
+                        bvh.warnings[0].contains("header says 2 frames"),
+                        "{:?}",
+                        bvh.warnings
+                    );
+                }
+            }
+            Err(e) if cut <= time_value => assert!(
+                matches!(
+                    e,
+                    BvhError::Empty { .. }
+                        | BvhError::UnexpectedEof { .. }
+                        | BvhError::Syntax { .. }
+                        | BvhError::UnknownChannel { .. }
+                        | BvhError::ChannelCount { .. }
+                        | BvhError::BadFrameTime { .. }
+                ),
+                "cut {cut}: {e:?}"
+            ),
+            Err(e) => assert!(
+                matches!(e, BvhError::ValueCount { expected: 9, .. }),
+                "cut {cut}: {e:?}"
+            ),
+        }
+    }
+}
+
+#[test]
+fn every_prefix_of_a_valid_amc_is_answered() {
+    let asf = std::fs::read_to_string(corpus("valid.asf")).unwrap();
+    let amc = std::fs::read_to_string(corpus("valid.amc")).unwrap();
+    let mut oks = 0;
+    for cut in 0..amc.len() {
+        match parse_asf_amc(&asf, &amc[..cut], "valid.asf", "prefix.amc") {
+            Ok(m) => {
+                oks += 1;
+                assert!(m.motion.frame_count() <= 2);
+            }
+            Err(e) => assert!(
+                matches!(
+                    e,
+                    AsfAmcError::Empty { .. }
+                        | AsfAmcError::MissingBone { .. }
+                        | AsfAmcError::ValueCount { .. }
+                        | AsfAmcError::UnknownBone { .. }
+                ),
+                "cut {cut}: {e:?}"
+            ),
+        }
+    }
+    // Only cuts at the end of frame 1's or frame 2's last line (with or without the newline,
+    // or inside the final value) give complete frames.
+    assert!((2..=6).contains(&oks), "{oks}");
 }
