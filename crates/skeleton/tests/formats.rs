@@ -526,11 +526,11 @@ fn body_skeleton() -> Skeleton {
     Skeleton::new(joints).unwrap()
 }
 
-#[test]
-fn retargeted_bone_directions_follow_the_source() {
+/// Retargets every 150th frame of `rel` onto the body; returns (bones checked, worst angle °)
+/// over target bones with a single child where both ends have a source joint.
+fn retarget_direction_error(rel: &str) -> (usize, f64, Motion, Motion) {
     let body = body_skeleton();
-    assert_eq!(body.len(), 31);
-    let bvh = import("cmu/02_05.bvh", &BvhOptions::default());
+    let bvh = import(rel, &BvhOptions::default());
     let src = Motion {
         poses: bvh.motion.poses.iter().step_by(150).cloned().collect(),
         ..bvh.motion.clone()
@@ -543,7 +543,6 @@ fn retargeted_bone_directions_follow_the_source() {
             .joints()
             .iter()
             .position(|j| canonical_name(conv, &j.name) == Some(name))
-            .unwrap()
     };
     let mut worst = 0.0f64;
     let mut checked = 0;
@@ -553,21 +552,30 @@ fn retargeted_bone_directions_follow_the_source() {
         for (jt, joint) in body.joints().iter().enumerate() {
             let kids: Vec<usize> = body.children(jt).collect();
             let [child] = kids[..] else { continue };
-            let (js, cs) = (
+            let (Some(js), Some(cs)) = (
                 source_of(&joint.name),
                 source_of(&body.joint(child).unwrap().name),
-            );
-            let dt = wt[child] - wt[jt];
-            let ds = ws[cs] - ws[js];
-            let angle = dt.angle_between(ds).to_degrees();
+            ) else {
+                continue;
+            };
+            let angle = (wt[child] - wt[jt])
+                .angle_between(ws[cs] - ws[js])
+                .to_degrees();
             worst = worst.max(angle);
             checked += 1;
-            assert!(angle < 1.0, "frame {k} {}: {angle}°", joint.name);
+            assert!(angle < 1.0, "{rel} frame {k} {}: {angle}°", joint.name);
         }
     }
-    println!("retarget: {checked} single-child bones, worst direction error {worst:.2e}°");
+    (checked, worst, src, out)
+}
+
+#[test]
+fn retargeted_bone_directions_follow_the_source() {
+    let (checked, worst, src, out) = retarget_direction_error("cmu/02_05.bvh");
+    println!("retarget 02_05: {checked} single-child bones, worst direction error {worst:.2e}°");
     assert!(checked >= 12 * out.frame_count());
     // Root height scales by the hip-height ratio.
+    let body = body_skeleton();
     let ratio =
         skeleton::retarget::hip_height(&body) / skeleton::retarget::hip_height(&src.skeleton);
     let hip_t = joint_positions(&body, &out.poses[3])[0];
@@ -577,6 +585,21 @@ fn retargeted_bone_directions_follow_the_source() {
         (0.8..1.2).contains(&(ratio / skeleton::convention::CMU_METRES_PER_UNIT)),
         "{ratio}"
     );
+    // The body's rest is an A-pose, the BVH's frame 0 a T-pose: the arms must be rotated.
+    let world = skeleton::forward_kinematics(&body, &out.poses[0]);
+    let arm = world[body.find("LeftArm").unwrap()].rotation;
+    let lift = arm.angle_between(DQuat::IDENTITY).to_degrees();
+    println!("T-pose frame: body LeftArm world rotation {lift:.1}° from its A-pose rest");
+    assert!(lift > 30.0, "{lift}");
+}
+
+#[test]
+fn retarget_from_daz_and_biovision_conventions() {
+    for rel in ["cmu_daz/09_01.bvh", "other/Boxing_Toes.bvh"] {
+        let (checked, worst, _, out) = retarget_direction_error(rel);
+        println!("retarget {rel}: {checked} bones, worst {worst:.2e}°");
+        assert!(checked >= 8 * out.frame_count(), "{rel}: {checked}");
+    }
 }
 
 // ---------------------------------------------------------------- property: write → parse
