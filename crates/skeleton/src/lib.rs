@@ -8,10 +8,16 @@
 //! Geometry here is `f64` (glam `DVec3`/`DQuat`) so that file round trips and cross-format
 //! comparisons hold to 1e-6; rendering code converts to `f32` at its boundary.
 
+pub mod asf_amc;
+pub mod bvh;
+pub mod convention;
 pub mod data;
+pub mod euler;
 mod fk;
 mod motion;
 pub mod pose_json;
+pub mod resample;
+pub mod retarget;
 mod skeleton;
 mod transform;
 
