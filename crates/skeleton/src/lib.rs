@@ -9,6 +9,11 @@
 //! comparisons hold to 1e-6; rendering code converts to `f32` at its boundary.
 
 pub mod data;
+pub mod distance;
+pub mod ik;
+pub mod limits;
+pub mod quat;
+pub mod spheres;
 mod fk;
 mod motion;
 mod skeleton;

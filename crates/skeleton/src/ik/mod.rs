@@ -1,0 +1,413 @@
+//! Damped-least-squares inverse kinematics with a backtracking line search (thesis §3.4.1).
+//!
+//! Unknowns: a local rotation vector `δ_j` per active joint, applied as `q_j ← q_j · exp(δ_j)`
+//! (the log-map chart around the current pose; a hinge only gets its axis), plus the root
+//! translation if enabled. Joints whose limit would clip the full step sit out that iteration. Each
+//! iteration solves `Δ = Jᵀ (J Jᵀ + λ² I)⁻¹ e` for the weighted position errors `e` of all
+//! targets, then halves the step until the joint-limit-projected pose lowers the total
+//! squared error `Σ w ‖p − target‖²`.
+
+mod linalg;
+
+use crate::limits::{JointLimit, JointLimits};
+use crate::quat;
+use crate::{ForwardKinematics, Pose, RigidTransform, Skeleton};
+use glam::DVec3;
+
+/// One end-effector goal: joint `joint`'s world position should reach `position`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkTarget {
+    pub joint: usize,
+    pub position: DVec3,
+    /// Relative importance (≥ 0) in the squared error.
+    pub weight: f64,
+}
+
+impl From<(usize, DVec3, f64)> for IkTarget {
+    fn from((joint, position, weight): (usize, DVec3, f64)) -> Self {
+        Self {
+            joint,
+            position,
+            weight,
+        }
+    }
+}
+
+/// Input the solver cannot work with.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum IkError {
+    #[error("target {target}: joint index {joint} is out of range (skeleton has {joints} joints)")]
+    TargetJoint {
+        target: usize,
+        joint: usize,
+        joints: usize,
+    },
+    #[error("target {target}: position or weight is not finite, or the weight is negative")]
+    BadTarget { target: usize },
+    #[error("active joint index {joint} is out of range (skeleton has {joints} joints)")]
+    ActiveJoint { joint: usize, joints: usize },
+    #[error("pose has {rotations} rotations, skeleton has {joints} joints")]
+    PoseSize { rotations: usize, joints: usize },
+    #[error("damping must be positive and finite, got {0}")]
+    Damping(f64),
+}
+
+/// Solver settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkSolver {
+    pub max_iterations: usize,
+    /// Converged when every target is within this distance (metres).
+    pub tolerance: f64,
+    /// λ of the damped pseudo-inverse (metres).
+    pub damping: f64,
+    /// Step halvings tried per iteration before giving up.
+    pub max_line_search_steps: usize,
+    /// Also solve for the root translation.
+    pub move_root: bool,
+    /// Joints whose rotations may change; `None` = every ancestor of a target.
+    pub active_joints: Option<Vec<usize>>,
+}
+
+impl Default for IkSolver {
+    fn default() -> Self {
+        Self {
+            max_iterations: 200,
+            tolerance: 1e-4,
+            damping: 0.02,
+            max_line_search_steps: 12,
+            move_root: false,
+            active_joints: None,
+        }
+    }
+}
+
+/// Outcome of [`IkSolver::solve`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkReport {
+    /// Accepted steps.
+    pub iterations: usize,
+    /// Largest target distance (metres) at the end.
+    pub max_error: f64,
+    /// `max_error <= tolerance`.
+    pub converged: bool,
+}
+
+/// Size (radians) of the probe step that detects limits blocking the step.
+const PROBE_ANGLE: f64 = 1e-4;
+
+/// One unknown of the linearised problem.
+#[derive(Clone, Copy, Debug)]
+enum Dof {
+    /// Local rotation of `joint` about its unit `axis` (joint frame).
+    Rotation { joint: usize, axis: DVec3 },
+    /// Root translation along a world axis.
+    Root(DVec3),
+}
+
+struct Problem<'a> {
+    skeleton: &'a Skeleton,
+    targets: &'a [IkTarget],
+    limits: Option<&'a JointLimits>,
+}
+
+impl Problem<'_> {
+    /// `(Σ w ‖p − target‖², max ‖p − target‖)` for the transforms in `fk`.
+    fn error(&self, fk: &ForwardKinematics) -> (f64, f64) {
+        let mut total = 0.0;
+        let mut max: f64 = 0.0;
+        for t in self.targets {
+            let p = fk.world_from_joint.get(t.joint).map_or(DVec3::ZERO, |w| w.translation);
+            let d = (t.position - p).length();
+            total += t.weight * d * d;
+            max = max.max(d);
+        }
+        (total, max)
+    }
+
+    fn evaluate(&self, pose: &Pose, fk: &mut ForwardKinematics) -> (f64, f64) {
+        fk.compute(self.skeleton, pose, RigidTransform::IDENTITY);
+        self.error(fk)
+    }
+}
+
+impl IkSolver {
+    /// Moves `pose` towards `targets`, keeping every rotation inside `limits` (projected after
+    /// each step). An unreachable target is not an error: the report says `converged: false`.
+    pub fn solve(
+        &self,
+        skeleton: &Skeleton,
+        pose: &mut Pose,
+        targets: &[IkTarget],
+        limits: Option<&JointLimits>,
+    ) -> Result<IkReport, IkError> {
+        let joints = skeleton.len();
+        self.validate(skeleton, pose, targets)?;
+        let active = self.active_set(skeleton, targets);
+        let problem = Problem {
+            skeleton,
+            targets,
+            limits,
+        };
+        if let Some(limits) = limits {
+            limits.project_pose(pose);
+        }
+
+        // A joint moves a target iff it is a proper ancestor of the target joint.
+        let moves: Vec<Vec<bool>> = targets
+            .iter()
+            .map(|t| {
+                let mut m = vec![false; joints];
+                for a in skeleton.chain_to_root(t.joint).into_iter().skip(1) {
+                    m[a] = true;
+                }
+                m
+            })
+            .collect();
+        let dofs = self.dofs(&active, limits);
+
+        let rows = 3 * targets.len();
+        let cols = dofs.len();
+        let mut jac = vec![0.0; rows * cols];
+        let mut residual = vec![0.0; rows];
+        let mut locked = vec![false; cols];
+
+        let mut fk = ForwardKinematics::default();
+        let mut trial_fk = ForwardKinematics::default();
+        let (mut energy, mut max_error) = problem.evaluate(pose, &mut fk);
+        let mut iterations = 0;
+        let mut candidate = pose.clone();
+
+        while iterations < self.max_iterations && max_error > self.tolerance {
+            // Weighted Jacobian and residual.
+            for (ti, t) in targets.iter().enumerate() {
+                let sw = t.weight.sqrt();
+                let p = fk.world_from_joint[t.joint].translation;
+                let e = (t.position - p) * sw;
+                residual[3 * ti..3 * ti + 3].copy_from_slice(&e.to_array());
+                for (d, dof) in dofs.iter().enumerate() {
+                    let col = match *dof {
+                        Dof::Rotation { joint, axis } if moves[ti][joint] => {
+                            let w = fk.world_from_joint[joint];
+                            (w.rotation * axis).cross(p - w.translation) * sw
+                        }
+                        Dof::Rotation { .. } => DVec3::ZERO,
+                        Dof::Root(axis) => axis * sw,
+                    };
+                    for (r, value) in col.to_array().into_iter().enumerate() {
+                        jac[(3 * ti + r) * cols + d] = value;
+                    }
+                }
+            }
+
+            // Joints sitting on a limit that the step pushes outwards are held still for this
+            // iteration and the step recomputed without them (a simple active set). Probed
+            // with a short step so that far-away targets do not lock everything.
+            locked.iter_mut().for_each(|l| *l = false);
+            let mut step = Vec::new();
+            for _pass in 0..4 {
+                let Some(s) = self.direction(&jac, &residual, &locked, rows, cols) else {
+                    break;
+                };
+                step = s;
+                let Some(limits) = limits else { break };
+                let largest = step.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                if largest == 0.0 {
+                    break;
+                }
+                let probe = (PROBE_ANGLE / largest).min(1.0);
+                self.apply(pose, &dofs, &step, probe, &mut candidate);
+                let mut newly_locked = false;
+                for &j in &active {
+                    let Some(limit) = limits.get(j) else { continue };
+                    let (Some(before), Some(after)) =
+                        (pose.rotations.get(j), candidate.rotations.get(j))
+                    else {
+                        continue;
+                    };
+                    let moved = quat::geodesic_angle(*before, *after);
+                    if moved > 0.0 && limit.violation(*after) > 0.5 * moved {
+                        for (d, dof) in dofs.iter().enumerate() {
+                            if matches!(*dof, Dof::Rotation { joint, .. } if joint == j)
+                                && !locked[d]
+                            {
+                                locked[d] = true;
+                                newly_locked = true;
+                            }
+                        }
+                    }
+                }
+                if !newly_locked {
+                    break;
+                }
+            }
+            if step.is_empty() {
+                break;
+            }
+
+            // Backtracking line search on the projected pose.
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for _ in 0..=self.max_line_search_steps {
+                self.apply(pose, &dofs, &step, alpha, &mut candidate);
+                if let Some(limits) = problem.limits {
+                    limits.project_pose(&mut candidate);
+                }
+                let (e, m) = problem.evaluate(&candidate, &mut trial_fk);
+                if e < energy {
+                    accepted = Some((e, m));
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let Some((e, m)) = accepted else { break };
+            std::mem::swap(pose, &mut candidate);
+            std::mem::swap(&mut fk, &mut trial_fk);
+            energy = e;
+            max_error = m;
+            iterations += 1;
+        }
+        Ok(IkReport {
+            iterations,
+            max_error,
+            converged: max_error <= self.tolerance,
+        })
+    }
+
+    fn validate(
+        &self,
+        skeleton: &Skeleton,
+        pose: &Pose,
+        targets: &[IkTarget],
+    ) -> Result<(), IkError> {
+        let joints = skeleton.len();
+        if !self.damping.is_finite() || self.damping <= 0.0 {
+            return Err(IkError::Damping(self.damping));
+        }
+        if pose.rotations.len() != joints {
+            return Err(IkError::PoseSize {
+                rotations: pose.rotations.len(),
+                joints,
+            });
+        }
+        for (i, t) in targets.iter().enumerate() {
+            if t.joint >= joints {
+                return Err(IkError::TargetJoint {
+                    target: i,
+                    joint: t.joint,
+                    joints,
+                });
+            }
+            if !t.position.is_finite() || !t.weight.is_finite() || t.weight < 0.0 {
+                return Err(IkError::BadTarget { target: i });
+            }
+        }
+        if let Some(&joint) = self
+            .active_joints
+            .iter()
+            .flatten()
+            .find(|&&j| j >= joints)
+        {
+            return Err(IkError::ActiveJoint { joint, joints });
+        }
+        Ok(())
+    }
+
+    /// Active joints that move at least one target, sorted and unique.
+    fn active_set(&self, skeleton: &Skeleton, targets: &[IkTarget]) -> Vec<usize> {
+        let mut moving = vec![false; skeleton.len()];
+        for t in targets {
+            for a in skeleton.chain_to_root(t.joint).into_iter().skip(1) {
+                moving[a] = true;
+            }
+        }
+        match &self.active_joints {
+            Some(list) => {
+                let mut v: Vec<usize> = list.iter().copied().filter(|&j| moving[j]).collect();
+                v.sort_unstable();
+                v.dedup();
+                v
+            }
+            None => (0..skeleton.len()).filter(|&j| moving[j]).collect(),
+        }
+    }
+
+    /// Unknowns: one per hinge (its axis), three per other active joint, three for the root.
+    fn dofs(&self, active: &[usize], limits: Option<&JointLimits>) -> Vec<Dof> {
+        let mut dofs = Vec::new();
+        for &joint in active {
+            match limits.and_then(|l| l.get(joint)) {
+                Some(JointLimit::Axial { axis, .. }) => dofs.push(Dof::Rotation {
+                    joint,
+                    axis: axis.try_normalize().unwrap_or(DVec3::X),
+                }),
+                _ => dofs.extend(DVec3::AXES.map(|axis| Dof::Rotation { joint, axis })),
+            }
+        }
+        if self.move_root {
+            dofs.extend(DVec3::AXES.map(Dof::Root));
+        }
+        dofs
+    }
+
+    /// Damped least-squares step `Jᵀ (J Jᵀ + λ² I)⁻¹ e` with `locked` columns left out.
+    fn direction(
+        &self,
+        jac: &[f64],
+        residual: &[f64],
+        locked: &[bool],
+        rows: usize,
+        cols: usize,
+    ) -> Option<Vec<f64>> {
+        let free = |k: usize| !locked.get(k).copied().unwrap_or(true);
+        let mut normal = vec![0.0; rows * rows];
+        for r in 0..rows {
+            for c in r..rows {
+                let mut s: f64 = (0..cols)
+                    .filter(|&k| free(k))
+                    .map(|k| jac[r * cols + k] * jac[c * cols + k])
+                    .sum();
+                if r == c {
+                    s += self.damping * self.damping;
+                }
+                normal[r * rows + c] = s;
+                normal[c * rows + r] = s;
+            }
+        }
+        let mut y = residual.to_vec();
+        if !linalg::cholesky_solve(&mut normal, rows, &mut y) {
+            return None;
+        }
+        Some(
+            (0..cols)
+                .map(|k| {
+                    if free(k) {
+                        (0..rows).map(|r| jac[r * cols + k] * y[r]).sum()
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+        )
+    }
+
+    /// `out = pose ⊕ alpha · step`.
+    fn apply(&self, pose: &Pose, dofs: &[Dof], step: &[f64], alpha: f64, out: &mut Pose) {
+        out.clone_from(pose);
+        let mut delta = vec![DVec3::ZERO; pose.rotations.len()];
+        for (dof, &s) in dofs.iter().zip(step) {
+            match *dof {
+                Dof::Rotation { joint, axis } => {
+                    if let Some(d) = delta.get_mut(joint) {
+                        *d += axis * (s * alpha);
+                    }
+                }
+                Dof::Root(axis) => out.root_translation += axis * (s * alpha),
+            }
+        }
+        for ((q, base), d) in out.rotations.iter_mut().zip(&pose.rotations).zip(&delta) {
+            if *d != DVec3::ZERO {
+                *q = (*base * quat::exp(*d)).normalize();
+            }
+        }
+    }
+}
