@@ -22,7 +22,8 @@ impl ForwardKinematics {
                 Some(p) => self.world_from_joint[p],
                 None => world_from_root,
             };
-            self.world_from_joint.push(world_from_parent * parent_from_joint);
+            self.world_from_joint
+                .push(world_from_parent * parent_from_joint);
         }
     }
 

@@ -10,16 +10,16 @@
 
 pub mod data;
 pub mod distance;
+mod fk;
 pub mod ik;
 pub mod limits;
-pub mod quat;
-pub mod spheres;
-mod fk;
 mod motion;
+pub mod quat;
 mod skeleton;
+pub mod spheres;
 mod transform;
 
-pub use fk::{forward_kinematics, joint_positions, ForwardKinematics};
+pub use fk::{ForwardKinematics, forward_kinematics, joint_positions};
 pub use motion::{Motion, Pose};
 pub use skeleton::{Joint, JointIndex, Skeleton, SkeletonError};
 pub use transform::RigidTransform;

@@ -3,7 +3,7 @@
 //! Rotation vectors ("log map") here are `axis * angle` with the full rotation angle in
 //! radians, so `exp(log(q))` is `q` up to sign and `|log(q)| = geodesic_angle(IDENTITY, q)`.
 
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 
 /// Below this norm a vector part is treated as zero (series expansions take over).
 const SMALL: f64 = 1e-9;
@@ -61,6 +61,25 @@ pub fn exp(v: DVec3) -> DQuat {
     };
     let u = v * k;
     DQuat::from_xyzw(u.x, u.y, u.z, half.cos())
+}
+
+/// Right Jacobian of [`exp`]: `exp(v + δ) ≈ exp(v) · exp(J(v) δ)` for small `δ`.
+///
+/// `J(v) = I − (1 − cos θ)/θ² [v]× + (θ − sin θ)/θ³ [v]×²` with `θ = |v|`.
+pub fn exp_right_jacobian(v: DVec3) -> DMat3 {
+    let t2 = v.length_squared();
+    let t = t2.sqrt();
+    let (a, b) = if t < 1e-4 {
+        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
+    } else {
+        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+    };
+    let k = DMat3::from_cols(
+        DVec3::new(0.0, v.z, -v.y),
+        DVec3::new(-v.z, 0.0, v.x),
+        DVec3::new(v.y, -v.x, 0.0),
+    );
+    DMat3::IDENTITY - k * a + k * k * b
 }
 
 /// Splits `q = swing * twist`, where `twist` rotates about the unit `axis` and `swing` rotates
@@ -121,6 +140,17 @@ mod tests {
         assert!((twist_angle(q, DVec3::Z) - 0.7).abs() < 1e-12);
         let (swing, _) = swing_twist(q, DVec3::Z);
         assert!(rotation_angle(swing) < 1e-12);
+    }
+
+    #[test]
+    fn right_jacobian_matches_finite_difference() {
+        let v = DVec3::new(0.7, -1.1, 0.4);
+        let d = DVec3::new(1e-6, 2e-6, -1e-6);
+        let exact = exp(v + d);
+        let linear = exp(v) * exp(exp_right_jacobian(v) * d);
+        assert!(geodesic_angle(exact, linear) < 1e-11);
+        let wrong = exp(v) * exp(d);
+        assert!(geodesic_angle(exact, wrong) > 1e-7);
     }
 
     #[test]

@@ -105,7 +105,11 @@ fn bones_of(skeleton: &Skeleton, rest: &[RigidTransform], j: usize) -> Vec<Bone>
     let rep = representative(skeleton, j);
     let mut bones: Vec<Bone> = skeleton
         .children(j)
-        .filter(|&c| skeleton.joint(c).is_some_and(|cj| cj.offset.length() > 1e-9))
+        .filter(|&c| {
+            skeleton
+                .joint(c)
+                .is_some_and(|cj| cj.offset.length() > 1e-9)
+        })
         .map(|c| Bone {
             start,
             end: rest[c].translation,

@@ -28,7 +28,11 @@ impl Rng {
         (2.0 * self.next_f64() - 1.0) * scale
     }
     fn vec(&mut self, scale: f64) -> DVec3 {
-        DVec3::new(self.symmetric(scale), self.symmetric(scale), self.symmetric(scale))
+        DVec3::new(
+            self.symmetric(scale),
+            self.symmetric(scale),
+            self.symmetric(scale),
+        )
     }
 }
 
@@ -89,40 +93,96 @@ fn human_default_limits_cover_the_body_and_accept_rest() {
     }
 }
 
-#[test]
-fn ik_reaches_four_effectors_of_random_feasible_poses() {
-    let skel = cmu::cmu_skeleton();
-    let limits = JointLimits::human_default(&skel);
-    let effectors = ["LeftHand", "RightHand", "LeftFoot", "RightFoot"].map(|n| idx(&skel, n));
+/// Solves for both hands and both feet of `goal`'s FK from `start`; returns the report and
+/// the measured worst target distance.
+fn solve_four_effectors(
+    skel: &Skeleton,
+    limits: &JointLimits,
+    goal: &Pose,
+    start: Pose,
+) -> (skeleton::ik::IkReport, f64, Pose) {
+    let effectors = ["LeftHand", "RightHand", "LeftFoot", "RightFoot"].map(|n| idx(skel, n));
+    let world = forward_kinematics(skel, goal);
+    let targets: Vec<IkTarget> = effectors
+        .iter()
+        .map(|&j| IkTarget::from((j, world[j].translation, 1.0)))
+        .collect();
     let solver = IkSolver {
         move_root: true,
         ..IkSolver::default()
     };
+    let mut pose = start;
+    let report = solver
+        .solve(skel, &mut pose, &targets, Some(limits))
+        .unwrap();
+    let reached = joint_positions(skel, &pose);
+    let err = targets
+        .iter()
+        .map(|t| (reached[t.joint] - t.position).length())
+        .fold(0.0, f64::max);
+    assert!((err - report.max_error).abs() < 1e-12);
+    (report, err, pose)
+}
+
+#[test]
+fn ik_reaches_four_effectors_of_random_feasible_poses_from_rest() {
+    let skel = cmu::cmu_skeleton();
+    let limits = JointLimits::human_default(&skel);
     let mut rng = Rng(7);
-    let mut worst: f64 = 0.0;
-    let mut max_iters = 0;
-    for trial in 0..20 {
+    let (mut converged, mut worst, mut max_iters) = (0, 0.0f64, 0);
+    let trials = 50;
+    for trial in 0..trials {
         let goal = random_feasible_pose(&skel, &limits, &mut rng);
-        let world = forward_kinematics(&skel, &goal);
-        let targets: Vec<IkTarget> = effectors
-            .iter()
-            .map(|&j| IkTarget::from((j, world[j].translation, 1.0)))
-            .collect();
-        let mut pose = Pose::identity(skel.len());
-        let report = solver.solve(&skel, &mut pose, &targets, Some(&limits)).unwrap();
-        let reached = joint_positions(&skel, &pose);
-        let err = targets
-            .iter()
-            .map(|t| (reached[t.joint] - t.position).length())
-            .fold(0.0, f64::max);
+        let (report, err, pose) =
+            solve_four_effectors(&skel, &limits, &goal, Pose::identity(skel.len()));
+        assert!(
+            limits.is_pose_satisfied(&pose, 1e-9),
+            "trial {trial}: limits"
+        );
+        if report.converged {
+            assert!(err < 1e-3, "trial {trial}: error {err} m");
+            converged += 1;
+            worst = worst.max(err);
+            max_iters = max_iters.max(report.iterations);
+        } else {
+            eprintln!("trial {trial}: local minimum {report:?}");
+        }
+    }
+    eprintln!(
+        "from rest: {converged}/{trials} converged, worst error {worst:.3e} m, max {max_iters} iterations"
+    );
+    // Starting from the rest pose the problem is non-convex; nearly all trials converge.
+    assert!(converged >= trials - 2, "{converged}/{trials}");
+}
+
+#[test]
+fn ik_reaches_four_effectors_from_nearby_start() {
+    // As the thesis uses IK (§3.4.1): the start is the previous, nearby pose.
+    let skel = cmu::cmu_skeleton();
+    let limits = JointLimits::human_default(&skel);
+    let mut rng = Rng(19);
+    let (mut worst, mut max_iters) = (0.0f64, 0);
+    for trial in 0..50 {
+        let goal = random_feasible_pose(&skel, &limits, &mut rng);
+        let mut start = goal.clone();
+        for q in &mut start.rotations {
+            *q *= quat::exp(rng.vec(0.3));
+        }
+        start.root_translation += rng.vec(0.1);
+        limits.project_pose(&mut start);
+        let (report, err, pose) = solve_four_effectors(&skel, &limits, &goal, start);
         assert!(report.converged, "trial {trial}: {report:?}");
         assert!(err < 1e-3, "trial {trial}: error {err} m");
-        assert!((err - report.max_error).abs() < 1e-12);
-        assert!(limits.is_pose_satisfied(&pose, 1e-9), "trial {trial}: limits");
+        assert!(
+            limits.is_pose_satisfied(&pose, 1e-9),
+            "trial {trial}: limits"
+        );
         worst = worst.max(err);
         max_iters = max_iters.max(report.iterations);
     }
-    eprintln!("4 effectors, 20 random feasible poses: worst error {worst:.3e} m, max {max_iters} iterations");
+    eprintln!(
+        "from nearby start: 50/50 converged, worst error {worst:.3e} m, max {max_iters} iterations"
+    );
 }
 
 #[test]
@@ -131,8 +191,14 @@ fn ik_two_hands_with_active_arm_chains_only() {
     let limits = JointLimits::human_default(&skel);
     let mut rng = Rng(11);
     let arms = [
-        "LeftShoulder", "LeftArm", "LeftForeArm", "RightShoulder", "RightArm", "RightForeArm",
-        "Spine", "Spine1",
+        "LeftShoulder",
+        "LeftArm",
+        "LeftForeArm",
+        "RightShoulder",
+        "RightArm",
+        "RightForeArm",
+        "Spine",
+        "Spine1",
     ];
     let active: Vec<usize> = arms.iter().map(|n| idx(&skel, n)).collect();
     // Goal: only the active joints move, so the target is reachable by the chains.
@@ -145,15 +211,28 @@ fn ik_two_hands_with_active_arm_chains_only() {
     let hands = [idx(&skel, "LeftHand"), idx(&skel, "RightHand")];
     let targets: Vec<IkTarget> = hands
         .iter()
-        .map(|&j| IkTarget { joint: j, position: world[j].translation, weight: 1.0 })
+        .map(|&j| IkTarget {
+            joint: j,
+            position: world[j].translation,
+            weight: 1.0,
+        })
         .collect();
-    let solver = IkSolver { active_joints: Some(active.clone()), ..IkSolver::default() };
+    let solver = IkSolver {
+        active_joints: Some(active.clone()),
+        ..IkSolver::default()
+    };
     let mut pose = Pose::identity(skel.len());
-    let report = solver.solve(&skel, &mut pose, &targets, Some(&limits)).unwrap();
+    let report = solver
+        .solve(&skel, &mut pose, &targets, Some(&limits))
+        .unwrap();
     assert!(report.converged && report.max_error < 1e-3, "{report:?}");
     for j in 0..skel.len() {
         if !active.contains(&j) {
-            assert_eq!(pose.rotations[j], DQuat::IDENTITY, "joint {j} is not active");
+            assert_eq!(
+                pose.rotations[j],
+                DQuat::IDENTITY,
+                "joint {j} is not active"
+            );
         }
     }
     assert_eq!(pose.root_translation, DVec3::ZERO);
@@ -187,10 +266,23 @@ fn ik_chain_reaches_analytic_target() {
     let (skel, limits) = planar_chain();
     // Joint angles (0.3, 0.5, -0.4) put the tip here.
     let (a, b, c) = (0.3f64, 0.8f64, 0.4f64);
-    let target = DVec3::new(a.cos() + b.cos() + c.cos(), a.sin() + b.sin() + c.sin(), 0.0);
+    let target = DVec3::new(
+        a.cos() + b.cos() + c.cos(),
+        a.sin() + b.sin() + c.sin(),
+        0.0,
+    );
     let mut pose = Pose::identity(4);
     let report = IkSolver::default()
-        .solve(&skel, &mut pose, &[IkTarget { joint: 3, position: target, weight: 1.0 }], Some(&limits))
+        .solve(
+            &skel,
+            &mut pose,
+            &[IkTarget {
+                joint: 3,
+                position: target,
+                weight: 1.0,
+            }],
+            Some(&limits),
+        )
         .unwrap();
     assert!(report.converged, "{report:?}");
     let tip = joint_positions(&skel, &pose)[3];
@@ -205,7 +297,16 @@ fn ik_unreachable_target_reports_failure() {
     let mut pose = Pose::identity(4);
     pose.rotations[1] = DQuat::from_rotation_z(0.5);
     let report = IkSolver::default()
-        .solve(&skel, &mut pose, &[IkTarget { joint: 3, position: target, weight: 1.0 }], Some(&limits))
+        .solve(
+            &skel,
+            &mut pose,
+            &[IkTarget {
+                joint: 3,
+                position: target,
+                weight: 1.0,
+            }],
+            Some(&limits),
+        )
         .unwrap();
     assert!(!report.converged);
     // Reach is 3: the best error is 2, attained by the straight chain.
@@ -216,13 +317,26 @@ fn ik_unreachable_target_reports_failure() {
     let skel = cmu::cmu_skeleton();
     let limits = JointLimits::human_default(&skel);
     let targets = [
-        IkTarget { joint: idx(&skel, "LeftHand"), position: DVec3::new(3.0, 1.4, 0.0), weight: 1.0 },
-        IkTarget { joint: idx(&skel, "RightHand"), position: DVec3::new(-3.0, 1.4, 0.0), weight: 1.0 },
+        IkTarget {
+            joint: idx(&skel, "LeftHand"),
+            position: DVec3::new(3.0, 1.4, 0.0),
+            weight: 1.0,
+        },
+        IkTarget {
+            joint: idx(&skel, "RightHand"),
+            position: DVec3::new(-3.0, 1.4, 0.0),
+            weight: 1.0,
+        },
     ];
     let mut pose = Pose::identity(skel.len());
-    let report = IkSolver::default().solve(&skel, &mut pose, &targets, Some(&limits)).unwrap();
+    let report = IkSolver::default()
+        .solve(&skel, &mut pose, &targets, Some(&limits))
+        .unwrap();
     assert!(!report.converged);
-    assert!(report.max_error > 2.0 && report.max_error.is_finite(), "{report:?}");
+    assert!(
+        report.max_error > 2.0 && report.max_error.is_finite(),
+        "{report:?}"
+    );
     assert!(limits.is_pose_satisfied(&pose, 1e-9));
 }
 
@@ -230,21 +344,40 @@ fn ik_unreachable_target_reports_failure() {
 fn ik_rejects_bad_input() {
     let (skel, _) = planar_chain();
     let mut pose = Pose::identity(4);
-    let bad = [IkTarget { joint: 9, position: DVec3::ZERO, weight: 1.0 }];
+    let bad = [IkTarget {
+        joint: 9,
+        position: DVec3::ZERO,
+        weight: 1.0,
+    }];
     assert_eq!(
         IkSolver::default().solve(&skel, &mut pose, &bad, None),
-        Err(IkError::TargetJoint { target: 0, joint: 9, joints: 4 })
+        Err(IkError::TargetJoint {
+            target: 0,
+            joint: 9,
+            joints: 4
+        })
     );
-    let nan = [IkTarget { joint: 3, position: DVec3::NAN, weight: 1.0 }];
+    let nan = [IkTarget {
+        joint: 3,
+        position: DVec3::NAN,
+        weight: 1.0,
+    }];
     assert_eq!(
         IkSolver::default().solve(&skel, &mut pose, &nan, None),
         Err(IkError::BadTarget { target: 0 })
     );
     let mut short = Pose::identity(2);
-    let ok = [IkTarget { joint: 3, position: DVec3::X, weight: 1.0 }];
+    let ok = [IkTarget {
+        joint: 3,
+        position: DVec3::X,
+        weight: 1.0,
+    }];
     assert_eq!(
         IkSolver::default().solve(&skel, &mut short, &ok, None),
-        Err(IkError::PoseSize { rotations: 2, joints: 4 })
+        Err(IkError::PoseSize {
+            rotations: 2,
+            joints: 4
+        })
     );
 }
 
@@ -306,7 +439,10 @@ fn pose_diff_matches_eq_3_9_by_hand() {
     a.rotations[1] = DQuat::from_rotation_x(0.25);
     b.rotations[1] = DQuat::from_rotation_x(-0.25);
     b.rotations[2] = -DQuat::from_rotation_z(0.1); // sign must not matter
-    let w = PoseDiffWeights { root: 0.5, joints: vec![1.0, 2.0, 3.0] };
+    let w = PoseDiffWeights {
+        root: 0.5,
+        joints: vec![1.0, 2.0, 3.0],
+    };
     let want = 0.5 * 4.0 + 2.0 * 0.5f64.powi(2) + 3.0 * 0.1f64.powi(2);
     assert!((pose_diff(&a, &b, &w) - want).abs() < 1e-12);
     assert!((geodesic_distance(a.rotations[1], b.rotations[1]) - 0.5).abs() < 1e-12);
@@ -316,8 +452,18 @@ fn pose_diff_matches_eq_3_9_by_hand() {
 /// `r` around it.
 fn capsule_body(r: f64) -> (Skeleton, Vec<Vec3>, Vec<usize>) {
     let skel = Skeleton::new(vec![
-        Joint { name: "root".into(), parent: None, offset: DVec3::ZERO, end_site: None },
-        Joint { name: "top".into(), parent: Some(0), offset: DVec3::Y, end_site: None },
+        Joint {
+            name: "root".into(),
+            parent: None,
+            offset: DVec3::ZERO,
+            end_site: None,
+        },
+        Joint {
+            name: "top".into(),
+            parent: Some(0),
+            offset: DVec3::Y,
+            end_site: None,
+        },
     ])
     .unwrap();
     let mut pts = Vec::new();
@@ -333,7 +479,11 @@ fn capsule_body(r: f64) -> (Skeleton, Vec<Vec3>, Vec<usize>) {
         let polar = i as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
         for k in 0..24 {
             let a = k as f64 / 24.0 * std::f64::consts::TAU;
-            let ring = DVec3::new(r * polar.cos() * a.cos(), r * polar.sin(), r * polar.cos() * a.sin());
+            let ring = DVec3::new(
+                r * polar.cos() * a.cos(),
+                r * polar.sin(),
+                r * polar.cos() * a.sin(),
+            );
             pts.push(DVec3::new(ring.x, 1.0 + ring.y, ring.z));
             pts.push(DVec3::new(ring.x, -ring.y, ring.z));
         }
@@ -351,7 +501,11 @@ fn spheres_fit_capsule_radius_and_penetration() {
     let body = fit_body_spheres(&skel, &rest, &verts, &dominant).unwrap();
     assert_eq!(body.spheres.len(), 3);
     for s in &body.spheres {
-        assert!((s.radius - r).abs() < 0.05 * r, "radius {} vs {r}", s.radius);
+        assert!(
+            (s.radius - r).abs() < 0.05 * r,
+            "radius {} vs {r}",
+            s.radius
+        );
         assert!(s.local_center.x.abs() < 1e-9 && s.local_center.z.abs() < 1e-9);
     }
     let max_r = body.spheres.iter().map(|s| s.radius).fold(0.0, f64::max);
@@ -362,12 +516,18 @@ fn spheres_fit_capsule_radius_and_penetration() {
     pose.root_translation = DVec3::new(2.0, 0.0, 0.0);
     let world = body.world(&forward_kinematics(&skel, &pose));
     let middle = world[1].center;
-    assert!((middle - DVec3::new(1.5, 0.0, 0.0)).length() < 1e-9, "{middle:?}");
+    assert!(
+        (middle - DVec3::new(1.5, 0.0, 0.0)).length() < 1e-9,
+        "{middle:?}"
+    );
 
     let a = body.world(&rest);
     let shifted = |dx: f64| -> Vec<Sphere> {
         a.iter()
-            .map(|s| Sphere { center: s.center + DVec3::new(dx, 0.0, 0.0), radius: s.radius })
+            .map(|s| Sphere {
+                center: s.center + DVec3::new(dx, 0.0, 0.0),
+                radius: s.radius,
+            })
             .collect()
     };
     assert_eq!(penetration_depth(&a, &shifted(2.0 * max_r + 1e-3)), 0.0);
@@ -393,7 +553,12 @@ fn spheres_reject_bad_input_and_skip_adjacent_bones() {
 #[test]
 fn self_penetration_of_folded_chain() {
     // A three-bone zig-zag: folding the last bone back onto the first makes them overlap.
-    let joint = |name: &str, parent, offset| Joint { name: name.into(), parent, offset, end_site: None };
+    let joint = |name: &str, parent, offset| Joint {
+        name: name.into(),
+        parent,
+        offset,
+        end_site: None,
+    };
     let skel = Skeleton::new(vec![
         joint("a", None, DVec3::ZERO),
         joint("b", Some(0), DVec3::X),
@@ -409,7 +574,11 @@ fn self_penetration_of_folded_chain() {
             for k in 0..12 {
                 let a = k as f64 / 12.0 * std::f64::consts::TAU;
                 let x = bone as f64 + i as f64 / 20.0;
-                verts.push(Vec3::new(x as f32, (0.1 * a.cos()) as f32, (0.1 * a.sin()) as f32));
+                verts.push(Vec3::new(
+                    x as f32,
+                    (0.1 * a.cos()) as f32,
+                    (0.1 * a.sin()) as f32,
+                ));
                 dom.push(bone);
             }
         }

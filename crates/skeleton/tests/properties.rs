@@ -11,7 +11,9 @@ use std::f64::consts::PI;
 
 fn unit_quat() -> impl Strategy<Value = DQuat> {
     prop::array::uniform4(-1.0..1.0f64)
-        .prop_filter("non-degenerate", |a| a.iter().map(|x| x * x).sum::<f64>() > 1e-2)
+        .prop_filter("non-degenerate", |a| {
+            a.iter().map(|x| x * x).sum::<f64>() > 1e-2
+        })
         .prop_map(|a| DQuat::from_array(a).normalize())
 }
 
@@ -48,9 +50,8 @@ fn limit() -> impl Strategy<Value = JointLimit> {
             JointLimit::conic(axis, half, twist.map(|(a, b)| ordered(a, b))).unwrap()
         },
     );
-    let spherical = (vec3(1.7), vec3(1.7)).prop_map(|(a, b)| {
-        JointLimit::spherical(a.min(b), a.max(b)).unwrap()
-    });
+    let spherical = (vec3(1.7), vec3(1.7))
+        .prop_map(|(a, b)| JointLimit::spherical(a.min(b), a.max(b)).unwrap());
     prop_oneof![axial, conic, spherical]
 }
 
@@ -78,19 +79,16 @@ fn skeleton_strategy() -> impl Strategy<Value = Skeleton> {
 fn skeleton_and_pose() -> impl Strategy<Value = (Skeleton, Pose)> {
     skeleton_strategy().prop_flat_map(|s| {
         let n = s.len();
-        (
-            Just(s),
-            prop::collection::vec(unit_quat(), n),
-            vec3(3.0),
-        )
-            .prop_map(|(s, rotations, root)| {
+        (Just(s), prop::collection::vec(unit_quat(), n), vec3(3.0)).prop_map(
+            |(s, rotations, root)| {
                 let pose = Pose {
                     root_translation: root,
                     rotations,
                     local_translations: None,
                 };
                 (s, pose)
-            })
+            },
+        )
     })
 }
 
@@ -168,12 +166,12 @@ proptest! {
         prop_assume!(side.length() > 1e-3);
         let cone = JointLimit::conic(axis, half, Some((min, max))).unwrap();
         let q = quat::from_axis_angle(side.normalize(), s * half) * quat::from_axis_angle(axis, twist_angle);
-        prop_assert_eq!(cone.project(q), q);
+        prop_assert!(same_rotation(cone.project(q), q, 1e-12));
 
         let (lo, hi) = (box_.0.min(box_.1), box_.0.max(box_.1));
         let sph = JointLimit::spherical(lo, hi).unwrap();
         let q = quat::exp(lo.lerp(hi, s));
-        prop_assert_eq!(sph.project(q), q);
+        prop_assert!(same_rotation(sph.project(q), q, 1e-12));
     }
 
     #[test]

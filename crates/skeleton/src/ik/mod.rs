@@ -1,16 +1,19 @@
 //! Damped-least-squares inverse kinematics with a backtracking line search (thesis §3.4.1).
 //!
 //! Unknowns: a local rotation vector `δ_j` per active joint, applied as `q_j ← q_j · exp(δ_j)`
-//! (the log-map chart around the current pose; a hinge only gets its axis), plus the root
+//! (the log-map chart around the current pose; a hinge only gets its axis, a joint with a
+//! box limit moves its rotation vector directly, so the box bounds the unknowns), plus the root
 //! translation if enabled. Joints whose limit would clip the full step sit out that iteration. Each
 //! iteration solves `Δ = Jᵀ (J Jᵀ + λ² I)⁻¹ e` for the weighted position errors `e` of all
 //! targets, then halves the step until the joint-limit-projected pose lowers the total
 //! squared error `Σ w ‖p − target‖²`.
 
+mod dof;
 mod linalg;
 
-use crate::limits::{JointLimit, JointLimits};
-use crate::quat;
+use dof::Dof;
+
+use crate::limits::JointLimits;
 use crate::{ForwardKinematics, Pose, RigidTransform, Skeleton};
 use glam::DVec3;
 
@@ -95,15 +98,6 @@ pub struct IkReport {
 /// Size (radians) of the probe step that detects limits blocking the step.
 const PROBE_ANGLE: f64 = 1e-4;
 
-/// One unknown of the linearised problem.
-#[derive(Clone, Copy, Debug)]
-enum Dof {
-    /// Local rotation of `joint` about its unit `axis` (joint frame).
-    Rotation { joint: usize, axis: DVec3 },
-    /// Root translation along a world axis.
-    Root(DVec3),
-}
-
 struct Problem<'a> {
     skeleton: &'a Skeleton,
     targets: &'a [IkTarget],
@@ -116,7 +110,10 @@ impl Problem<'_> {
         let mut total = 0.0;
         let mut max: f64 = 0.0;
         for t in self.targets {
-            let p = fk.world_from_joint.get(t.joint).map_or(DVec3::ZERO, |w| w.translation);
+            let p = fk
+                .world_from_joint
+                .get(t.joint)
+                .map_or(DVec3::ZERO, |w| w.translation);
             let d = (t.position - p).length();
             total += t.weight * d * d;
             max = max.max(d);
@@ -163,13 +160,9 @@ impl IkSolver {
                 m
             })
             .collect();
-        let dofs = self.dofs(&active, limits);
-
         let rows = 3 * targets.len();
-        let cols = dofs.len();
-        let mut jac = vec![0.0; rows * cols];
+        let mut jac = Vec::new();
         let mut residual = vec![0.0; rows];
-        let mut locked = vec![false; cols];
 
         let mut fk = ForwardKinematics::default();
         let mut trial_fk = ForwardKinematics::default();
@@ -178,6 +171,10 @@ impl IkSolver {
         let mut candidate = pose.clone();
 
         while iterations < self.max_iterations && max_error > self.tolerance {
+            let dofs = dof::build(&active, limits, pose, self.move_root);
+            let cols = dofs.len();
+            jac.clear();
+            jac.resize(rows * cols, 0.0);
             // Weighted Jacobian and residual.
             for (ti, t) in targets.iter().enumerate() {
                 let sw = t.weight.sqrt();
@@ -185,13 +182,14 @@ impl IkSolver {
                 let e = (t.position - p) * sw;
                 residual[3 * ti..3 * ti + 3].copy_from_slice(&e.to_array());
                 for (d, dof) in dofs.iter().enumerate() {
-                    let col = match *dof {
-                        Dof::Rotation { joint, axis } if moves[ti][joint] => {
+                    let col = match (*dof, dof.joint()) {
+                        (Dof::Root(axis), _) => axis * sw,
+                        (_, Some(joint)) if moves[ti][joint] => {
                             let w = fk.world_from_joint[joint];
+                            let axis = dof.local_axis(pose.rotations[joint]);
                             (w.rotation * axis).cross(p - w.translation) * sw
                         }
-                        Dof::Rotation { .. } => DVec3::ZERO,
-                        Dof::Root(axis) => axis * sw,
+                        _ => DVec3::ZERO,
                     };
                     for (r, value) in col.to_array().into_iter().enumerate() {
                         jac[(3 * ti + r) * cols + d] = value;
@@ -199,65 +197,38 @@ impl IkSolver {
                 }
             }
 
-            // Joints sitting on a limit that the step pushes outwards are held still for this
-            // iteration and the step recomputed without them (a simple active set). Probed
-            // with a short step so that far-away targets do not lock everything.
-            locked.iter_mut().for_each(|l| *l = false);
-            let mut step = Vec::new();
-            for _pass in 0..4 {
-                let Some(s) = self.direction(&jac, &residual, &locked, rows, cols) else {
+            // Unknowns that push a joint outwards through its limit are held for this
+            // iteration and the step recomputed without them (a simple active set). If no
+            // step length helps, retry holding every unknown the limits clip at all.
+            let mut accepted = None;
+            for clip_fraction in [0.5, 1e-3] {
+                let Some(step) = self.constrained_step(
+                    pose,
+                    &dofs,
+                    limits,
+                    (&jac, &residual, rows, cols),
+                    clip_fraction,
+                    &mut candidate,
+                ) else {
                     break;
                 };
-                step = s;
-                let Some(limits) = limits else { break };
-                let largest = step.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-                if largest == 0.0 {
-                    break;
-                }
-                let probe = (PROBE_ANGLE / largest).min(1.0);
-                self.apply(pose, &dofs, &step, probe, &mut candidate);
-                let mut newly_locked = false;
-                for &j in &active {
-                    let Some(limit) = limits.get(j) else { continue };
-                    let (Some(before), Some(after)) =
-                        (pose.rotations.get(j), candidate.rotations.get(j))
-                    else {
-                        continue;
-                    };
-                    let moved = quat::geodesic_angle(*before, *after);
-                    if moved > 0.0 && limit.violation(*after) > 0.5 * moved {
-                        for (d, dof) in dofs.iter().enumerate() {
-                            if matches!(*dof, Dof::Rotation { joint, .. } if joint == j)
-                                && !locked[d]
-                            {
-                                locked[d] = true;
-                                newly_locked = true;
-                            }
-                        }
+                // Backtracking line search on the projected pose.
+                let mut alpha = 1.0;
+                for _ in 0..=self.max_line_search_steps {
+                    dof::apply(&dofs, pose, &step, alpha, &mut candidate);
+                    if let Some(limits) = problem.limits {
+                        limits.project_pose(&mut candidate);
                     }
+                    let (e, m) = problem.evaluate(&candidate, &mut trial_fk);
+                    if e < energy {
+                        accepted = Some((e, m));
+                        break;
+                    }
+                    alpha *= 0.5;
                 }
-                if !newly_locked {
+                if accepted.is_some() || limits.is_none() {
                     break;
                 }
-            }
-            if step.is_empty() {
-                break;
-            }
-
-            // Backtracking line search on the projected pose.
-            let mut alpha = 1.0;
-            let mut accepted = None;
-            for _ in 0..=self.max_line_search_steps {
-                self.apply(pose, &dofs, &step, alpha, &mut candidate);
-                if let Some(limits) = problem.limits {
-                    limits.project_pose(&mut candidate);
-                }
-                let (e, m) = problem.evaluate(&candidate, &mut trial_fk);
-                if e < energy {
-                    accepted = Some((e, m));
-                    break;
-                }
-                alpha *= 0.5;
             }
             let Some((e, m)) = accepted else { break };
             std::mem::swap(pose, &mut candidate);
@@ -301,12 +272,7 @@ impl IkSolver {
                 return Err(IkError::BadTarget { target: i });
             }
         }
-        if let Some(&joint) = self
-            .active_joints
-            .iter()
-            .flatten()
-            .find(|&&j| j >= joints)
-        {
+        if let Some(&joint) = self.active_joints.iter().flatten().find(|&&j| j >= joints) {
             return Err(IkError::ActiveJoint { joint, joints });
         }
         Ok(())
@@ -331,22 +297,53 @@ impl IkSolver {
         }
     }
 
-    /// Unknowns: one per hinge (its axis), three per other active joint, three for the root.
-    fn dofs(&self, active: &[usize], limits: Option<&JointLimits>) -> Vec<Dof> {
-        let mut dofs = Vec::new();
-        for &joint in active {
-            match limits.and_then(|l| l.get(joint)) {
-                Some(JointLimit::Axial { axis, .. }) => dofs.push(Dof::Rotation {
-                    joint,
-                    axis: axis.try_normalize().unwrap_or(DVec3::X),
-                }),
-                _ => dofs.extend(DVec3::AXES.map(|axis| Dof::Rotation { joint, axis })),
+    /// DLS step with the unknowns that drive their joint into its limit left out: each
+    /// rotation unknown is probed by [`PROBE_ANGLE`] in the direction of its step, and held
+    /// when the projection takes more than `clip_fraction` of the probe back. `None` when the
+    /// normal equations fail.
+    fn constrained_step(
+        &self,
+        pose: &Pose,
+        dofs: &[Dof],
+        limits: Option<&JointLimits>,
+        (jac, residual, rows, cols): (&[f64], &[f64], usize, usize),
+        clip_fraction: f64,
+        scratch: &mut Pose,
+    ) -> Option<Vec<f64>> {
+        let mut locked = vec![false; cols];
+        let mut step = self.direction(jac, residual, &locked, rows, cols)?;
+        let Some(limits) = limits else {
+            return Some(step);
+        };
+        let mut probe = vec![0.0; cols];
+        for _pass in 0..6 {
+            let mut newly_locked = false;
+            for (d, dof) in dofs.iter().enumerate() {
+                let Some(joint) = dof.joint() else { continue };
+                let Some(limit) = limits.get(joint) else {
+                    continue;
+                };
+                if locked[d] || step[d] == 0.0 {
+                    continue;
+                }
+                probe[d] = PROBE_ANGLE.copysign(step[d]);
+                dof::apply(dofs, pose, &probe, 1.0, scratch);
+                probe[d] = 0.0;
+                let clipped = scratch
+                    .rotations
+                    .get(joint)
+                    .is_some_and(|q| limit.violation(*q) > clip_fraction * PROBE_ANGLE);
+                if clipped {
+                    locked[d] = true;
+                    newly_locked = true;
+                }
             }
+            if !newly_locked {
+                break;
+            }
+            step = self.direction(jac, residual, &locked, rows, cols)?;
         }
-        if self.move_root {
-            dofs.extend(DVec3::AXES.map(Dof::Root));
-        }
-        dofs
+        Some(step)
     }
 
     /// Damped least-squares step `Jᵀ (J Jᵀ + λ² I)⁻¹ e` with `locked` columns left out.
@@ -388,26 +385,5 @@ impl IkSolver {
                 })
                 .collect(),
         )
-    }
-
-    /// `out = pose ⊕ alpha · step`.
-    fn apply(&self, pose: &Pose, dofs: &[Dof], step: &[f64], alpha: f64, out: &mut Pose) {
-        out.clone_from(pose);
-        let mut delta = vec![DVec3::ZERO; pose.rotations.len()];
-        for (dof, &s) in dofs.iter().zip(step) {
-            match *dof {
-                Dof::Rotation { joint, axis } => {
-                    if let Some(d) = delta.get_mut(joint) {
-                        *d += axis * (s * alpha);
-                    }
-                }
-                Dof::Root(axis) => out.root_translation += axis * (s * alpha),
-            }
-        }
-        for ((q, base), d) in out.rotations.iter_mut().zip(&pose.rotations).zip(&delta) {
-            if *d != DVec3::ZERO {
-                *q = (*base * quat::exp(*d)).normalize();
-            }
-        }
     }
 }

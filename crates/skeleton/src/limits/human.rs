@@ -22,7 +22,10 @@ enum Spec {
     /// Hinge about a fixed left-side axis.
     Hinge { axis: DVec3, deg: (f64, f64) },
     /// Swing cone about the rest bone direction, twist range about it.
-    Cone { half_deg: f64, twist_deg: (f64, f64) },
+    Cone {
+        half_deg: f64,
+        twist_deg: (f64, f64),
+    },
     /// Box on the rotation vector, degrees, left side.
     Box { lo: [f64; 3], hi: [f64; 3] },
 }
@@ -176,9 +179,19 @@ fn mirror(v: DVec3) -> DVec3 {
 fn build(spec: Spec, skeleton: &Skeleton, joint: usize, right: bool) -> Option<JointLimit> {
     let side = |v: DVec3| if right { mirror(v) } else { v };
     let limit = match spec {
-        Spec::BoneHinge { flip, fallback, deg } => {
+        Spec::BoneHinge {
+            flip,
+            fallback,
+            deg,
+        } => {
             let axis = bone_direction(skeleton, joint)
-                .map(|d| if flip { d.cross(DVec3::Z) } else { DVec3::Z.cross(d) })
+                .map(|d| {
+                    if flip {
+                        d.cross(DVec3::Z)
+                    } else {
+                        DVec3::Z.cross(d)
+                    }
+                })
                 .filter(|a| a.length() > 1e-6)
                 .unwrap_or_else(|| side(fallback));
             JointLimit::axial(axis, deg.0.to_radians(), deg.1.to_radians())
@@ -231,7 +244,11 @@ pub(super) fn describe() -> Vec<(&'static str, String)> {
         let text = match entry.spec {
             Spec::BoneHinge { flip, deg, .. } => format!(
                 "hinge about {} , {}°..{}°",
-                if flip { "bone × forward" } else { "forward × bone" },
+                if flip {
+                    "bone × forward"
+                } else {
+                    "forward × bone"
+                },
                 deg.0,
                 deg.1
             ),

@@ -80,7 +80,11 @@ fn clamp_angle(angle: f64, min: f64, max: f64) -> f64 {
         return angle;
     }
     let closeness = |theta: f64| (0.5 * (theta - angle)).cos().abs();
-    if closeness(min) >= closeness(max) { min } else { max }
+    if closeness(min) >= closeness(max) {
+        min
+    } else {
+        max
+    }
 }
 
 impl JointLimit {
@@ -178,11 +182,7 @@ impl JointLimit {
             JointLimit::Spherical { lo, hi } => {
                 let v = quat::log(q);
                 let clamped = v.max(lo).min(hi);
-                if clamped == v {
-                    q
-                } else {
-                    quat::exp(clamped)
-                }
+                if clamped == v { q } else { quat::exp(clamped) }
             }
         }
     }

@@ -1,15 +1,17 @@
 //! The CMU MotionBuilder-friendly 31-joint hierarchy (offsets of trial 02_05, canonical names),
 //! built by hand in metres for tests and benches.
 
-use skeleton::{Joint, Skeleton};
 use glam::DVec3;
+use skeleton::{Joint, Skeleton};
 
 /// CMU length unit in metres: 1/0.45 inch.
 pub const CMU_UNIT_METRES: f64 = 0.056444;
 
 /// `(name, parent, offset in CMU units, end site)`.
+type JointRow = (&'static str, Option<usize>, [f64; 3], Option<[f64; 3]>);
+
 #[rustfmt::skip]
-const JOINTS: &[(&str, Option<usize>, [f64; 3], Option<[f64; 3]>)] = &[
+const JOINTS: &[JointRow] = &[
     ("Hips", None, [0.0, 0.0, 0.0], None),
     ("LHipJoint", Some(0), [0.0, 0.0, 0.0], None),
     ("LeftUpLeg", Some(1), [1.65674, -1.80282, 0.62477], None),
