@@ -1,12 +1,12 @@
 //! Damped-least-squares inverse kinematics with a backtracking line search (thesis §3.4.1).
 //!
-//! Unknowns: a local rotation vector `δ_j` per active joint, applied as `q_j ← q_j · exp(δ_j)`
-//! (the log-map chart around the current pose; a hinge only gets its axis, a joint with a
-//! box limit moves its rotation vector directly, so the box bounds the unknowns), plus the root
-//! translation if enabled. Joints whose limit would clip the full step sit out that iteration. Each
-//! iteration solves `Δ = Jᵀ (J Jᵀ + λ² I)⁻¹ e` for the weighted position errors `e` of all
-//! targets, then halves the step until the joint-limit-projected pose lowers the total
-//! squared error `Σ w ‖p − target‖²`.
+//! Each iteration linearises the weighted target errors `e` around the current pose and solves
+//! `Δ = Jᵀ (J Jᵀ + λ² I)⁻¹ e`. Unknowns per active joint follow its limit: an unlimited joint
+//! gets the local log-map chart `q ← q · exp(δ)`, a hinge its angle, a box limit the rotation
+//! vector itself, a cone its swing (radial and tangential) and twist; plus the root
+//! translation if enabled. Unknowns that would push a joint through its limit sit out the
+//! iteration (an active set found by probing). The step is halved until the limit-projected
+//! pose lowers the total squared error `Σ w ‖p − target‖²`.
 
 mod dof;
 mod linalg;
