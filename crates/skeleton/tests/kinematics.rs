@@ -152,7 +152,7 @@ fn ik_reaches_four_effectors_of_random_feasible_poses_from_rest() {
         "from rest: {converged}/{trials} converged, worst error {worst:.3e} m, max {max_iters} iterations"
     );
     // Starting from the rest pose the problem is non-convex; nearly all trials converge.
-    assert!(converged >= trials - 2, "{converged}/{trials}");
+    assert!(converged >= trials - 1, "{converged}/{trials}");
 }
 
 #[test]

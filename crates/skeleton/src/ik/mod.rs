@@ -76,7 +76,7 @@ impl Default for IkSolver {
         Self {
             max_iterations: 200,
             tolerance: 1e-4,
-            damping: 0.02,
+            damping: 0.05,
             max_line_search_steps: 12,
             move_root: false,
             active_joints: None,
