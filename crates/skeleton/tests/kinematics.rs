@@ -185,6 +185,82 @@ fn ik_reaches_four_effectors_from_nearby_start() {
     );
 }
 
+/// The hierarchy of a BVH file's header (names, parents, offsets × `scale`, end sites): a tiny
+/// reader for tests only; the real parser is `skeleton::bvh`.
+fn bvh_header_skeleton(path: &std::path::Path, scale: f64) -> Skeleton {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut tokens = text.split_whitespace();
+    let mut joints: Vec<Joint> = Vec::new();
+    let mut stack: Vec<Option<usize>> = Vec::new(); // None = End Site block
+    let mut pending_end = false;
+    let mut current: Option<usize> = None;
+    while let Some(tok) = tokens.next() {
+        match tok {
+            "ROOT" | "JOINT" => {
+                let name = tokens.next().unwrap().to_string();
+                let parent = stack.iter().rev().find_map(|s| *s);
+                joints.push(Joint {
+                    name,
+                    parent,
+                    offset: DVec3::ZERO,
+                    end_site: None,
+                });
+                current = Some(joints.len() - 1);
+            }
+            "End" => pending_end = true,
+            "{" => {
+                stack.push(if pending_end { None } else { current });
+            }
+            "}" => {
+                stack.pop();
+                pending_end = false;
+            }
+            "OFFSET" => {
+                let v: Vec<f64> = (0..3)
+                    .map(|_| tokens.next().unwrap().parse().unwrap())
+                    .collect();
+                let v = DVec3::new(v[0], v[1], v[2]) * scale;
+                let owner = stack.iter().rev().find_map(|s| *s).unwrap();
+                if pending_end {
+                    joints[owner].end_site = Some(v);
+                } else {
+                    joints[current.unwrap()].offset = v;
+                }
+            }
+            "MOTION" => break,
+            _ => {}
+        }
+    }
+    Skeleton::new(joints).unwrap()
+}
+
+#[test]
+fn human_default_limits_fit_real_cmu_headers_and_ik_works_there() {
+    let assets = skeleton::data::test_assets_dir().join("mocap");
+    for (file, finger) in [
+        ("cmu/02_05.bvh", "LeftHandIndex1"),
+        ("cmu_mb2008/01_01.bvh", "LFingers"),
+    ] {
+        let skel = bvh_header_skeleton(&assets.join(file), cmu::CMU_UNIT_METRES);
+        assert_eq!(skel.len(), 31, "{file}");
+        let limits = JointLimits::human_default(&skel);
+        let unlimited: Vec<&str> = (0..skel.len())
+            .filter(|&j| limits.get(j).is_none())
+            .map(|j| skel.joint(j).unwrap().name.as_str())
+            .collect();
+        assert_eq!(unlimited, ["Hips"], "{file}");
+        assert!(limits.get(idx(&skel, finger)).is_some());
+        assert!(limits.is_pose_satisfied(&Pose::identity(31), 1e-12));
+
+        let mut rng = Rng(23);
+        let goal = random_feasible_pose(&skel, &limits, &mut rng);
+        let (report, err, pose) =
+            solve_four_effectors(&skel, &limits, &goal, Pose::identity(skel.len()));
+        assert!(report.converged && err < 1e-3, "{file}: {report:?}");
+        assert!(limits.is_pose_satisfied(&pose, 1e-9));
+    }
+}
+
 #[test]
 fn ik_two_hands_with_active_arm_chains_only() {
     let skel = cmu::cmu_skeleton();
