@@ -147,6 +147,22 @@ proptest! {
     }
 
     #[test]
+    fn hinge_projection_is_the_closest_feasible_rotation(
+        axis in unit_vec(),
+        range in (-PI..PI, -PI..PI),
+        q in unit_quat(),
+    ) {
+        let (min, max) = ordered(range.0, range.1);
+        let hinge = JointLimit::axial(axis, min, max).unwrap();
+        let best = quat::geodesic_angle(q, hinge.project(q));
+        let brute = (0..=2000)
+            .map(|i| min + (max - min) * i as f64 / 2000.0)
+            .map(|t| quat::geodesic_angle(q, quat::from_axis_angle(axis, t)))
+            .fold(f64::INFINITY, f64::min);
+        prop_assert!(best <= brute + 1e-9, "projection {best} vs grid {brute}");
+    }
+
+    #[test]
     fn feasible_rotations_are_unchanged(
         axis in unit_vec(),
         perp in unit_vec(),
