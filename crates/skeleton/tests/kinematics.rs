@@ -60,6 +60,14 @@ fn human_default_limits_cover_the_body_and_accept_rest() {
     let limited = limits.per_joint.iter().filter(|l| l.is_some()).count();
     assert_eq!(limited, 30, "every joint but the root is limited");
     assert!(limits.get(0).is_none());
+    let table = JointLimits::human_default_table();
+    for joint in skel.joints().iter().skip(1) {
+        assert!(
+            table.iter().any(|(name, _)| *name == joint.name),
+            "{} is documented",
+            joint.name
+        );
+    }
     assert!(limits.is_pose_satisfied(&Pose::identity(31), 1e-12));
     assert!(matches!(
         limits.get(idx(&skel, "LeftLeg")),
