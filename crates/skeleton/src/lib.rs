@@ -10,8 +10,12 @@
 
 pub mod data;
 mod fk;
+pub mod gltf_export;
+pub mod mesh;
 mod motion;
+pub mod silhouette;
 mod skeleton;
+pub mod skinning;
 mod transform;
 
 pub use fk::{forward_kinematics, joint_positions, ForwardKinematics};
