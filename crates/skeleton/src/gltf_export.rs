@@ -44,7 +44,25 @@ fn check(file: &str, c: usize, ch: &AnimatedCharacter) -> Result<(), GltfError> 
             ch.motion.poses[f].rotations.len()
         )));
     }
+    let finite_pose = |p: &crate::Pose| {
+        p.root_translation.is_finite()
+            && p.rotations
+                .iter()
+                .all(|q| q.is_finite() && q.length() > 1e-9)
+            && p.local_translations.iter().flatten().all(|t| t.is_finite())
+    };
+    if let Some(f) = ch.motion.poses.iter().position(|p| !finite_pose(p)) {
+        return Err(err(format!(
+            "frame {f} has a non-finite or zero rotation or translation"
+        )));
+    }
+    if !(ch.world_from_root.rotation.is_finite() && ch.world_from_root.translation.is_finite()) {
+        return Err(err("world_from_root is not finite".into()));
+    }
     let m = &ch.mesh;
+    if !m.positions.iter().chain(&m.normals).all(|p| p.is_finite()) {
+        return Err(err("mesh has non-finite positions or normals".into()));
+    }
     let v = m.positions.len();
     if m.normals.len() != v
         || m.joints.len() != v

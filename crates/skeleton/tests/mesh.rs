@@ -424,3 +424,54 @@ fn truncations_of_a_valid_glb_never_panic_and_all_fail() {
     }
     assert!(load_gltf_slice(&bytes, "whole.glb").is_ok());
 }
+
+/// Deterministic xorshift for byte mutations.
+fn xorshift(state: &mut u64) -> u64 {
+    *state ^= *state << 13;
+    *state ^= *state >> 7;
+    *state ^= *state << 17;
+    *state
+}
+
+#[test]
+fn mutated_files_load_consistently_or_fail_with_a_named_error() {
+    let dir = workspace_root().join("tests/malformed/gltf");
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    for name in ["valid_triangle.glb", "valid_triangle.gltf"] {
+        let original = std::fs::read(dir.join(name)).unwrap();
+        let (mut ok, mut failed) = (0, 0);
+        for _ in 0..3000 {
+            let mut bytes = original.clone();
+            for _ in 0..1 + xorshift(&mut state) % 4 {
+                let at = (xorshift(&mut state) % bytes.len() as u64) as usize;
+                bytes[at] = match xorshift(&mut state) % 3 {
+                    0 => bytes[at] ^ (1 << (xorshift(&mut state) % 8)),
+                    1 => b"0123456789-[]{},"[(xorshift(&mut state) % 16) as usize],
+                    _ => xorshift(&mut state) as u8,
+                };
+            }
+            match load_gltf_slice(&bytes, name) {
+                Ok(mesh) => {
+                    ok += 1;
+                    let n = mesh.positions.len();
+                    assert!(mesh.indices.iter().all(|&i| (i as usize) < n));
+                    assert_eq!(mesh.joints.len(), n);
+                    assert_eq!(mesh.weights.len(), n);
+                    assert_eq!(mesh.inverse_bind.len(), mesh.skeleton.len());
+                    assert!(
+                        mesh.joints
+                            .iter()
+                            .flatten()
+                            .all(|&j| (j as usize) < mesh.skeleton.len())
+                    );
+                    assert!(mesh.positions.iter().all(|p| p.is_finite()));
+                }
+                Err(e) => {
+                    failed += 1;
+                    assert!(e.to_string().starts_with(&format!("{name}: ")), "{e}");
+                }
+            }
+        }
+        assert!(ok > 0 && failed > 0, "{name}: {ok} loaded, {failed} failed");
+    }
+}

@@ -76,6 +76,13 @@ pub(crate) fn build(
     if nodes.is_empty() {
         return Err(err("has no joints".into()));
     }
+    if nodes.len() > usize::from(u16::MAX) {
+        return Err(err(format!(
+            "{} joints; at most {} fit 16-bit joint indices",
+            nodes.len(),
+            u16::MAX
+        )));
+    }
     let node_ids: Vec<usize> = nodes.iter().map(|n| n.index()).collect();
     let mut position_in_skin = std::collections::HashMap::new();
     for (k, &n) in node_ids.iter().enumerate() {
