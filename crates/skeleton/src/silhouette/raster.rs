@@ -36,9 +36,9 @@ pub struct Framing {
 impl Framing {
     /// The framing of `choreo silhouette` and of the reference silhouettes in `assets/body/`:
     /// a fixed 2 m × 2 m field of view (`size / 2` pixels per metre) centred at
-    /// (0, 0.05) m in the image plane. Measured on the reference PNGs: it reproduces the rest
-    /// silhouette pixel for pixel (the body spans x ±0.496 m, y −0.817…0.849 m, so it lands on
-    /// columns 128..383 and rows 51..477 of 512).
+    /// (0, 0.05) m in the image plane. Measured on the reference PNGs (the body spans
+    /// x ±0.496 m, y −0.817…0.849 m and lands on columns 128..383, rows 51..477 of 512); with
+    /// [`Coverage::Reference`] it gives IoU 0.9989 (rest) and 0.9947 (arms raised) against them.
     pub fn body(size: u32) -> Self {
         Self {
             centre: DVec2::new(0.0, 0.05),
