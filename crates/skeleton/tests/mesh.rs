@@ -266,6 +266,17 @@ fn exported_scene_reimports_with_rest_positions() {
         assert_eq!(a.parent, b.parent);
         assert!((a.offset - b.offset).length() < 1e-6);
     }
+    for (a, b) in back.inverse_bind.iter().zip(&original.inverse_bind) {
+        assert!(a.abs_diff_eq(*b, 1e-6));
+    }
+    for (a, b) in back
+        .rest_pose
+        .rotations
+        .iter()
+        .zip(&original.rest_pose.rotations)
+    {
+        assert!(a.angle_between(*b) < 1e-6);
+    }
     // The re-imported rest pose skins to the same bind positions.
     let skinned = skin_pose(&back, &back.rest_pose);
     for (a, b) in skinned.iter().zip(&original.positions) {
@@ -474,4 +485,40 @@ fn mutated_files_load_consistently_or_fail_with_a_named_error() {
         }
         assert!(ok > 0 && failed > 0, "{name}: {ok} loaded, {failed} failed");
     }
+}
+
+#[test]
+fn exported_animation_reproduces_the_motion() {
+    let characters = two_characters();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.glb");
+    write_glb(&path, &characters).unwrap();
+    let (doc, buffers, _) = gltf::import(&path).unwrap();
+    let animation = doc.animations().next().unwrap();
+    let joints = characters[0].mesh.skeleton.len();
+    assert_eq!(animation.channels().count(), 2 * 2 * joints);
+    // Character 1's joint nodes follow character 0's (root, 31 joints, mesh node).
+    let second_first_joint = joints + 3;
+    let left_arm = characters[1].mesh.skeleton.find("LeftArm").unwrap();
+    let mut checked = 0;
+    for channel in animation.channels() {
+        let target = channel.target();
+        if target.node().index() != second_first_joint + left_arm {
+            continue;
+        }
+        let reader = channel.reader(|b| Some(&buffers[b.index()]));
+        let times: Vec<f32> = reader.read_inputs().unwrap().collect();
+        assert_eq!(times.len(), 24);
+        assert!((times[5] - 5.0 / 30.0).abs() < 1e-6);
+        if let Some(gltf::animation::util::ReadOutputs::Rotations(r)) = reader.read_outputs() {
+            for (q, pose) in r.into_f32().zip(&characters[1].motion.poses) {
+                let q = DQuat::from_array(q.map(f64::from));
+                let p = pose.rotations[left_arm];
+                let d = (q - p).length().min((q + p).length());
+                assert!(d < 1e-6, "{q} vs {p}");
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 24);
 }
