@@ -95,7 +95,7 @@ pub fn run(args: &SilhouetteArgs) -> Result<()> {
 /// Skins `pose` and rasterises it with the reference framing for `size`.
 pub fn render_pose(mesh: &SkinnedMesh, pose: &Pose, view: View, size: u32) -> Bitmap {
     let positions = skeleton::skinning::skin_pose(mesh, pose);
-    render_silhouette(&positions, &mesh.indices, view, size, Framing::reference(size))
+    render_silhouette(&positions, &mesh.indices, view, size, Framing::body(size))
 }
 
 fn motion_pose(mesh: &SkinnedMesh, path: &Path, frame: usize) -> Result<Pose> {
