@@ -40,7 +40,9 @@ fn parse_order(s: &str) -> Result<RotationOrder, String> {
         "YZX" => Ok(RotationOrder::YZX),
         "ZXY" => Ok(RotationOrder::ZXY),
         "ZYX" => Ok(RotationOrder::ZYX),
-        _ => Err(format!("'{s}' is not a rotation order (one of XYZ XZY YXZ YZX ZXY ZYX)")),
+        _ => Err(format!(
+            "'{s}' is not a rotation order (one of XYZ XZY YXZ YZX ZXY ZYX)"
+        )),
     }
 }
 
@@ -66,8 +68,12 @@ pub fn run(args: &ConvertArgs) -> Result<()> {
         }
         "glb" => {
             let body = load_body(args.body.as_deref())?;
-            let canonical = skeleton::convention::to_canonical(&motion)
-                .with_context(|| format!("mapping {} onto the canonical skeleton", args.input.display()))?;
+            let canonical = skeleton::convention::to_canonical(&motion).with_context(|| {
+                format!(
+                    "mapping {} onto the canonical skeleton",
+                    args.input.display()
+                )
+            })?;
             let retargeted = skeleton::retarget::retarget(&canonical, &body.skeleton)
                 .context("retargeting the motion onto the body")?;
             let character = AnimatedCharacter {

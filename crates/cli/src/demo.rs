@@ -25,7 +25,8 @@ pub struct DemoArgs {
 
 pub fn run(args: &DemoArgs) -> Result<()> {
     let body = load_body(None)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
     let raised = arms_raised(&body, 40.0)?;
     for (name, pose) in [("rest", body.rest_pose.clone()), ("arms_raised40", raised)] {
         let path = args.out.join(format!("silhouette_front_{name}.png"));
@@ -43,14 +44,21 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         .collect();
     let scene = args.out.join("two_actors_wave.glb");
     write_glb(&scene, &characters)?;
-    println!("wrote {} ({} characters)", scene.display(), characters.len());
+    println!(
+        "wrote {} ({} characters)",
+        scene.display(),
+        characters.len()
+    );
     let summary = serde_json::json!({
         "silhouettes": ["silhouette_front_rest.png", "silhouette_front_arms_raised40.png"],
         "scene": "two_actors_wave.glb",
         "frames": wave.frame_count(),
         "fps": wave.fps(),
     });
-    write_atomic(&args.out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())
+    write_atomic(
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )
 }
 
 fn joint(body: &SkinnedMesh, name: &str) -> Result<usize> {

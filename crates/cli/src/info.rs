@@ -73,9 +73,18 @@ fn motion_info(args: &InfoArgs) -> Result<()> {
     let (lo, hi) = motion_bbox(&motion);
     let info = MotionInfo {
         file: args.file.display().to_string(),
-        kind: if extension(&args.file) == "amc" { "asf/amc" } else { "bvh" },
+        kind: if extension(&args.file) == "amc" {
+            "asf/amc"
+        } else {
+            "bvh"
+        },
         joints: motion.skeleton.len(),
-        joint_names: motion.skeleton.joints().iter().map(|j| j.name.clone()).collect(),
+        joint_names: motion
+            .skeleton
+            .joints()
+            .iter()
+            .map(|j| j.name.clone())
+            .collect(),
         convention: format!("{convention:?}"),
         frames: motion.frame_count(),
         fps: motion.fps(),
@@ -113,13 +122,13 @@ fn motion_info(args: &InfoArgs) -> Result<()> {
 
 fn mesh_info(args: &InfoArgs) -> Result<()> {
     let mesh = skeleton::mesh::load_gltf(&args.file)?;
-    let (lo, hi) = mesh
-        .positions
-        .iter()
-        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
-            let p = p.as_dvec3();
-            (lo.min(p), hi.max(p))
-        });
+    let (lo, hi) =
+        mesh.positions
+            .iter()
+            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
+                let p = p.as_dvec3();
+                (lo.min(p), hi.max(p))
+            });
     let info = MeshInfo {
         file: args.file.display().to_string(),
         kind: "gltf",
@@ -127,7 +136,12 @@ fn mesh_info(args: &InfoArgs) -> Result<()> {
         vertices: mesh.positions.len(),
         triangles: mesh.indices.len() / 3,
         joints: mesh.skeleton.len(),
-        joint_names: mesh.skeleton.joints().iter().map(|j| j.name.clone()).collect(),
+        joint_names: mesh
+            .skeleton
+            .joints()
+            .iter()
+            .map(|j| j.name.clone())
+            .collect(),
         convention: format!("{:?}", Convention::detect(&mesh.skeleton)),
         bbox_min_m: lo.to_array(),
         bbox_max_m: hi.to_array(),

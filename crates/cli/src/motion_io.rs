@@ -80,7 +80,9 @@ fn find_asf(amc: &Path) -> Result<PathBuf> {
 /// Loads a skinned body from a path, or the embedded one.
 pub fn load_body(path: Option<&Path>) -> Result<SkinnedMesh> {
     match path {
-        Some(p) => skeleton::mesh::load_gltf(p).with_context(|| format!("loading body {}", p.display())),
+        Some(p) => {
+            skeleton::mesh::load_gltf(p).with_context(|| format!("loading body {}", p.display()))
+        }
         None => skeleton::mesh::load_gltf_slice(EMBEDDED_BODY, "embedded body")
             .context("loading the embedded body"),
     }

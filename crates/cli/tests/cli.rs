@@ -36,7 +36,10 @@ fn info_reports_01_01_as_2752_frames_at_120_fps() {
     assert_eq!(v["frames"], 2752);
     assert_eq!(v["fps"].as_f64(), Some(120.0));
     assert_eq!(v["joints"], 31);
-    assert!(v["warnings"].as_array().is_some_and(|w| w.is_empty()), "{v}");
+    assert!(
+        v["warnings"].as_array().is_some_and(|w| w.is_empty()),
+        "{v}"
+    );
 }
 
 #[test]
@@ -46,7 +49,10 @@ fn info_reports_boxing_toes_at_100_fps_with_the_row_count_warning() {
     assert_eq!(v["fps"].as_f64(), Some(100.0));
     assert_eq!(v["frames"], 3070);
     let warnings = v["warnings"].to_string();
-    assert!(warnings.contains("3069") && warnings.contains("3070"), "{warnings}");
+    assert!(
+        warnings.contains("3069") && warnings.contains("3070"),
+        "{warnings}"
+    );
 }
 
 #[test]
@@ -55,7 +61,10 @@ fn info_finds_the_asf_beside_an_amc() {
     let v = ok_json(&["info", path_str(&file), "--json"]);
     assert_eq!(v["kind"], "asf/amc");
     let height = v["bbox_max_m"][1].as_f64().unwrap() - v["bbox_min_m"][1].as_f64().unwrap();
-    assert!((1.2..2.2).contains(&height), "a person is 1.2–2.2 m tall in metres, got {height}");
+    assert!(
+        (1.2..2.2).contains(&height),
+        "a person is 1.2–2.2 m tall in metres, got {height}"
+    );
 }
 
 #[test]
@@ -78,7 +87,10 @@ fn a_malformed_bvh_is_an_error_with_its_line() {
     let out = choreo(&["info", path_str(&file)]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("bad.bvh") && stderr.contains(":5"), "{stderr}");
+    assert!(
+        stderr.contains("bad.bvh") && stderr.contains(":5"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -135,14 +147,21 @@ fn convert_amc_to_bvh_keeps_frames_and_joint_count() {
     let bvh = dir.path().join("09_01.bvh");
     let source = ok_json(&["info", path_str(&amc), "--json"]);
     let out = choreo(&["convert", path_str(&amc), path_str(&bvh)]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let converted = ok_json(&["info", path_str(&bvh), "--json"]);
     assert_eq!(converted["frames"], source["frames"]);
     assert_eq!(converted["joints"], source["joints"]);
     for k in 0..3 {
         let a = source["bbox_max"][k].as_f64().unwrap();
         let b = converted["bbox_max"][k].as_f64().unwrap();
-        assert!((a - b).abs() < 1e-4 * a.abs().max(1.0), "bbox axis {k}: {a} vs {b}");
+        assert!(
+            (a - b).abs() < 1e-4 * a.abs().max(1.0),
+            "bbox axis {k}: {a} vs {b}"
+        );
     }
 }
 
@@ -160,7 +179,11 @@ fn convert_bvh_resamples_and_changes_rotation_order() {
         "--out-fps",
         "30",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let source = ok_json(&["info", path_str(&input), "--json"]);
     let converted = ok_json(&["info", path_str(&output), "--json"]);
     assert_eq!(converted["fps"].as_f64(), Some(30.0));
@@ -176,14 +199,21 @@ fn convert_bvh_resamples_and_changes_rotation_order() {
 fn demo_writes_silhouettes_and_a_two_character_scene() {
     let dir = tempfile::tempdir().unwrap();
     let out = choreo(&["demo", "--out", path_str(dir.path()), "--seconds", "1"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["frames"], 31);
     let scene = dir.path().join("two_actors_wave.glb");
     let v = ok_json(&["info", path_str(&scene), "--json"]);
     assert_eq!(v["joints"], 31);
-    for png in ["silhouette_front_rest.png", "silhouette_front_arms_raised40.png"] {
+    for png in [
+        "silhouette_front_rest.png",
+        "silhouette_front_arms_raised40.png",
+    ] {
         assert!(dir.path().join(png).is_file(), "{png}");
     }
 }

@@ -134,19 +134,35 @@ impl Stage {
             return Err(invalid("screen.center", "a point on the plane n·x = d"));
         }
         if s.up.cross(s.normal).length() < 1e-3 {
-            return Err(invalid("screen.up", "a direction not parallel to the normal"));
+            return Err(invalid(
+                "screen.up",
+                "a direction not parallel to the normal",
+            ));
         }
         if s.width <= 0.0 || s.height <= 0.0 {
             return Err(invalid("screen.width/height", "positive sizes in metres"));
         }
-        if s.resolution[0] == 0 || s.resolution[1] == 0 || s.resolution[0] > 8192 || s.resolution[1] > 8192 {
-            return Err(invalid("screen.resolution", "two sizes between 1 and 8192 pixels"));
+        if s.resolution[0] == 0
+            || s.resolution[1] == 0
+            || s.resolution[0] > 8192
+            || s.resolution[1] > 8192
+        {
+            return Err(invalid(
+                "screen.resolution",
+                "two sizes between 1 and 8192 pixels",
+            ));
         }
         if s.normal.dot(self.light) - s.offset <= 1e-3 {
-            return Err(invalid("light", "a position in front of the screen (n·l > d)"));
+            return Err(invalid(
+                "light",
+                "a position in front of the screen (n·l > d)",
+            ));
         }
         for p in &self.props {
-            if !(p.center.is_finite() && p.half_extents.is_finite() && p.half_extents.min_element() > 0.0) {
+            if !(p.center.is_finite()
+                && p.half_extents.is_finite()
+                && p.half_extents.min_element() > 0.0)
+            {
                 return Err(invalid("props", "finite centres and positive half extents"));
             }
         }
@@ -204,9 +220,14 @@ mod tests {
         let p = Vec3::new(stage.light.x, stage.light.y, halfway_z) + offset;
         let px = stage.project(p).unwrap();
         let pixel = stage.pixel_size();
-        let light_foot = stage.project(Vec3::new(stage.light.x, stage.light.y, halfway_z)).unwrap();
+        let light_foot = stage
+            .project(Vec3::new(stage.light.x, stage.light.y, halfway_z))
+            .unwrap();
         let shift = (px - light_foot) * pixel;
-        assert!((shift.x - 0.5).abs() < 1e-5 && (shift.y + 0.2).abs() < 1e-5, "{shift}");
+        assert!(
+            (shift.x - 0.5).abs() < 1e-5 && (shift.y + 0.2).abs() < 1e-5,
+            "{shift}"
+        );
     }
 
     #[test]

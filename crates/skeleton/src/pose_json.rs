@@ -54,7 +54,11 @@ enum JointRotation {
 }
 
 /// Reads a pose file and applies it on top of `base`.
-pub fn read_pose_json(path: &Path, skeleton: &Skeleton, base: &Pose) -> Result<Pose, PoseJsonError> {
+pub fn read_pose_json(
+    path: &Path,
+    skeleton: &Skeleton,
+    base: &Pose,
+) -> Result<Pose, PoseJsonError> {
     let source_name = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|error| PoseJsonError::Io {
         source_name: source_name.clone(),
@@ -150,7 +154,8 @@ mod tests {
     #[test]
     fn axis_angle_and_quaternion_set_the_named_joint() {
         let skel = two_joints();
-        let text = r#"{"root_translation":[1,2,3],"joints":{"LeftArm":{"axis":[0,0,2],"degrees":90}}}"#;
+        let text =
+            r#"{"root_translation":[1,2,3],"joints":{"LeftArm":{"axis":[0,0,2],"degrees":90}}}"#;
         let pose = parse_pose_json(text, "p.json", &skel, &Pose::identity(2)).unwrap();
         assert_eq!(pose.root_translation, DVec3::new(1.0, 2.0, 3.0));
         let moved = pose.rotations[1] * DVec3::X;
@@ -162,11 +167,24 @@ mod tests {
     fn errors_name_the_file_and_place() {
         let skel = two_joints();
         let base = Pose::identity(2);
-        let e = parse_pose_json(r#"{"joints":{"Nose":{"axis":[0,0,1],"degrees":1}}}"#, "p.json", &skel, &base)
-            .unwrap_err();
-        assert_eq!(e.to_string(), "p.json: joints.Nose: no joint of that name in the skeleton");
-        let e = parse_pose_json(r#"{"joints":{"LeftArm":{"axis":[0,0,0],"degrees":1}}}"#, "p.json", &skel, &base)
-            .unwrap_err();
+        let e = parse_pose_json(
+            r#"{"joints":{"Nose":{"axis":[0,0,1],"degrees":1}}}"#,
+            "p.json",
+            &skel,
+            &base,
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "p.json: joints.Nose: no joint of that name in the skeleton"
+        );
+        let e = parse_pose_json(
+            r#"{"joints":{"LeftArm":{"axis":[0,0,0],"degrees":1}}}"#,
+            "p.json",
+            &skel,
+            &base,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("joints.LeftArm"), "{e}");
         let e = parse_pose_json("{\n  \"joints\": [", "p.json", &skel, &base).unwrap_err();
         assert!(matches!(e, PoseJsonError::Syntax { line: 2, .. }), "{e}");

@@ -36,7 +36,11 @@ pub struct Contour {
 /// Traces every boundary loop of `mask` and resamples it every `spacing` pixels of arc length.
 pub fn extract_contours(mask: &Mask, spacing: f32) -> Vec<Contour> {
     let (labels, _) = mask.components();
-    let spacing = if spacing.is_finite() && spacing > 0.0 { spacing } else { 1.0 };
+    let spacing = if spacing.is_finite() && spacing > 0.0 {
+        spacing
+    } else {
+        1.0
+    };
     trace_loops(mask)
         .into_iter()
         .filter_map(|polyline| {
@@ -166,7 +170,10 @@ fn resample(polyline: &[Vec2], spacing: f32) -> (f32, Vec<ContourSample>) {
             let next = smoothed[(i + window) % count];
             let here = smoothed[i];
             let tangent = (next - prev).normalize_or_zero();
-            let (t1, t2) = ((here - prev).normalize_or_zero(), (next - here).normalize_or_zero());
+            let (t1, t2) = (
+                (here - prev).normalize_or_zero(),
+                (next - here).normalize_or_zero(),
+            );
             // Screen y points down, so a visual left turn has a negative cross product.
             let turn = -t1.perp_dot(t2).atan2(t1.dot(t2));
             ContourSample {
@@ -217,7 +224,11 @@ mod tests {
         assert_eq!(loop0.kind, ContourKind::Outer);
         assert_eq!(loop0.component, 0);
         let circumference = std::f32::consts::TAU * r;
-        assert!((loop0.length / circumference - 1.0).abs() < 0.1, "{}", loop0.length);
+        assert!(
+            (loop0.length / circumference - 1.0).abs() < 0.1,
+            "{}",
+            loop0.length
+        );
         let mean_k: f32 =
             loop0.samples.iter().map(|s| s.curvature).sum::<f32>() / loop0.samples.len() as f32;
         assert!((mean_k * r - 1.0).abs() < 0.05, "mean curvature {mean_k}");
@@ -233,17 +244,29 @@ mod tests {
         let outer = disc(100, 50.0, 50.0, 40.0);
         let inner = disc(100, 50.0, 50.0, 20.0);
         let ring = Mask {
-            data: outer.data.iter().zip(&inner.data).map(|(&o, &i)| o && !i).collect(),
+            data: outer
+                .data
+                .iter()
+                .zip(&inner.data)
+                .map(|(&o, &i)| o && !i)
+                .collect(),
             ..outer.clone()
         };
         let contours = extract_contours(&ring, 1.0);
         assert_eq!(contours.len(), 2);
-        let hole = contours.iter().find(|c| c.kind == ContourKind::Hole).unwrap();
-        let mean_k: f32 = hole.samples.iter().map(|s| s.curvature).sum::<f32>() / hole.samples.len() as f32;
+        let hole = contours
+            .iter()
+            .find(|c| c.kind == ContourKind::Hole)
+            .unwrap();
+        let mean_k: f32 =
+            hole.samples.iter().map(|s| s.curvature).sum::<f32>() / hole.samples.len() as f32;
         assert!((mean_k * 20.0 + 1.0).abs() < 0.1, "hole curvature {mean_k}");
         for s in &hole.samples {
             let toward_centre = (Vec2::splat(50.0) - s.position).normalize();
-            assert!(s.normal.dot(toward_centre) > 0.9, "hole normals point into the hole");
+            assert!(
+                s.normal.dot(toward_centre) > 0.9,
+                "hole normals point into the hole"
+            );
         }
         let filled = extract_contours(&ring.with_holes_filled(), 1.0);
         assert_eq!(filled.len(), 1);
@@ -260,7 +283,9 @@ mod tests {
 
     #[test]
     fn two_separate_squares_give_two_components() {
-        let mask = Mask::from_fn(20, 10, |x, y| (2..6).contains(&y) && ((1..5).contains(&x) || (10..18).contains(&x)));
+        let mask = Mask::from_fn(20, 10, |x, y| {
+            (2..6).contains(&y) && ((1..5).contains(&x) || (10..18).contains(&x))
+        });
         let contours = extract_contours(&mask, 1.0);
         let mut components: Vec<u32> = contours.iter().map(|c| c.component).collect();
         components.sort_unstable();
@@ -268,7 +293,13 @@ mod tests {
         let lengths: Vec<f32> = contours.iter().map(|c| c.length).collect();
         // Marching squares cuts the square's corners: perimeter 2(w+h) − (4 − 2√2).
         let cut = 4.0 - 2.0 * std::f32::consts::SQRT_2;
-        assert!(lengths.iter().any(|&l| (l - (16.0 - cut)).abs() < 1e-3), "{lengths:?}");
-        assert!(lengths.iter().any(|&l| (l - (24.0 - cut)).abs() < 1e-3), "{lengths:?}");
+        assert!(
+            lengths.iter().any(|&l| (l - (16.0 - cut)).abs() < 1e-3),
+            "{lengths:?}"
+        );
+        assert!(
+            lengths.iter().any(|&l| (l - (24.0 - cut)).abs() < 1e-3),
+            "{lengths:?}"
+        );
     }
 }

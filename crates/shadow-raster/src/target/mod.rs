@@ -64,7 +64,10 @@ impl Target {
 
     /// Reads a PNG of any bit depth (foreground = bright).
     pub fn read_png(path: &Path, options: &TargetOptions) -> Result<Self, MaskError> {
-        Ok(Self::from_mask(Mask::read_png(path, options.threshold)?, options))
+        Ok(Self::from_mask(
+            Mask::read_png(path, options.threshold)?,
+            options,
+        ))
     }
 
     /// Reads a sequence of target PNGs, which must share one size.

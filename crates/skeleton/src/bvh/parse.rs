@@ -314,7 +314,7 @@ impl<'a> Parser<'a> {
             return Ok(1.0 / fps);
         }
         match tok.text.parse::<f64>() {
-            Ok(t) if t.is_finite() && t > 0.0 && t < 1e3 => Ok(t),
+            Ok(t) if t.is_finite() && t > 0.0 && t < 1e3 => Ok(snap_frame_time(tok.text, t)),
             _ => Err(BvhError::BadFrameTime {
                 file: self.file.to_string(),
                 line: tok.line,
@@ -438,5 +438,37 @@ fn pose_from_values(
         root_translation,
         rotations,
         local_translations: locals,
+    }
+}
+
+/// Files print the frame time rounded (`0.0083333` for 120 fps). When the printed value is
+/// exactly `1/n` rounded to its printed decimals for a whole rate `n` ≤ 1000, returns `1/n`.
+fn snap_frame_time(text: &str, t: f64) -> f64 {
+    let decimals = text
+        .split_once('.')
+        .map_or(0, |(_, frac)| frac.bytes().take_while(u8::is_ascii_digit).count());
+    if decimals < 4 || text.contains(['e', 'E']) {
+        return t;
+    }
+    let rate = (1.0 / t).round();
+    let half_ulp = 0.5 * 10f64.powi(-(decimals as i32));
+    if (1.0..=1000.0).contains(&rate) && (1.0 / rate - t).abs() <= half_ulp * (1.0 + 1e-9) {
+        1.0 / rate
+    } else {
+        t
+    }
+}
+
+#[cfg(test)]
+mod frame_time_tests {
+    use super::snap_frame_time;
+
+    #[test]
+    fn printed_frame_times_snap_to_whole_rates() {
+        assert_eq!(snap_frame_time("0.0083333", 0.0083333), 1.0 / 120.0);
+        assert_eq!(snap_frame_time("0.033333", 0.033333), 1.0 / 30.0);
+        assert_eq!(snap_frame_time("0.01", 0.01), 0.01);
+        // Not a rounding of 1/n: kept as written.
+        assert_eq!(snap_frame_time("0.0083000", 0.0083), 0.0083);
     }
 }
