@@ -79,7 +79,8 @@ impl StrategyParams {
         };
 
         // Eqs. 55–58.
-        let cs = (mueff + 2.0) / (nf + mueff + 5.0);
+        // pycma: c_σ = (μ_eff + 2)/(n + μ_eff + 3) (the tutorial has + 5).
+        let cs = (mueff + 2.0) / (nf + mueff + 3.0);
         let ds = 1.0 + 2.0 * (((mueff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + cs;
         let cc = (4.0 + mueff / nf) / (nf + 4.0 + 2.0 * mueff / nf);
         let alpha_cov = 2.0;
