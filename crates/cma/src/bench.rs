@@ -3,9 +3,9 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
+use crate::CmaError;
 use crate::restart::{RestartStrategy, minimize_with_restarts};
 use crate::strategy::CmaOptions;
-use crate::CmaError;
 
 /// Test functions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,8 +74,14 @@ impl Problem {
                         .map(|v| v * v - 10.0 * (std::f64::consts::TAU * v).cos())
                         .sum::<f64>()
             }
-            Self::Cigar => x.first().map_or(0.0, |a| a * a) + 1e6 * x.iter().skip(1).map(|v| v * v).sum::<f64>(),
-            Self::Tablet => 1e6 * x.first().map_or(0.0, |a| a * a) + x.iter().skip(1).map(|v| v * v).sum::<f64>(),
+            Self::Cigar => {
+                x.first().map_or(0.0, |a| a * a)
+                    + 1e6 * x.iter().skip(1).map(|v| v * v).sum::<f64>()
+            }
+            Self::Tablet => {
+                1e6 * x.first().map_or(0.0, |a| a * a)
+                    + x.iter().skip(1).map(|v| v * v).sum::<f64>()
+            }
         }
     }
 }

@@ -144,10 +144,7 @@ impl GenoPheno {
             }
         }
         let free: Vec<usize> = (0..n_full).filter(|i| fixed_v[*i].is_none()).collect();
-        let scale = free
-            .iter()
-            .map(|&i| stds.map_or(1.0, |s| s[i]))
-            .collect();
+        let scale = free.iter().map(|&i| stds.map_or(1.0, |s| s[i])).collect();
         Ok(Self {
             n_full,
             free,

@@ -86,7 +86,8 @@ impl StrategyParams {
         let alpha_cov = 2.0;
         let mut c1 = alpha_cov / ((nf + 1.3).powi(2) + mueff);
         let mut cmu = (1.0 - c1).min(
-            alpha_cov * (mueff - 2.0 + 1.0 / mueff) / ((nf + 2.0).powi(2) + alpha_cov * mueff / 2.0),
+            alpha_cov * (mueff - 2.0 + 1.0 / mueff)
+                / ((nf + 2.0).powi(2) + alpha_cov * mueff / 2.0),
         );
         if separable {
             let f = (nf + 1.5) / 3.0;

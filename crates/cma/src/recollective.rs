@@ -59,6 +59,10 @@ pub struct RecollectiveOptions {
     pub cma: CmaOptions,
     /// Start each optimisation from the best re-evaluated cache entry (else from `x_default`).
     pub warm_start: bool,
+    /// Also start from the final covariance of the optimisation that produced that entry (its
+    /// "extra" provenance), with σ = σ_end √(f_start / f_end) clamped to [σ_end, σ0] (a
+    /// quadratic-model guess). Not in the thesis; off reproduces Algorithm 4 exactly.
+    pub reuse_covariance: bool,
 }
 
 impl Default for RecollectiveOptions {
@@ -69,8 +73,17 @@ impl Default for RecollectiveOptions {
             sigma0: 1.0,
             cma: CmaOptions::default(),
             warm_start: true,
+            reuse_covariance: false,
         }
     }
+}
+
+/// Final state of one optimisation, kept for covariance warm starts.
+#[derive(Debug, Clone)]
+struct RunState {
+    cov: DMatrix<f64>,
+    sigma: f64,
+    f_end: f64,
 }
 
 /// Report of one optimisation.
@@ -104,6 +117,7 @@ pub struct Recollective<'p, P: Family<K>, const K: usize> {
     duplicates: HashMap<[u64; K], usize>,
     used_in_run: Vec<u32>,
     runs: u32,
+    run_states: Vec<RunState>,
     /// Total simulations over all optimisations.
     pub total_simulations: u64,
     /// Total cache samples used (simulations saved).
@@ -134,6 +148,7 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
             duplicates: HashMap::new(),
             used_in_run: Vec::new(),
             runs: 0,
+            run_states: Vec::new(),
             total_simulations: 0,
             total_cache_samples: 0,
         })
@@ -177,21 +192,39 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
 
     /// Optimises for `target` (Algorithm 4). `x_default` is the start when the cache is empty or
     /// warm start is off.
-    pub fn solve(&mut self, target: &P::Target, x_default: &[f64]) -> Result<TargetReport, CmaError> {
+    pub fn solve(
+        &mut self,
+        target: &P::Target,
+        x_default: &[f64],
+    ) -> Result<TargetReport, CmaError> {
         let problem = self.problem;
         let run = self.runs;
         let mut x0 = x_default.to_vec();
+        let mut warm: Option<(usize, f64)> = None;
         if self.opts.warm_start
-            && let Some((i, _)) = self.best_cached(target)
+            && let Some((i, f)) = self.best_cached(target)
         {
             x0.clone_from(&self.entries[i].x);
+            warm = Some((i, f));
         }
         let mut copts = self.opts.cma.clone();
-        copts.seed = copts.seed.wrapping_add(u64::from(run).wrapping_mul(0x9E37_79B9));
+        copts.seed = copts
+            .seed
+            .wrapping_add(u64::from(run).wrapping_mul(0x9E37_79B9));
         let mut es = Cma::new(&x0, self.opts.sigma0, &copts)?;
+        if self.opts.reuse_covariance
+            && let Some((i, f_start)) = warm
+            && let Some(st) = self.run_states.get(self.entries[i].run as usize)
+        {
+            es.set_covariance(&st.cov)?;
+            let ratio = (f_start.max(0.0) / st.f_end.max(1e-300)).sqrt();
+            let s = (st.sigma * ratio).clamp(st.sigma, self.opts.sigma0.max(st.sigma));
+            es.set_sigma(s);
+        }
         let lambda = es.popsize();
         let mu = es.params().mu;
-        let n_new = ((self.opts.alpha * lambda as f64).round() as usize).clamp(2.min(lambda), lambda);
+        let n_new =
+            ((self.opts.alpha * lambda as f64).round() as usize).clamp(2.min(lambda), lambda);
         let mut report = TargetReport {
             x_best: x0.clone(),
             f_best: f64::INFINITY,
@@ -256,7 +289,8 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
                 *r = i;
             }
             ranks.sort_unstable_by(|&a, &b| fit[a].total_cmp(&fit[b]));
-            report.cache_in_parents += ranks[..mu].iter().filter(|&&k| from_cache[k]).count() as u64;
+            report.cache_in_parents +=
+                ranks[..mu].iter().filter(|&&k| from_cache[k]).count() as u64;
             es.tell(&fit)?;
             if let Some(stop) = es.stop_reason() {
                 report.stop = stop;
@@ -266,6 +300,11 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
         let (xb, fb) = es.best();
         report.x_best = xb.to_vec();
         report.f_best = fb;
+        self.run_states.push(RunState {
+            cov: es.covariance(),
+            sigma: es.sigma(),
+            f_end: fb,
+        });
         self.total_simulations += report.simulations;
         self.total_cache_samples += report.cache_samples;
         self.runs += 1;

@@ -106,7 +106,9 @@ where
         };
         let mut o = opts.clone();
         o.popsize = Some(lambda);
-        o.seed = opts.seed.wrapping_add((r as u64).wrapping_mul(0x2545_F491_4F6C_DD1D));
+        o.seed = opts
+            .seed
+            .wrapping_add((r as u64).wrapping_mul(0x2545_F491_4F6C_DD1D));
         o.stop.max_evals = opts.stop.max_evals.map(|m| m.saturating_sub(total));
         let mut es = Cma::new(x0, s0, &o)?;
         let stop = loop {

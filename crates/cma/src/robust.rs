@@ -49,7 +49,10 @@ fn robust_values<F>(
     }
     noise.par_chunks_exact(dim).map(f).collect_into_vec(vals);
     out.clear();
-    out.extend(vals.chunks_exact(k).map(|c| c.iter().sum::<f64>() / k as f64));
+    out.extend(
+        vals.chunks_exact(k)
+            .map(|c| c.iter().sum::<f64>() / k as f64),
+    );
 }
 
 /// Robust value of one point x (k perturbations, evaluated in parallel).
@@ -102,7 +105,16 @@ where
     let (mut noise, mut vals, mut fit) = (Vec::new(), Vec::new(), Vec::new());
     loop {
         let pop = es.ask();
-        robust_values(&f, pop.as_flat(), pop.dim(), ro, &mut rng, &mut noise, &mut vals, &mut fit);
+        robust_values(
+            &f,
+            pop.as_flat(),
+            pop.dim(),
+            ro,
+            &mut rng,
+            &mut noise,
+            &mut vals,
+            &mut fit,
+        );
         es.tell(&fit)?;
         if let Some(stop) = es.stop_reason() {
             let mut r = result_of(&es, stop);

@@ -98,7 +98,10 @@ impl StopState {
     /// Records the sorted fitness values of one generation.
     pub(crate) fn push(&mut self, sorted: &[f64]) {
         let best = sorted.first().copied().unwrap_or(f64::INFINITY);
-        let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::INFINITY);
+        let median = sorted
+            .get(sorted.len() / 2)
+            .copied()
+            .unwrap_or(f64::INFINITY);
         self.best_hist.push_back(best);
         if self.best_hist.len() > self.best_cap {
             self.best_hist.pop_front();
@@ -130,7 +133,8 @@ impl StopState {
     /// Stagnation: the median of the newest 20 % of the median history is not better than the
     /// median of the oldest 20 % (and the same for the best values' trend, pycma).
     pub(crate) fn stagnated(&mut self, iteration: u64) -> bool {
-        if (iteration as usize) <= self.stagnation_window || self.median_hist.len() < self.median_cap
+        if (iteration as usize) <= self.stagnation_window
+            || self.median_hist.len() < self.median_cap
         {
             return false;
         }

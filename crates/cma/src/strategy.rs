@@ -6,11 +6,11 @@ use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector, SymmetricEigen};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::CmaError;
 use crate::bounds::GenoPheno;
 use crate::params::StrategyParams;
 use crate::sep::update_diagonal;
 use crate::stop::{StopOptions, StopReason, StopState};
-use crate::CmaError;
 
 /// Covariance model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -112,6 +112,8 @@ pub struct Cma {
     xp: Vec<f64>,
     /// ‖C^{-1/2} y_k‖².
     mahal_sq: Vec<f64>,
+    /// Candidate k was injected (not sampled); injected steps get no negative weight.
+    injected: Vec<bool>,
     order: Vec<usize>,
     sorted_fit: Vec<f64>,
     ymean: Vec<f64>,
@@ -247,6 +249,7 @@ impl Cma {
             xg: vec![0.0; n * lambda],
             xp: vec![0.0; n_full * lambda],
             mahal_sq: vec![0.0; lambda],
+            injected: vec![false; lambda],
             order: (0..lambda).collect(),
             sorted_fit: vec![0.0; lambda],
             ymean: vec![0.0; n],
@@ -373,6 +376,7 @@ impl Cma {
                 &mut self.xp[k * self.n_full..(k + 1) * self.n_full],
             );
         }
+        self.injected.fill(false);
         self.asked = true;
         Population {
             data: &self.xp,
@@ -432,6 +436,7 @@ impl Cma {
             m2c = thr * thr;
         }
         self.mahal_sq[k] = m2c;
+        self.injected[k] = true;
         self.xp[k * self.n_full..(k + 1) * self.n_full].copy_from_slice(x);
         Ok(())
     }
@@ -519,7 +524,15 @@ impl Cma {
         }
         // Eq. 47 with active weights (Eq. 46).
         let dh = if hsig { 0.0 } else { cc * (2.0 - cc) };
-        let decay = 1.0 + p.c1 * dh - p.c1 - p.cmu * p.weight_sum();
+        // Σ w over the weights actually applied (injected steps skip their negative weight).
+        let wsum: f64 = p
+            .weights
+            .iter()
+            .zip(&self.order)
+            .filter(|(w, k)| **w >= 0.0 || !self.injected[**k])
+            .map(|(w, _)| *w)
+            .sum();
+        let decay = 1.0 + p.c1 * dh - p.c1 - p.cmu * wsum;
         let (c1, cmu) = (p.c1, p.cmu);
         match &mut self.cov {
             Cov::Full { c, .. } => {
@@ -541,6 +554,9 @@ impl Cma {
                     }
                     let k = self.order[rank];
                     if w < 0.0 {
+                        if self.injected[k] {
+                            continue;
+                        }
                         w *= nf / self.mahal_sq[k].max(1e-300);
                     }
                     let yk = &self.y[k * n..(k + 1) * n];

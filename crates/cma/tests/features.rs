@@ -55,7 +55,13 @@ fn fixed_coordinates_stay_fixed() {
     }
     let mut o2 = o.clone();
     o2.stop.ftarget = Some(13.0 + 1e-10);
-    let r = minimize(|x: &[f64]| Problem::Sphere.eval(x), &[1.0, 3.0, 1.0, 1.0, -2.0], 1.0, &o2).unwrap();
+    let r = minimize(
+        |x: &[f64]| Problem::Sphere.eval(x),
+        &[1.0, 3.0, 1.0, 1.0, -2.0],
+        1.0,
+        &o2,
+    )
+    .unwrap();
     assert_eq!(r.stop, StopReason::Target);
     assert!(r.x_best[0].abs() < 1e-4 && r.x_best[2].abs() < 1e-4);
 }
@@ -88,9 +94,18 @@ fn stop_reasons_reported() {
     assert_eq!((r.stop, r.iterations), (StopReason::MaxIter, 7));
 
     // Without a target the sphere ends on tolfun or tolx near zero.
-    let r = minimize(|x: &[f64]| Problem::Sphere.eval(x), &[1.0; 4], 1.0, &CmaOptions::default())
-        .unwrap();
-    assert!(matches!(r.stop, StopReason::TolFun | StopReason::TolX), "{:?}", r.stop);
+    let r = minimize(
+        |x: &[f64]| Problem::Sphere.eval(x),
+        &[1.0; 4],
+        1.0,
+        &CmaOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        matches!(r.stop, StopReason::TolFun | StopReason::TolX),
+        "{:?}",
+        r.stop
+    );
     assert!(r.f_best < 1e-10);
 
     // A flat function stops on flat fitness.
@@ -151,9 +166,17 @@ fn ipop_and_bipop_solve_rastrigin() {
             restarts,
         )
         .unwrap();
-        assert!(r.f_best <= 1e-8, "{restarts:?}: {} after {} runs", r.f_best, r.runs.len());
+        assert!(
+            r.f_best <= 1e-8,
+            "{restarts:?}: {} after {} runs",
+            r.f_best,
+            r.runs.len()
+        );
         assert_eq!(r.stop, StopReason::Target);
-        assert_eq!(r.evaluations, r.runs.iter().map(|x| x.result.evaluations).sum::<u64>());
+        assert_eq!(
+            r.evaluations,
+            r.runs.iter().map(|x| x.result.evaluations).sum::<u64>()
+        );
         if let RestartStrategy::Ipop { .. } = restarts {
             for (i, run) in r.runs.iter().enumerate() {
                 assert_eq!(run.popsize, 8 << i);
