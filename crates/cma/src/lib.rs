@@ -3,6 +3,9 @@
 //! IPOP/BIPOP restarts, robust evaluation under perturbation (thesis §5.3.2) and the
 //! recollective cache for families of problems (thesis §5.2.4, Algorithm 4).
 
+// Index loops mirror the equations (i, j over matrix entries).
+#![allow(clippy::needless_range_loop)]
+
 pub mod bench;
 pub mod bounds;
 pub mod params;

@@ -133,7 +133,7 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
                 expected: format!("0 < α ≤ 1, got {}", opts.alpha),
             });
         }
-        if !(opts.c > 0.0) {
+        if opts.c.is_nan() || opts.c <= 0.0 {
             return Err(CmaError::InvalidOption {
                 option: "c",
                 expected: format!("c > 0, got {}", opts.c),

@@ -38,7 +38,7 @@ pub(crate) fn update_diagonal(
         }
     }
     for c in cdiag.iter_mut() {
-        if !(*c > 1e-300) {
+        if c.is_nan() || *c <= 1e-300 {
             *c = 1e-300;
         }
     }

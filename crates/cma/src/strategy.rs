@@ -77,8 +77,6 @@ enum Cov {
         d: DVector<f64>,
         /// B·diag(D), used to sample y = B D z.
         bd: DMatrix<f64>,
-        /// C^{-1/2} = B D⁻¹ Bᵀ.
-        invsqrt: DMatrix<f64>,
         /// Evaluation count at the last eigendecomposition.
         eigen_evals: u64,
     },
@@ -118,6 +116,8 @@ pub struct Cma {
     sorted_fit: Vec<f64>,
     ymean: Vec<f64>,
     tmp: Vec<f64>,
+    tmp2: Vec<f64>,
+    identity_map: bool,
     iteration: u64,
     evals: u64,
     asked: bool,
@@ -223,7 +223,6 @@ impl Cma {
                 b: DMatrix::identity(n, n),
                 d: DVector::from_element(n, 1.0),
                 bd: DMatrix::identity(n, n),
-                invsqrt: DMatrix::identity(n, n),
                 eigen_evals: 0,
             }
         };
@@ -231,6 +230,7 @@ impl Cma {
             (100.0 + 150.0 * ((n + 3) as f64).powi(2) / (lambda as f64).sqrt()) as u64
         });
         let n_full = gp.n_full();
+        let identity_map = gp.is_identity();
         Ok(Self {
             stop_state: StopState::new(n, lambda),
             gp,
@@ -254,6 +254,8 @@ impl Cma {
             sorted_fit: vec![0.0; lambda],
             ymean: vec![0.0; n],
             tmp: vec![0.0; n],
+            tmp2: vec![0.0; n],
+            identity_map,
             iteration: 0,
             evals: 0,
             asked: false,
@@ -371,10 +373,15 @@ impl Cma {
             for i in 0..n {
                 self.xg[k * n + i] = self.mean[i] + self.sigma * self.y[k * n + i];
             }
-            self.gp.to_pheno(
-                &self.xg[k * n..(k + 1) * n],
-                &mut self.xp[k * self.n_full..(k + 1) * self.n_full],
-            );
+            if !self.identity_map {
+                self.gp.to_pheno(
+                    &self.xg[k * n..(k + 1) * n],
+                    &mut self.xp[k * self.n_full..(k + 1) * self.n_full],
+                );
+            }
+        }
+        if self.identity_map {
+            self.xp.copy_from_slice(&self.xg);
         }
         self.injected.fill(false);
         self.asked = true;
@@ -417,11 +424,12 @@ impl Cma {
             yk[i] = (g[i] - self.mean[i]) / self.sigma;
         }
         let m2 = match &self.cov {
-            Cov::Full { invsqrt, .. } => {
+            Cov::Full { b, d, .. } => {
+                // ‖C^{-1/2} y‖ = ‖D⁻¹ Bᵀ y‖.
                 let yv = DMatrixView::from_slice(yk, n, 1);
                 let mut tv = DMatrixViewMut::from_slice(&mut self.tmp, n, 1);
-                tv.gemm(1.0, invsqrt, &yv, 0.0);
-                self.tmp.iter().map(|v| v * v).sum::<f64>()
+                tv.gemm_tr(1.0, b, &yv, 0.0);
+                self.tmp.iter().zip(d.iter()).map(|(v, di)| (v / di).powi(2)).sum::<f64>()
             }
             Cov::Diag { c } => yk.iter().zip(c).map(|(v, ci)| v * v / ci).sum(),
         };
@@ -491,10 +499,17 @@ impl Cma {
         }
         // Eq. 43: p_σ with C^{-1/2} ⟨y⟩_w.
         match &self.cov {
-            Cov::Full { invsqrt, .. } => {
+            Cov::Full { b, d, .. } => {
+                // C^{-1/2} ⟨y⟩ = B D⁻¹ Bᵀ ⟨y⟩ (two mat-vecs).
                 let yv = DMatrixView::from_slice(&self.ymean, n, 1);
+                let mut tv = DMatrixViewMut::from_slice(&mut self.tmp2, n, 1);
+                tv.gemm_tr(1.0, b, &yv, 0.0);
+                for (t, di) in self.tmp2.iter_mut().zip(d.iter()) {
+                    *t /= di;
+                }
+                let t2 = DMatrixView::from_slice(&self.tmp2, n, 1);
                 let mut tv = DMatrixViewMut::from_slice(&mut self.tmp, n, 1);
-                tv.gemm(1.0, invsqrt, &yv, 0.0);
+                tv.gemm(1.0, b, &t2, 0.0);
             }
             Cov::Diag { c } => {
                 for i in 0..n {
@@ -536,15 +551,12 @@ impl Cma {
         let (c1, cmu) = (p.c1, p.cmu);
         match &mut self.cov {
             Cov::Full { c, .. } => {
-                for j in 0..n {
-                    for i in j..n {
-                        c[(i, j)] *= decay;
-                    }
-                }
+                let cs_ = c.as_mut_slice();
                 for j in 0..n {
                     let pj = self.pc[j] * c1;
-                    for i in j..n {
-                        c[(i, j)] += pj * self.pc[i];
+                    let col = &mut cs_[j * n + j..(j + 1) * n];
+                    for (cij, pi) in col.iter_mut().zip(&self.pc[j..]) {
+                        *cij = *cij * decay + pj * pi;
                     }
                 }
                 for rank in 0..lambda {
@@ -561,11 +573,12 @@ impl Cma {
                     }
                     let yk = &self.y[k * n..(k + 1) * n];
                     let a = cmu * w;
+                    let cs_ = c.as_mut_slice();
                     for j in 0..n {
                         let yj = a * yk[j];
-                        let col = &mut c.as_mut_slice()[j * n..(j + 1) * n];
-                        for i in j..n {
-                            col[i] += yj * yk[i];
+                        let col = &mut cs_[j * n + j..(j + 1) * n];
+                        for (cij, yi) in col.iter_mut().zip(&yk[j..]) {
+                            *cij += yj * yi;
                         }
                     }
                 }
@@ -608,7 +621,6 @@ impl Cma {
             b,
             d,
             bd,
-            invsqrt,
             eigen_evals,
         } = &mut self.cov
         {
@@ -632,15 +644,6 @@ impl Cma {
             for j in 0..n {
                 for i in 0..n {
                     bd[(i, j)] = b[(i, j)] * d[j];
-                }
-            }
-            for j in 0..n {
-                for i in 0..n {
-                    let mut s = 0.0;
-                    for k in 0..n {
-                        s += b[(i, k)] * b[(j, k)] / d[k];
-                    }
-                    invsqrt[(i, j)] = s;
                 }
             }
         }
