@@ -125,7 +125,8 @@ def run_choreo(exe, fname, n, x0, s0, seeds, ipop, max_evals):
         cmd += ["--restarts", "ipop"]
     out = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
     return [dict(evals=r["evaluations"], success=r["success"], wall=r["wall_s"],
-                 over=r["overhead_us_per_gen"]) for r in out["runs"]]
+                 over=r["overhead_us_per_gen"], trim=r["strategy_us_per_gen_trimmed"])
+            for r in out["runs"]]
 
 
 def summarize(runs):
@@ -135,6 +136,7 @@ def summarize(runs):
         succ=len(ok),
         over=statistics.median(r["over"] for r in runs),
         wall=statistics.median(r["wall"] for r in runs),
+        trim=statistics.median(r.get("trim", float("nan")) for r in runs),
     )
 
 
@@ -152,8 +154,9 @@ def main():
             cases.append((f"{pname} {fname} n=20", fname, 20, x0, s0, False, 200_000))
     cases.append(("IPOP rastrigin n=10", "rastrigin", 10, 3.0, 2.0, True, 2_000_000))
     print("| case | pycma evals (ok) | cmaes evals (ok) | choreo evals (ok) | choreo/pycma "
-          "| overhead µs/gen pycma / cmaes / choreo | wall s pycma / cmaes / choreo |")
-    print("|---|---|---|---|---|---|---|")
+          "| outside-objective µs/gen pycma / cmaes / choreo | choreo ask+tell µs (trimmed) "
+          "| wall s pycma / cmaes / choreo |")
+    print("|---|---|---|---|---|---|---|---|")
     for label, fname, n, x0, s0, ipop, budget in cases:
         seeds = range(1, a.seeds + 1)
         p = summarize([run_pycma(fname, n, x0, s0, s, ipop, budget) for s in seeds])
@@ -162,7 +165,7 @@ def main():
         ratio = r["med"] / p["med"] if p["med"] == p["med"] and p["med"] > 0 else float("nan")
         print(f"| {label} | {p['med']:.0f} ({p['succ']}/{a.seeds}) | {c['med']:.0f} ({c['succ']}/{a.seeds}) "
               f"| {r['med']:.0f} ({r['succ']}/{a.seeds}) | {ratio:.2f} "
-              f"| {p['over']:.0f} / {c['over']:.0f} / {r['over']:.1f} "
+              f"| {p['over']:.0f} / {c['over']:.0f} / {r['over']:.1f} | {r['trim']:.1f} "
               f"| {p['wall']:.3f} / {c['wall']:.3f} / {r['wall']:.4f} |", flush=True)
 
 

@@ -76,6 +76,8 @@ pub fn run(args: &BenchCmaArgs) -> anyhow::Result<()> {
         .collect();
     let wall: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
     let over: Vec<f64> = runs.iter().map(|r| r.overhead_us_per_gen).collect();
+    let strat_med: Vec<f64> = runs.iter().map(|r| r.strategy_us_per_gen_median).collect();
+    let strat_trim: Vec<f64> = runs.iter().map(|r| r.strategy_us_per_gen_trimmed).collect();
     let successes = runs.iter().filter(|r| r.success).count();
     if args.json {
         let v = serde_json::json!({
@@ -91,24 +93,38 @@ pub fn run(args: &BenchCmaArgs) -> anyhow::Result<()> {
             "median_evaluations_successful": median(&ok_evals),
             "median_wall_s": median(&wall),
             "median_overhead_us_per_gen": median(&over),
+            "median_strategy_us_per_gen_median": median(&strat_med),
+            "median_strategy_us_per_gen_trimmed": median(&strat_trim),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("| seed | evaluations | success | f_best | wall s | generations | overhead µs/gen |");
-        println!("|---|---|---|---|---|---|---|");
+        println!(
+            "| seed | evaluations | success | f_best | wall s | generations | outside objective µs/gen | ask+tell median µs | ask+tell trimmed µs |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|");
         for r in &runs {
             println!(
-                "| {} | {} | {} | {:.2e} | {:.4} | {} | {:.1} |",
-                r.seed, r.evaluations, r.success, r.f_best, r.wall_s, r.generations, r.overhead_us_per_gen
+                "| {} | {} | {} | {:.2e} | {:.4} | {} | {:.1} | {:.1} | {:.1} |",
+                r.seed,
+                r.evaluations,
+                r.success,
+                r.f_best,
+                r.wall_s,
+                r.generations,
+                r.overhead_us_per_gen,
+                r.strategy_us_per_gen_median,
+                r.strategy_us_per_gen_trimmed
             );
         }
         println!(
-            "median: {} evaluations ({} / {} successful), {:.4} s, {:.1} µs/gen overhead",
+            "median: {} evaluations ({} / {} successful), {:.4} s, {:.1} µs/gen outside the objective, ask+tell {:.1} µs (median gen) / {:.1} µs (trimmed mean)",
             median(&evals),
             successes,
             runs.len(),
             median(&wall),
-            median(&over)
+            median(&over),
+            median(&strat_med),
+            median(&strat_trim)
         );
     }
     Ok(())

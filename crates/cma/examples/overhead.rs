@@ -17,12 +17,22 @@ fn main() -> Result<(), cma::CmaError> {
     let runs = run_bench(&cfg)?;
     for r in &runs {
         println!(
-            "seed {} evals {} success {} wall {:.4} s overhead {:.2} µs/gen",
-            r.seed, r.evaluations, r.success, r.wall_s, r.overhead_us_per_gen
+            "seed {} evals {} success {} wall {:.4} s overhead {:.2} µs/gen, median ask+tell {:.2} µs, trimmed {:.2} µs",
+            r.seed,
+            r.evaluations,
+            r.success,
+            r.wall_s,
+            r.overhead_us_per_gen,
+            r.strategy_us_per_gen_median,
+            r.strategy_us_per_gen_trimmed
         );
     }
     let o: Vec<f64> = runs.iter().map(|r| r.overhead_us_per_gen).collect();
     let e: Vec<f64> = runs.iter().map(|r| r.evaluations as f64).collect();
-    println!("median evals {} overhead {:.2} µs/gen", median(&e), median(&o));
+    println!(
+        "median evals {} overhead {:.2} µs/gen",
+        median(&e),
+        median(&o)
+    );
     Ok(())
 }

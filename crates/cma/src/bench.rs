@@ -4,7 +4,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use crate::CmaError;
-use crate::restart::{RestartStrategy, minimize_with_restarts};
+use crate::restart::{RestartStrategy, minimize_with_restarts_timed};
 use crate::strategy::CmaOptions;
 
 /// Test functions.
@@ -122,8 +122,13 @@ pub struct BenchRun {
     pub wall_s: f64,
     /// Generations over all runs.
     pub generations: u64,
-    /// Strategy time (wall minus objective) per generation, µs.
+    /// Time outside the objective per generation (wall minus objective time over generations), µs.
     pub overhead_us_per_gen: f64,
+    /// Median over generations of the time in `ask` + `tell`, µs.
+    pub strategy_us_per_gen_median: f64,
+    /// Mean of the fastest 90 % of generations' `ask` + `tell` times, µs (drops generations hit
+    /// by preemption on a shared machine; lazy eigendecompositions stay in).
+    pub strategy_us_per_gen_trimmed: f64,
     /// Number of runs (1 + restarts).
     pub runs: usize,
 }
@@ -150,7 +155,15 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Vec<BenchRun>, CmaError> {
         };
         let x0 = vec![cfg.x0; cfg.dim];
         let t0 = Instant::now();
-        let res = minimize_with_restarts(f, &x0, cfg.sigma0, &opts, cfg.restarts)?;
+        let mut gen_s = Vec::new();
+        let res = minimize_with_restarts_timed(
+            f,
+            &x0,
+            cfg.sigma0,
+            &opts,
+            cfg.restarts,
+            Some(&mut gen_s),
+        )?;
         let wall = t0.elapsed().as_secs_f64();
         let gens: u64 = res.runs.iter().map(|r| r.result.iterations).sum();
         let obj = obj_ns.load(Ordering::Relaxed) as f64 * 1e-9;
@@ -162,10 +175,22 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Vec<BenchRun>, CmaError> {
             wall_s: wall,
             generations: gens,
             overhead_us_per_gen: (wall - obj).max(0.0) / gens.max(1) as f64 * 1e6,
+            strategy_us_per_gen_median: median(&gen_s) * 1e6,
+            strategy_us_per_gen_trimmed: trimmed_mean(&mut gen_s, 0.9) * 1e6,
             runs: res.runs.len(),
         });
     }
     Ok(out)
+}
+
+/// Mean of the smallest `keep` fraction of `v` (sorted in place).
+pub fn trimmed_mean(v: &mut [f64], keep: f64) -> f64 {
+    v.sort_unstable_by(f64::total_cmp);
+    let k = ((v.len() as f64 * keep).ceil() as usize).clamp(1.min(v.len()), v.len());
+    if k == 0 {
+        return f64::NAN;
+    }
+    v[..k].iter().sum::<f64>() / k as f64
 }
 
 /// Median of a slice (mean of the two middle values for even length; NaN when empty).

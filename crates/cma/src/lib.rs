@@ -17,7 +17,10 @@ pub mod stop;
 pub mod strategy;
 
 pub use params::{StrategyParams, default_popsize};
-pub use restart::{RestartResult, RestartStrategy, RunSummary, minimize_with_restarts};
+pub use restart::{
+    RestartResult, RestartStrategy, RunSummary, minimize_with_restarts,
+    minimize_with_restarts_timed,
+};
 pub use robust::{RobustOptions, minimize_robust};
 pub use stop::{StopOptions, StopReason};
 pub use strategy::{Cma, CmaOptions, CovarianceMode, Population};

@@ -2,6 +2,8 @@
 //! (Hansen 2009: interleaved large-population runs with σ0 and small-population runs with
 //! λ_s = ⌊λ_def (λ_l / (2 λ_def))^{U²}⌋, σ_s = σ0 · 10^{−2U}, budget-balanced).
 
+use std::time::Instant;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -65,6 +67,22 @@ pub fn minimize_with_restarts<F>(
 where
     F: Fn(&[f64]) -> f64 + Sync,
 {
+    minimize_with_restarts_timed(f, x0, sigma0, opts, restarts, None)
+}
+
+/// As [`minimize_with_restarts`]; when `gen_seconds` is given, the time spent in `ask` + `tell`
+/// of every generation (strategy time, objective excluded) is appended to it.
+pub fn minimize_with_restarts_timed<F>(
+    f: F,
+    x0: &[f64],
+    sigma0: f64,
+    opts: &CmaOptions,
+    restarts: RestartStrategy,
+    mut gen_seconds: Option<&mut Vec<f64>>,
+) -> Result<RestartResult, CmaError>
+where
+    F: Fn(&[f64]) -> f64 + Sync,
+{
     let n_free = x0.len().saturating_sub(opts.fixed.len()).max(1);
     let lambda_def = opts.popsize.unwrap_or_else(|| default_popsize(n_free));
     let mut meta_rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x9E37_79B9_7F4A_7C15);
@@ -112,9 +130,15 @@ where
         o.stop.max_evals = opts.stop.max_evals.map(|m| m.saturating_sub(total));
         let mut es = Cma::new(x0, s0, &o)?;
         let stop = loop {
+            let t0 = Instant::now();
             let pop = es.ask();
+            let t_ask = t0.elapsed();
             evaluate_population(&f, pop, opts.parallel, &mut fit);
+            let t1 = Instant::now();
             es.tell(&fit)?;
+            if let Some(g) = gen_seconds.as_deref_mut() {
+                g.push((t_ask + t1.elapsed()).as_secs_f64());
+            }
             if let Some(s) = es.stop_reason() {
                 break s;
             }

@@ -165,20 +165,24 @@ impl<'a> Population<'a> {
 }
 
 pub(crate) fn fill_normal(rng: &mut ChaCha8Rng, out: &mut [f64]) {
-    // Box–Muller, two values per pair of uniforms.
+    // Marsaglia's polar method: two values per accepted pair, no trigonometry.
+    let mut pair = || loop {
+        let u = 2.0 * rng.random::<f64>() - 1.0;
+        let v = 2.0 * rng.random::<f64>() - 1.0;
+        let s = u * u + v * v;
+        if s > 0.0 && s < 1.0 {
+            let f = (-2.0 * s.ln() / s).sqrt();
+            return (u * f, v * f);
+        }
+    };
     let mut chunks = out.chunks_exact_mut(2);
-    for pair in &mut chunks {
-        let u1: f64 = 1.0 - rng.random::<f64>();
-        let u2: f64 = rng.random::<f64>();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        pair[0] = r * c;
-        pair[1] = r * s;
+    for c in &mut chunks {
+        let (a, b) = pair();
+        c[0] = a;
+        c[1] = b;
     }
     for v in chunks.into_remainder() {
-        let u1: f64 = 1.0 - rng.random::<f64>();
-        let u2: f64 = rng.random::<f64>();
-        *v = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        *v = pair().0;
     }
 }
 
@@ -429,7 +433,11 @@ impl Cma {
                 let yv = DMatrixView::from_slice(yk, n, 1);
                 let mut tv = DMatrixViewMut::from_slice(&mut self.tmp, n, 1);
                 tv.gemm_tr(1.0, b, &yv, 0.0);
-                self.tmp.iter().zip(d.iter()).map(|(v, di)| (v / di).powi(2)).sum::<f64>()
+                self.tmp
+                    .iter()
+                    .zip(d.iter())
+                    .map(|(v, di)| (v / di).powi(2))
+                    .sum::<f64>()
             }
             Cov::Diag { c } => yk.iter().zip(c).map(|(v, ci)| v * v / ci).sum(),
         };

@@ -41,7 +41,7 @@ fn ellipsoid_10() {
 
 #[test]
 fn ellipsoid_30() {
-    let m = mean_evals(Problem::Ellipsoid, 30, 5, 0.1, 0.1);
+    let m = mean_evals(Problem::Ellipsoid, 30, 10, 0.1, 0.1);
     eprintln!("ellipsoid 30: {m}");
     assert!(m < 29000.0, "{m}");
 }
