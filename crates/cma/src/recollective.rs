@@ -93,7 +93,7 @@ pub struct TargetReport {
     pub x_best: Vec<f64>,
     /// Best fitness.
     pub f_best: f64,
-    /// Fitness of the start point.
+    /// Fitness of the start point (re-evaluated cache entry; NaN on a cold start).
     pub f_start: f64,
     /// New simulations run.
     pub simulations: u64,
@@ -228,7 +228,7 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
         let mut report = TargetReport {
             x_best: x0.clone(),
             f_best: f64::INFINITY,
-            f_start: f64::NAN,
+            f_start: warm.map_or(f64::NAN, |w| w.1),
             simulations: 0,
             cache_samples: 0,
             cache_in_parents: 0,
@@ -281,9 +281,6 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
             let cached = (filled - n_new) as u64;
             report.simulations += sims;
             report.cache_samples += cached;
-            if report.generations == 0 {
-                report.f_start = fit[0];
-            }
             report.generations += 1;
             for (i, r) in ranks.iter_mut().enumerate() {
                 *r = i;
