@@ -196,3 +196,18 @@ fn inject_and_errors() {
     assert!(es.inject(99, &[0.0; 3]).is_err());
     assert!(Cma::new(&[0.0; 3], -1.0, &CmaOptions::default()).is_err());
 }
+
+#[test]
+fn pure_noise_stops_on_stagnation() {
+    // A deterministic pseudo-random objective: nothing to learn, the median never improves.
+    let noise = |x: &[f64]| {
+        let h = x.iter().fold(0.0, |a, v| a + v * 12.9898 + a * 78.233);
+        (h.sin() * 43758.5453).fract().abs()
+    };
+    let mut o = CmaOptions::default();
+    o.stop.tolx = None;
+    let r = minimize(noise, &[0.0; 3], 1.0, &o).unwrap();
+    assert_eq!(r.stop, StopReason::Stagnation, "{r:?}");
+    let window = (100.0 + 100.0 * 3f64.powf(1.5) / 7.0) as u64;
+    assert!(r.iterations > window);
+}
