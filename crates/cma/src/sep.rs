@@ -4,6 +4,7 @@
 /// Diagonal covariance update, Hansen 2016 Eq. 47 restricted to the diagonal, with the active
 /// (negative-weight) term rescaled by n/‖C^{-1/2} y‖² (Eq. 46).
 ///
+/// Injected steps get no negative weight (the caller leaves them out of `decay`).
 /// `y` holds the sorted steps column-wise (n × λ, column-major), `mahal_sq[k]` = ‖C^{-1/2} y_k‖².
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn update_diagonal(
@@ -12,6 +13,7 @@ pub(crate) fn update_diagonal(
     y: &[f64],
     order: &[usize],
     mahal_sq: &[f64],
+    injected: &[bool],
     weights: &[f64],
     c1: f64,
     cmu: f64,
@@ -30,6 +32,9 @@ pub(crate) fn update_diagonal(
             continue;
         }
         if w < 0.0 {
+            if injected[k] {
+                continue;
+            }
             w *= n as f64 / mahal_sq[k].max(1e-300);
         }
         let col = &y[k * n..(k + 1) * n];

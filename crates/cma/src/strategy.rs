@@ -597,6 +597,7 @@ impl Cma {
                 &self.y,
                 &self.order,
                 &self.mahal_sq,
+                &self.injected,
                 &p.weights,
                 c1,
                 cmu,
