@@ -309,7 +309,9 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
     }
 
     /// Cache entries inside the task-space ellipsoid of the new samples `first..first+n_new`
-    /// (Eqs. 5.10–5.11), not yet used in this run, best `want` by fitness for `target`.
+    /// (Eqs. 5.10–5.11), not yet used in this run, best `want` by fitness for `target`. The
+    /// kd-tree returns at most max(16·want, 64) entries nearest to μ_Y inside the ellipsoid's
+    /// bounding ball (radius² = c·tr Σ_Y); the Mahalanobis test filters those.
     fn pick_from_cache(
         &self,
         first: usize,
@@ -379,5 +381,83 @@ impl<'p, P: Family<K>, const K: usize> Recollective<'p, P, K> {
         cands.sort_unstable_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
         cands.truncate(want);
         cands
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Plane;
+    impl Family<2> for Plane {
+        type Outcome = [f64; 2];
+        type Target = [f64; 2];
+        fn simulate(&self, x: &[f64]) -> [f64; 2] {
+            [x[0], x[1]]
+        }
+        fn task_point(&self, y: &[f64; 2]) -> [f64; 2] {
+            *y
+        }
+        fn fitness(&self, _x: &[f64], y: &[f64; 2], t: &[f64; 2]) -> f64 {
+            (y[0] - t[0]).powi(2) + (y[1] - t[1]).powi(2)
+        }
+    }
+
+    #[test]
+    fn picks_match_brute_force_mahalanobis_rule() {
+        let fam = Plane;
+        let mut rc = Recollective::new(&fam, RecollectiveOptions::default()).unwrap();
+        for i in 0..40 {
+            for j in 0..40 {
+                let x = vec![i as f64 * 0.05 - 1.0, j as f64 * 0.05 - 1.0];
+                let y = fam.simulate(&x);
+                rc.insert(x, y, 0);
+            }
+        }
+        // Three "new samples" spanning an elongated ellipse around (0.2, 0.1).
+        let first = rc.entries.len();
+        for x in [[0.0, 0.0], [0.4, 0.1], [0.2, 0.25]] {
+            rc.insert(x.to_vec(), x, 1);
+        }
+        let target = [0.3, 0.3];
+        let picks = rc.pick_from_cache(first, 3, 5, &target, 7);
+        // Brute force: Eqs. 5.10–5.11 with the same regularisation, c = 1.
+        let pts = [[0.0, 0.0], [0.4, 0.1], [0.2, 0.25]];
+        let mu = [0.2, 0.35 / 3.0];
+        let mut s = [[0.0; 2]; 2];
+        for p in &pts {
+            for a in 0..2 {
+                for b in 0..2 {
+                    s[a][b] += (p[a] - mu[a]) * (p[b] - mu[b]) / 3.0;
+                }
+            }
+        }
+        let tr = s[0][0] + s[1][1];
+        s[0][0] += 1e-9 * tr / 2.0;
+        s[1][1] += 1e-9 * tr / 2.0;
+        let det = s[0][0] * s[1][1] - s[0][1] * s[1][0];
+        let inv = [
+            [s[1][1] / det, -s[0][1] / det],
+            [-s[1][0] / det, s[0][0] / det],
+        ];
+        let mut expect: Vec<(usize, f64)> = (0..first)
+            .filter(|&i| {
+                let t = rc.tasks[i];
+                let d = [t[0] - mu[0], t[1] - mu[1]];
+                let m = d[0] * (inv[0][0] * d[0] + inv[0][1] * d[1])
+                    + d[1] * (inv[1][0] * d[0] + inv[1][1] * d[1]);
+                m < 1.0
+            })
+            .map(|i| (i, fam.fitness(&[], &rc.tasks[i], &target)))
+            .collect();
+        assert!(expect.len() > 5, "{}", expect.len());
+        expect.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        expect.truncate(5);
+        assert_eq!(picks, expect);
+        // Entries already used in this run are skipped.
+        let used = picks[0].0;
+        rc.used_in_run[used] = 7;
+        let again = rc.pick_from_cache(first, 3, 5, &target, 7);
+        assert!(again.iter().all(|p| p.0 != used));
     }
 }
