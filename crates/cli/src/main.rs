@@ -1,5 +1,6 @@
 //! `choreo`: the command-line tool for computational choreography.
 
+mod bench_cma;
 mod convert;
 mod demo;
 mod info;
@@ -29,6 +30,15 @@ enum Command {
     /// The main job on embedded defaults: pose the embedded body, write silhouettes and an
     /// animated two-character glTF.
     Demo(demo::DemoArgs),
+    /// Benchmarks with machine-readable output (see BENCHMARKS.md).
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// CMA-ES on standard test functions: evaluations to target and strategy overhead.
+    Cma(bench_cma::BenchCmaArgs),
 }
 
 fn main() -> Result<()> {
@@ -38,5 +48,6 @@ fn main() -> Result<()> {
         Command::Convert(args) => convert::run(&args),
         Command::Silhouette(args) => silhouette::run(&args),
         Command::Demo(args) => demo::run(&args),
+        Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
     }
 }
