@@ -444,9 +444,9 @@ fn pose_from_values(
 /// Files print the frame time rounded (`0.0083333` for 120 fps). When the printed value is
 /// exactly `1/n` rounded to its printed decimals for a whole rate `n` ≤ 1000, returns `1/n`.
 fn snap_frame_time(text: &str, t: f64) -> f64 {
-    let decimals = text
-        .split_once('.')
-        .map_or(0, |(_, frac)| frac.bytes().take_while(u8::is_ascii_digit).count());
+    let decimals = text.split_once('.').map_or(0, |(_, frac)| {
+        frac.bytes().take_while(u8::is_ascii_digit).count()
+    });
     if decimals < 4 || text.contains(['e', 'E']) {
         return t;
     }
