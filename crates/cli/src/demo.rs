@@ -30,7 +30,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let raised = arms_raised(&body, 40.0)?;
     for (name, pose) in [("rest", body.rest_pose.clone()), ("arms_raised40", raised)] {
         let path = args.out.join(format!("silhouette_front_{name}.png"));
-        render_pose(&body, &pose, View::Front, 512).write_png(&path)?;
+        render_pose(&body, &pose, View::Front, 512, false).write_png(&path)?;
         println!("wrote {}", path.display());
     }
     let wave = arm_wave(&body, args.seconds)?;

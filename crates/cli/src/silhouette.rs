@@ -2,6 +2,7 @@
 
 use crate::motion_io::{load_body, load_motion};
 use anyhow::{Context, Result, bail};
+use glam::DVec2;
 use skeleton::Pose;
 use skeleton::mesh::SkinnedMesh;
 use skeleton::silhouette::{Bitmap, Framing, View, iou, render_silhouette};
@@ -67,7 +68,9 @@ pub fn run(args: &SilhouetteArgs) -> Result<()> {
     if let Some(p) = &args.pose_json {
         pose = skeleton::pose_json::read_pose_json(p, &mesh.skeleton, &pose)?;
     }
-    let bitmap = render_pose(&mesh, &pose, args.view.into(), args.size);
+    // A motion places the body anywhere on the stage: keep the scale, follow the body.
+    let follow = args.motion.is_some();
+    let bitmap = render_pose(&mesh, &pose, args.view.into(), args.size, follow);
     bitmap
         .write_png(&args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;
@@ -92,10 +95,24 @@ pub fn run(args: &SilhouetteArgs) -> Result<()> {
     Ok(())
 }
 
-/// Skins `pose` and rasterises it with the reference framing for `size`.
-pub fn render_pose(mesh: &SkinnedMesh, pose: &Pose, view: View, size: u32) -> Bitmap {
+/// Skins `pose` and rasterises it at the reference scale (`Framing::body`): a 2 m square
+/// view centred as the reference silhouettes are, or, with `follow`, on the posed body.
+pub fn render_pose(mesh: &SkinnedMesh, pose: &Pose, view: View, size: u32, follow: bool) -> Bitmap {
     let positions = skeleton::skinning::skin_pose(mesh, pose);
-    render_silhouette(&positions, &mesh.indices, view, size, Framing::body(size))
+    let mut framing = Framing::body(size);
+    if follow {
+        let (lo, hi) =
+            positions
+                .iter()
+                .fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), &p| {
+                    let q = view.project(p);
+                    (lo.min(q), hi.max(q))
+                });
+        if lo.is_finite() && hi.is_finite() {
+            framing.centre = (lo + hi) * 0.5;
+        }
+    }
+    render_silhouette(&positions, &mesh.indices, view, size, framing)
 }
 
 fn motion_pose(mesh: &SkinnedMesh, path: &Path, frame: usize) -> Result<Pose> {
