@@ -373,7 +373,10 @@ impl GpuCoverage {
             }
         }
         let counters: Vec<u32> = {
-            let view = slice.get_mapped_range();
+            let view = slice.get_mapped_range().map_err(|e| GpuError::Map {
+                buffer: "coverage readback",
+                reason: e.to_string(),
+            })?;
             bytemuck::cast_slice(&view).to_vec()
         };
         readback.unmap();
