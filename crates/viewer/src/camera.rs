@@ -44,14 +44,15 @@ impl OrbitCamera {
     }
 
     pub fn view_from_world(&self) -> Mat4 {
-        Mat4::look_at_rh(self.eye(), self.target, Vec3::Y)
+        glam::camera::rh::view::look_at_mat4(self.eye(), self.target, Vec3::Y)
     }
 
     /// Perspective with wgpu's [0, 1] depth range; near/far follow the distance.
     pub fn clip_from_view(&self, aspect: f32) -> Mat4 {
         let near = (self.distance * 0.01).max(0.005);
         let far = self.distance * 50.0 + 50.0;
-        Mat4::perspective_rh(self.fov_y, aspect.max(1e-3), near, far)
+        // wgpu clip space: z in [0, 1], y up (glam's "directx" convention).
+        glam::camera::rh::proj::directx::perspective(self.fov_y, aspect.max(1e-3), near, far)
     }
 
     pub fn clip_from_world(&self, aspect: f32) -> Mat4 {

@@ -227,11 +227,11 @@ impl ViewRenderer {
                     module: &module,
                     entry_point: Some(vs),
                     compilation_options: Default::default(),
-                    buffers: &[wgpu::VertexBufferLayout {
+                    buffers: &[Some(wgpu::VertexBufferLayout {
                         array_stride: stride as u64,
                         step_mode: wgpu::VertexStepMode::Vertex,
                         attributes: attrs,
-                    }],
+                    })],
                 },
                 fragment: Some(wgpu::FragmentState {
                     module: &module,

@@ -305,10 +305,10 @@ mod tests {
         let idx = scene.indices();
         assert_eq!(idx.len() % 3, 0);
         assert!(idx.iter().all(|&i| (i as usize) < v.len()));
-        // 16 bones + 4 end sites = 20 boxes of 24 vertices.
-        assert_eq!(v.len(), 20 * 24);
+        // 16 bones + 5 end sites (head, hands, feet) = 21 boxes of 24 vertices.
+        assert_eq!(v.len(), 21 * 24);
         // Each box has positive signed volume (divergence theorem) when faces point outwards.
-        for b in 0..20 {
+        for b in 0..21 {
             let tris = &idx[b * 36..(b + 1) * 36];
             let vol: f32 = tris
                 .chunks_exact(3)
