@@ -23,10 +23,16 @@ pub enum GpuError {
     Poll(String),
     /// Mapping a read-back buffer failed.
     #[error("mapping the read-back buffer `{buffer}` failed: {reason}")]
-    Map { buffer: &'static str, reason: String },
+    Map {
+        buffer: &'static str,
+        reason: String,
+    },
     /// wgpu reported a validation or out-of-memory error for an operation.
     #[error("wgpu error during {during}: {reason}")]
-    Wgpu { during: &'static str, reason: String },
+    Wgpu {
+        during: &'static str,
+        reason: String,
+    },
 }
 
 /// A device and queue on one adapter.

@@ -94,7 +94,7 @@ fn batch_shape(
         return Err(ReduceError::TooManyPixels { width, height });
     }
     let pixels = pixels as usize;
-    if masks.len() % pixels != 0 {
+    if !masks.len().is_multiple_of(pixels) {
         return Err(ReduceError::BatchShape {
             len: masks.len(),
             pixels,

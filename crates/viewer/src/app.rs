@@ -360,7 +360,12 @@ impl ViewerApp {
             return;
         };
         let result = match rx.try_recv() {
-            Ok(image) => save_and_check(&image, &shot.request.path, view_rect, ctx.pixels_per_point()),
+            Ok(image) => save_and_check(
+                &image,
+                &shot.request.path,
+                view_rect,
+                ctx.pixels_per_point(),
+            ),
             Err(mpsc::TryRecvError::Empty) if shot.rendered < shot.request.frames + 600 => return,
             Err(_) => Err(format!(
                 "no screenshot arrived {} frames after requesting it",
@@ -378,7 +383,12 @@ impl ViewerApp {
 /// Pixel rectangle [x0, y0, x1, y1] of a rect in points.
 pub fn rect_to_px(rect: egui::Rect, pixels_per_point: f32) -> [usize; 4] {
     let px = |v: f32| (v * pixels_per_point).round().max(0.0) as usize;
-    [px(rect.min.x), px(rect.min.y), px(rect.max.x), px(rect.max.y)]
+    [
+        px(rect.min.x),
+        px(rect.min.y),
+        px(rect.max.x),
+        px(rect.max.y),
+    ]
 }
 
 fn save_and_check(
@@ -427,11 +437,22 @@ mod tests {
         let (w, h) = (10, 10);
         let mut rgba = Vec::new();
         for i in 0..w * h {
-            let px = if i % 10 < 3 { [200, 150, 120, 255] } else { [bg[0], bg[1], bg[2], 255] };
+            let px = if i % 10 < 3 {
+                [200, 150, 120, 255]
+            } else {
+                [bg[0], bg[1], bg[2], 255]
+            };
             rgba.extend(px);
         }
         let all = view_stats(w, h, &rgba, [0, 0, 10, 10]);
-        assert_eq!(all, ViewStats { total: 100, background: 70, content: 30 });
+        assert_eq!(
+            all,
+            ViewStats {
+                total: 100,
+                background: 70,
+                content: 30
+            }
+        );
         assert!(all.check_not_blank().is_ok());
         let right = view_stats(w, h, &rgba, [3, 0, 10, 10]);
         assert_eq!(right.content, 0);

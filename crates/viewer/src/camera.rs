@@ -174,7 +174,10 @@ mod tests {
                 if i & 4 == 0 { min.z } else { max.z },
             );
             let q = cam.clip_from_world(1.0).project_point3(p);
-            assert!(q.x.abs() <= 1.0 && q.y.abs() <= 1.0 && q.z > 0.0 && q.z < 1.0, "{p} -> {q}");
+            assert!(
+                q.x.abs() <= 1.0 && q.y.abs() <= 1.0 && q.z > 0.0 && q.z < 1.0,
+                "{p} -> {q}"
+            );
         }
     }
 }

@@ -72,19 +72,19 @@ pub fn load_scene(motion_path: &Path, body_path: &Path) -> anyhow::Result<Viewer
     }
     let mesh = skeleton::mesh::load_gltf(body_path)
         .with_context(|| format!("reading body {}", body_path.display()))?;
-    let motion = skeleton::retarget::retarget(&import.motion, &mesh.skeleton).with_context(|| {
-        format!(
-            "binding {} to the body {}",
-            motion_path.display(),
-            body_path.display()
-        )
-    })?;
-    let name = format!(
-        "{} on {}",
-        file_name(motion_path),
-        file_name(body_path)
-    );
-    Ok(ViewerScene::new(name, Box::new(LoadedScene { mesh, motion })))
+    let motion =
+        skeleton::retarget::retarget(&import.motion, &mesh.skeleton).with_context(|| {
+            format!(
+                "binding {} to the body {}",
+                motion_path.display(),
+                body_path.display()
+            )
+        })?;
+    let name = format!("{} on {}", file_name(motion_path), file_name(body_path));
+    Ok(ViewerScene::new(
+        name,
+        Box::new(LoadedScene { mesh, motion }),
+    ))
 }
 
 fn file_name(p: &Path) -> String {

@@ -82,7 +82,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 );
             }
             let app = ViewerApp::new(cc.wgpu_render_state.as_ref(), scene, options);
-            if let (Some(app_slot), Ok(mut main_slot)) = (app.screenshot_outcome(), outcome_slot.lock()) {
+            if let (Some(app_slot), Ok(mut main_slot)) =
+                (app.screenshot_outcome(), outcome_slot.lock())
+            {
                 *main_slot = Some(app_slot);
             }
             Ok(Box::new(EframeApp(app)))

@@ -81,7 +81,8 @@ pub fn vertex_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
     let mut normals = vec![Vec3::ZERO; positions.len()];
     for tri in indices.chunks_exact(3) {
         let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
-        let (Some(&pa), Some(&pb), Some(&pc)) = (positions.get(a), positions.get(b), positions.get(c))
+        let (Some(&pa), Some(&pb), Some(&pc)) =
+            (positions.get(a), positions.get(b), positions.get(c))
         else {
             continue;
         };
@@ -246,23 +247,38 @@ fn demo_skeleton() -> Skeleton {
         end_site: end.map(DVec3::from),
     };
     let joints = vec![
-        j("Hips", None, [0.0, 0.95, 0.0], None),                   // 0
-        j("Spine", Some(0), [0.0, 0.12, 0.0], None),               // 1
-        j("Chest", Some(1), [0.0, 0.22, 0.0], None),               // 2
-        j("Neck", Some(2), [0.0, 0.2, 0.0], None),                 // 3
+        j("Hips", None, [0.0, 0.95, 0.0], None),     // 0
+        j("Spine", Some(0), [0.0, 0.12, 0.0], None), // 1
+        j("Chest", Some(1), [0.0, 0.22, 0.0], None), // 2
+        j("Neck", Some(2), [0.0, 0.2, 0.0], None),   // 3
         j("Head", Some(3), [0.0, 0.08, 0.0], Some([0.0, 0.2, 0.0])), // 4
-        j("LeftArm", Some(2), [0.18, 0.16, 0.0], None),            // 5
-        j("LeftForeArm", Some(5), [0.28, 0.0, 0.0], None),         // 6
+        j("LeftArm", Some(2), [0.18, 0.16, 0.0], None), // 5
+        j("LeftForeArm", Some(5), [0.28, 0.0, 0.0], None), // 6
         j("LeftHand", Some(6), [0.25, 0.0, 0.0], Some([0.1, 0.0, 0.0])), // 7
-        j("RightArm", Some(2), [-0.18, 0.16, 0.0], None),          // 8
-        j("RightForeArm", Some(8), [-0.28, 0.0, 0.0], None),       // 9
-        j("RightHand", Some(9), [-0.25, 0.0, 0.0], Some([-0.1, 0.0, 0.0])), // 10
-        j("LeftUpLeg", Some(0), [0.1, -0.05, 0.0], None),          // 11
-        j("LeftLeg", Some(11), [0.0, -0.42, 0.0], None),           // 12
-        j("LeftFoot", Some(12), [0.0, -0.42, 0.0], Some([0.0, -0.04, 0.14])), // 13
-        j("RightUpLeg", Some(0), [-0.1, -0.05, 0.0], None),        // 14
-        j("RightLeg", Some(14), [0.0, -0.42, 0.0], None),          // 15
-        j("RightFoot", Some(15), [0.0, -0.42, 0.0], Some([0.0, -0.04, 0.14])), // 16
+        j("RightArm", Some(2), [-0.18, 0.16, 0.0], None), // 8
+        j("RightForeArm", Some(8), [-0.28, 0.0, 0.0], None), // 9
+        j(
+            "RightHand",
+            Some(9),
+            [-0.25, 0.0, 0.0],
+            Some([-0.1, 0.0, 0.0]),
+        ), // 10
+        j("LeftUpLeg", Some(0), [0.1, -0.05, 0.0], None), // 11
+        j("LeftLeg", Some(11), [0.0, -0.42, 0.0], None), // 12
+        j(
+            "LeftFoot",
+            Some(12),
+            [0.0, -0.42, 0.0],
+            Some([0.0, -0.04, 0.14]),
+        ), // 13
+        j("RightUpLeg", Some(0), [-0.1, -0.05, 0.0], None), // 14
+        j("RightLeg", Some(14), [0.0, -0.42, 0.0], None), // 15
+        j(
+            "RightFoot",
+            Some(15),
+            [0.0, -0.42, 0.0],
+            Some([0.0, -0.04, 0.14]),
+        ), // 16
     ];
     // The joint table above is well formed (parents first), so this cannot fail.
     Skeleton::new(joints).unwrap_or_else(|e| panic!("demo skeleton is invalid: {e}"))
@@ -288,7 +304,11 @@ fn demo_pose(skeleton: &Skeleton, t: f64) -> Pose {
     set(&mut pose, 11, rx(-swing));
     set(&mut pose, 12, rx(0.6 * (0.5 + 0.5 * (a + 1.0).sin())));
     set(&mut pose, 14, rx(swing));
-    set(&mut pose, 15, rx(0.6 * (0.5 + 0.5 * (a + 1.0 + std::f64::consts::PI).sin())));
+    set(
+        &mut pose,
+        15,
+        rx(0.6 * (0.5 + 0.5 * (a + 1.0 + std::f64::consts::PI).sin())),
+    );
     pose.root_translation = DVec3::new(0.0, 0.03 * (2.0 * a).cos(), 0.0);
     pose
 }
@@ -323,7 +343,11 @@ mod tests {
     fn demo_figure_stands_on_the_ground_and_moves() {
         let scene = ViewerScene::new("demo", Box::new(DemoFigure::new()));
         let (lo, hi) = scene.bounds().unwrap();
-        assert!(lo.y > -0.1 && lo.y < 0.1, "feet near the ground, min y {}", lo.y);
+        assert!(
+            lo.y > -0.1 && lo.y < 0.1,
+            "feet near the ground, min y {}",
+            lo.y
+        );
         assert!(hi.y > 1.6 && hi.y < 2.0, "head height {}", hi.y);
         let a = scene.joint_positions(0);
         let b = scene.joint_positions(DemoFigure::FRAMES / 4);

@@ -57,7 +57,12 @@ fn viewer_3d_view_is_not_blank() {
     let rect = harness.state().view_rect().expect("view laid out");
     let image = harness.render().expect("render");
     let (w, h) = image.dimensions();
-    let stats = view_stats(w as usize, h as usize, image.as_raw(), rect_to_px(rect, 1.0));
+    let stats = view_stats(
+        w as usize,
+        h as usize,
+        image.as_raw(),
+        rect_to_px(rect, 1.0),
+    );
     println!("{stats:?}");
     stats.check_not_blank().unwrap();
     // The figure (about 1.8 m, framed to fit) covers a good part of the view, not a speck.
@@ -90,6 +95,9 @@ fn dragging_rotates_the_camera() {
     harness.drop_at(c + egui::vec2(60.0, 0.0));
     harness.run();
     let after = *harness.state().camera();
-    assert!((after.yaw - before.yaw).abs() > 0.1, "{before:?} -> {after:?}");
+    assert!(
+        (after.yaw - before.yaw).abs() > 0.1,
+        "{before:?} -> {after:?}"
+    );
     assert!((after.distance - before.distance).abs() < 1e-6);
 }
