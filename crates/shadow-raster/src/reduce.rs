@@ -2,8 +2,8 @@
 //!
 //! A mask image holds one `u32` per pixel, bit `i` set where actor `i`'s shadow lands. For each
 //! image of a batch the reduction returns every actor's area in pixels, the area of the union
-//! and the area of the union XOR a target mask (the coverage mismatch of the shadow energy,
-//! thesis Eq. 3.2). Both backends use integer arithmetic and give identical results.
+//! and the area of the union XOR a target mask: the coverage mismatch `Area(T \ S) + Area(S \ T)`
+//! of thesis Eq. 3.3. Both backends use integer arithmetic and give identical results.
 
 use rayon::prelude::*;
 use wgpu::util::DeviceExt;

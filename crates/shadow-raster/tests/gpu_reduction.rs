@@ -60,6 +60,12 @@ fn gpu_matches_cpu_on_random_masks() {
             assert_eq!(c.union_area, covered);
         }
     }
+    // An empty batch gives no counts; a target of the wrong size is an error, not a panic.
+    assert!(kernel.counts(&ctx, 4, 4, &[], &[0; 16]).unwrap().is_empty());
+    assert!(matches!(
+        kernel.counts(&ctx, 4, 4, &[0; 16], &[0; 15]),
+        Err(shadow_raster::ReduceError::TargetShape { len: 15, .. })
+    ));
 }
 
 #[test]
