@@ -177,6 +177,7 @@ pub(crate) fn load(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Load
     }
     let document = gltf::Document::from_json(root).map_err(|e| map_gltf_error(file, e))?;
     let parent = node_parents(file, &document)?;
+    check_buffer_uris(file, &document)?;
     let buffers = gltf::import_buffers(&document, base, blob.map(<[u8]>::to_vec))
         .map_err(|e| map_gltf_error(file, e))?;
     Ok(Loaded {
@@ -184,6 +185,52 @@ pub(crate) fn load(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Load
         buffers,
         parent,
     })
+}
+
+/// The gltf crate unwraps the percent-decoding of relative buffer URIs, which panics when the
+/// decoded bytes are not UTF-8 (found by the `gltf` fuzz target): refuse such URIs first.
+fn check_buffer_uris(file: &str, document: &gltf::Document) -> Result<(), GltfError> {
+    for (index, buffer) in document.as_json().buffers.iter().enumerate() {
+        let Some(uri) = buffer.uri.as_deref() else {
+            continue;
+        };
+        if uri.contains(':') {
+            continue;
+        }
+        if String::from_utf8(percent_decode(uri.as_bytes())).is_err() {
+            return Err(GltfError::Buffer {
+                file: file.to_string(),
+                message: format!(
+                    "buffer {index}: uri '{uri}' does not percent-decode to UTF-8 text"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// RFC 3986 percent-decoding; malformed escapes are kept as written.
+fn percent_decode(bytes: &[u8]) -> Vec<u8> {
+    let hex = |b: u8| (b as char).to_digit(16).map(|d| d as u8);
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let escaped = match (bytes[i], bytes.get(i + 1), bytes.get(i + 2)) {
+            (b'%', Some(&h), Some(&l)) => hex(h).zip(hex(l)).map(|(h, l)| h * 16 + l),
+            _ => None,
+        };
+        match escaped {
+            Some(byte) => {
+                out.push(byte);
+                i += 3;
+            }
+            None => {
+                out.push(bytes[i]);
+                i += 1;
+            }
+        }
+    }
+    out
 }
 
 /// Each node's parent; fails on a node with two parents or a cycle.
