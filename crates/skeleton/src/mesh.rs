@@ -10,6 +10,7 @@ mod geometry;
 mod skin;
 
 pub use error::GltfError;
+pub use geometry::vertex_normals;
 
 use crate::{Pose, Skeleton};
 use glam::{DMat4, Vec3};

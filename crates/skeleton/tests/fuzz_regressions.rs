@@ -16,7 +16,10 @@ fn crashers(target: &str) -> Vec<PathBuf> {
 #[test]
 fn gltf_crashers_are_errors() {
     let files = crashers("gltf");
-    assert!(!files.is_empty(), "the glTF fuzz regression corpus is present");
+    assert!(
+        !files.is_empty(),
+        "the glTF fuzz regression corpus is present"
+    );
     for path in files {
         let bytes = std::fs::read(&path).unwrap();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
@@ -30,5 +33,10 @@ fn the_non_utf8_buffer_uri_is_reported_as_such() {
     let path = workspace_root().join("tests/malformed/fuzz/gltf/fuzz_crash_uri_not_utf8.gltf");
     let bytes = std::fs::read(&path).unwrap();
     let error = skeleton::mesh::load_gltf_slice(&bytes, "crash.gltf").unwrap_err();
-    assert!(error.to_string().contains("does not percent-decode to UTF-8"), "{error}");
+    assert!(
+        error
+            .to_string()
+            .contains("does not percent-decode to UTF-8"),
+        "{error}"
+    );
 }

@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::Context as _;
 use glam::Vec3;
 use skeleton::mesh::SkinnedMesh;
-use skeleton::{Motion, RigidTransform, forward_kinematics};
+use skeleton::{Motion, RigidTransform};
 
 use crate::scene::{Animation, ViewerScene};
 
@@ -18,48 +18,20 @@ pub struct LoadedScene {
     motion: Motion,
 }
 
-impl LoadedScene {
-    fn world_from_joint(&self, frame: usize) -> Vec<RigidTransform> {
-        match self.motion.poses.get(frame) {
-            Some(pose) => forward_kinematics(&self.mesh.skeleton, pose),
-            None => Vec::new(),
-        }
-    }
-}
-
 impl Animation for LoadedScene {
-    fn frame_count(&self) -> usize {
-        self.motion.frame_count()
-    }
-
-    fn frame_time(&self) -> f64 {
-        self.motion.frame_time
+    fn motion(&self) -> &Motion {
+        &self.motion
     }
 
     fn indices(&self) -> &[u32] {
         &self.mesh.indices
     }
 
-    fn skinned_vertices(&self, frame: usize) -> Vec<Vec3> {
-        let world = self.world_from_joint(frame);
-        if world.is_empty() {
+    fn skin(&self, world_from_joint: &[RigidTransform]) -> Vec<Vec3> {
+        if world_from_joint.is_empty() {
             return self.mesh.positions.clone();
         }
-        skeleton::skinning::skin(&self.mesh, &world)
-    }
-
-    fn joint_positions(&self, frame: usize) -> Vec<Vec3> {
-        self.world_from_joint(frame)
-            .iter()
-            .map(|t| t.translation.as_vec3())
-            .collect()
-    }
-
-    fn bones(&self) -> Vec<[usize; 2]> {
-        let s = &self.mesh.skeleton;
-        (0..s.len())
-            .filter_map(|j| s.parent(j).map(|p| [p, j]))
-            .collect()
+        skeleton::skinning::skin(&self.mesh, world_from_joint)
     }
 }
 

@@ -1,22 +1,57 @@
 //! What the viewer plays: an animated triangle mesh plus its joint skeleton.
 //!
 //! [`ViewerScene`] hides where the data comes from: the procedural demo figure here, or a BVH
-//! motion skinned onto the glTF body (`load.rs`, feature `formats`).
+//! motion skinned onto the glTF body (`load.rs`).
 
 use glam::{DQuat, DVec3, Vec3};
 use skeleton::{Joint, Motion, Pose, RigidTransform, Skeleton, forward_kinematics};
 
-/// An animation source: per frame, skinned vertex positions and joint positions.
+/// An animation source: a motion plus how its joints deform a triangle mesh.
 pub trait Animation: Send {
-    fn frame_count(&self) -> usize;
-    /// Seconds per frame.
-    fn frame_time(&self) -> f64;
-    /// Triangle list into the vertices of [`Animation::skinned_vertices`].
+    /// The motion being played (on the skeleton that deforms the mesh).
+    fn motion(&self) -> &Motion;
+    /// Triangle list into the vertices of [`Animation::skin`].
     fn indices(&self) -> &[u32];
-    fn skinned_vertices(&self, frame: usize) -> Vec<Vec3>;
-    fn joint_positions(&self, frame: usize) -> Vec<Vec3>;
+    /// Mesh vertex positions for one frame's `world_from_joint`.
+    fn skin(&self, world_from_joint: &[RigidTransform]) -> Vec<Vec3>;
+
+    fn frame_count(&self) -> usize {
+        self.motion().frame_count()
+    }
+
+    /// Seconds per frame.
+    fn frame_time(&self) -> f64 {
+        self.motion().frame_time
+    }
+
+    /// `world_from_joint` of `frame` (empty past the end).
+    fn world_from_joint(&self, frame: usize) -> Vec<RigidTransform> {
+        let motion = self.motion();
+        motion
+            .poses
+            .get(frame)
+            .map(|pose| forward_kinematics(&motion.skeleton, pose))
+            .unwrap_or_default()
+    }
+
+    fn skinned_vertices(&self, frame: usize) -> Vec<Vec3> {
+        self.skin(&self.world_from_joint(frame))
+    }
+
+    fn joint_positions(&self, frame: usize) -> Vec<Vec3> {
+        self.world_from_joint(frame)
+            .iter()
+            .map(|t| t.translation.as_vec3())
+            .collect()
+    }
+
     /// Parent/child joint pairs, drawn as the skeleton overlay.
-    fn bones(&self) -> Vec<[usize; 2]>;
+    fn bones(&self) -> Vec<[usize; 2]> {
+        let s = &self.motion().skeleton;
+        (0..s.len())
+            .filter_map(|j| s.parent(j).map(|p| [p, j]))
+            .collect()
+    }
 }
 
 /// A named animation ready for the viewer.
@@ -76,26 +111,7 @@ impl ViewerScene {
     }
 }
 
-/// Area-weighted smooth vertex normals of a triangle list (indices out of range are skipped).
-pub fn vertex_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
-    let mut normals = vec![Vec3::ZERO; positions.len()];
-    for tri in indices.chunks_exact(3) {
-        let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
-        let (Some(&pa), Some(&pb), Some(&pc)) =
-            (positions.get(a), positions.get(b), positions.get(c))
-        else {
-            continue;
-        };
-        let n = (pb - pa).cross(pc - pa);
-        for i in [a, b, c] {
-            normals[i] += n;
-        }
-    }
-    for n in &mut normals {
-        *n = n.normalize_or(Vec3::Y);
-    }
-    normals
-}
+pub use skeleton::mesh::vertex_normals;
 
 /// Procedural walking stick figure: one box per bone, each rigidly bound to its parent joint.
 pub struct DemoFigure {
@@ -141,13 +157,6 @@ impl DemoFigure {
             indices,
         }
     }
-
-    fn world_from_joint(&self, frame: usize) -> Vec<RigidTransform> {
-        match self.motion.poses.get(frame) {
-            Some(pose) => forward_kinematics(&self.motion.skeleton, pose),
-            None => Vec::new(),
-        }
-    }
 }
 
 impl Default for DemoFigure {
@@ -157,40 +166,21 @@ impl Default for DemoFigure {
 }
 
 impl Animation for DemoFigure {
-    fn frame_count(&self) -> usize {
-        self.motion.poses.len()
-    }
-
-    fn frame_time(&self) -> f64 {
-        self.motion.frame_time
+    fn motion(&self) -> &Motion {
+        &self.motion
     }
 
     fn indices(&self) -> &[u32] {
         &self.indices
     }
 
-    fn skinned_vertices(&self, frame: usize) -> Vec<Vec3> {
-        let world = self.world_from_joint(frame);
+    fn skin(&self, world_from_joint: &[RigidTransform]) -> Vec<Vec3> {
         self.local_vertices
             .iter()
-            .map(|(p, j)| match world.get(*j) {
+            .map(|(p, j)| match world_from_joint.get(*j) {
                 Some(t) => t.transform_point(*p).as_vec3(),
                 None => p.as_vec3(),
             })
-            .collect()
-    }
-
-    fn joint_positions(&self, frame: usize) -> Vec<Vec3> {
-        self.world_from_joint(frame)
-            .iter()
-            .map(|t| t.translation.as_vec3())
-            .collect()
-    }
-
-    fn bones(&self) -> Vec<[usize; 2]> {
-        let s = &self.motion.skeleton;
-        (0..s.len())
-            .filter_map(|j| s.parent(j).map(|p| [p, j]))
             .collect()
     }
 }

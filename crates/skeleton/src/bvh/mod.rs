@@ -93,17 +93,20 @@ impl JointChannels {
             .any(|c| matches!(c, Channel::Position(_)))
     }
 
-    /// The rotation order, when the joint has exactly three distinct rotation channels.
-    pub fn rotation_order(&self) -> Option<RotationOrder> {
-        let axes: Vec<Axis> = self
-            .channels
+    /// Rotation channel axes in file order.
+    pub fn rotation_axes(&self) -> Vec<Axis> {
+        self.channels
             .iter()
             .filter_map(|c| match c {
                 Channel::Rotation(a) => Some(*a),
                 Channel::Position(_) => None,
             })
-            .collect();
-        let axes: [Axis; 3] = axes.try_into().ok()?;
+            .collect()
+    }
+
+    /// The rotation order, when the joint has exactly three distinct rotation channels.
+    pub fn rotation_order(&self) -> Option<RotationOrder> {
+        let axes: [Axis; 3] = self.rotation_axes().try_into().ok()?;
         RotationOrder::from_axes(axes)
     }
 }

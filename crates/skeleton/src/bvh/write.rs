@@ -134,14 +134,7 @@ fn layout_for(
         channels.extend(layout.channels);
         layout.channels = channels;
     }
-    let rotations: Vec<Axis> = layout
-        .channels
-        .iter()
-        .filter_map(|c| match c {
-            Channel::Rotation(a) => Some(*a),
-            Channel::Position(_) => None,
-        })
-        .collect();
+    let rotations: Vec<Axis> = layout.rotation_axes();
     let rotated = motion.poses.iter().any(|p| {
         p.rotations
             .get(j)

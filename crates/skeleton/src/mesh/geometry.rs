@@ -177,8 +177,8 @@ pub(crate) fn read_mesh(
     Ok(out)
 }
 
-/// Area-weighted vertex normals (for files that give none).
-pub(crate) fn vertex_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
+/// Area-weighted smooth vertex normals of a triangle list (indices out of range are skipped).
+pub fn vertex_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
     let mut normals = vec![Vec3::ZERO; positions.len()];
     for tri in indices.chunks_exact(3) {
         let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
