@@ -96,3 +96,47 @@ fn an_exported_scene_reads_back_with_the_motion_and_body() {
         assert!(dot > 1.0 - 1e-5, "{name}: exported {q:?} vs {expected:?}");
     }
 }
+
+/// The joint with the largest skinning weight of each vertex.
+fn dominant_joints(body: &SkinnedMesh) -> Vec<usize> {
+    body.joints
+        .iter()
+        .zip(&body.weights)
+        .map(|(j, w)| {
+            let k = (0..4).fold(0, |best, k| if w[k] > w[best] { k } else { best });
+            usize::from(j[k])
+        })
+        .collect()
+}
+
+#[test]
+fn body_spheres_fitted_on_the_real_body_have_human_radii_and_detect_contact() {
+    use skeleton::spheres::{fit_body_spheres, penetration_depth};
+    let body = body();
+    let rest = forward_kinematics(&body.skeleton, &body.rest_pose);
+    let spheres =
+        fit_body_spheres(&body.skeleton, &rest, &body.positions, &dominant_joints(&body)).unwrap();
+    let radius_of = |name: &str| {
+        let j = body.skeleton.find(name).unwrap();
+        spheres
+            .spheres
+            .iter()
+            .filter(|s| s.joint == j)
+            .map(|s| s.radius)
+            .fold(0.0, f64::max)
+    };
+    // Thigh thicker than forearm, both within human ranges (metres).
+    let (thigh, forearm) = (radius_of("LeftUpLeg"), radius_of("LeftForeArm"));
+    assert!((0.04..0.12).contains(&thigh), "thigh radius {thigh}");
+    assert!((0.015..0.06).contains(&forearm), "forearm radius {forearm}");
+    assert!(thigh > forearm);
+    // Two bodies side by side 2 m apart do not touch; 0.2 m apart they interpenetrate.
+    let placed = |x: f64| {
+        let shift = skeleton::RigidTransform::from_translation(glam::DVec3::new(x, 0.0, 0.0));
+        let world: Vec<_> = rest.iter().map(|t| shift * *t).collect();
+        spheres.world(&world)
+    };
+    let a = placed(0.0);
+    assert_eq!(penetration_depth(&a, &placed(2.0)), 0.0);
+    assert!(penetration_depth(&a, &placed(0.2)) > 0.1);
+}
