@@ -2,13 +2,19 @@
 //!
 //! So far: the stage ([`stage`]: point light, screen, props), the target ([`target`]: mask,
 //! signed distance field, contours with normals and curvature), headless GPU acquisition
-//! ([`gpu`]) and the per-actor area / coverage XOR reduction ([`reduce`]) that the shadow costs
-//! build on. The rasterizer and the remaining cost kernels come with issue 4.
+//! ([`gpu`]), the fixed-point CPU shadow rasterizer ([`raster`]) and the per-actor area /
+//! coverage XOR reduction ([`reduce`]) that the shadow costs build on. The GPU rasterizer and the
+//! remaining cost kernels come with issue 4.
 
 pub mod gpu;
+pub mod raster;
 pub mod reduce;
 pub mod stage;
 pub mod target;
 
 pub use gpu::{GpuContext, GpuError, test_context};
+pub use raster::{
+    ActorMesh, RasterError, RasterStats, Rasterizer, ShadowImage, rasterize_actors,
+    rasterize_actors_serial,
+};
 pub use reduce::{ACTOR_BITS, CoverageCounts, GpuCoverage, ReduceError, coverage_counts_cpu};
