@@ -403,3 +403,61 @@ pub fn rasterize_actors_serial(
 ) -> Result<RasterStats, RasterError> {
     Rasterizer::new().rasterize_serial(stage, actors, out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fixed_point_rounds_to_nearest_and_refuses_the_guard_band() {
+        assert_eq!(to_fixed(1.0), Some(256));
+        assert_eq!(to_fixed(-0.5 / 256.0), Some(0));
+        assert_eq!(to_fixed(0.5 / 256.0), Some(1));
+        assert_eq!(to_fixed(-1.3 / 256.0), Some(-1));
+        assert_eq!(to_fixed((1 << 21) as f32), Some(1 << 29));
+        assert_eq!(to_fixed((1 << 22) as f32), None);
+        assert_eq!(to_fixed(f32::NAN), None);
+    }
+
+    #[test]
+    fn centre_ranges_follow_the_half_pixel_centres() {
+        // [0.5, 3.5] px holds the centres of pixels 0..=3; [0.6, 3.4] only 1..=2.
+        assert_eq!(centre_range(128, 3 * 256 + 128, 10), (0, 3));
+        assert_eq!(centre_range(154, 3 * 256 + 102, 10), (1, 2));
+        assert_eq!(centre_range(-5000, 50_000, 10), (0, 9));
+    }
+
+    #[test]
+    fn a_vertex_next_to_the_light_plane_skips_its_triangle() {
+        let stage = Stage::default();
+        let near = stage.light - Vec3::new(0.0, 0.0, 1e-6) + Vec3::new(0.5, 0.0, 0.0);
+        let positions = [
+            near,
+            Vec3::new(0.0, 1.0, 3.0),
+            Vec3::new(0.3, 1.0, 3.0),
+            Vec3::new(0.0, 1.3, 3.0),
+        ];
+        let indices = [0, 1, 2, 1, 2, 3, 1, 1, 2];
+        let mut img = ShadowImage::default();
+        let stats = rasterize_actors(
+            &stage,
+            &[ActorMesh {
+                positions: &positions,
+                indices: &indices,
+            }],
+            &mut img,
+        )
+        .unwrap();
+        assert_eq!(
+            stats,
+            RasterStats {
+                rasterized: 1,
+                unprojectable: 1,
+                degenerate: 1
+            }
+        );
+        // The remaining triangle: legs 0.6 × 0.6 m on screen at 64 px/m, half of 38.4².
+        let n = img.bits.iter().filter(|&&b| b == 1).count() as f64;
+        assert!((n - 737.28).abs() < 3.0 * 38.4, "{n}");
+    }
+}
