@@ -455,3 +455,96 @@ fn bad_input_is_an_error_naming_actor_and_triangle() {
     assert_eq!(count(&img32, u32::MAX), count(&img32, 1 << 31));
     assert!(img32.bits.contains(&u32::MAX));
 }
+
+/// Convex hull (counter-clockwise in x-right/y-up terms, collinear points dropped) of integer
+/// points, by the monotone chain.
+fn convex_hull(mut pts: Vec<(i32, i32)>) -> Vec<(i32, i32)> {
+    pts.sort_unstable();
+    pts.dedup();
+    let cross = |o: (i32, i32), a: (i32, i32), b: (i32, i32)| {
+        i64::from(a.0 - o.0) * i64::from(b.1 - o.1) - i64::from(a.1 - o.1) * i64::from(b.0 - o.0)
+    };
+    let mut hull: Vec<(i32, i32)> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(i32, i32)>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+#[test]
+fn random_convex_polygons_on_the_half_pixel_grid_are_watertight() {
+    let stage = exact_stage();
+    let mut rng = StdRng::seed_from_u64(7);
+    let mut on_edge_polygons = 0;
+    for _ in 0..200 {
+        // Vertices on the half-pixel grid: many edges run exactly through pixel centres.
+        let pts = (0..12)
+            .map(|_| (rng.random_range(-4..132), rng.random_range(-4..132)))
+            .collect();
+        let hull = convex_hull(pts);
+        if hull.len() < 4 || hull.len() > 33 {
+            continue;
+        }
+        let positions: Vec<Vec3> = hull
+            .iter()
+            .map(|&(x, y)| at_pixel(x as f32 / 2.0, y as f32 / 2.0))
+            .collect();
+        let n = hull.len() as u32;
+        // Two fan triangulations (from vertex 0 and from vertex n/2), one actor per triangle.
+        let fans: Vec<Vec<Vec<u32>>> = [0, n / 2]
+            .iter()
+            .map(|&apex| {
+                (1..n - 1)
+                    .map(|k| vec![apex, (apex + k) % n, (apex + k + 1) % n])
+                    .collect()
+            })
+            .collect();
+        let images: Vec<ShadowImage> = fans
+            .iter()
+            .map(|fan| {
+                let actors: Vec<ActorMesh<'_>> = fan
+                    .iter()
+                    .map(|indices| ActorMesh {
+                        positions: &positions,
+                        indices,
+                    })
+                    .collect();
+                render(&stage, &actors)
+            })
+            .collect();
+        for (k, (a, b)) in images[0].bits.iter().zip(&images[1].bits).enumerate() {
+            assert!(
+                a.count_ones() <= 1 && b.count_ones() <= 1,
+                "pixel {k}: {a:b} {b:b}"
+            );
+            assert_eq!(*a != 0, *b != 0, "pixel {k}: the two triangulations differ");
+        }
+        // Shared fan edges through centres do occur (else the test would prove little).
+        let hits = hull.iter().skip(2).take(hull.len() - 3).any(|&(x, y)| {
+            let (dx, dy) = (x - hull[0].0, y - hull[0].1);
+            let g = gcd(dx.unsigned_abs(), dy.unsigned_abs()) as i32;
+            let (sx, sy) = (dx / g, dy / g);
+            (0..=g).any(|t| (hull[0].0 + t * sx) % 2 == 1 && (hull[0].1 + t * sy) % 2 == 1)
+        });
+        on_edge_polygons += usize::from(hits);
+    }
+    assert!(on_edge_polygons > 50, "{on_edge_polygons}");
+}
+
+fn gcd(a: u32, b: u32) -> u32 {
+    if b == 0 { a.max(1) } else { gcd(b, a % b) }
+}
