@@ -114,8 +114,13 @@ fn body_spheres_fitted_on_the_real_body_have_human_radii_and_detect_contact() {
     use skeleton::spheres::{fit_body_spheres, penetration_depth};
     let body = body();
     let rest = forward_kinematics(&body.skeleton, &body.rest_pose);
-    let spheres =
-        fit_body_spheres(&body.skeleton, &rest, &body.positions, &dominant_joints(&body)).unwrap();
+    let spheres = fit_body_spheres(
+        &body.skeleton,
+        &rest,
+        &body.positions,
+        &dominant_joints(&body),
+    )
+    .unwrap();
     let radius_of = |name: &str| {
         let j = body.skeleton.find(name).unwrap();
         spheres
