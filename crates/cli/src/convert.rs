@@ -27,6 +27,9 @@ pub struct ConvertArgs {
     /// each joint's input order.
     #[arg(long, value_parser = parse_order)]
     pub rotation_order: Option<RotationOrder>,
+    /// Write a BVH output in metres (lengths scaled by the detected unit, e.g. CMU ≈ 0.0564 m).
+    #[arg(long)]
+    pub metres: bool,
     /// Skinned body for a .glb output (default: the embedded MakeHuman body).
     #[arg(long)]
     pub body: Option<PathBuf>,
@@ -60,6 +63,12 @@ pub fn run(args: &ConvertArgs) -> Result<()> {
     }
     match extension(&args.output).as_str() {
         "bvh" => {
+            if args.metres {
+                motion = match loaded.metres_per_unit {
+                    Some(scale) => motion.scaled(scale),
+                    None => skeleton::convention::to_metres(&motion),
+                };
+            }
             let opts = BvhWriteOptions {
                 rotation_order: args.rotation_order,
                 ..BvhWriteOptions::default()

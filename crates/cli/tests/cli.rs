@@ -217,3 +217,24 @@ fn demo_writes_silhouettes_and_a_two_character_scene() {
         assert!(dir.path().join(png).is_file(), "{png}");
     }
 }
+
+#[test]
+fn convert_to_metres_keeps_the_motion_in_metres() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = assets().join("mocap/cmu/09_01.bvh");
+    let output = dir.path().join("09_01_m.bvh");
+    let out = choreo(&["convert", path_str(&input), path_str(&output), "--metres"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let source = ok_json(&["info", path_str(&input), "--json"]);
+    let converted = ok_json(&["info", path_str(&output), "--json"]);
+    assert_eq!(converted["metres_per_unit"].as_f64(), Some(1.0));
+    for k in 0..3 {
+        let a = source["bbox_max_m"][k].as_f64().unwrap();
+        let b = converted["bbox_max_m"][k].as_f64().unwrap();
+        assert!((a - b).abs() < 1e-5, "axis {k}: {a} m vs {b} m");
+    }
+}

@@ -260,6 +260,12 @@ pub enum ConventionError {
     Skeleton(#[from] SkeletonError),
 }
 
+/// The motion in metres, its unit decided by [`metres_per_unit`] for its detected convention.
+pub fn to_metres(motion: &Motion) -> Motion {
+    let convention = Convention::detect(&motion.skeleton);
+    motion.scaled(metres_per_unit(&motion.skeleton, convention))
+}
+
 /// Renames `motion`'s joints to canonical names (by the detected convention) and drops joints
 /// without one, folding their local transforms into kept descendants.
 pub fn to_canonical(motion: &Motion) -> Result<Motion, ConventionError> {

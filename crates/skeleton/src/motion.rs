@@ -64,6 +64,29 @@ impl Motion {
         }
     }
 
+    /// The same motion with every length multiplied by `factor` (unit conversion): skeleton
+    /// offsets and end sites, root translations and animated joint translations. Rotations and
+    /// timing are unchanged, so every joint's world position scales by `factor`.
+    pub fn scaled(&self, factor: f64) -> Self {
+        let poses = self
+            .poses
+            .iter()
+            .map(|p| Pose {
+                root_translation: p.root_translation * factor,
+                rotations: p.rotations.clone(),
+                local_translations: p
+                    .local_translations
+                    .as_ref()
+                    .map(|t| t.iter().map(|v| *v * factor).collect()),
+            })
+            .collect();
+        Self {
+            skeleton: self.skeleton.scaled(factor),
+            poses,
+            frame_time: self.frame_time,
+        }
+    }
+
     /// Duration in seconds from the first to the last frame.
     pub fn duration(&self) -> f64 {
         self.frame_time * self.poses.len().saturating_sub(1) as f64

@@ -667,3 +667,28 @@ mod prop {
         }
     }
 }
+
+/// Unit conversion scales every joint's world position and leaves timing alone.
+#[test]
+fn to_metres_scales_world_positions_by_the_unit() {
+    use skeleton::convention::{Convention, metres_per_unit, rest_height, to_metres};
+    let path = skeleton::data::test_assets_dir().join("mocap/cmu/09_01.bvh");
+    let motion = skeleton::bvh::read_bvh(&path, &Default::default())
+        .unwrap()
+        .motion;
+    let factor = metres_per_unit(&motion.skeleton, Convention::detect(&motion.skeleton));
+    let metres = to_metres(&motion);
+    let height = rest_height(&metres.skeleton);
+    assert!((1.2..2.1).contains(&height), "rest height {height} m");
+    assert_eq!(metres.frame_time, motion.frame_time);
+    for k in [0, 40, motion.frame_count() - 1] {
+        let a = skeleton::joint_positions(&motion.skeleton, &motion.poses[k]);
+        let b = skeleton::joint_positions(&metres.skeleton, &metres.poses[k]);
+        for (pa, pb) in a.iter().zip(&b) {
+            assert!(
+                (*pa * factor - *pb).length() < 1e-9,
+                "frame {k}: {pa} vs {pb}"
+            );
+        }
+    }
+}
