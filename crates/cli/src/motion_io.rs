@@ -88,12 +88,11 @@ pub fn load_body(path: Option<&Path>) -> Result<SkinnedMesh> {
     }
 }
 
-/// Writes bytes atomically: to a temporary file beside `path`, then renamed over it.
+/// Creates `path`'s folder if needed, then writes `bytes` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let tmp = path.with_extension("choreo-tmp");
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming onto {}", path.display()))
+    skeleton::atomic::write_atomic(path, bytes)
+        .with_context(|| format!("writing {}", path.display()))
 }

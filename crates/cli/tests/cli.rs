@@ -25,6 +25,14 @@ fn ok_json(args: &[&str]) -> Value {
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
+/// Asserts that two `choreo info --json` reports have the same `key` box corner within `tol`.
+fn assert_same_corner(a: &Value, b: &Value, key: &str, tol: impl Fn(f64) -> f64) {
+    for k in 0..3 {
+        let (x, y) = (a[key][k].as_f64().unwrap(), b[key][k].as_f64().unwrap());
+        assert!((x - y).abs() < tol(x), "{key} axis {k}: {x} vs {y}");
+    }
+}
+
 fn path_str(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
@@ -155,14 +163,7 @@ fn convert_amc_to_bvh_keeps_frames_and_joint_count() {
     let converted = ok_json(&["info", path_str(&bvh), "--json"]);
     assert_eq!(converted["frames"], source["frames"]);
     assert_eq!(converted["joints"], source["joints"]);
-    for k in 0..3 {
-        let a = source["bbox_max"][k].as_f64().unwrap();
-        let b = converted["bbox_max"][k].as_f64().unwrap();
-        assert!(
-            (a - b).abs() < 1e-4 * a.abs().max(1.0),
-            "bbox axis {k}: {a} vs {b}"
-        );
-    }
+    assert_same_corner(&source, &converted, "bbox_max", |a| 1e-4 * a.abs().max(1.0));
 }
 
 #[test]
@@ -232,9 +233,5 @@ fn convert_to_metres_keeps_the_motion_in_metres() {
     let source = ok_json(&["info", path_str(&input), "--json"]);
     let converted = ok_json(&["info", path_str(&output), "--json"]);
     assert_eq!(converted["metres_per_unit"].as_f64(), Some(1.0));
-    for k in 0..3 {
-        let a = source["bbox_max_m"][k].as_f64().unwrap();
-        let b = converted["bbox_max_m"][k].as_f64().unwrap();
-        assert!((a - b).abs() < 1e-5, "axis {k}: {a} m vs {b} m");
-    }
+    assert_same_corner(&source, &converted, "bbox_max_m", |_| 1e-5);
 }

@@ -6,7 +6,7 @@ use crate::mesh::{GltfError, SkinnedMesh};
 use crate::{Motion, RigidTransform};
 use builder::{ARRAY_BUFFER, Builder};
 use serde_json::{Value, json};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// One character of an exported scene: its mesh, a motion on `mesh.skeleton`, and where its
 /// skeleton space sits in the world.
@@ -215,13 +215,8 @@ pub fn write_glb(path: &Path, characters: &[AnimatedCharacter]) -> Result<(), Gl
         message: e.to_string(),
     })?;
     let bytes = builder::glb(&json, &bin);
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let write_err = |source| GltfError::Write {
+    crate::atomic::write_atomic(path, &bytes).map_err(|source| GltfError::Write {
         file: file.clone(),
         source,
-    };
-    std::fs::write(&tmp, &bytes).map_err(write_err)?;
-    std::fs::rename(&tmp, path).map_err(write_err)
+    })
 }

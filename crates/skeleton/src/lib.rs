@@ -9,6 +9,7 @@
 //! comparisons hold to 1e-6; rendering code converts to `f32` at its boundary.
 
 pub mod asf_amc;
+pub mod atomic;
 pub mod bvh;
 pub mod convention;
 pub mod data;

@@ -401,15 +401,8 @@ fn save_and_check(
     let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
     let buffer = image::RgbaImage::from_raw(w as u32, h as u32, rgba.clone())
         .ok_or_else(|| format!("screenshot of {w}x{h} has {} bytes", rgba.len()))?;
-    // Atomic write: PATH.tmp, then rename.
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    buffer
-        .save_with_format(&tmp, image::ImageFormat::Png)
-        .map_err(|e| format!("writing {}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .map_err(|e| format!("renaming {} to {}: {e}", tmp.display(), path.display()))?;
+    skeleton::atomic::write_png_atomic(path, &buffer)
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
     let rect = view_rect.ok_or("the 3D view was never laid out")?;
     let stats = view_stats(w, h, &rgba, rect_to_px(rect, pixels_per_point));
     stats

@@ -3,7 +3,7 @@
 
 use super::Mask;
 use glam::Vec2;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// Whether a loop bounds a component from outside or a hole inside it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -94,15 +94,15 @@ fn trace_loops(mask: &Mask) -> Vec<Vec<Vec2>> {
     }
     let mut starts: Vec<(i64, i64)> = next.keys().copied().collect();
     starts.sort_unstable();
-    let mut visited: HashMap<(i64, i64), ()> = HashMap::with_capacity(next.len());
+    let mut visited: HashSet<(i64, i64)> = HashSet::with_capacity(next.len());
     let mut loops = Vec::new();
     for start in starts {
-        if visited.contains_key(&start) {
+        if visited.contains(&start) {
             continue;
         }
         let mut polyline = Vec::new();
         let mut cursor = start;
-        while visited.insert(cursor, ()).is_none() {
+        while visited.insert(cursor) {
             polyline.push(Vec2::new(cursor.0 as f32 * 0.5, cursor.1 as f32 * 0.5));
             match next.get(&cursor) {
                 Some(&n) => cursor = n,
@@ -198,7 +198,7 @@ fn gaussian_smooth(points: &[Vec2], sigma: f32) -> Vec<Vec2> {
         .map(|i| {
             let mut acc = points[i] * weights[0];
             for (k, w) in weights.iter().enumerate().skip(1) {
-                acc += (points[(i + k) % n] + points[(i + n - k % n) % n]) * *w;
+                acc += (points[(i + k) % n] + points[(i + n - k) % n]) * *w;
             }
             acc / total
         })

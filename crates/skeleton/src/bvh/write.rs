@@ -84,22 +84,10 @@ pub fn write_bvh_file_with_channels(
     opts: &BvhWriteOptions,
 ) -> Result<(), BvhError> {
     let text = write_bvh_with_channels(motion, channels, opts);
-    atomic_write(path, text.as_bytes()).map_err(|err| BvhError::Write {
+    crate::atomic::write_atomic(path, text.as_bytes()).map_err(|err| BvhError::Write {
         path: path.to_path_buf(),
         err,
     })
-}
-
-/// Writes `bytes` to `path.tmp` and renames it over `path`.
-pub(crate) fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }
 
 fn animates_translation(motion: &Motion, j: usize) -> bool {

@@ -81,13 +81,7 @@ impl Bitmap {
         let pixels: Vec<u8> = self.data.iter().map(|&p| if p { 255 } else { 0 }).collect();
         let image = image::GrayImage::from_raw(self.width, self.height, pixels)
             .ok_or_else(|| err("pixel count does not match width × height".into()))?;
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        let tmp = PathBuf::from(tmp);
-        image
-            .save_with_format(&tmp, image::ImageFormat::Png)
-            .map_err(|e| err(e.to_string()))?;
-        std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
+        crate::atomic::write_png_atomic(path, &image).map_err(err)
     }
 }
 
