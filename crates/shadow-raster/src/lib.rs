@@ -6,9 +6,14 @@
 //! coverage XOR reduction ([`reduce`]) that the shadow costs build on. The GPU rasterizer and the
 //! remaining cost kernels come with issue 4.
 
+pub mod fixed;
+pub mod cpu;
+pub mod eval;
 pub mod gpu;
+pub mod gpu_backend;
 pub mod raster;
 pub mod reduce;
+pub mod scene;
 pub mod stage;
 pub mod target;
 

@@ -4,10 +4,9 @@
 //! reproduce the result bit for bit.
 //!
 //! Conventions (pixel coordinates: x right, y down, pixel `(i, j)` covers `[i, i+1] × [j, j+1]`):
-//! - Vertices become fixed point with [`SUBPIXEL_BITS`] fractional bits:
-//!   `floor(256·v + 0.5)` evaluated in `f32`, stored as `i32`. A triangle is skipped when any
-//!   vertex fails to project (behind the light or beyond the screen) or lands outside the guard
-//!   band `|256·v| ≤ 2^29`.
+//! - Vertices become fixed point with [`SUBPIXEL_BITS`] fractional bits by the integer
+//!   projection of [`crate::fixed`]. A triangle is skipped when any vertex fails to project
+//!   (behind the light or beyond the screen) or lands outside the guard band `|256·v| ≤ 2^29`.
 //! - Each triangle is oriented by the sign of its doubled area (any winding is accepted);
 //!   zero-area triangles are skipped. Edge functions are `i64`.
 //! - Pixel `(i, j)` is covered when its centre `(i + ½, j + ½)` is inside.
@@ -20,6 +19,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+use crate::fixed::{MAX_TRANSLATION_METRES, Projector, ProjectorError, quantize_position};
 use crate::reduce::ACTOR_BITS;
 use crate::stage::Stage;
 
@@ -27,8 +27,6 @@ use crate::stage::Stage;
 pub const SUBPIXEL_BITS: u32 = 8;
 const ONE: i64 = 1 << SUBPIXEL_BITS;
 const HALF: i64 = ONE / 2;
-/// Largest accepted |fixed-point coordinate| (keeps edge functions far inside `i64`).
-const GUARD: i64 = 1 << 29;
 /// Largest accepted image side in pixels.
 pub const MAX_RESOLUTION: u32 = 1 << 16;
 /// Rows per parallel band.
@@ -119,11 +117,13 @@ pub enum RasterError {
     },
     #[error("screen resolution {width}x{height}, expected sides of at most {max} pixels")]
     ImageTooLarge { width: u32, height: u32, max: u32 },
+    #[error(transparent)]
+    Projector(#[from] ProjectorError),
 }
 
 /// One edge function `E(p) = dx·(p.y − a.y) − dy·(p.x − a.x) + bias`, `≥ 0` inside.
 #[derive(Clone, Copy, Debug)]
-struct Edge {
+pub(crate) struct Edge {
     ax: i64,
     ay: i64,
     dx: i64,
@@ -152,27 +152,18 @@ impl Edge {
 
 /// A set-up triangle: edges and the pixel range (inclusive) of centres in its bounding box.
 #[derive(Clone, Copy, Debug)]
-struct Triangle {
+pub(crate) struct Triangle {
     edges: [Edge; 3],
-    i0: i64,
-    i1: i64,
-    j0: i64,
-    j1: i64,
-    mask: u32,
+    pub(crate) i0: i64,
+    pub(crate) i1: i64,
+    pub(crate) j0: i64,
+    pub(crate) j1: i64,
+    pub(crate) mask: u32,
 }
 
-/// Fixed-point image of one coordinate, `None` outside the guard band.
-fn to_fixed(v: f32) -> Option<i32> {
-    let s = v * ONE as f32;
-    if s.is_nan() || s.abs() > GUARD as f32 {
-        return None;
-    }
-    Some((s + 0.5).floor() as i32)
-}
-
-fn project_fixed(stage: &Stage, p: Vec3) -> Option<[i32; 2]> {
-    let q = stage.project(p)?;
-    Some([to_fixed(q.x)?, to_fixed(q.y)?])
+/// Fixed-point pixel of a world point by the integer projection of [`crate::fixed`].
+fn project_fixed(projector: &Projector, p: Vec3) -> Option<[i32; 2]> {
+    projector.project(quantize_position(p, MAX_TRANSLATION_METRES)?)
 }
 
 /// Centre index range `[lo, hi]` of centres `k·256 + 128` within `[min, max]`, clamped to
@@ -183,14 +174,14 @@ fn centre_range(min: i64, max: i64, n: u32) -> (i64, i64) {
     (lo.max(0), hi.min(i64::from(n) - 1))
 }
 
-enum Setup {
+pub(crate) enum Setup {
     Ready(Triangle),
     Unprojectable,
     Degenerate,
     OffImage,
 }
 
-fn setup(v: [Option<[i32; 2]>; 3], mask: u32, width: u32, height: u32) -> Setup {
+pub(crate) fn setup(v: [Option<[i32; 2]>; 3], mask: u32, width: u32, height: u32) -> Setup {
     let [Some(a), Some(b), Some(c)] = v else {
         return Setup::Unprojectable;
     };
@@ -224,6 +215,22 @@ fn draw(t: &Triangle, rows: &mut [u32], first_row: i64, width: usize) {
         return;
     }
     let last_row = first_row + (rows.len() / width) as i64 - 1;
+    for_each_covered(t, first_row, last_row, width, |k| {
+        if let Some(pixel) = rows.get_mut(k) {
+            *pixel |= t.mask;
+        }
+    });
+}
+
+/// Calls `plot(k)` for every pixel of rows `first_row..=last_row` whose centre the triangle
+/// covers, `k` counted from the start of `first_row`.
+pub(crate) fn for_each_covered(
+    t: &Triangle,
+    first_row: i64,
+    last_row: i64,
+    width: usize,
+    mut plot: impl FnMut(usize),
+) {
     let (j0, j1) = (t.j0.max(first_row), t.j1.min(last_row));
     let step = t.edges.map(|e| e.dy * ONE);
     for j in j0..=j1 {
@@ -231,12 +238,9 @@ fn draw(t: &Triangle, rows: &mut [u32], first_row: i64, width: usize) {
         let px = t.i0 * ONE + HALF;
         let mut e = t.edges.map(|edge| edge.at(px, py));
         let start = (j - first_row) as usize * width;
-        let Some(row) = rows.get_mut(start + t.i0 as usize..=start + t.i1 as usize) else {
-            continue;
-        };
-        for pixel in row {
+        for i in t.i0..=t.i1 {
             if (e[0] | e[1] | e[2]) >= 0 {
-                *pixel |= t.mask;
+                plot(start + i as usize);
             }
             e[0] -= step[0];
             e[1] -= step[1];
@@ -328,6 +332,8 @@ impl Rasterizer {
         parallel: bool,
     ) -> Result<RasterStats, RasterError> {
         validate(stage, actors)?;
+        let projector = Projector::new(stage)?;
+        let projector = &projector;
         let [width, height] = stage.screen.resolution;
         out.reset(width, height);
         self.projected.resize_with(actors.len(), Vec::new);
@@ -335,11 +341,11 @@ impl Rasterizer {
             if parallel {
                 mesh.positions
                     .par_iter()
-                    .map(|&p| project_fixed(stage, p))
+                    .map(|&p| project_fixed(projector, p))
                     .collect_into_vec(buf);
             } else {
                 buf.clear();
-                buf.extend(mesh.positions.iter().map(|&p| project_fixed(stage, p)));
+                buf.extend(mesh.positions.iter().map(|&p| project_fixed(projector, p)));
             }
         }
         let mut stats = RasterStats::default();
@@ -407,17 +413,6 @@ pub fn rasterize_actors_serial(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn fixed_point_rounds_to_nearest_and_refuses_the_guard_band() {
-        assert_eq!(to_fixed(1.0), Some(256));
-        assert_eq!(to_fixed(-0.5 / 256.0), Some(0));
-        assert_eq!(to_fixed(0.5 / 256.0), Some(1));
-        assert_eq!(to_fixed(-1.3 / 256.0), Some(-1));
-        assert_eq!(to_fixed((1 << 21) as f32), Some(1 << 29));
-        assert_eq!(to_fixed((1 << 22) as f32), None);
-        assert_eq!(to_fixed(f32::NAN), None);
-    }
 
     #[test]
     fn centre_ranges_follow_the_half_pixel_centres() {

@@ -70,8 +70,8 @@ fn exact_stage() -> Stage {
             offset: 0.0,
             center: Vec3::ZERO,
             up: Vec3::Y,
-            width: 64.0,
-            height: 64.0,
+            width: 16.0,
+            height: 16.0,
             resolution: [64, 64],
         },
         floor_height: -100.0,
@@ -81,7 +81,7 @@ fn exact_stage() -> Stage {
 
 /// The world point (z = 1) of [`exact_stage`] that projects onto pixel position `(x, y)`.
 fn at_pixel(x: f32, y: f32) -> Vec3 {
-    Vec3::new((x - 32.0) / 2.0, (32.0 - y) / 2.0, 1.0)
+    Vec3::new((x - 32.0) / 8.0, (32.0 - y) / 8.0, 1.0)
 }
 
 fn render(stage: &Stage, actors: &[ActorMesh<'_>]) -> ShadowImage {

@@ -1,0 +1,420 @@
+//! The CPU shadow backend: the pipeline of [`crate::fixed`] and [`crate::raster`] followed by
+//! the cost kernels of [`crate::eval`], candidate-parallel on rayon. The WGSL backend
+//! reproduces every integer it returns.
+
+use rayon::prelude::*;
+
+use crate::eval::{
+    CostTarget, EvalRequest, MISMATCH_NONE, MISMATCH_SHADOW_ONLY, MISMATCH_TARGET_ONLY, NO_CRACK,
+    Q4, RawEval, SampleMatch, ShadowBackend, ShadowError, crack_key, disc_moments, owner_of,
+};
+use crate::fixed::skin_vertex;
+use crate::raster::{Setup, for_each_covered, setup};
+use crate::scene::{MAX_PARTS, PROP_BIT, PROP_PART, PoseBatch, ShadowScene};
+
+/// Grid cell side of the crack search, pixels.
+const CELL_PX: i32 = 8;
+const CELL_Q4: i32 = CELL_PX * Q4;
+
+/// A crack on the shadow contour.
+#[derive(Clone, Copy, Debug)]
+struct Crack {
+    id: u32,
+    x: i32,
+    y: i32,
+    /// Index of its shadow pixel.
+    inside: u32,
+}
+
+/// Per-thread working memory, reused across candidates.
+#[derive(Default)]
+struct Scratch {
+    verts: Vec<Option<[i32; 2]>>,
+    mask: Vec<u32>,
+    part_min: Vec<u32>,
+    part_max: Vec<u32>,
+    cracks: Vec<Crack>,
+    cell_start: Vec<u32>,
+    cell_cracks: Vec<Crack>,
+}
+
+/// Rayon over candidates; `threads: None` uses the global pool.
+pub struct CpuBackend {
+    pool: Option<rayon::ThreadPool>,
+}
+
+impl CpuBackend {
+    /// On the global rayon pool.
+    pub fn new() -> Self {
+        Self { pool: None }
+    }
+
+    /// On a private pool of `threads` threads.
+    pub fn with_threads(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
+        Ok(Self {
+            pool: Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads.max(1))
+                    .build()?,
+            ),
+        })
+    }
+
+    fn threads(&self) -> usize {
+        self.pool
+            .as_ref()
+            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+    }
+}
+
+impl Default for CpuBackend {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl ShadowBackend for CpuBackend {
+    fn name(&self) -> String {
+        format!("cpu ({} threads)", self.threads())
+    }
+
+    fn evaluate(
+        &mut self,
+        scene: &ShadowScene,
+        batch: &PoseBatch,
+        target: &CostTarget,
+        request: &EvalRequest,
+    ) -> Result<Vec<RawEval>, ShadowError> {
+        target.check_size(scene.width(), scene.height())?;
+        let run = || {
+            (0..batch.candidates())
+                .into_par_iter()
+                .map_init(Scratch::default, |s, c| {
+                    evaluate_candidate(scene, batch, c, target, request, s)
+                })
+                .collect()
+        };
+        Ok(match &self.pool {
+            Some(pool) => pool.install(run),
+            None => run(),
+        })
+    }
+}
+
+/// The whole pipeline for candidate `c` of `batch`.
+fn evaluate_candidate(
+    scene: &ShadowScene,
+    batch: &PoseBatch,
+    c: usize,
+    target: &CostTarget,
+    request: &EvalRequest,
+    s: &mut Scratch,
+) -> RawEval {
+    let (w, h) = (scene.width(), scene.height());
+    let pixels = scene.pixels();
+    let parts = request.parts || request.mismatch;
+    s.mask.clear();
+    s.mask.resize(pixels, 0);
+    if parts {
+        s.part_min.clear();
+        s.part_min.resize(pixels, u32::MAX);
+        s.part_max.clear();
+        s.part_max.resize(pixels, 0);
+    }
+    let rig = &scene.rig;
+    for a in 0..batch.actors {
+        let bones = batch.actor_bones(c, a);
+        s.verts.clear();
+        s.verts.extend(
+            rig.rest
+                .iter()
+                .zip(&rig.joints)
+                .zip(&rig.weights)
+                .map(|((&p, &j), &wt)| scene.projector.project(skin_vertex(bones, p, j, wt))),
+        );
+        for (tri, &part) in rig.indices.chunks_exact(3).zip(&rig.triangle_part) {
+            let v = [tri[0], tri[1], tri[2]].map(|i| s.verts.get(i as usize).copied().flatten());
+            let global = (a * MAX_PARTS) as u32 + u32::from(part);
+            plot_triangle(v, 1 << a, global, w, h, parts, s);
+        }
+    }
+    for &v in &scene.prop_triangles {
+        plot_triangle(v, 1 << PROP_BIT, PROP_PART, w, h, parts, s);
+    }
+
+    let mut raw = reduce(batch.actors, target, parts && request.parts, s);
+    extract_cracks(w, h, &s.mask, &mut s.cracks);
+    build_grid(w, h, s);
+    raw.samples = target
+        .samples
+        .iter()
+        .map(|&[x, y]| match_sample(x, y, w, h, s))
+        .collect();
+    if request.mismatch {
+        raw.mismatch = mismatch_map(w, target, s);
+    }
+    if request.images {
+        raw.image = s.mask.clone();
+    }
+    raw
+}
+
+fn plot_triangle(
+    v: [Option<[i32; 2]>; 3],
+    bit: u32,
+    part: u32,
+    w: u32,
+    h: u32,
+    parts: bool,
+    s: &mut Scratch,
+) {
+    let Setup::Ready(t) = setup(v, bit, w, h) else {
+        return;
+    };
+    let last = i64::from(h) - 1;
+    let (mask, part_min, part_max) = (&mut s.mask, &mut s.part_min, &mut s.part_max);
+    for_each_covered(&t, 0, last, w as usize, |k| {
+        if let Some(m) = mask.get_mut(k) {
+            *m |= bit;
+        }
+        if parts {
+            if let Some(m) = part_min.get_mut(k) {
+                *m = (*m).min(part);
+            }
+            if let Some(m) = part_max.get_mut(k) {
+                *m = (*m).max(part);
+            }
+        }
+    });
+}
+
+/// Areas, intersection with the target and unique-part counts.
+fn reduce(actors: usize, target: &CostTarget, parts: bool, s: &Scratch) -> RawEval {
+    let mut bit_area = [0u32; 32];
+    let (mut union, mut inter) = (0u32, 0u32);
+    let mut part_unique = if parts {
+        vec![0u32; actors * MAX_PARTS]
+    } else {
+        Vec::new()
+    };
+    for (k, (&m, &t)) in s.mask.iter().zip(&target.bits).enumerate() {
+        if m == 0 {
+            continue;
+        }
+        union += 1;
+        inter += u32::from(t != 0);
+        let mut bits = m;
+        while bits != 0 {
+            if let Some(a) = bit_area.get_mut(bits.trailing_zeros() as usize) {
+                *a += 1;
+            }
+            bits &= bits - 1;
+        }
+        if parts {
+            let (Some(&lo), Some(&hi)) = (s.part_min.get(k), s.part_max.get(k)) else {
+                continue;
+            };
+            if lo == hi
+                && let Some(slot) = part_unique.get_mut(lo as usize)
+            {
+                *slot += 1;
+            }
+        }
+    }
+    RawEval {
+        actor_area: bit_area.iter().take(actors).copied().collect(),
+        prop_area: bit_area[PROP_BIT as usize],
+        union_area: union,
+        intersection_area: inter,
+        part_unique,
+        ..RawEval::default()
+    }
+}
+
+/// Every crack of the shadow (including the image border).
+fn extract_cracks(w: u32, h: u32, mask: &[u32], out: &mut Vec<Crack>) {
+    out.clear();
+    let (wi, hi) = (w as i32, h as i32);
+    let at = |x: i32, y: i32| -> bool {
+        x >= 0 && y >= 0 && x < wi && y < hi && mask.get((y * wi + x) as usize).is_some_and(|&m| m != 0)
+    };
+    let index = |x: i32, y: i32| (y * wi + x) as u32;
+    for y in -1..hi {
+        for x in -1..wi {
+            let here = at(x, y);
+            if x >= -1 && y >= 0 && here != at(x + 1, y) {
+                let inside = if here { index(x, y) } else { index(x + 1, y) };
+                let (cx, cy) = (Q4 * (x + 1), Q4 * y + Q4 / 2);
+                out.push(Crack {
+                    id: crack_key(cx, cy),
+                    x: cx,
+                    y: cy,
+                    inside,
+                });
+            }
+            if x >= 0 && here != at(x, y + 1) {
+                let inside = if here { index(x, y) } else { index(x, y + 1) };
+                let (cx, cy) = (Q4 * x + Q4 / 2, Q4 * (y + 1));
+                out.push(Crack {
+                    id: crack_key(cx, cy),
+                    x: cx,
+                    y: cy,
+                    inside,
+                });
+            }
+        }
+    }
+}
+
+fn grid_dims(w: u32, h: u32) -> (i32, i32) {
+    let cells = |n: u32| (n as i32 + CELL_PX) / CELL_PX + 1;
+    (cells(w), cells(h))
+}
+
+fn cell_of(v: i32, cells: i32) -> i32 {
+    (v.div_euclid(CELL_Q4)).clamp(0, cells - 1)
+}
+
+/// Buckets the cracks by grid cell (counting sort).
+fn build_grid(w: u32, h: u32, s: &mut Scratch) {
+    let (gx, gy) = grid_dims(w, h);
+    let n = (gx * gy) as usize;
+    s.cell_start.clear();
+    s.cell_start.resize(n + 1, 0);
+    for c in &s.cracks {
+        let k = (cell_of(c.y, gy) * gx + cell_of(c.x, gx)) as usize;
+        if let Some(v) = s.cell_start.get_mut(k + 1) {
+            *v += 1;
+        }
+    }
+    for k in 0..n {
+        let prev = s.cell_start.get(k).copied().unwrap_or(0);
+        if let Some(v) = s.cell_start.get_mut(k + 1) {
+            *v += prev;
+        }
+    }
+    s.cell_cracks.clear();
+    s.cell_cracks.resize(
+        s.cracks.len(),
+        Crack {
+            id: 0,
+            x: 0,
+            y: 0,
+            inside: 0,
+        },
+    );
+    let mut fill: Vec<u32> = s.cell_start.iter().take(n).copied().collect();
+    for c in &s.cracks {
+        let k = (cell_of(c.y, gy) * gx + cell_of(c.x, gx)) as usize;
+        if let Some(slot) = fill.get_mut(k) {
+            if let Some(dst) = s.cell_cracks.get_mut(*slot as usize) {
+                *dst = *c;
+            }
+            *slot += 1;
+        }
+    }
+}
+
+/// The crack minimizing (squared distance, key) to the Q4 point, by rings of grid cells.
+fn nearest_crack(qx: i32, qy: i32, w: u32, h: u32, s: &Scratch) -> Option<(Crack, u32)> {
+    if s.cracks.is_empty() {
+        return None;
+    }
+    let (gx, gy) = grid_dims(w, h);
+    let (cx, cy) = (cell_of(qx, gx), cell_of(qy, gy));
+    let mut best: Option<(Crack, u32)> = None;
+    let max_ring = gx.max(gy);
+    let visit = |i: i32, j: i32, best: &mut Option<(Crack, u32)>| {
+        let k = (j * gx + i) as usize;
+        let (Some(&a), Some(&b)) = (s.cell_start.get(k), s.cell_start.get(k + 1)) else {
+            return;
+        };
+        for c in s.cell_cracks.get(a as usize..b as usize).unwrap_or(&[]) {
+            let (dx, dy) = (i64::from(c.x - qx), i64::from(c.y - qy));
+            let d2 = (dx * dx + dy * dy) as u32;
+            let better = match *best {
+                None => true,
+                Some((b, bd)) => d2 < bd || (d2 == bd && c.id < b.id),
+            };
+            if better {
+                *best = Some((*c, d2));
+            }
+        }
+    };
+    for r in 0..=max_ring {
+        let (ilo, ihi) = ((cx - r).max(0), (cx + r).min(gx - 1));
+        for j in (cy - r).max(0)..=(cy + r).min(gy - 1) {
+            if j == cy - r || j == cy + r {
+                for i in ilo..=ihi {
+                    visit(i, j, &mut best);
+                }
+            } else {
+                if cx - r >= 0 {
+                    visit(cx - r, j, &mut best);
+                }
+                if r > 0 && cx + r < gx {
+                    visit(cx + r, j, &mut best);
+                }
+            }
+        }
+        if let Some((_, bd)) = best {
+            let reach = i64::from(r) * i64::from(CELL_Q4) + 1;
+            if i64::from(bd) < reach * reach {
+                break;
+            }
+        }
+    }
+    best
+}
+
+fn match_sample(x: i32, y: i32, w: u32, h: u32, s: &Scratch) -> SampleMatch {
+    let Some((crack, d2)) = nearest_crack(x, y, w, h, s) else {
+        return SampleMatch {
+            crack: NO_CRACK,
+            owner: PROP_BIT + 1,
+            ..SampleMatch::default()
+        };
+    };
+    let mask = &s.mask;
+    let (wi, hi) = (w as i32, h as i32);
+    let owner = owner_of(mask.get(crack.inside as usize).copied().unwrap_or(0));
+    let (total, inside, dx, dy) = disc_moments(crack.x, crack.y, |i, j| {
+        i >= 0 && j >= 0 && i < wi && j < hi && mask.get((j * wi + i) as usize).is_some_and(|&m| m != 0)
+    });
+    SampleMatch {
+        crack: crack.id,
+        d2,
+        owner,
+        disc_total: total,
+        disc_inside: inside,
+        disc_dx: dx,
+        disc_dy: dy,
+    }
+}
+
+/// Mismatch class and nearest part of every pixel.
+fn mismatch_map(w: u32, target: &CostTarget, s: &Scratch) -> Vec<u32> {
+    let h = target.height;
+    let part_code = |k: usize| -> u32 {
+        match s.part_min.get(k) {
+            Some(&p) if p != u32::MAX && p != PROP_PART => p + 1,
+            _ => 0,
+        }
+    };
+    s.mask
+        .iter()
+        .zip(&target.bits)
+        .enumerate()
+        .map(|(k, (&m, &t))| match (m != 0, t != 0) {
+            (true, false) => MISMATCH_SHADOW_ONLY | (part_code(k) << 2),
+            (false, true) => {
+                let (x, y) = ((k as u32 % w) as i32, (k as u32 / w) as i32);
+                let q = [Q4 * x + Q4 / 2, Q4 * y + Q4 / 2];
+                let code = nearest_crack(q[0], q[1], w, h, s)
+                    .map_or(0, |(c, _)| part_code(c.inside as usize));
+                MISMATCH_TARGET_ONLY | (code << 2)
+            }
+            _ => MISMATCH_NONE,
+        })
+        .collect()
+}
