@@ -7,12 +7,16 @@
 //! remaining cost kernels come with issue 4.
 
 pub mod gpu;
+pub mod lod;
+pub mod picture;
 pub mod raster;
 pub mod reduce;
 pub mod stage;
 pub mod target;
 
 pub use gpu::{GpuContext, GpuError, test_context};
+pub use lod::{LodError, LodOptions, LodReport, decimate, decimate_with, silhouette_iou};
+pub use picture::{PictureError, contact_sheet, mismatch_map, shadow_overlay, write_png};
 pub use raster::{
     ActorMesh, RasterError, RasterStats, Rasterizer, ShadowImage, rasterize_actors,
     rasterize_actors_serial,
