@@ -15,8 +15,13 @@ pub mod stage;
 pub mod target;
 
 pub use gpu::{GpuContext, GpuError, test_context};
-pub use lod::{LodError, LodOptions, LodReport, decimate, decimate_with, silhouette_iou};
-pub use picture::{PictureError, contact_sheet, mismatch_map, shadow_overlay, write_png};
+pub use lod::{
+    LodError, LodMethod, LodOptions, LodReport, decimate, decimate_with, evaluation_poses,
+    silhouette_iou,
+};
+pub use picture::{
+    PictureError, contact_sheet, mismatch_map, shadow_overlay, shadow_overlay_scaled, write_png,
+};
 pub use raster::{
     ActorMesh, RasterError, RasterStats, Rasterizer, ShadowImage, rasterize_actors,
     rasterize_actors_serial,

@@ -679,8 +679,8 @@ mod tests {
         let (d0, d1) = (before[fore] - before[arm], after[fore] - after[arm]);
         assert!((d0.length() - d1.length()).abs() < 1e-9);
         let angle = d0.angle_between(d1).to_degrees();
-        // The upper arm is not parallel to Z, so its direction turns by less than 40° only if
-        // it has a Z component; the A-pose arm lies close to the frontal plane.
+        // The A-pose upper arm lies close to the frontal plane, nearly perpendicular to Z,
+        // so its direction turns by nearly the full 40°.
         assert!((angle - 40.0).abs() < 3.0, "{angle}");
         assert!(d1.y > d0.y, "the arm rises");
         assert_eq!(before[arm], after[arm]);

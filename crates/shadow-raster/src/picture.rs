@@ -490,7 +490,13 @@ mod tests {
         fn lod_against_full_pictures_agree_with_the_reported_iou() {
             let full = load_body();
             let lod = decimate(&full, DEFAULT_LOD_TRIANGLES).unwrap();
-            let stage = Stage::default();
+            // The default stage zoomed in on the actor: 2.8 m of screen at 384², 137 px/m.
+            let mut stage = Stage::default();
+            stage.screen.center.y = 1.0;
+            stage.screen.width = 2.8;
+            stage.screen.height = 2.8;
+            stage.screen.resolution = [384, 384];
+            stage.validate("zoomed").unwrap();
             let poses = evaluation_poses(&full);
             let report = silhouette_iou(
                 &full,
@@ -510,17 +516,16 @@ mod tests {
                     .into_iter()
                     .map(|v| v + shift)
                     .collect();
-                let mut full_img = ShadowImage::default();
                 let actor = |positions: &[Vec3], indices: &[u32]| -> ShadowImage {
                     let mut img = ShadowImage::default();
                     rasterize_actors(&stage, &[ActorMesh { positions, indices }], &mut img)
                         .unwrap();
                     img
                 };
-                full_img.clone_from(&actor(&a, &full.indices));
+                let full_img = actor(&a, &full.indices);
                 let lod_img = actor(&b, &lod.indices);
                 // Full mesh as the target, LOD as the shadow: grey / (grey + green + red) = IoU.
-                let mask = Mask::from_fn(256, 256, |x, y| full_img.bits[y * 256 + x] != 0);
+                let mask = Mask::from_fn(384, 384, |x, y| full_img.bits[y * 384 + x] != 0);
                 let target = Target::from_mask(mask, &TargetOptions::default());
                 let map = mismatch_map(&lod_img, &target);
                 let count = |c| map.pixels().filter(|p| p.0 == c).count() as f64;
@@ -530,7 +535,7 @@ mod tests {
                 captions.push(format!("{name} {iou:.3}"));
             }
             let sheet = contact_sheet(&tiles, 3, &captions);
-            assert_eq!(sheet.width(), SHEET_MARGIN + 3 * (256 + SHEET_MARGIN));
+            assert_eq!(sheet.width(), SHEET_MARGIN + 3 * (384 + SHEET_MARGIN));
             save("lod_vs_full_mismatch.png", &sheet);
         }
 
@@ -540,8 +545,8 @@ mod tests {
             let stage = Stage::default();
             let poses = evaluation_poses(&full);
             let spots = [
-                Vec3::new(-0.9, 0.0, 1.0),
-                Vec3::new(0.1, 0.0, 2.0),
+                Vec3::new(-0.9, 0.0, 0.3),
+                Vec3::new(0.1, 0.0, 0.6),
                 Vec3::new(0.7, 0.0, 0.5),
             ];
             let picks = [1, 3, 5];
