@@ -1,10 +1,12 @@
 //! `choreo`: the command-line tool for computational choreography.
 
 mod bench_cma;
+mod bench_shadow;
 mod convert;
 mod demo;
 mod info;
 mod motion_io;
+mod shadow;
 mod silhouette;
 
 use anyhow::Result;
@@ -30,15 +32,26 @@ enum Command {
     /// The main job on embedded defaults: pose the embedded body, write silhouettes and an
     /// animated two-character glTF.
     Demo(demo::DemoArgs),
+    /// Shadow theatre stage tools.
+    #[command(subcommand)]
+    Shadow(ShadowCommand),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCommand),
 }
 
 #[derive(Subcommand)]
+enum ShadowCommand {
+    /// Render posed actors' combined shadow, score it against a target and draw it.
+    Render(shadow::ShadowRenderArgs),
+}
+
+#[derive(Subcommand)]
 enum BenchCommand {
     /// CMA-ES on standard test functions: evaluations to target and strategy overhead.
     Cma(bench_cma::BenchCmaArgs),
+    /// Shadow evaluations per second (render + every cost kernel) on the CPU or GPU backend.
+    Shadow(bench_shadow::BenchShadowArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -65,6 +78,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Convert(args) => convert::run(&args),
         Command::Silhouette(args) => silhouette::run(&args),
         Command::Demo(args) => demo::run(&args),
+        Command::Shadow(ShadowCommand::Render(args)) => shadow::run_render(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
+        Command::Bench(BenchCommand::Shadow(args)) => bench_shadow::run(&args),
     }
 }

@@ -5,8 +5,9 @@
 use rayon::prelude::*;
 
 use crate::eval::{
+    DISC_RADIUS_Q4,
     CostTarget, EvalRequest, MISMATCH_NONE, MISMATCH_SHADOW_ONLY, MISMATCH_TARGET_ONLY, NO_CRACK,
-    Q4, RawEval, SampleMatch, ShadowBackend, ShadowError, crack_key, disc_moments, owner_of,
+    Q4, RawEval, SampleMatch, ShadowBackend, ShadowError, crack_key, owner_of,
 };
 use crate::fixed::skin_vertex;
 use crate::raster::{Setup, for_each_covered, setup};
@@ -36,17 +37,46 @@ struct Scratch {
     cracks: Vec<Crack>,
     cell_start: Vec<u32>,
     cell_cracks: Vec<Crack>,
+    /// Row prefix sums of shadow pixels and of their column indices, `(W + 1)` per row.
+    row_count: Vec<u32>,
+    row_xsum: Vec<u32>,
+    /// Pixel bounds `(i0, i1, j0, j1)` of everything drawn (the passes below stay inside).
+    bbox: Option<[i32; 4]>,
+}
+
+/// Column spans `(row, first, last)` of the disc's pixel centres relative to the pixel holding
+/// a crack, for the two crack kinds (x ≡ 0, y ≡ 8 and x ≡ 8, y ≡ 0 in Q4).
+fn disc_spans(frac_x: i32, frac_y: i32) -> Vec<(i32, i32, i32)> {
+    let reach = DISC_RADIUS_Q4 / Q4 + 1;
+    let r2 = DISC_RADIUS_Q4 * DISC_RADIUS_Q4;
+    (-reach..=reach)
+        .filter_map(|dj| {
+            let inside: Vec<i32> = (-reach..=reach)
+                .filter(|&di| {
+                    let dx = Q4 * di + Q4 / 2 - frac_x;
+                    let dy = Q4 * dj + Q4 / 2 - frac_y;
+                    dx * dx + dy * dy <= r2
+                })
+                .collect();
+            Some((dj, *inside.first()?, *inside.last()?))
+        })
+        .collect()
 }
 
 /// Rayon over candidates; `threads: None` uses the global pool.
 pub struct CpuBackend {
     pool: Option<rayon::ThreadPool>,
+    /// Disc spans of horizontal- and vertical-neighbour cracks.
+    spans: [Vec<(i32, i32, i32)>; 2],
 }
 
 impl CpuBackend {
     /// On the global rayon pool.
     pub fn new() -> Self {
-        Self { pool: None }
+        Self {
+            pool: None,
+            spans: [disc_spans(0, Q4 / 2), disc_spans(Q4 / 2, 0)],
+        }
     }
 
     /// On a private pool of `threads` threads.
@@ -57,6 +87,7 @@ impl CpuBackend {
                     .num_threads(threads.max(1))
                     .build()?,
             ),
+            ..Self::new()
         })
     }
 
@@ -86,11 +117,12 @@ impl ShadowBackend for CpuBackend {
         request: &EvalRequest,
     ) -> Result<Vec<RawEval>, ShadowError> {
         target.check_size(scene.width(), scene.height())?;
+        let spans = &self.spans;
         let run = || {
             (0..batch.candidates())
                 .into_par_iter()
                 .map_init(Scratch::default, |s, c| {
-                    evaluate_candidate(scene, batch, c, target, request, s)
+                    evaluate_candidate(scene, batch, c, target, request, spans, s)
                 })
                 .collect()
         };
@@ -108,6 +140,7 @@ fn evaluate_candidate(
     c: usize,
     target: &CostTarget,
     request: &EvalRequest,
+    spans: &[Vec<(i32, i32, i32)>; 2],
     s: &mut Scratch,
 ) -> RawEval {
     let (w, h) = (scene.width(), scene.height());
@@ -115,6 +148,7 @@ fn evaluate_candidate(
     let parts = request.parts || request.mismatch;
     s.mask.clear();
     s.mask.resize(pixels, 0);
+    s.bbox = None;
     if parts {
         s.part_min.clear();
         s.part_min.resize(pixels, u32::MAX);
@@ -135,20 +169,21 @@ fn evaluate_candidate(
         for (tri, &part) in rig.indices.chunks_exact(3).zip(&rig.triangle_part) {
             let v = [tri[0], tri[1], tri[2]].map(|i| s.verts.get(i as usize).copied().flatten());
             let global = (a * MAX_PARTS) as u32 + u32::from(part);
-            plot_triangle(v, 1 << a, global, w, h, parts, s);
+            plot_triangle(v, 1 << a, global, (w, h, scene.cull_back_faces), parts, s);
         }
     }
     for &v in &scene.prop_triangles {
-        plot_triangle(v, 1 << PROP_BIT, PROP_PART, w, h, parts, s);
+        plot_triangle(v, 1 << PROP_BIT, PROP_PART, (w, h, scene.cull_back_faces), parts, s);
     }
 
     let mut raw = reduce(batch.actors, target, parts && request.parts, s);
-    extract_cracks(w, h, &s.mask, &mut s.cracks);
+    extract_cracks(w, h, &s.mask, s.bbox, &mut s.cracks);
     build_grid(w, h, s);
+    build_row_sums(w, s);
     raw.samples = target
         .samples
         .iter()
-        .map(|&[x, y]| match_sample(x, y, w, h, s))
+        .map(|&[x, y]| match_sample(x, y, w, h, spans, s))
         .collect();
     if request.mismatch {
         raw.mismatch = mismatch_map(w, target, s);
@@ -163,14 +198,18 @@ fn plot_triangle(
     v: [Option<[i32; 2]>; 3],
     bit: u32,
     part: u32,
-    w: u32,
-    h: u32,
+    (w, h, cull): (u32, u32, bool),
     parts: bool,
     s: &mut Scratch,
 ) {
-    let Setup::Ready(t) = setup(v, bit, w, h) else {
+    let Setup::Ready(t) = setup(v, bit, w, h, cull) else {
         return;
     };
+    let tb = [t.i0, t.i1, t.j0, t.j1].map(|v| v as i32);
+    s.bbox = Some(match s.bbox {
+        None => tb,
+        Some(b) => [b[0].min(tb[0]), b[1].max(tb[1]), b[2].min(tb[2]), b[3].max(tb[3])],
+    });
     let last = i64::from(h) - 1;
     let (mask, part_min, part_max) = (&mut s.mask, &mut s.part_min, &mut s.part_max);
     for_each_covered(&t, 0, last, w as usize, |k| {
@@ -197,7 +236,13 @@ fn reduce(actors: usize, target: &CostTarget, parts: bool, s: &Scratch) -> RawEv
     } else {
         Vec::new()
     };
-    for (k, (&m, &t)) in s.mask.iter().zip(&target.bits).enumerate() {
+    let [i0, i1, j0, j1] = s.bbox.unwrap_or([0, -1, 0, -1]);
+    let w = target.width as usize;
+    let pixels = (j0..=j1).flat_map(|j| (i0..=i1).map(move |i| j as usize * w + i as usize));
+    for k in pixels {
+        let (Some(&m), Some(&t)) = (s.mask.get(k), target.bits.get(k)) else {
+            continue;
+        };
         if m == 0 {
             continue;
         }
@@ -232,15 +277,18 @@ fn reduce(actors: usize, target: &CostTarget, parts: bool, s: &Scratch) -> RawEv
 }
 
 /// Every crack of the shadow (including the image border).
-fn extract_cracks(w: u32, h: u32, mask: &[u32], out: &mut Vec<Crack>) {
+fn extract_cracks(w: u32, h: u32, mask: &[u32], bbox: Option<[i32; 4]>, out: &mut Vec<Crack>) {
     out.clear();
+    let Some([i0, i1, j0, j1]) = bbox else {
+        return;
+    };
     let (wi, hi) = (w as i32, h as i32);
     let at = |x: i32, y: i32| -> bool {
         x >= 0 && y >= 0 && x < wi && y < hi && mask.get((y * wi + x) as usize).is_some_and(|&m| m != 0)
     };
     let index = |x: i32, y: i32| (y * wi + x) as u32;
-    for y in -1..hi {
-        for x in -1..wi {
+    for y in j0 - 1..=j1 {
+        for x in i0 - 1..=i1 {
             let here = at(x, y);
             if x >= -1 && y >= 0 && here != at(x + 1, y) {
                 let inside = if here { index(x, y) } else { index(x + 1, y) };
@@ -315,6 +363,28 @@ fn build_grid(w: u32, h: u32, s: &mut Scratch) {
     }
 }
 
+/// Offers every crack of grid cell `k` to `best` (smaller (d², key) wins).
+#[inline(always)]
+fn scan_cell(s: &Scratch, k: usize, qx: i32, qy: i32, best: &mut Option<(Crack, u32)>) {
+    let (Some(&a), Some(&b)) = (s.cell_start.get(k), s.cell_start.get(k + 1)) else {
+        return;
+    };
+    let (mut bk, mut bd) = best.map_or((u32::MAX, u32::MAX), |(c, d)| (c.id, d));
+    let mut found = None;
+    for c in s.cell_cracks.get(a as usize..b as usize).unwrap_or(&[]) {
+        let (dx, dy) = (c.x - qx, c.y - qy);
+        let d2 = (dx * dx) as u32 + (dy * dy) as u32;
+        if d2 < bd || (d2 == bd && c.id < bk) {
+            bd = d2;
+            bk = c.id;
+            found = Some(*c);
+        }
+    }
+    if let Some(c) = found {
+        *best = Some((c, bd));
+    }
+}
+
 /// The crack minimizing (squared distance, key) to the Q4 point, by rings of grid cells.
 fn nearest_crack(qx: i32, qy: i32, w: u32, h: u32, s: &Scratch) -> Option<(Crack, u32)> {
     if s.cracks.is_empty() {
@@ -325,21 +395,7 @@ fn nearest_crack(qx: i32, qy: i32, w: u32, h: u32, s: &Scratch) -> Option<(Crack
     let mut best: Option<(Crack, u32)> = None;
     let max_ring = gx.max(gy);
     let visit = |i: i32, j: i32, best: &mut Option<(Crack, u32)>| {
-        let k = (j * gx + i) as usize;
-        let (Some(&a), Some(&b)) = (s.cell_start.get(k), s.cell_start.get(k + 1)) else {
-            return;
-        };
-        for c in s.cell_cracks.get(a as usize..b as usize).unwrap_or(&[]) {
-            let (dx, dy) = (i64::from(c.x - qx), i64::from(c.y - qy));
-            let d2 = (dx * dx + dy * dy) as u32;
-            let better = match *best {
-                None => true,
-                Some((b, bd)) => d2 < bd || (d2 == bd && c.id < b.id),
-            };
-            if better {
-                *best = Some((*c, d2));
-            }
-        }
+        scan_cell(s, (j * gx + i) as usize, qx, qy, best);
     };
     for r in 0..=max_ring {
         let (ilo, ihi) = ((cx - r).max(0), (cx + r).min(gx - 1));
@@ -367,7 +423,62 @@ fn nearest_crack(qx: i32, qy: i32, w: u32, h: u32, s: &Scratch) -> Option<(Crack
     best
 }
 
-fn match_sample(x: i32, y: i32, w: u32, h: u32, s: &Scratch) -> SampleMatch {
+/// Row prefix sums for the disc moments.
+fn build_row_sums(w: u32, s: &mut Scratch) {
+    let w = w as usize;
+    let rows = s.mask.len() / w.max(1);
+    s.row_count.clear();
+    s.row_count.resize(rows * (w + 1), 0);
+    s.row_xsum.clear();
+    s.row_xsum.resize(rows * (w + 1), 0);
+    let Some([_, _, j0, j1]) = s.bbox else {
+        return;
+    };
+    for j in j0.max(0) as usize..=(j1.max(0) as usize).min(rows.saturating_sub(1)) {
+        let (Some(row), Some(counts), Some(xsums)) = (
+            s.mask.get(j * w..(j + 1) * w),
+            s.row_count.get_mut(j * (w + 1)..(j + 1) * (w + 1)),
+            s.row_xsum.get_mut(j * (w + 1)..(j + 1) * (w + 1)),
+        ) else {
+            continue;
+        };
+        let (mut c, mut x) = (0u32, 0u32);
+        for (i, (&m, (dc, dx))) in row.iter().zip(counts.iter_mut().skip(1).zip(xsums.iter_mut().skip(1))).enumerate() {
+            if m != 0 {
+                c += 1;
+                x += i as u32;
+            }
+            *dc = c;
+            *dx = x;
+        }
+    }
+}
+
+/// [`disc_moments`] of the shadow around a crack from the row prefix sums: the same integers.
+fn crack_disc(cx: i32, cy: i32, w: u32, h: u32, spans: &[(i32, i32, i32)], s: &Scratch) -> (u32, u32, i32, i32) {
+    let (bx, by) = (cx >> 4, cy >> 4);
+    let (wi, hi) = (w as i32, h as i32);
+    let stride = w as usize + 1;
+    let (mut total, mut inside, mut sx, mut sy) = (0u32, 0u32, 0i32, 0i32);
+    for &(dj, d0, d1) in spans {
+        let j = by + dj;
+        total += (d1 - d0 + 1) as u32;
+        let (i0, i1) = ((bx + d0).max(0), (bx + d1).min(wi - 1));
+        if j < 0 || j >= hi || i0 > i1 {
+            continue;
+        }
+        let row = j as usize * stride;
+        let at = |v: &Vec<u32>, i: i32| v.get(row + i as usize).copied().unwrap_or(0);
+        let count = at(&s.row_count, i1 + 1) - at(&s.row_count, i0);
+        let xsum = at(&s.row_xsum, i1 + 1) - at(&s.row_xsum, i0);
+        inside += count;
+        sx += Q4 * xsum as i32 + (Q4 / 2 - cx) * count as i32;
+        sy += (Q4 * j + Q4 / 2 - cy) * count as i32;
+    }
+    (total, inside, sx, sy)
+}
+
+fn match_sample(x: i32, y: i32, w: u32, h: u32, spans: &[Vec<(i32, i32, i32)>; 2], s: &Scratch) -> SampleMatch {
     let Some((crack, d2)) = nearest_crack(x, y, w, h, s) else {
         return SampleMatch {
             crack: NO_CRACK,
@@ -375,12 +486,9 @@ fn match_sample(x: i32, y: i32, w: u32, h: u32, s: &Scratch) -> SampleMatch {
             ..SampleMatch::default()
         };
     };
-    let mask = &s.mask;
-    let (wi, hi) = (w as i32, h as i32);
-    let owner = owner_of(mask.get(crack.inside as usize).copied().unwrap_or(0));
-    let (total, inside, dx, dy) = disc_moments(crack.x, crack.y, |i, j| {
-        i >= 0 && j >= 0 && i < wi && j < hi && mask.get((j * wi + i) as usize).is_some_and(|&m| m != 0)
-    });
+    let owner = owner_of(s.mask.get(crack.inside as usize).copied().unwrap_or(0));
+    let kind = usize::from(crack.x & (Q4 - 1) != 0);
+    let (total, inside, dx, dy) = crack_disc(crack.x, crack.y, w, h, &spans[kind], s);
     SampleMatch {
         crack: crack.id,
         d2,
@@ -417,4 +525,38 @@ fn mismatch_map(w: u32, target: &CostTarget, s: &Scratch) -> Vec<u32> {
             _ => MISMATCH_NONE,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::disc_moments;
+
+    #[test]
+    fn prefix_sum_disc_equals_the_brute_force_disc() {
+        let (w, h) = (23u32, 17u32);
+        let mut s = Scratch::default();
+        // A pseudo-random blob touching the borders.
+        s.mask = (0..w * h)
+            .map(|k| u32::from(k.wrapping_mul(2654435761u32) >> 29 < 5))
+            .collect();
+        s.bbox = Some([0, w as i32 - 1, 0, h as i32 - 1]);
+        extract_cracks(w, h, &s.mask.clone(), s.bbox, &mut s.cracks);
+        build_row_sums(w, &mut s);
+        let spans = [disc_spans(0, Q4 / 2), disc_spans(Q4 / 2, 0)];
+        assert!(s.cracks.len() > 50);
+        let mask = s.mask.clone();
+        for c in &s.cracks {
+            let kind = usize::from(c.x & (Q4 - 1) != 0);
+            let fast = crack_disc(c.x, c.y, w, h, &spans[kind], &s);
+            let slow = disc_moments(c.x, c.y, |i, j| {
+                i >= 0
+                    && j >= 0
+                    && i < w as i32
+                    && j < h as i32
+                    && mask[(j * w as i32 + i) as usize] != 0
+            });
+            assert_eq!(fast, slow, "crack at {}, {}", c.x, c.y);
+        }
+    }
 }

@@ -346,7 +346,9 @@ impl ShadowBackend for GpuBackend {
             joints: batch.joints as u32,
             stride: stride as u32,
             crack_cap: crack_cap as u32,
-            flags: u32::from(request.parts) | (u32::from(request.mismatch) << 1),
+            flags: u32::from(request.parts)
+                | (u32::from(request.mismatch) << 1)
+                | (u32::from(scene.cull_back_faces) << 2),
             off_skin: self.offsets[0],
             off_tris: self.offsets[1],
             off_props: self.offsets[2],

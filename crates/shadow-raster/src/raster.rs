@@ -175,13 +175,23 @@ fn centre_range(min: i64, max: i64, n: u32) -> (i64, i64) {
 }
 
 pub(crate) enum Setup {
+    BackFacing,
     Ready(Triangle),
     Unprojectable,
     Degenerate,
     OffImage,
 }
 
-pub(crate) fn setup(v: [Option<[i32; 2]>; 3], mask: u32, width: u32, height: u32) -> Setup {
+/// `cull_back_faces`: skip triangles wound clockwise as seen from the light (positive doubled
+/// area in y-down pixels), i.e. facing away from it when the mesh is wound counter-clockwise
+/// from outside (glTF).
+pub(crate) fn setup(
+    v: [Option<[i32; 2]>; 3],
+    mask: u32,
+    width: u32,
+    height: u32,
+    cull_back_faces: bool,
+) -> Setup {
     let [Some(a), Some(b), Some(c)] = v else {
         return Setup::Unprojectable;
     };
@@ -190,6 +200,9 @@ pub(crate) fn setup(v: [Option<[i32; 2]>; 3], mask: u32, width: u32, height: u32
     let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
     if area2 == 0 {
         return Setup::Degenerate;
+    }
+    if cull_back_faces && area2 > 0 {
+        return Setup::BackFacing;
     }
     if area2 < 0 {
         std::mem::swap(&mut b, &mut c);
@@ -356,12 +369,12 @@ impl Rasterizer {
             for tri in mesh.indices.chunks_exact(3) {
                 let &[a, b, c] = tri else { continue };
                 let v = [vertex(a), vertex(b), vertex(c)];
-                match setup(v, mask, width, height) {
+                match setup(v, mask, width, height, false) {
                     Setup::Ready(t) => {
                         stats.rasterized += 1;
                         self.triangles.push(t);
                     }
-                    Setup::OffImage => stats.rasterized += 1,
+                    Setup::OffImage | Setup::BackFacing => stats.rasterized += 1,
                     Setup::Unprojectable => stats.unprojectable += 1,
                     Setup::Degenerate => stats.degenerate += 1,
                 }

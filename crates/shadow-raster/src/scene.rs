@@ -253,6 +253,9 @@ pub struct ShadowScene {
     /// Fixed-point screen triangles of the props (three corners each), cast with bit
     /// [`PROP_BIT`]; corners that cast no shadow are `None`.
     pub prop_triangles: Vec<[Option<[i32; 2]>; 3]>,
+    /// Rasterize only light-facing triangles (exact for closed meshes wound counter-clockwise
+    /// from outside, about half the work). On by default.
+    pub cull_back_faces: bool,
     /// Distinguishes scenes for GPU upload caching.
     pub(crate) id: u64,
 }
@@ -286,6 +289,7 @@ impl ShadowScene {
             rig,
             projector,
             prop_triangles,
+            cull_back_faces: true,
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         })
     }

@@ -466,3 +466,28 @@ fn gpu_and_cpu_agree_on_random_poses_of_one_to_six_actors() {
     }
 }
 
+
+#[test]
+fn back_face_culling_keeps_the_body_shadow() {
+    let mesh = body();
+    let stage = Stage::default();
+    let mut scene = ShadowScene::new(&stage, ShadowRig::new(&mesh).unwrap()).unwrap();
+    let mut rng = StdRng::seed_from_u64(9);
+    let mut batch = PoseBatch::new(&scene.rig, 2).unwrap();
+    for _ in 0..4 {
+        let cand = random_candidate(&mesh, 2, &mut rng);
+        let refs: Vec<&[RigidTransform]> = cand.iter().map(Vec::as_slice).collect();
+        batch.push(&scene.rig, &refs).unwrap();
+    }
+    let target = empty_target(&stage);
+    let culled = CpuBackend::new().evaluate(&scene, &batch, &target, &IMAGES).unwrap();
+    scene.cull_back_faces = false;
+    let full = CpuBackend::new().evaluate(&scene, &batch, &target, &IMAGES).unwrap();
+    for (a, b) in culled.iter().zip(&full) {
+        let differ = a.image.iter().zip(&b.image).filter(|(x, y)| x != y).count();
+        // The body is closed and wound outward: only pixel centres exactly on a silhouette
+        // edge can change owner.
+        assert!(differ * 1000 <= b.union_area as usize, "{differ} of {}", b.union_area);
+        assert!(b.union_area > 1000);
+    }
+}

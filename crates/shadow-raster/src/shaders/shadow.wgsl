@@ -23,7 +23,7 @@ struct Params {
     joints: u32,
     stride: u32,        // counters per candidate
     crack_cap: u32,     // crack slots per candidate
-    flags: u32,         // 1: parts, 2: mismatch
+    flags: u32,         // 1: parts, 2: mismatch, 4: cull back faces
     off_skin: u32,      // word offsets into statics
     off_tris: u32,
     off_props: u32,
@@ -297,6 +297,9 @@ fn raster(@builtin(global_invocation_id) gid: vec3<u32>) {
     let area2 = sub64(mul64(b.x - a.x, d.y - a.y), mul64(b.y - a.y, d.x - a.x));
     if (area2.x == 0u && area2.y == 0u) {
         return;
+    }
+    if ((P.flags & 4u) != 0u && !is_neg64(area2)) {
+        return; // clockwise in y-down pixels: facing away from the light
     }
     if (is_neg64(area2)) {
         let tmp = b;
