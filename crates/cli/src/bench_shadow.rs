@@ -48,7 +48,12 @@ pub struct BenchShadowArgs {
 }
 
 /// A random pose per actor, standing between light and screen.
-fn random_actor(body: &SkinnedMesh, slot: usize, actors: usize, rng: &mut ChaCha8Rng) -> Vec<RigidTransform> {
+fn random_actor(
+    body: &SkinnedMesh,
+    slot: usize,
+    actors: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<RigidTransform> {
     let mut pose = body.rest_pose.clone();
     for q in pose.rotations.iter_mut().skip(1) {
         let axis = DVec3::new(
@@ -62,7 +67,12 @@ fn random_actor(body: &SkinnedMesh, slot: usize, actors: usize, rng: &mut ChaCha
     let spread = 1.2 / actors.max(1) as f64;
     let x = -0.6 + spread * (slot as f64 + 0.5) + rng.random_range(-0.1..0.1);
     let z = rng.random_range(0.5..2.5);
-    place(body, &pose, DVec3::new(x, 0.0, z), rng.random_range(-90.0..90.0))
+    place(
+        body,
+        &pose,
+        DVec3::new(x, 0.0, z),
+        rng.random_range(-90.0..90.0),
+    )
 }
 
 fn random_batch(
@@ -74,7 +84,9 @@ fn random_batch(
 ) -> Result<PoseBatch> {
     let mut batch = PoseBatch::new(rig, actors)?;
     for _ in 0..candidates {
-        let cand: Vec<Vec<RigidTransform>> = (0..actors).map(|a| random_actor(body, a, actors, rng)).collect();
+        let cand: Vec<Vec<RigidTransform>> = (0..actors)
+            .map(|a| random_actor(body, a, actors, rng))
+            .collect();
         let refs: Vec<&[RigidTransform]> = cand.iter().map(Vec::as_slice).collect();
         batch.push(rig, &refs)?;
     }
@@ -95,7 +107,10 @@ pub fn run(args: &BenchShadowArgs) -> Result<()> {
     // The target: the shadow of one random candidate (a realistic multi-actor silhouette).
     let reference = random_batch(&scene.rig, &body, 1, args.actors, &mut rng)?;
     let blank = CostTarget::new(
-        &Target::from_mask(Mask::new(args.size as usize, args.size as usize), &TargetOptions::default()),
+        &Target::from_mask(
+            Mask::new(args.size as usize, args.size as usize),
+            &TargetOptions::default(),
+        ),
         2.0,
     );
     let mut backend: Box<dyn ShadowBackend> = match (args.backend.as_str(), args.threads) {
@@ -109,7 +124,8 @@ pub fn run(args: &BenchShadowArgs) -> Result<()> {
     let first = backend.evaluate(&scene, &reference, &blank, &images)?;
     let bits = first.first().map(|r| r.image.clone()).unwrap_or_default();
     let mask = Mask::from_fn(args.size as usize, args.size as usize, |x, y| {
-        bits.get(y * args.size as usize + x).is_some_and(|&b| b != 0)
+        bits.get(y * args.size as usize + x)
+            .is_some_and(|&b| b != 0)
     });
     let target = CostTarget::new(&Target::from_mask(mask, &TargetOptions::default()), 2.0);
 

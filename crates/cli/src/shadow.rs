@@ -103,7 +103,12 @@ pub fn floor_lift(body: &SkinnedMesh) -> f64 {
 }
 
 /// `world_from_joint` of a pose standing at floor point `position`, turned by `yaw`.
-pub fn place(body: &SkinnedMesh, pose: &Pose, position: DVec3, yaw_degrees: f64) -> Vec<RigidTransform> {
+pub fn place(
+    body: &SkinnedMesh,
+    pose: &Pose,
+    position: DVec3,
+    yaw_degrees: f64,
+) -> Vec<RigidTransform> {
     let root = RigidTransform::new(
         DQuat::from_rotation_y(yaw_degrees.to_radians()),
         position + DVec3::Y * floor_lift(body),
@@ -132,8 +137,9 @@ pub fn read_target(path: &Path, w: u32, h: u32) -> Result<Target> {
 fn read_poses(path: &Path, body: &SkinnedMesh) -> Result<Vec<Vec<RigidTransform>>> {
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {name}"))?;
-    let file: PosesFile = serde_json::from_str(&text)
-        .with_context(|| format!("{name}: expected {{\"actors\": [{{\"position\": [x, y, z], ...}}]}}"))?;
+    let file: PosesFile = serde_json::from_str(&text).with_context(|| {
+        format!("{name}: expected {{\"actors\": [{{\"position\": [x, y, z], ...}}]}}")
+    })?;
     if file.actors.is_empty() {
         bail!("{name}: actors: expected at least one actor");
     }
@@ -160,6 +166,7 @@ fn read_poses(path: &Path, body: &SkinnedMesh) -> Result<Vec<Vec<RigidTransform>
 }
 
 pub fn run_render(args: &ShadowRenderArgs) -> Result<()> {
+    let mut backend = open_backend(&args.backend)?;
     let stage = load_stage(args.stage.as_deref())?;
     let body = load_shadow_body(args.body.as_deref(), args.lod)?;
     let actors = read_poses(&args.poses, &body)?;
@@ -182,7 +189,6 @@ pub fn run_render(args: &ShadowRenderArgs) -> Result<()> {
     let mut batch = PoseBatch::new(&scene.rig, actors.len())?;
     let refs: Vec<&[RigidTransform]> = actors.iter().map(Vec::as_slice).collect();
     batch.push(&scene.rig, &refs)?;
-    let mut backend = open_backend(&args.backend)?;
     let request = EvalRequest {
         parts: true,
         mismatch: false,
@@ -194,7 +200,13 @@ pub fn run_render(args: &ShadowRenderArgs) -> Result<()> {
         .next()
         .context("the backend returned no result")?;
     let image = shadow_image(&raw, w, h);
-    shadow_raster::write_png(&args.out, &shadow_raster::shadow_overlay(&image, target.as_ref()))?;
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    shadow_raster::write_png(
+        &args.out,
+        &shadow_raster::shadow_overlay(&image, target.as_ref()),
+    )?;
     if let Some(t) = &target {
         let path = args.out.with_extension("mismatch.png");
         shadow_raster::write_png(&path, &shadow_raster::mismatch_map(&image, t))?;
@@ -211,7 +223,13 @@ pub fn shadow_image(raw: &RawEval, w: u32, h: u32) -> ShadowImage {
     }
 }
 
-fn report(terms: &ShadowTerms, scene: &ShadowScene, backend: String, with_target: bool, json: bool) -> Result<()> {
+fn report(
+    terms: &ShadowTerms,
+    scene: &ShadowScene,
+    backend: String,
+    with_target: bool,
+    json: bool,
+) -> Result<()> {
     let occluded: Vec<String> = terms
         .part_unique
         .iter()
@@ -249,6 +267,13 @@ fn report(terms: &ShadowTerms, scene: &ShadowScene, backend: String, with_target
         );
         println!("coherence (Eq. 3.4): {} owner changes", terms.coherence);
     }
-    println!("fully occluded parts: {}", if occluded.is_empty() { "none".into() } else { occluded.join(", ") });
+    println!(
+        "parts without a unique shadow pixel (occluded or off screen): {}",
+        if occluded.is_empty() {
+            "none".into()
+        } else {
+            occluded.join(", ")
+        }
+    );
     Ok(())
 }

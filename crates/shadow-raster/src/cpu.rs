@@ -5,9 +5,9 @@
 use rayon::prelude::*;
 
 use crate::eval::{
-    DISC_RADIUS_Q4,
-    CostTarget, EvalRequest, MISMATCH_NONE, MISMATCH_SHADOW_ONLY, MISMATCH_TARGET_ONLY, NO_CRACK,
-    Q4, RawEval, SampleMatch, ShadowBackend, ShadowError, crack_key, owner_of,
+    CostTarget, DISC_RADIUS_Q4, EvalRequest, MISMATCH_NONE, MISMATCH_SHADOW_ONLY,
+    MISMATCH_TARGET_ONLY, NO_CRACK, Q4, RawEval, SampleMatch, ShadowBackend, ShadowError,
+    crack_key, owner_of,
 };
 use crate::fixed::skin_vertex;
 use crate::raster::{Setup, for_each_covered, setup};
@@ -173,7 +173,14 @@ fn evaluate_candidate(
         }
     }
     for &v in &scene.prop_triangles {
-        plot_triangle(v, 1 << PROP_BIT, PROP_PART, (w, h, scene.cull_back_faces), parts, s);
+        plot_triangle(
+            v,
+            1 << PROP_BIT,
+            PROP_PART,
+            (w, h, scene.cull_back_faces),
+            parts,
+            s,
+        );
     }
 
     let mut raw = reduce(batch.actors, target, parts && request.parts, s);
@@ -208,7 +215,12 @@ fn plot_triangle(
     let tb = [t.i0, t.i1, t.j0, t.j1].map(|v| v as i32);
     s.bbox = Some(match s.bbox {
         None => tb,
-        Some(b) => [b[0].min(tb[0]), b[1].max(tb[1]), b[2].min(tb[2]), b[3].max(tb[3])],
+        Some(b) => [
+            b[0].min(tb[0]),
+            b[1].max(tb[1]),
+            b[2].min(tb[2]),
+            b[3].max(tb[3]),
+        ],
     });
     let last = i64::from(h) - 1;
     let (mask, part_min, part_max) = (&mut s.mask, &mut s.part_min, &mut s.part_max);
@@ -284,7 +296,11 @@ fn extract_cracks(w: u32, h: u32, mask: &[u32], bbox: Option<[i32; 4]>, out: &mu
     };
     let (wi, hi) = (w as i32, h as i32);
     let at = |x: i32, y: i32| -> bool {
-        x >= 0 && y >= 0 && x < wi && y < hi && mask.get((y * wi + x) as usize).is_some_and(|&m| m != 0)
+        x >= 0
+            && y >= 0
+            && x < wi
+            && y < hi
+            && mask.get((y * wi + x) as usize).is_some_and(|&m| m != 0)
     };
     let index = |x: i32, y: i32| (y * wi + x) as u32;
     for y in j0 - 1..=j1 {
@@ -443,7 +459,11 @@ fn build_row_sums(w: u32, s: &mut Scratch) {
             continue;
         };
         let (mut c, mut x) = (0u32, 0u32);
-        for (i, (&m, (dc, dx))) in row.iter().zip(counts.iter_mut().skip(1).zip(xsums.iter_mut().skip(1))).enumerate() {
+        for (i, (&m, (dc, dx))) in row
+            .iter()
+            .zip(counts.iter_mut().skip(1).zip(xsums.iter_mut().skip(1)))
+            .enumerate()
+        {
             if m != 0 {
                 c += 1;
                 x += i as u32;
@@ -455,7 +475,14 @@ fn build_row_sums(w: u32, s: &mut Scratch) {
 }
 
 /// [`disc_moments`] of the shadow around a crack from the row prefix sums: the same integers.
-fn crack_disc(cx: i32, cy: i32, w: u32, h: u32, spans: &[(i32, i32, i32)], s: &Scratch) -> (u32, u32, i32, i32) {
+fn crack_disc(
+    cx: i32,
+    cy: i32,
+    w: u32,
+    h: u32,
+    spans: &[(i32, i32, i32)],
+    s: &Scratch,
+) -> (u32, u32, i32, i32) {
     let (bx, by) = (cx >> 4, cy >> 4);
     let (wi, hi) = (w as i32, h as i32);
     let stride = w as usize + 1;
@@ -478,7 +505,14 @@ fn crack_disc(cx: i32, cy: i32, w: u32, h: u32, spans: &[(i32, i32, i32)], s: &S
     (total, inside, sx, sy)
 }
 
-fn match_sample(x: i32, y: i32, w: u32, h: u32, spans: &[Vec<(i32, i32, i32)>; 2], s: &Scratch) -> SampleMatch {
+fn match_sample(
+    x: i32,
+    y: i32,
+    w: u32,
+    h: u32,
+    spans: &[Vec<(i32, i32, i32)>; 2],
+    s: &Scratch,
+) -> SampleMatch {
     let Some((crack, d2)) = nearest_crack(x, y, w, h, s) else {
         return SampleMatch {
             crack: NO_CRACK,
@@ -535,11 +569,13 @@ mod tests {
     #[test]
     fn prefix_sum_disc_equals_the_brute_force_disc() {
         let (w, h) = (23u32, 17u32);
-        let mut s = Scratch::default();
         // A pseudo-random blob touching the borders.
-        s.mask = (0..w * h)
-            .map(|k| u32::from(k.wrapping_mul(2654435761u32) >> 29 < 5))
-            .collect();
+        let mut s = Scratch {
+            mask: (0..w * h)
+                .map(|k| u32::from(k.wrapping_mul(2654435761u32) >> 29 < 5))
+                .collect(),
+            ..Scratch::default()
+        };
         s.bbox = Some([0, w as i32 - 1, 0, h as i32 - 1]);
         extract_cracks(w, h, &s.mask.clone(), s.bbox, &mut s.cracks);
         build_row_sums(w, &mut s);

@@ -265,7 +265,12 @@ impl ShadowTerms {
     pub fn new(raw: &RawEval, target: &CostTarget) -> Self {
         let diag2 = f64::from(target.width).powi(2) + f64::from(target.height).powi(2);
         let (mut pos, mut nor, mut cur, mut unmatched) = (0.0, 0.0, 0.0, 0u32);
-        for ((m, n), &k) in raw.samples.iter().zip(&target.normals).zip(&target.curvatures) {
+        for ((m, n), &k) in raw
+            .samples
+            .iter()
+            .zip(&target.normals)
+            .zip(&target.curvatures)
+        {
             if m.crack == NO_CRACK {
                 unmatched += 1;
                 pos += diag2;
@@ -317,5 +322,9 @@ impl ShadowTerms {
 
 /// Lowest actor bit of a shadow pixel mask (`PROP_BIT` when only props).
 pub fn owner_of(mask: u32) -> u32 {
-    if mask == 0 { PROP_BIT + 1 } else { mask.trailing_zeros() }
+    if mask == 0 {
+        PROP_BIT + 1
+    } else {
+        mask.trailing_zeros()
+    }
 }

@@ -75,7 +75,17 @@ pub struct FixedBone {
 
 impl FixedBone {
     pub const IDENTITY: Self = Self {
-        rotation: [1 << ROT_BITS, 0, 0, 0, 1 << ROT_BITS, 0, 0, 0, 1 << ROT_BITS],
+        rotation: [
+            1 << ROT_BITS,
+            0,
+            0,
+            0,
+            1 << ROT_BITS,
+            0,
+            0,
+            0,
+            1 << ROT_BITS,
+        ],
         translation: [0; 3],
     };
 
@@ -116,7 +126,13 @@ impl FixedBone {
 /// Q8 skin weights of up to four influences summing to exactly 256 (largest remainder, ties
 /// to the lower slot). All-zero or non-finite weights give the first slot full weight.
 pub fn quantize_weights(w: [f32; 4]) -> [u16; 4] {
-    let w = w.map(|x| if x.is_finite() && x > 0.0 { f64::from(x) } else { 0.0 });
+    let w = w.map(|x| {
+        if x.is_finite() && x > 0.0 {
+            f64::from(x)
+        } else {
+            0.0
+        }
+    });
     let sum: f64 = w.iter().sum();
     let full = 1u16 << WEIGHT_BITS;
     if sum <= 0.0 {
@@ -145,7 +161,12 @@ pub fn quantize_weights(w: [f32; 4]) -> [u16; 4] {
 
 /// Linear blend skinning of one Q12 rest vertex: `Σ w_k (R_k p + t_k)`, each bone term rounded
 /// to Q12, the weighted sum rounded once (Q8 weights summing to 256).
-pub fn skin_vertex(bones: &[FixedBone], p: [i32; 3], joints: [u16; 4], weights: [u16; 4]) -> [i32; 3] {
+pub fn skin_vertex(
+    bones: &[FixedBone],
+    p: [i32; 3],
+    joints: [u16; 4],
+    weights: [u16; 4],
+) -> [i32; 3] {
     let mut acc = [0i32; 3];
     for (&j, &w) in joints.iter().zip(&weights) {
         if w == 0 {
@@ -165,7 +186,9 @@ pub fn skin_vertex(bones: &[FixedBone], p: [i32; 3], joints: [u16; 4], weights: 
 
 /// The projection constants of a [`Stage`] in the fixed-point units above.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, bytemuck::Pod, bytemuck::Zeroable,
+)]
 pub struct Projector {
     /// Light position, Q12.
     pub light: [i32; 3],
@@ -194,6 +217,10 @@ pub enum ProjectorError {
         "the screen magnifies too much for fixed point ({pixels_per_ratio:.0} pixels per unit ratio, at most {max})"
     )]
     Magnification { pixels_per_ratio: f64, max: i64 },
+    #[error(
+        "the light's foot on the screen plane lies at pixel {pixels:?}, beyond the fixed-point guard band"
+    )]
+    FootOffScreen { pixels: [f64; 2] },
 }
 
 impl Projector {
@@ -203,11 +230,8 @@ impl Projector {
         let n = s.normal.as_dvec3().normalize();
         let (right, up) = (right.as_dvec3(), up.as_dvec3());
         let l = stage.light.as_dvec3();
-        let light = quantize_position(stage.light, MAX_TRANSLATION_METRES).ok_or(
-            ProjectorError::LightOutOfRange {
-                light: stage.light,
-            },
-        )?;
+        let light = quantize_position(stage.light, MAX_TRANSLATION_METRES)
+            .ok_or(ProjectorError::LightOutOfRange { light: stage.light })?;
         let dist_m = n.dot(l) - f64::from(s.offset);
         let [w, h] = s.resolution;
         let foot = l - n * dist_m - s.center.as_dvec3();
@@ -217,21 +241,31 @@ impl Projector {
         let kx = dist_m * px_per_m_x * sub;
         let ky = dist_m * px_per_m_y * sub;
         let worst = kx.max(ky);
-        if !(worst < MAX_K as f64) {
+        if worst.is_nan() || worst >= MAX_K as f64 {
             return Err(ProjectorError::Magnification {
                 pixels_per_ratio: worst / sub,
                 max: MAX_K >> SUBPIXEL_BITS,
             });
         }
-        let unit = |v: DVec3| v.to_array().map(|c| (c * f64::from(1u32 << ROT_BITS)).round() as i32);
+        let x0 = (foot.dot(right) * px_per_m_x + 0.5 * f64::from(w)) * sub;
+        let y0 = (0.5 * f64::from(h) - foot.dot(up) * px_per_m_y) * sub;
+        if !(x0.abs() <= f64::from(GUARD) && y0.abs() <= f64::from(GUARD)) {
+            return Err(ProjectorError::FootOffScreen {
+                pixels: [x0 / sub, y0 / sub],
+            });
+        }
+        let unit = |v: DVec3| {
+            v.to_array()
+                .map(|c| (c * f64::from(1u32 << ROT_BITS)).round() as i32)
+        };
         Ok(Self {
             light,
             right: unit(right),
             up: unit(up),
             normal: unit(n),
             dist: (dist_m * f64::from(1u32 << DOT_BITS)).round() as i32,
-            x0: ((foot.dot(right) * px_per_m_x + 0.5 * f64::from(w)) * sub).round() as i32,
-            y0: ((0.5 * f64::from(h) - foot.dot(up) * px_per_m_y) * sub).round() as i32,
+            x0: x0.round() as i32,
+            y0: y0.round() as i32,
             kx: kx.round() as i32,
             ky: ky.round() as i32,
             width: w,
@@ -298,7 +332,10 @@ mod tests {
         };
         let bones = [FixedBone::IDENTITY, bone];
         let p = [1 << POS_BITS, 0, 0];
-        assert_eq!(skin_vertex(&bones, p, [1, 0, 0, 0], [256, 0, 0, 0]), [0, 2 << POS_BITS, 0]);
+        assert_eq!(
+            skin_vertex(&bones, p, [1, 0, 0, 0], [256, 0, 0, 0]),
+            [0, 2 << POS_BITS, 0]
+        );
         assert_eq!(
             skin_vertex(&bones, p, [0, 1, 0, 0], [128, 128, 0, 0]),
             [1 << (POS_BITS - 1), 1 << POS_BITS, 0]
@@ -325,8 +362,16 @@ mod tests {
             );
         }
         // Behind the screen, behind the light, in the light's plane: no shadow.
-        for p in [Vec3::new(0.0, 1.0, -2.0), Vec3::new(0.0, 1.0, 9.0), Vec3::new(1.0, 1.3, 7.0)] {
-            assert_eq!(proj.project(quantize_position(p, 16.0).unwrap()), None, "{p}");
+        for p in [
+            Vec3::new(0.0, 1.0, -2.0),
+            Vec3::new(0.0, 1.0, 9.0),
+            Vec3::new(1.0, 1.3, 7.0),
+        ] {
+            assert_eq!(
+                proj.project(quantize_position(p, 16.0).unwrap()),
+                None,
+                "{p}"
+            );
         }
     }
 

@@ -2,7 +2,9 @@
 //! [`crate::cpu::CpuBackend`] for every candidate of a batch in one submission and returns the
 //! same integers. Buffers grow to the largest batch seen and are reused.
 
-use crate::eval::{CostTarget, EvalRequest, RawEval, SAMPLE_WORDS, SampleMatch, ShadowBackend, ShadowError};
+use crate::eval::{
+    CostTarget, EvalRequest, RawEval, SAMPLE_WORDS, SampleMatch, ShadowBackend, ShadowError,
+};
 use crate::fixed::FixedBone;
 use crate::gpu::{GpuContext, GpuError};
 use crate::scene::{MAX_PARTS, PROP_BIT, PoseBatch, ShadowScene};
@@ -214,7 +216,12 @@ impl GpuBackend {
         let off_skin = words.len() as u32;
         for (j, w) in rig.joints.iter().zip(&rig.weights) {
             let pack = |a: u16, b: u16| u32::from(a) | (u32::from(b) << 16);
-            words.extend([pack(j[0], j[1]), pack(j[2], j[3]), pack(w[0], w[1]), pack(w[2], w[3])]);
+            words.extend([
+                pack(j[0], j[1]),
+                pack(j[2], j[3]),
+                pack(w[0], w[1]),
+                pack(w[2], w[3]),
+            ]);
         }
         let off_tris = words.len() as u32;
         for (tri, &part) in rig.indices.chunks_exact(3).zip(&rig.triangle_part) {
@@ -274,7 +281,11 @@ impl ShadowBackend for GpuBackend {
         let samples = target.samples.len();
         let image_words = 3 * candidates * pixels;
         let out_words = candidates * samples * SAMPLE_WORDS
-            + if request.mismatch { candidates * pixels } else { 0 };
+            + if request.mismatch {
+                candidates * pixels
+            } else {
+                0
+            };
         let max_y = u64::from(device.limits().max_compute_workgroups_per_dimension);
         let rows = (candidates * (actors + 1)) as u64;
         if rows > max_y {
@@ -287,7 +298,10 @@ impl ShadowBackend for GpuBackend {
         }
         for (what, words) in [
             ("shadow image buffer", image_words),
-            ("vertex buffer", 2 * candidates * actors * rig.vertex_count()),
+            (
+                "vertex buffer",
+                2 * candidates * actors * rig.vertex_count(),
+            ),
             ("crack buffer", candidates * crack_cap),
             ("output buffer", out_words),
         ] {
@@ -323,11 +337,20 @@ impl ShadowBackend for GpuBackend {
         }
         rebind |= self
             .verts
-            .ensure(&device, 8 * (candidates * actors * rig.vertex_count()) as u64)
+            .ensure(
+                &device,
+                8 * (candidates * actors * rig.vertex_count()) as u64,
+            )
             .1;
         rebind |= self.image.ensure(&device, 4 * image_words as u64).1;
-        rebind |= self.counters.ensure(&device, 4 * (candidates * stride) as u64).1;
-        rebind |= self.cracks.ensure(&device, 4 * (candidates * crack_cap) as u64).1;
+        rebind |= self
+            .counters
+            .ensure(&device, 4 * (candidates * stride) as u64)
+            .1;
+        rebind |= self
+            .cracks
+            .ensure(&device, 4 * (candidates * crack_cap) as u64)
+            .1;
         rebind |= self.outputs.ensure(&device, 4 * out_words as u64).1;
 
         let proj = &scene.projector;
@@ -409,7 +432,11 @@ impl ShadowBackend for GpuBackend {
 
         let counter_bytes = 4 * (candidates * stride) as u64;
         let out_bytes = 4 * out_words as u64;
-        let mask_bytes = if request.images { 4 * (candidates * pixels) as u64 } else { 0 };
+        let mask_bytes = if request.images {
+            4 * (candidates * pixels) as u64
+        } else {
+            0
+        };
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("shadow batch"),
         });
@@ -428,11 +455,26 @@ impl ShadowBackend for GpuBackend {
                 .max(1);
             let cells = (w + 1) * (h + 1);
             let steps: [(&wgpu::ComputePipeline, u32, u32, bool); 6] = [
-                (&self.pipelines.skin, (rig.vertex_count() as u32).div_ceil(WG).max(1), ca, true),
+                (
+                    &self.pipelines.skin,
+                    (rig.vertex_count() as u32).div_ceil(WG).max(1),
+                    ca,
+                    true,
+                ),
                 (&self.pipelines.raster, tri_groups, rows as u32, true),
                 (&self.pipelines.reduce, groups_x, c, true),
-                (&self.pipelines.cracks, cells.div_ceil(WG).clamp(1, MAX_GROUPS_X), c, true),
-                (&self.pipelines.samples, (samples as u32).div_ceil(WG).max(1), c, samples > 0),
+                (
+                    &self.pipelines.cracks,
+                    cells.div_ceil(WG).clamp(1, MAX_GROUPS_X),
+                    c,
+                    true,
+                ),
+                (
+                    &self.pipelines.samples,
+                    (samples as u32).div_ceil(WG).max(1),
+                    c,
+                    samples > 0,
+                ),
                 (&self.pipelines.mismatch, groups_x, c, request.mismatch),
             ];
             for (pipeline, x, y, on) in steps {
@@ -449,7 +491,13 @@ impl ShadowBackend for GpuBackend {
             encoder.copy_buffer_to_buffer(outputs, 0, readback, counter_bytes, out_bytes);
         }
         if mask_bytes > 0 {
-            encoder.copy_buffer_to_buffer(image, 0, readback, counter_bytes + out_bytes, mask_bytes);
+            encoder.copy_buffer_to_buffer(
+                image,
+                0,
+                readback,
+                counter_bytes + out_bytes,
+                mask_bytes,
+            );
         }
         queue.submit([encoder.finish()]);
 
@@ -478,7 +526,10 @@ impl ShadowBackend for GpuBackend {
             .map(|c| {
                 let cnt = split(c * stride, stride);
                 let get = |k: usize| cnt.get(k).copied().unwrap_or(0);
-                let sample_words = split(out_start + c * samples * SAMPLE_WORDS, samples * SAMPLE_WORDS);
+                let sample_words = split(
+                    out_start + c * samples * SAMPLE_WORDS,
+                    samples * SAMPLE_WORDS,
+                );
                 RawEval {
                     actor_area: (0..actors).map(get).collect(),
                     prop_area: get(PROP_BIT as usize),
@@ -502,8 +553,11 @@ impl ShadowBackend for GpuBackend {
                         Vec::new()
                     },
                     mismatch: if request.mismatch {
-                        split(out_start + candidates * samples * SAMPLE_WORDS + c * pixels, pixels)
-                            .to_vec()
+                        split(
+                            out_start + candidates * samples * SAMPLE_WORDS + c * pixels,
+                            pixels,
+                        )
+                        .to_vec()
                     } else {
                         Vec::new()
                     },
@@ -517,4 +571,3 @@ impl ShadowBackend for GpuBackend {
             .collect())
     }
 }
-

@@ -24,7 +24,9 @@ pub const MAX_SIDE: u32 = 2048;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("mesh '{mesh}': vertex {vertex} at {position} m, expected coordinates within ±{MAX_REST_METRES} m")]
+    #[error(
+        "mesh '{mesh}': vertex {vertex} at {position} m, expected coordinates within ±{MAX_REST_METRES} m"
+    )]
     RestOutOfRange {
         mesh: String,
         vertex: usize,
@@ -48,7 +50,9 @@ pub enum SceneError {
     },
     #[error("{actors} actors per candidate, expected 1 to {MAX_ACTORS}")]
     TooManyActors { actors: usize },
-    #[error("screen resolution {width}x{height}, the shadow backends take sides of at most {MAX_SIDE}")]
+    #[error(
+        "screen resolution {width}x{height}, the shadow backends take sides of at most {MAX_SIDE}"
+    )]
     ImageTooLarge { width: u32, height: u32 },
     #[error("prop {index}: {what}")]
     BadProp { index: usize, what: String },
@@ -90,7 +94,10 @@ impl ShadowRig {
             )));
         }
         if !mesh.indices.len().is_multiple_of(3) {
-            return Err(bad(format!("{} indices, expected triangles", mesh.indices.len())));
+            return Err(bad(format!(
+                "{} indices, expected triangles",
+                mesh.indices.len()
+            )));
         }
         let joint_count = mesh.skeleton.len();
         if mesh.inverse_bind.len() != joint_count {
@@ -126,7 +133,9 @@ impl ShadowRig {
             for &v in tri {
                 let v = v as usize;
                 let (Some(j), Some(w)) = (mesh.joints.get(v), weights.get(v)) else {
-                    return Err(bad(format!("triangle {t} names vertex {v}, the mesh has {n}")));
+                    return Err(bad(format!(
+                        "triangle {t} names vertex {v}, the mesh has {n}"
+                    )));
                 };
                 for (&j, &w) in j.iter().zip(w) {
                     if let Some(slot) = per_joint.get_mut(usize::from(j)) {
@@ -142,7 +151,11 @@ impl ShadowRig {
             triangle_part.push(best.min(MAX_PARTS - 1) as u8);
         }
         let part_names = (0..joint_count.min(MAX_PARTS))
-            .map(|j| mesh.skeleton.joint(j).map_or(String::new(), |joint| joint.name.clone()))
+            .map(|j| {
+                mesh.skeleton
+                    .joint(j)
+                    .map_or(String::new(), |joint| joint.name.clone())
+            })
             .collect();
         Ok(Self {
             rest,
@@ -199,8 +212,10 @@ impl PoseBatch {
     }
 
     pub fn candidates(&self) -> usize {
-        let per = self.actors * self.joints;
-        if per == 0 { 0 } else { self.bones.len() / per }
+        self.bones
+            .len()
+            .checked_div(self.actors * self.joints)
+            .unwrap_or(0)
     }
 
     pub fn clear(&mut self) {

@@ -43,7 +43,8 @@ fn rigid_rig(parts: &[(Vec<Vec3>, Vec<u32>)]) -> ShadowRig {
         mesh.positions.extend(pos);
         mesh.normals.extend(pos.iter().map(|_| Vec3::Z));
         mesh.joints.extend(pos.iter().map(|_| [k as u16, 0, 0, 0]));
-        mesh.weights.extend(pos.iter().map(|_| [1.0, 0.0, 0.0, 0.0]));
+        mesh.weights
+            .extend(pos.iter().map(|_| [1.0, 0.0, 0.0, 0.0]));
         mesh.indices.extend(idx.iter().map(|i| i + base));
     }
     ShadowRig::new(&mesh).unwrap()
@@ -115,7 +116,9 @@ fn target_from(mask: Mask) -> CostTarget {
 
 fn image_mask(raw: &RawEval, stage: &Stage) -> Mask {
     let [w, h] = stage.screen.resolution;
-    Mask::from_fn(w as usize, h as usize, |x, y| raw.image[y * w as usize + x] != 0)
+    Mask::from_fn(w as usize, h as usize, |x, y| {
+        raw.image[y * w as usize + x] != 0
+    })
 }
 
 /// Per-part transforms (one rigid transform per joint) of one actor.
@@ -235,8 +238,16 @@ fn a_sphere_casts_the_conic_section_ellipse() {
     }
     let width = (xs.1 - xs.0 + 1) as f64;
     let height = (ys.1 - ys.0 + 1) as f64;
-    assert!((width - 2.0 * a * px).abs() <= 1.5, "{width} vs {}", 2.0 * a * px);
-    assert!((height - 2.0 * b * px).abs() <= 1.5, "{height} vs {}", 2.0 * b * px);
+    assert!(
+        (width - 2.0 * a * px).abs() <= 1.5,
+        "{width} vs {}",
+        2.0 * a * px
+    );
+    assert!(
+        (height - 2.0 * b * px).abs() <= 1.5,
+        "{height} vs {}",
+        2.0 * b * px
+    );
     assert!(width >= height, "the major axis is horizontal");
 }
 
@@ -255,9 +266,19 @@ fn coverage_of_identical_and_disjoint_shapes() {
         "identical: render",
     );
     let same = target_from(image_mask(&first, &stage));
-    let raw = eval_both(&stage, rig(), &[placed(&[centre])], &same, IMAGES, "identical");
+    let raw = eval_both(
+        &stage,
+        rig(),
+        &[placed(&[centre])],
+        &same,
+        IMAGES,
+        "identical",
+    );
     let terms = ShadowTerms::new(&raw, &same);
-    assert_eq!((terms.target_minus_shadow, terms.shadow_minus_target), (0, 0));
+    assert_eq!(
+        (terms.target_minus_shadow, terms.shadow_minus_target),
+        (0, 0)
+    );
     assert_eq!(terms.coherence, 0);
     // Every target sample lies on the shadow's own contour: within half a pixel of a crack,
     // with the same disc features except where sampling rounds to a neighbouring crack.
@@ -267,7 +288,14 @@ fn coverage_of_identical_and_disjoint_shapes() {
 
     // Moved 0.6 m right (1.2 m = 76.8 px on screen, the square is 64 px): disjoint.
     let moved = centre + DVec3::new(0.6, 0.0, 0.0);
-    let raw = eval_both(&stage, rig(), &[placed(&[moved])], &same, IMAGES, "disjoint");
+    let raw = eval_both(
+        &stage,
+        rig(),
+        &[placed(&[moved])],
+        &same,
+        IMAGES,
+        "disjoint",
+    );
     let terms = ShadowTerms::new(&raw, &same);
     assert_eq!(raw.intersection_area, 0);
     assert_eq!(terms.target_minus_shadow, 64 * 64);
@@ -284,9 +312,23 @@ fn coherence_counts_two_owner_changes_on_a_split_rectangle() {
     let at = DVec3::new(light.x, light.y, 3.0);
     // Two actors: left and right halves of a 0.6 × 0.4 m rectangle (2× on screen).
     let left = rigid_rig(&[rect(-0.3, -0.2, 0.3, 0.4)]);
-    let raw_l = eval_both(&stage, left, &[placed(&[at])], &empty_target(&stage), IMAGES, "left");
+    let raw_l = eval_both(
+        &stage,
+        left,
+        &[placed(&[at])],
+        &empty_target(&stage),
+        IMAGES,
+        "left",
+    );
     let right = rigid_rig(&[rect(0.0, -0.2, 0.3, 0.4)]);
-    let raw_r = eval_both(&stage, right, &[placed(&[at])], &empty_target(&stage), IMAGES, "right");
+    let raw_r = eval_both(
+        &stage,
+        right,
+        &[placed(&[at])],
+        &empty_target(&stage),
+        IMAGES,
+        "right",
+    );
     let [w, h] = stage.screen.resolution;
     let union = Mask::from_fn(w as usize, h as usize, |x, y| {
         let k = y * w as usize + x;
@@ -332,7 +374,11 @@ fn a_part_hidden_behind_another_is_fully_occluded() {
     // The big plate is unique except under the small one: 0.2 m × 8/4.5 = 22.8 px square.
     let small = 0.2 * 8.0 / 4.5 * 64.0;
     let shared = f64::from(raw.union_area - raw.part_unique[0]);
-    assert!((shared - small * small).abs() < 2.0 * small, "{shared} vs {}", small * small);
+    assert!(
+        (shared - small * small).abs() < 2.0 * small,
+        "{shared} vs {}",
+        small * small
+    );
     // Moved out of the cone it contributes its own pixels.
     let visible = DVec3::new(light.x + 1.0, light.y, 2.5);
     let raw = eval_both(
@@ -371,7 +417,14 @@ fn mismatch_map_classifies_and_names_the_nearest_part() {
         mismatch: true,
         images: true,
     };
-    let raw = eval_both(&stage, rig(), &[placed(&[shifted, away])], &target, request, "mismatch");
+    let raw = eval_both(
+        &stage,
+        rig(),
+        &[placed(&[shifted, away])],
+        &target,
+        request,
+        "mismatch",
+    );
     let mut classes = [0u32; 3];
     for &m in &raw.mismatch {
         let class = m & 3;
@@ -393,7 +446,11 @@ fn body() -> SkinnedMesh {
 }
 
 /// Random poses of `actors` bodies standing between light and screen.
-fn random_candidate(mesh: &SkinnedMesh, actors: usize, rng: &mut StdRng) -> Vec<Vec<RigidTransform>> {
+fn random_candidate(
+    mesh: &SkinnedMesh,
+    actors: usize,
+    rng: &mut StdRng,
+) -> Vec<Vec<RigidTransform>> {
     (0..actors)
         .map(|_| {
             let mut pose = mesh.rest_pose.clone();
@@ -404,16 +461,12 @@ fn random_candidate(mesh: &SkinnedMesh, actors: usize, rng: &mut StdRng) -> Vec<
                     rng.random_range(-1.0..1.0),
                 )
                 .normalize_or_zero();
-                *q = *q * DQuat::from_axis_angle(axis, rng.random_range(-0.8..0.8));
+                *q *= DQuat::from_axis_angle(axis, rng.random_range(-0.8..0.8));
             }
             let root = RigidTransform::new(
                 DQuat::from_rotation_y(rng.random_range(-3.0..3.0)),
                 // The rig's rest mesh spans −0.8 … 0.9 m about the hips.
-                DVec3::new(
-                    rng.random_range(-0.8..0.8),
-                    0.9,
-                    rng.random_range(0.0..3.0),
-                ),
+                DVec3::new(rng.random_range(-0.8..0.8), 0.9, rng.random_range(0.0..3.0)),
             );
             let mut fk = skeleton::ForwardKinematics::default();
             fk.compute(&mesh.skeleton, &pose, root);
@@ -430,7 +483,8 @@ fn gpu_and_cpu_agree_on_random_poses_of_one_to_six_actors() {
     let mesh = body();
     let stage = Stage::default();
     let scene = ShadowScene::new(&stage, ShadowRig::new(&mesh).unwrap()).unwrap();
-    let target_path = skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb_front_rest_silhouette.png");
+    let target_path =
+        skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb_front_rest_silhouette.png");
     let target = Target::read_png(&target_path, &TargetOptions::default()).unwrap();
     // The silhouette is not 256²: scale it onto the stage's screen by nearest neighbour.
     let [w, h] = stage.screen.resolution;
@@ -459,13 +513,19 @@ fn gpu_and_cpu_agree_on_random_poses_of_one_to_six_actors() {
         let a = cpu.evaluate(&scene, &batch, &target, &request).unwrap();
         let b = gpu.evaluate(&scene, &batch, &target, &request).unwrap();
         for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-            assert_eq!(x.image, y.image, "{actors} actors, candidate {k}: bitmasks differ");
+            assert_eq!(
+                x.image, y.image,
+                "{actors} actors, candidate {k}: bitmasks differ"
+            );
             assert_eq!(x, y, "{actors} actors, candidate {k}: results differ");
-            assert!(x.union_area > 1000, "{actors} actors, candidate {k}: {}", x.union_area);
+            assert!(
+                x.union_area > 1000,
+                "{actors} actors, candidate {k}: {}",
+                x.union_area
+            );
         }
     }
 }
-
 
 #[test]
 fn back_face_culling_keeps_the_body_shadow() {
@@ -480,14 +540,53 @@ fn back_face_culling_keeps_the_body_shadow() {
         batch.push(&scene.rig, &refs).unwrap();
     }
     let target = empty_target(&stage);
-    let culled = CpuBackend::new().evaluate(&scene, &batch, &target, &IMAGES).unwrap();
+    let culled = CpuBackend::new()
+        .evaluate(&scene, &batch, &target, &IMAGES)
+        .unwrap();
     scene.cull_back_faces = false;
-    let full = CpuBackend::new().evaluate(&scene, &batch, &target, &IMAGES).unwrap();
+    let full = CpuBackend::new()
+        .evaluate(&scene, &batch, &target, &IMAGES)
+        .unwrap();
     for (a, b) in culled.iter().zip(&full) {
         let differ = a.image.iter().zip(&b.image).filter(|(x, y)| x != y).count();
         // The body is closed and wound outward: only pixel centres exactly on a silhouette
         // edge can change owner.
-        assert!(differ * 1000 <= b.union_area as usize, "{differ} of {}", b.union_area);
+        assert!(
+            differ * 1000 <= b.union_area as usize,
+            "{differ} of {}",
+            b.union_area
+        );
         assert!(b.union_area > 1000);
     }
+}
+
+#[test]
+fn a_box_prop_casts_its_front_face_with_the_prop_bit() {
+    let mut stage = Stage::default();
+    let light = stage.light;
+    // Front face 0.5 m square at z = 3.05: 3.95 m from the light, magnified 8 / 3.95.
+    stage.props.push(shadow_raster::stage::BoxProp {
+        center: Vec3::new(light.x, light.y, 3.0),
+        half_extents: Vec3::new(0.25, 0.25, 0.05),
+        yaw_degrees: 0.0,
+    });
+    let away = DVec3::new(0.0, -10.0, 3.0);
+    let raw = eval_both(
+        &stage,
+        rigid_rig(&[plate(0.1)]),
+        &[placed(&[away])],
+        &empty_target(&stage),
+        IMAGES,
+        "box prop",
+    );
+    let side = 0.5 * 8.0 / 3.95 * 64.0;
+    assert_eq!(raw.actor_area, vec![0]);
+    assert_eq!(raw.union_area, raw.prop_area);
+    assert!(
+        (f64::from(raw.prop_area) - side * side).abs() < 2.0 * side,
+        "{} vs {}",
+        raw.prop_area,
+        side * side
+    );
+    assert!(raw.image.iter().all(|&m| m == 0 || m == 1 << 31));
 }

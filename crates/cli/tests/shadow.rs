@@ -1,0 +1,149 @@
+//! `choreo shadow render` and `choreo bench shadow` end to end.
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn repo() -> PathBuf {
+    skeleton::data::workspace_root()
+}
+
+fn choreo(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .args(args)
+        .output()
+        .expect("the choreo binary runs")
+}
+
+fn ok_json(args: &[&str]) -> Value {
+    let out = choreo(args);
+    assert!(
+        out.status.success(),
+        "choreo {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+fn gpu_available(what: &str) -> bool {
+    shadow_raster::test_context(what).is_some()
+}
+
+#[test]
+fn render_scores_three_actors_against_a_target_on_both_backends() {
+    let dir = tempfile::tempdir().unwrap();
+    let poses = repo().join("assets/shadow/three_actors.json");
+    let target = repo().join("assets/silhouettes/rabbit_filled.png");
+    let out = dir.path().join("pics/three.png");
+    let run = |backend: &str| {
+        ok_json(&[
+            "shadow",
+            "render",
+            "--poses",
+            poses.to_str().unwrap(),
+            "--target",
+            target.to_str().unwrap(),
+            "--backend",
+            backend,
+            "--lod",
+            "3000",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let cpu = run("cpu");
+    let terms = &cpu["terms"];
+    let areas: Vec<u64> = terms["actor_area"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(areas.len(), 3);
+    assert!(areas.iter().all(|&a| a > 1000), "{areas:?}");
+    let coverage = terms["target_minus_shadow"].as_u64().unwrap()
+        + terms["shadow_minus_target"].as_u64().unwrap();
+    assert_eq!(cpu["coverage"].as_u64(), Some(coverage));
+    assert!(terms["coherence"].as_u64().unwrap() >= 2);
+    let png = image::open(&out).unwrap();
+    assert_eq!((png.width(), png.height()), (256, 256));
+    assert!(out.with_extension("mismatch.png").exists());
+    if gpu_available("shadow render") {
+        let gpu = run("gpu");
+        assert_eq!(gpu["terms"], cpu["terms"]);
+    }
+}
+
+#[test]
+fn render_names_the_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.png");
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{\"actors\": [{\"position\": [0, 0]}]}").unwrap();
+    let missing = dir.path().join("missing.json");
+    for (poses, backend, expect) in [
+        (&missing, "cpu", "missing.json"),
+        (&bad, "cpu", "bad.json"),
+        (&bad, "tpu", "expected gpu or cpu"),
+    ] {
+        let o = choreo(&[
+            "shadow",
+            "render",
+            "--poses",
+            poses.to_str().unwrap(),
+            "--backend",
+            backend,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success());
+        assert!(err.contains(expect), "{err}");
+    }
+    assert!(!out.exists(), "nothing is written on bad input");
+    let empty = dir.path().join("empty.json");
+    std::fs::write(&empty, "{\"actors\": []}").unwrap();
+    let o = choreo(&[
+        "shadow",
+        "render",
+        "--poses",
+        empty.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("actors: expected at least one actor"));
+}
+
+#[test]
+fn bench_is_deterministic_across_threads_and_backends() {
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "bench",
+            "shadow",
+            "--candidates",
+            "4",
+            "--actors",
+            "2",
+            "--size",
+            "64",
+            "--batches",
+            "2",
+            "--triangles",
+            "2000",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        ok_json(&args)
+    };
+    let one = run(&["--threads", "1"]);
+    let two = run(&["--threads", "2"]);
+    assert_eq!(one["union_checksum"], two["union_checksum"]);
+    assert!(one["union_checksum"].as_u64().unwrap() > 0);
+    assert!(one["evaluations_per_second"].as_f64().unwrap() > 0.0);
+    assert_eq!(one["triangles"].as_u64(), Some(2000));
+    if gpu_available("bench shadow") {
+        let gpu = run(&["--backend", "gpu"]);
+        assert_eq!(gpu["union_checksum"], one["union_checksum"]);
+    }
+}
