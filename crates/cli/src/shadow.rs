@@ -193,6 +193,7 @@ pub fn run_render(args: &ShadowRenderArgs) -> Result<()> {
         parts: true,
         mismatch: false,
         images: true,
+        part_ids: false,
     };
     let raw = backend
         .evaluate(&scene, &batch, &cost_target, &request)?

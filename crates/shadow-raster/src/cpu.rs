@@ -145,7 +145,7 @@ fn evaluate_candidate(
 ) -> RawEval {
     let (w, h) = (scene.width(), scene.height());
     let pixels = scene.pixels();
-    let parts = request.parts || request.mismatch;
+    let parts = request.tracks_parts();
     s.mask.clear();
     s.mask.resize(pixels, 0);
     s.bbox = None;
@@ -197,6 +197,9 @@ fn evaluate_candidate(
     }
     if request.images {
         raw.image = s.mask.clone();
+    }
+    if request.part_ids {
+        raw.part_ids = (0..pixels).map(|k| part_code(&s.part_min, k)).collect();
     }
     raw
 }
@@ -403,29 +406,30 @@ fn scan_cell(s: &Scratch, k: usize, qx: i32, qy: i32, best: &mut Option<(Crack, 
 
 /// The crack minimizing (squared distance, key) to the Q4 point, by rings of grid cells.
 fn nearest_crack(qx: i32, qy: i32, w: u32, h: u32, s: &Scratch) -> Option<(Crack, u32)> {
-    if s.cracks.is_empty() {
+    let ([i0, i1, j0, j1], false) = (s.bbox?, s.cracks.is_empty()) else {
         return None;
-    }
+    };
     let (gx, gy) = grid_dims(w, h);
     let (cx, cy) = (cell_of(qx, gx), cell_of(qy, gy));
+    // Cells that can hold cracks: those of the drawn pixels' bounding box.
+    let (ci0, ci1) = (cell_of(Q4 * i0, gx), cell_of(Q4 * (i1 + 1), gx));
+    let (cj0, cj1) = (cell_of(Q4 * j0, gy), cell_of(Q4 * (j1 + 1), gy));
+    let first = (ci0 - cx).max(cx - ci1).max(cj0 - cy).max(cy - cj1).max(0);
+    let last = (cx - ci0).max(ci1 - cx).max(cy - cj0).max(cj1 - cy);
     let mut best: Option<(Crack, u32)> = None;
-    let max_ring = gx.max(gy);
-    let visit = |i: i32, j: i32, best: &mut Option<(Crack, u32)>| {
-        scan_cell(s, (j * gx + i) as usize, qx, qy, best);
-    };
-    for r in 0..=max_ring {
-        let (ilo, ihi) = ((cx - r).max(0), (cx + r).min(gx - 1));
-        for j in (cy - r).max(0)..=(cy + r).min(gy - 1) {
+    for r in first..=last {
+        let (ilo, ihi) = ((cx - r).max(ci0), (cx + r).min(ci1));
+        for j in (cy - r).max(cj0)..=(cy + r).min(cj1) {
             if j == cy - r || j == cy + r {
                 for i in ilo..=ihi {
-                    visit(i, j, &mut best);
+                    scan_cell(s, (j * gx + i) as usize, qx, qy, &mut best);
                 }
             } else {
-                if cx - r >= 0 {
-                    visit(cx - r, j, &mut best);
+                if cx - r >= ci0 {
+                    scan_cell(s, (j * gx + cx - r) as usize, qx, qy, &mut best);
                 }
-                if r > 0 && cx + r < gx {
-                    visit(cx + r, j, &mut best);
+                if r > 0 && cx + r <= ci1 {
+                    scan_cell(s, (j * gx + cx + r) as usize, qx, qy, &mut best);
                 }
             }
         }
@@ -534,15 +538,18 @@ fn match_sample(
     }
 }
 
+/// Lowest part + 1 at pixel `k` (0: none or a prop).
+fn part_code(part_min: &[u32], k: usize) -> u32 {
+    match part_min.get(k) {
+        Some(&p) if p != u32::MAX && p != PROP_PART => p + 1,
+        _ => 0,
+    }
+}
+
 /// Mismatch class and nearest part of every pixel.
 fn mismatch_map(w: u32, target: &CostTarget, s: &Scratch) -> Vec<u32> {
     let h = target.height;
-    let part_code = |k: usize| -> u32 {
-        match s.part_min.get(k) {
-            Some(&p) if p != u32::MAX && p != PROP_PART => p + 1,
-            _ => 0,
-        }
-    };
+    let part_code = |k: usize| part_code(&s.part_min, k);
     s.mask
         .iter()
         .zip(&target.bits)

@@ -30,6 +30,8 @@ pub struct EvalRequest {
     pub mismatch: bool,
     /// Return the actor bitmask image.
     pub images: bool,
+    /// Return the body-part id image (lowest global part covering each pixel).
+    pub part_ids: bool,
 }
 
 impl EvalRequest {
@@ -38,7 +40,13 @@ impl EvalRequest {
         parts: true,
         mismatch: true,
         images: false,
+        part_ids: false,
     };
+
+    /// Whether the raster must track body parts per pixel.
+    pub fn tracks_parts(&self) -> bool {
+        self.parts || self.mismatch || self.part_ids
+    }
 }
 
 /// The closest shadow crack of one target contour sample.
@@ -86,6 +94,9 @@ pub struct RawEval {
     pub mismatch: Vec<u32>,
     /// Actor bitmask image; empty unless requested.
     pub image: Vec<u32>,
+    /// Per pixel: lowest global part id (`actor·32 + part`) covering it + 1, 0 for none or
+    /// props only; empty unless requested.
+    pub part_ids: Vec<u32>,
 }
 
 #[derive(Debug, thiserror::Error)]

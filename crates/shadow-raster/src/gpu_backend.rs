@@ -7,7 +7,7 @@ use crate::eval::{
 };
 use crate::fixed::FixedBone;
 use crate::gpu::{GpuContext, GpuError};
-use crate::scene::{MAX_PARTS, PROP_BIT, PoseBatch, ShadowScene};
+use crate::scene::{MAX_PARTS, PROP_BIT, PROP_PART, PoseBatch, ShadowScene};
 
 const WG: u32 = 64;
 /// Counters before the part histogram: 32 bit areas, union, intersection, crack count.
@@ -15,6 +15,8 @@ const C_PARTS: usize = 35;
 const C_UNION: usize = 32;
 const C_INTER: usize = 33;
 const MAX_GROUPS_X: u32 = 1024;
+/// Must equal `PART_CODE_BASE` in shadow.wgsl.
+const PART_CODE_BASE: u32 = 1024;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -49,6 +51,17 @@ struct Params {
     kx: i32,
     ky: i32,
     _pad1: [i32; 3],
+}
+
+/// Part id + 1 from a raster "lo" code (`1024 − part`, 0 for none); props give 0.
+fn part_code(lo: u32) -> u32 {
+    match lo {
+        0 => 0,
+        lo => {
+            let part = PART_CODE_BASE.saturating_sub(lo);
+            if part == PROP_PART { 0 } else { part + 1 }
+        }
+    }
 }
 
 /// A storage buffer that grows (never shrinks) to the requested size.
@@ -115,6 +128,9 @@ pub struct GpuBackend {
     scene_id: u64,
     offsets: [u32; 3],
     bind_group: Option<wgpu::BindGroup>,
+    /// Host staging, reused across calls.
+    bone_words: Vec<i32>,
+    input_words: Vec<u32>,
 }
 
 impl GpuBackend {
@@ -197,6 +213,8 @@ impl GpuBackend {
             scene_id: 0,
             offsets: [0; 3],
             bind_group: None,
+            bone_words: Vec::new(),
+            input_words: Vec::new(),
             ctx,
         }
     }
@@ -317,12 +335,17 @@ impl ShadowBackend for GpuBackend {
             self.offsets = offsets;
             rebind |= grown;
         }
-        let bone_words: Vec<i32> = batch
-            .bones
-            .iter()
-            .flat_map(|b: &FixedBone| b.rotation.into_iter().chain(b.translation))
-            .collect();
-        let mut input_words: Vec<u32> = target.bits.clone();
+        let mut bone_words = std::mem::take(&mut self.bone_words);
+        bone_words.clear();
+        bone_words.extend(
+            batch
+                .bones
+                .iter()
+                .flat_map(|b: &FixedBone| b.rotation.into_iter().chain(b.translation)),
+        );
+        let mut input_words = std::mem::take(&mut self.input_words);
+        input_words.clear();
+        input_words.extend_from_slice(&target.bits);
         let off_samples = input_words.len() as u32;
         for s in &target.samples {
             input_words.extend([s[0] as u32, s[1] as u32]);
@@ -335,6 +358,8 @@ impl ShadowBackend for GpuBackend {
             queue.write_buffer(buf, 0, bytemuck::cast_slice(&input_words));
             rebind |= grown;
         }
+        self.bone_words = bone_words;
+        self.input_words = input_words;
         rebind |= self
             .verts
             .ensure(
@@ -371,7 +396,8 @@ impl ShadowBackend for GpuBackend {
             crack_cap: crack_cap as u32,
             flags: u32::from(request.parts)
                 | (u32::from(request.mismatch) << 1)
-                | (u32::from(scene.cull_back_faces) << 2),
+                | (u32::from(scene.cull_back_faces) << 2)
+                | (u32::from(request.tracks_parts()) << 3),
             off_skin: self.offsets[0],
             off_tris: self.offsets[1],
             off_props: self.offsets[2],
@@ -432,11 +458,15 @@ impl ShadowBackend for GpuBackend {
 
         let counter_bytes = 4 * (candidates * stride) as u64;
         let out_bytes = 4 * out_words as u64;
-        let mask_bytes = if request.images {
-            4 * (candidates * pixels) as u64
-        } else {
-            0
+        let image_bytes = |on: bool| {
+            if on {
+                4 * (candidates * pixels) as u64
+            } else {
+                0
+            }
         };
+        let mask_bytes = image_bytes(request.images);
+        let part_bytes = image_bytes(request.part_ids);
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("shadow batch"),
         });
@@ -484,7 +514,7 @@ impl ShadowBackend for GpuBackend {
                 }
             }
         }
-        let total = counter_bytes + out_bytes + mask_bytes;
+        let total = counter_bytes + out_bytes + mask_bytes + part_bytes;
         let (readback, _) = self.readback.ensure(&device, total);
         encoder.copy_buffer_to_buffer(counters, 0, readback, 0, counter_bytes);
         if out_bytes > 0 {
@@ -497,6 +527,16 @@ impl ShadowBackend for GpuBackend {
                 readback,
                 counter_bytes + out_bytes,
                 mask_bytes,
+            );
+        }
+        if part_bytes > 0 {
+            // The lo codes follow the masks in the image buffer.
+            encoder.copy_buffer_to_buffer(
+                image,
+                4 * (candidates * pixels) as u64,
+                readback,
+                counter_bytes + out_bytes + mask_bytes,
+                part_bytes,
             );
         }
         queue.submit([encoder.finish()]);
@@ -521,6 +561,11 @@ impl ShadowBackend for GpuBackend {
 
         let split = |start: usize, len: usize| words.get(start..start + len).unwrap_or(&[]);
         let counter_words = candidates * stride;
+        let mask_words = if request.images {
+            candidates * pixels
+        } else {
+            0
+        };
         let out_start = counter_words;
         Ok((0..candidates)
             .map(|c| {
@@ -563,6 +608,15 @@ impl ShadowBackend for GpuBackend {
                     },
                     image: if request.images {
                         split(out_start + out_words + c * pixels, pixels).to_vec()
+                    } else {
+                        Vec::new()
+                    },
+                    part_ids: if request.part_ids {
+                        let start = out_start + out_words + mask_words + c * pixels;
+                        split(start, pixels)
+                            .iter()
+                            .map(|&lo| part_code(lo))
+                            .collect()
                     } else {
                         Vec::new()
                     },

@@ -158,6 +158,7 @@ const IMAGES: EvalRequest = EvalRequest {
     parts: true,
     mismatch: false,
     images: true,
+    part_ids: true,
 };
 
 #[test]
@@ -390,6 +391,9 @@ fn a_part_hidden_behind_another_is_fully_occluded() {
         "visible part",
     );
     assert!(raw.part_unique[1] > 500, "{:?}", &raw.part_unique[..2]);
+    // Apart from the big plate, the small one's pixels are its own in the part-id image.
+    let small = raw.part_ids.iter().filter(|&&p| p == 2).count();
+    assert_eq!(small as u32, raw.part_unique[1]);
     assert_eq!(raw.part_unique[0] + raw.part_unique[1], raw.union_area);
 }
 
@@ -416,6 +420,7 @@ fn mismatch_map_classifies_and_names_the_nearest_part() {
         parts: true,
         mismatch: true,
         images: true,
+        part_ids: true,
     };
     let raw = eval_both(
         &stage,
@@ -502,6 +507,7 @@ fn gpu_and_cpu_agree_on_random_poses_of_one_to_six_actors() {
         parts: true,
         mismatch: true,
         images: true,
+        part_ids: true,
     };
     for actors in 1..=6 {
         let mut batch = PoseBatch::new(&scene.rig, actors).unwrap();

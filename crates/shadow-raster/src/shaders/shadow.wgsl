@@ -23,7 +23,7 @@ struct Params {
     joints: u32,
     stride: u32,        // counters per candidate
     crack_cap: u32,     // crack slots per candidate
-    flags: u32,         // 1: parts, 2: mismatch, 4: cull back faces
+    flags: u32,         // 1: unique parts, 2: mismatch, 4: cull back faces, 8: track parts
     off_skin: u32,      // word offsets into statics
     off_tris: u32,
     off_props: u32,
@@ -252,7 +252,7 @@ fn edge_at(a: vec2<i32>, b: vec2<i32>, px: i32, py: i32) -> vec2<u32> {
 fn plot(c: u32, k: u32, bit: u32, part: u32) {
     let base = c * P.pixels + k;
     atomicOr(&image[base], bit);
-    if ((P.flags & 3u) != 0u) {
+    if ((P.flags & 8u) != 0u) {
         let n = P.candidates * P.pixels;
         atomicMax(&image[n + base], PART_CODE_BASE - part);
         atomicMax(&image[2u * n + base], part + 1u);
