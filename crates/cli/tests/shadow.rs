@@ -33,7 +33,7 @@ fn gpu_available(what: &str) -> bool {
 fn render_scores_three_actors_against_a_target_on_both_backends() {
     let dir = tempfile::tempdir().unwrap();
     let poses = repo().join("assets/shadow/three_actors.json");
-    let target = repo().join("assets/silhouettes/rabbit_filled.png");
+    let target = repo().join("assets/targets/rabbit_filled.png");
     let out = dir.path().join("pics/three.png");
     let run = |backend: &str| {
         ok_json(&[

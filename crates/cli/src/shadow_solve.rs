@@ -1,0 +1,235 @@
+//! `choreo shadow solve`: principal poses of several actors for a target silhouette (§3.3).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use shadow_raster::eval::EvalRequest;
+use shadow_raster::scene::PoseBatch;
+use shadow_theatre::energy::{EnergyWeights, Hint, Problem};
+use shadow_theatre::solver::{SolveOptions, solve};
+
+use crate::shadow::{load_shadow_body, load_stage, open_backend, read_target, shadow_image};
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ShadowSolveArgs {
+    /// Target silhouette PNG (bright = shadow), rescaled to the screen resolution.
+    #[arg(long)]
+    pub target: PathBuf,
+    /// Stage JSON; the default stage when omitted.
+    #[arg(long)]
+    pub stage: Option<PathBuf>,
+    /// Solve settings JSON: {"weights": {...}, "hints": [{"point": [x, y], "joints": ["LeftForeArm"]}]}.
+    #[arg(long)]
+    pub settings: Option<PathBuf>,
+    /// Actor count, or `auto` (Strategy 5: from the target's size).
+    #[arg(long, default_value = "auto")]
+    pub actors: String,
+    /// CMA-ES trials with different seeds; the best is kept.
+    #[arg(long, default_value_t = 2)]
+    pub trials: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Generations per CMA-ES run (λ = 40).
+    #[arg(long, default_value_t = 250)]
+    pub generations: u64,
+    /// Wall-clock budget, seconds.
+    #[arg(long)]
+    pub time_budget: Option<f64>,
+    /// Skip the refinements of §3.3.2 (occluded chains, mismatch parts, added actors).
+    #[arg(long)]
+    pub no_refine: bool,
+    /// gpu | cpu.
+    #[arg(long, default_value = "cpu")]
+    pub backend: String,
+    /// Body glTF; the embedded body when omitted.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+    /// Triangles of the body that casts shadows during the search.
+    #[arg(long, default_value_t = shadow_raster::lod::DEFAULT_LOD_TRIANGLES)]
+    pub lod: usize,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Settings {
+    weights: EnergyWeights,
+    hints: Vec<Hint>,
+}
+
+/// One actor of `solution.json`.
+#[derive(Serialize)]
+struct ActorOut {
+    world_from_root: RigidOut,
+    /// Local joint rotations as [x, y, z, w].
+    rotations: Vec<[f64; 4]>,
+    root_translation: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct RigidOut {
+    rotation: [f64; 4],
+    translation: [f64; 3],
+}
+
+pub fn run(args: &ShadowSolveArgs) -> Result<()> {
+    let mut backend = open_backend(&args.backend)?;
+    let stage = load_stage(args.stage.as_deref())?;
+    let settings: Settings = match &args.settings {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            serde_json::from_str(&text).with_context(|| {
+                format!(
+                    "{}: expected {{\"weights\": {{…}}, \"hints\": […]}}",
+                    p.display()
+                )
+            })?
+        }
+        None => Settings::default(),
+    };
+    let actors = match args.actors.as_str() {
+        "auto" => None,
+        n => Some(
+            n.parse::<usize>()
+                .ok()
+                .filter(|&n| n >= 1)
+                .with_context(|| format!("--actors {n}: expected a positive count or auto"))?,
+        ),
+    };
+    let body = load_shadow_body(args.body.as_deref(), None)?;
+    let lod = load_shadow_body(args.body.as_deref(), Some(args.lod))?;
+    let [w, h] = stage.screen.resolution;
+    let target = read_target(&args.target, w, h)?;
+    let problem = Problem::new(
+        &stage,
+        &body,
+        &lod,
+        &target,
+        settings.weights.clone(),
+        &settings.hints,
+    )?;
+    let opts = SolveOptions {
+        actors,
+        trials: args.trials,
+        seed: args.seed,
+        generations: args.generations,
+        time_budget: args.time_budget,
+        refine: !args.no_refine,
+        ..SolveOptions::default()
+    };
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    let mut report = |p: &shadow_theatre::solver::Progress<'_>| {
+        bar.set_message(format!(
+            "{}: generation {}, best energy {:.4}, IoU {:.3}, {} evaluations",
+            p.phase, p.generation, p.best_energy, p.best_iou, p.evaluations
+        ));
+        bar.tick();
+    };
+    let solution = solve(&problem, backend.as_mut(), &opts, &mut report)?;
+    bar.finish_and_clear();
+
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let eval = &solution.best;
+    let image = shadow_image(&eval.raw, w, h);
+    shadow_raster::write_png(
+        &args.out.join("overlay.png"),
+        &shadow_raster::shadow_overlay(&image, Some(&target)),
+    )?;
+    shadow_raster::write_png(
+        &args.out.join("mismatch.png"),
+        &shadow_raster::mismatch_map(&image, &target),
+    )?;
+    // Fig. 3.8 strip: the whole shadow, then each actor's own.
+    let mut tiles = vec![shadow_raster::shadow_overlay(&image, Some(&target))];
+    let mut captions = vec!["ALL".to_owned()];
+    for (a, actor) in eval.actors.iter().enumerate() {
+        let mut batch = PoseBatch::new(&problem.scene.rig, 1)?;
+        batch.push(&problem.scene.rig, &[actor.world_from_joint.as_slice()])?;
+        let request = EvalRequest {
+            images: true,
+            ..EvalRequest::default()
+        };
+        let raw = backend
+            .evaluate(&problem.scene, &batch, &problem.target, &request)?
+            .into_iter()
+            .next()
+            .context("no shadow of the actor")?;
+        let mut single = shadow_image(&raw, w, h);
+        // Keep the actor's colour: move its bit 0 to bit a.
+        for b in &mut single.bits {
+            *b = if *b != 0 { 1 << a } else { 0 };
+        }
+        tiles.push(shadow_raster::shadow_overlay(&single, None));
+        captions.push(format!("ACTOR {}", a + 1));
+    }
+    let strip = shadow_raster::contact_sheet(&tiles, tiles.len(), &captions);
+    shadow_raster::write_png(&args.out.join("strip.png"), &strip)?;
+
+    let reports = problem.actor_reports(&eval.actors);
+    let to4 = |q: glam::DQuat| [q.x, q.y, q.z, q.w];
+    let actors_out: Vec<ActorOut> = eval
+        .actors
+        .iter()
+        .map(|a| ActorOut {
+            world_from_root: RigidOut {
+                rotation: to4(a.world_from_root.rotation),
+                translation: a.world_from_root.translation.to_array(),
+            },
+            rotations: a.pose.rotations.iter().map(|&q| to4(q)).collect(),
+            root_translation: a.pose.root_translation.to_array(),
+        })
+        .collect();
+    let weighted = eval.terms.weighted(&problem.weights);
+    let summary = serde_json::json!({
+        "target": args.target.display().to_string(),
+        "actors": solution.actors,
+        "iou": eval.terms.iou,
+        "contour_rms_px": eval.terms.contour_position.sqrt(),
+        "energy": eval.energy,
+        "energies": weighted,
+        "terms": eval.terms,
+        "actor_reports": reports,
+        "min_com_margin": reports.iter().map(|r| r.com_margin).fold(f64::INFINITY, f64::min),
+        "max_penetration": reports.iter().map(|r| r.max_penetration).fold(0.0, f64::max),
+        "shadow_area": eval.raw.actor_area,
+        "evaluations": solution.evaluations,
+        "seconds": solution.seconds,
+        "steps": solution.steps,
+        "backend": backend.name(),
+    });
+    let file = serde_json::json!({
+        "stage": stage,
+        "summary": summary,
+        "solution": { "actors": actors_out },
+    });
+    crate::motion_io::write_atomic(
+        &args.out.join("solution.json"),
+        serde_json::to_string_pretty(&file)?.as_bytes(),
+    )?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{}: {} actors, IoU {:.3}, contour RMS {:.2} px, min COM margin {:.3} m, {} evaluations in {:.1} s → {}",
+            args.target.display(),
+            solution.actors,
+            eval.terms.iou,
+            eval.terms.contour_position.sqrt(),
+            summary["min_com_margin"].as_f64().unwrap_or(0.0),
+            solution.evaluations,
+            solution.seconds,
+            args.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,285 @@
+//! The per-actor pose parametrization of the principal-pose search (§3.3.1): root position on
+//! the stage floor and heading, plus rotation vectors of the free joints on top of the rest
+//! pose, projected into the joint limits; feet put on the floor by the decoupled IK of §3.5.1.
+
+use glam::{DQuat, DVec3};
+use skeleton::ik::{IkSolver, IkTarget};
+use skeleton::limits::JointLimits;
+use skeleton::mesh::SkinnedMesh;
+use skeleton::{ForwardKinematics, Pose, RigidTransform, Skeleton};
+
+/// Joints the optimizer turns (three rotation-vector coordinates each).
+pub const FREE_JOINTS: [&str; 12] = [
+    "LowerBack",
+    "Spine1",
+    "Neck",
+    "LeftArm",
+    "LeftForeArm",
+    "RightArm",
+    "RightForeArm",
+    "LeftUpLeg",
+    "LeftLeg",
+    "RightUpLeg",
+    "RightLeg",
+    "Head",
+];
+/// Root coordinates per actor: x, z on the floor and the heading (yaw, radians).
+pub const ROOT_DIMS: usize = 3;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ActorError {
+    #[error("the body's skeleton has no joint '{0}' (expected the canonical CMU names)")]
+    MissingJoint(&'static str),
+}
+
+/// One side's leg: hip, knee, ankle and toe joints.
+#[derive(Clone, Copy, Debug)]
+struct Leg {
+    up: usize,
+    knee: usize,
+    foot: usize,
+    toe: usize,
+}
+
+/// The decoded pose of one actor, ready for skinning and the physics terms.
+#[derive(Clone, Debug)]
+pub struct PlacedActor {
+    pub pose: Pose,
+    pub world_from_root: RigidTransform,
+    pub world_from_joint: Vec<RigidTransform>,
+    /// Which feet (left, right) touch the floor.
+    pub contact: [bool; 2],
+}
+
+/// Maps optimizer vectors to placed, limit-respecting, grounded poses.
+#[derive(Clone, Debug)]
+pub struct PoseSpace {
+    pub skeleton: Skeleton,
+    pub rest: Pose,
+    pub limits: JointLimits,
+    pub free: Vec<usize>,
+    legs: [Leg; 2],
+    /// Heights of the ankle and toe joints above the soles at rest.
+    sole_offset: [f64; 2],
+    /// Root height at rest, standing on the floor.
+    root_height: f64,
+    pub floor: f64,
+    pub head: usize,
+    /// The head's forward axis in its own frame (the body faces +z at rest).
+    pub head_forward: DVec3,
+}
+
+impl PoseSpace {
+    pub fn new(body: &SkinnedMesh, floor: f64) -> Result<Self, ActorError> {
+        let skeleton = body.skeleton.clone();
+        let find = |name: &'static str| skeleton.find(name).ok_or(ActorError::MissingJoint(name));
+        let free = FREE_JOINTS
+            .iter()
+            .map(|&n| find(n))
+            .collect::<Result<Vec<_>, _>>()?;
+        let leg = |side: &'static str| -> Result<Leg, ActorError> {
+            Ok(match side {
+                "Left" => Leg {
+                    up: find("LeftUpLeg")?,
+                    knee: find("LeftLeg")?,
+                    foot: find("LeftFoot")?,
+                    toe: find("LeftToeBase")?,
+                },
+                _ => Leg {
+                    up: find("RightUpLeg")?,
+                    knee: find("RightLeg")?,
+                    foot: find("RightFoot")?,
+                    toe: find("RightToeBase")?,
+                },
+            })
+        };
+        let legs = [leg("Left")?, leg("Right")?];
+        let head = find("Head")?;
+        let rest = body.rest_pose.clone();
+        let mut fk = ForwardKinematics::default();
+        fk.compute(&skeleton, &rest, RigidTransform::IDENTITY);
+        let lowest = body
+            .positions
+            .iter()
+            .map(|p| f64::from(p.y))
+            .fold(f64::INFINITY, f64::min);
+        let y = |j: usize| fk.world_from_joint.get(j).map_or(0.0, |t| t.translation.y);
+        let sole_offset = [y(legs[0].foot) - lowest, y(legs[0].toe) - lowest];
+        let root_y = fk.world_from_joint.first().map_or(0.0, |t| t.translation.y);
+        let head_rot = fk
+            .world_from_joint
+            .get(head)
+            .map_or(DQuat::IDENTITY, |t| t.rotation);
+        Ok(Self {
+            limits: JointLimits::human_default(&skeleton),
+            free,
+            legs,
+            sole_offset,
+            root_height: root_y - lowest,
+            floor,
+            head,
+            head_forward: head_rot.inverse() * DVec3::Z,
+            rest,
+            skeleton,
+        })
+    }
+
+    /// Coordinates per actor.
+    pub fn dims(&self) -> usize {
+        ROOT_DIMS + 3 * self.free.len()
+    }
+
+    /// The parameter vector of a rest pose at `(x, z)` turned by `yaw`.
+    pub fn rest_params(&self, x: f64, z: f64, yaw: f64) -> Vec<f64> {
+        let mut v = vec![0.0; self.dims()];
+        v[0] = x;
+        v[1] = z;
+        v[2] = yaw;
+        v
+    }
+
+    /// Index of the first coordinate of free joint `joint` (a skeleton index), if free.
+    pub fn joint_offset(&self, joint: usize) -> Option<usize> {
+        self.free
+            .iter()
+            .position(|&j| j == joint)
+            .map(|k| ROOT_DIMS + 3 * k)
+    }
+
+    /// Decodes one actor's coordinates: rotations, limits, root on the floor, feet grounded.
+    pub fn place(&self, params: &[f64], fk: &mut ForwardKinematics) -> PlacedActor {
+        let at = |k: usize| params.get(k).copied().unwrap_or(0.0);
+        self.place_pose(self.pose_of(params), at(0), at(1), at(2), fk)
+    }
+
+    /// The limited joint rotations of one actor's coordinates.
+    pub fn pose_of(&self, params: &[f64]) -> Pose {
+        let mut pose = self.rest.clone();
+        for (k, &j) in self.free.iter().enumerate() {
+            let o = ROOT_DIMS + 3 * k;
+            let r = DVec3::new(
+                params.get(o).copied().unwrap_or(0.0),
+                params.get(o + 1).copied().unwrap_or(0.0),
+                params.get(o + 2).copied().unwrap_or(0.0),
+            );
+            if let Some(q) = pose.rotations.get_mut(j) {
+                let turned = *q * DQuat::from_scaled_axis(r);
+                *q = self.limits.project_joint(j, turned);
+            }
+        }
+        pose
+    }
+
+    /// Stands `pose` at floor point `(x, z)` turned by `yaw`: lowest sole on the floor, a
+    /// second foot near the floor put on it by IK.
+    pub fn place_pose(
+        &self,
+        mut pose: Pose,
+        x: f64,
+        z: f64,
+        yaw: f64,
+        fk: &mut ForwardKinematics,
+    ) -> PlacedActor {
+        let yaw = DQuat::from_rotation_y(yaw);
+        let mut root = RigidTransform::new(yaw, DVec3::new(x, self.floor + self.root_height, z));
+        fk.compute(&self.skeleton, &pose, root);
+        // Lower (or raise) the body until its lowest sole touches the floor.
+        let soles = self.sole_heights(fk);
+        let drop = soles[0].min(soles[1]);
+        root.translation.y -= drop;
+        fk.compute(&self.skeleton, &pose, root);
+        // Decoupled IK: a foot within reach of the floor is put on it (§3.5.1).
+        let soles = self.sole_heights(fk);
+        let mut targets = Vec::new();
+        let mut active = Vec::new();
+        for (side, leg) in self.legs.iter().enumerate() {
+            let h = soles[side];
+            if h > 1e-3
+                && h < 0.12
+                && let Some(t) = fk.world_from_joint.get(leg.foot)
+            {
+                targets.push(IkTarget {
+                    joint: leg.foot,
+                    position: t.translation - DVec3::Y * h,
+                    weight: 1.0,
+                });
+                active.extend([leg.up, leg.knee]);
+            }
+        }
+        if !targets.is_empty() {
+            let solver = IkSolver {
+                max_iterations: 20,
+                tolerance: 2e-3,
+                active_joints: Some(active),
+                ..IkSolver::default()
+            };
+            let mut local = pose.clone();
+            // The solver works without `world_from_root`: express targets in that frame.
+            let root_from_world = root.inverse();
+            let local_targets: Vec<IkTarget> = targets
+                .iter()
+                .map(|t| IkTarget {
+                    position: root_from_world.transform_point(t.position),
+                    ..*t
+                })
+                .collect();
+            if solver
+                .solve(
+                    &self.skeleton,
+                    &mut local,
+                    &local_targets,
+                    Some(&self.limits),
+                )
+                .is_ok()
+            {
+                pose = local;
+            }
+            fk.compute(&self.skeleton, &pose, root);
+        }
+        let soles = self.sole_heights(fk);
+        PlacedActor {
+            pose,
+            world_from_root: root,
+            world_from_joint: fk.world_from_joint.clone(),
+            contact: [soles[0] < 0.01, soles[1] < 0.01],
+        }
+    }
+
+    /// Lowest sole height (ankle or toe) of each foot above the floor.
+    fn sole_heights(&self, fk: &ForwardKinematics) -> [f64; 2] {
+        self.legs.map(|leg| {
+            let y = |j: usize| fk.world_from_joint.get(j).map_or(0.0, |t| t.translation.y);
+            (y(leg.foot) - self.sole_offset[0]).min(y(leg.toe) - self.sole_offset[1]) - self.floor
+        })
+    }
+
+    /// Floor points of the grounded feet (heel and toe, widened sideways) for the support polygon.
+    pub fn support_points(&self, actor: &PlacedActor) -> Vec<[f64; 2]> {
+        let mut pts = Vec::new();
+        for (side, leg) in self.legs.iter().enumerate() {
+            if !actor.contact[side] {
+                continue;
+            }
+            let (Some(heel), Some(toe)) = (
+                actor.world_from_joint.get(leg.foot),
+                actor.world_from_joint.get(leg.toe),
+            ) else {
+                continue;
+            };
+            let (h, t) = (heel.translation, toe.translation);
+            let along = DVec3::new(t.x - h.x, 0.0, t.z - h.z).normalize_or_zero();
+            let side_dir = DVec3::new(-along.z, 0.0, along.x) * 0.045;
+            let heel_back = h - along * 0.06;
+            let toe_front = t + along * 0.05;
+            for p in [
+                heel_back + side_dir,
+                heel_back - side_dir,
+                toe_front + side_dir,
+                toe_front - side_dir,
+            ] {
+                pts.push([p.x, p.z]);
+            }
+        }
+        pts
+    }
+}

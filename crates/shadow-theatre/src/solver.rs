@@ -1,0 +1,556 @@
+//! Principal poses (§3.3.2): CMA-ES (λ = 40) over all actors at once, several seeded trials,
+//! then the refinements of Fig. 3.5 — re-optimize completely occluded chains, else only the
+//! parts whose shadows touch mismatches, else add an actor — and Strategy 5 for the initial
+//! actor count.
+
+use std::time::Instant;
+
+use cma::{Cma, CmaOptions};
+use shadow_raster::eval::{EvalRequest, MISMATCH_TARGET_ONLY, ShadowBackend};
+use shadow_raster::scene::{MAX_PARTS, PoseBatch};
+use skeleton::ForwardKinematics;
+
+use crate::actor::ROOT_DIMS;
+use crate::energy::{EnergyError, Evaluation, Problem};
+
+/// Population size of the thesis.
+pub const LAMBDA: usize = 40;
+
+#[derive(Clone, Debug)]
+pub struct SolveOptions {
+    /// Actor count; `None` = Strategy 5.
+    pub actors: Option<usize>,
+    pub max_actors: usize,
+    pub trials: usize,
+    pub seed: u64,
+    /// Generations of the full CMA-ES run of each trial.
+    pub generations: u64,
+    /// Generations of each refinement run.
+    pub refine_generations: u64,
+    /// Wall-clock budget for the whole solve, seconds.
+    pub time_budget: Option<f64>,
+    pub refine: bool,
+    /// Stop refining (and adding actors) once the IoU reaches this.
+    pub iou_goal: f64,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self {
+            actors: None,
+            max_actors: 6,
+            trials: 2,
+            seed: 1,
+            generations: 250,
+            refine_generations: 80,
+            time_budget: None,
+            refine: true,
+            iou_goal: 0.92,
+        }
+    }
+}
+
+/// Live report after every generation.
+#[derive(Clone, Debug)]
+pub struct Progress<'a> {
+    pub phase: &'a str,
+    pub generation: u64,
+    pub best_energy: f64,
+    pub best_iou: f64,
+    pub evaluations: u64,
+}
+
+/// One accepted step of the search.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Step {
+    pub phase: String,
+    pub actors: usize,
+    pub energy: f64,
+    pub iou: f64,
+    pub evaluations: u64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Solution {
+    pub actors: usize,
+    pub params: Vec<f64>,
+    pub best: Evaluation,
+    pub evaluations: u64,
+    pub seconds: f64,
+    pub steps: Vec<Step>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    #[error(transparent)]
+    Energy(#[from] EnergyError),
+    #[error("CMA-ES: {0}")]
+    Cma(#[from] cma::CmaError),
+    #[error("no candidate was evaluated")]
+    Empty,
+}
+
+struct Search<'a> {
+    problem: &'a Problem,
+    backend: &'a mut dyn ShadowBackend,
+    progress: &'a mut dyn FnMut(&Progress<'_>),
+    start: Instant,
+    budget: Option<f64>,
+    evaluations: u64,
+}
+
+impl Search<'_> {
+    fn out_of_time(&self) -> bool {
+        self.budget
+            .is_some_and(|b| self.start.elapsed().as_secs_f64() > b)
+    }
+
+    fn evaluate_one(
+        &mut self,
+        x: &[f64],
+        actors: usize,
+        request: &EvalRequest,
+    ) -> Result<Evaluation, SolveError> {
+        self.evaluations += 1;
+        self.problem
+            .evaluate(self.backend, &[x], actors, request)?
+            .into_iter()
+            .next()
+            .ok_or(SolveError::Empty)
+    }
+
+    /// CMA-ES from `x0` over the coordinates where `free` is true (the rest held).
+    fn cma(
+        &mut self,
+        phase: &str,
+        x0: &[f64],
+        free: &[bool],
+        actors: usize,
+        generations: u64,
+        seed: u64,
+    ) -> Result<(Vec<f64>, f64), SolveError> {
+        let dims = self.problem.space.dims();
+        let (lo, hi) = self.bounds(actors);
+        let stds: Vec<f64> = (0..x0.len())
+            .map(|k| match k % dims {
+                0 | 1 => 0.3,
+                2 => 0.4,
+                _ => 0.35,
+            })
+            .collect();
+        let fixed: Vec<(usize, f64)> = free
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| !**f)
+            .map(|(k, _)| (k, x0.get(k).copied().unwrap_or(0.0)))
+            .collect();
+        let opts = CmaOptions {
+            popsize: Some(LAMBDA),
+            seed,
+            bounds: Some((lo, hi)),
+            stds: Some(stds),
+            fixed,
+            parallel: false,
+            ..CmaOptions::default()
+        };
+        let mut es = Cma::new(x0, 1.0, &opts)?;
+        let request = EvalRequest::default();
+        let mut best = (x0.to_vec(), f64::INFINITY, 0.0);
+        for generation in 0..generations {
+            if self.out_of_time() {
+                break;
+            }
+            let pop = es.ask();
+            let xs: Vec<&[f64]> = pop.iter().collect();
+            let evals = self.problem.evaluate(self.backend, &xs, actors, &request)?;
+            self.evaluations += evals.len() as u64;
+            let fitness: Vec<f64> = evals.iter().map(|e| e.energy).collect();
+            if let Some((k, e)) = evals
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1.energy.total_cmp(&b.1.energy))
+                && e.energy < best.1
+                && let Some(x) = xs.get(k)
+            {
+                best = (x.to_vec(), e.energy, e.terms.iou);
+            }
+            drop(xs);
+            es.tell(&fitness)?;
+            (self.progress)(&Progress {
+                phase,
+                generation,
+                best_energy: best.1,
+                best_iou: best.2,
+                evaluations: self.evaluations,
+            });
+            if es.stop_reason().is_some() {
+                break;
+            }
+        }
+        Ok((best.0, best.1))
+    }
+
+    fn bounds(&self, actors: usize) -> (Vec<f64>, Vec<f64>) {
+        let (z0, z1) = floor_region(&self.problem.stage);
+        let dims = self.problem.space.dims();
+        let mut lo = Vec::with_capacity(actors * dims);
+        let mut hi = Vec::with_capacity(actors * dims);
+        for _ in 0..actors {
+            lo.extend([-1.6, z0, -std::f64::consts::PI * 2.0]);
+            hi.extend([1.6, z1, std::f64::consts::PI * 2.0]);
+            lo.extend(std::iter::repeat_n(-2.5, dims - ROOT_DIMS));
+            hi.extend(std::iter::repeat_n(2.5, dims - ROOT_DIMS));
+        }
+        (lo, hi)
+    }
+
+    /// Actors in a row facing the screen (Fig. 3.5a): at the depth where a standing actor's
+    /// shadow is as tall as the target, spread so their shadows split its width.
+    fn initial(&self, actors: usize) -> Vec<f64> {
+        let p = self.problem;
+        let stage = &p.stage;
+        let (z0, z1) = floor_region(stage);
+        let (w, h) = (p.target.width as usize, p.target.height as usize);
+        let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (usize::MAX, 0, usize::MAX, 0);
+        for (k, _) in p.target.bits.iter().enumerate().filter(|(_, b)| **b != 0) {
+            let (x, y) = (k % w.max(1), k / w.max(1));
+            (x_lo, x_hi, y_lo, y_hi) = (x_lo.min(x), x_hi.max(x), y_lo.min(y), y_hi.max(y));
+        }
+        let (lx, lz, sz) = (
+            f64::from(stage.light.x),
+            f64::from(stage.light.z),
+            f64::from(stage.screen.center.z),
+        );
+        let metres_x = f64::from(stage.screen.width) / w.max(1) as f64;
+        let metres_y = f64::from(stage.screen.height) / h.max(1) as f64;
+        let (tw, th) = if x_lo <= x_hi {
+            (
+                ((x_hi - x_lo + 1) as f64) * metres_x,
+                ((y_hi - y_lo + 1) as f64) * metres_y,
+            )
+        } else {
+            (1.0, 1.7)
+        };
+        // Magnification (lz − sz)/(lz − z) that makes a 1.75 m actor as tall as the target.
+        let mag = (th / 1.75).max(1.05);
+        let z = (lz - (lz - sz) / mag).clamp(z0, z1);
+        let mag = (lz - sz) / (lz - z);
+        let left = if x_lo <= x_hi {
+            (x_lo as f64 / w as f64 - 0.5) * f64::from(stage.screen.width)
+                + f64::from(stage.screen.center.x)
+        } else {
+            -0.5 * tw
+        };
+        (0..actors)
+            .flat_map(|a| {
+                let screen_x = left + tw * (a as f64 + 0.5) / actors as f64;
+                let x = (lx + (screen_x - lx) / mag).clamp(-1.5, 1.5);
+                p.space.rest_params(x, z, std::f64::consts::PI)
+            })
+            .collect()
+    }
+}
+
+/// Strategy 5: actors from the target's area relative to what one actor can cover — the
+/// shadow of an actor with arms spread (±70°) at the front of the floor region.
+pub fn strategy5_actor_count(
+    problem: &Problem,
+    backend: &mut dyn ShadowBackend,
+    max_actors: usize,
+) -> Result<usize, SolveError> {
+    let space = &problem.space;
+    let mut pose = space.rest.clone();
+    for (name, deg) in [("LeftArm", 70.0f64), ("RightArm", -70.0)] {
+        if let Some(q) = space
+            .skeleton
+            .find(name)
+            .and_then(|j| pose.rotations.get_mut(j))
+        {
+            *q = glam::DQuat::from_axis_angle(glam::DVec3::Z, deg.to_radians());
+        }
+    }
+    let (_, hi) = floor_region(&problem.stage);
+    let mut fk = ForwardKinematics::default();
+    let placed = space.place_pose(pose, 0.0, hi, std::f64::consts::PI, &mut fk);
+    let mut batch = PoseBatch::new(&problem.scene.rig, 1).map_err(EnergyError::from)?;
+    batch
+        .push(&problem.scene.rig, &[placed.world_from_joint.as_slice()])
+        .map_err(EnergyError::from)?;
+    let raw = backend
+        .evaluate(
+            &problem.scene,
+            &batch,
+            &problem.target,
+            &EvalRequest::default(),
+        )
+        .map_err(EnergyError::from)?;
+    let one = raw.first().map_or(0, |r| r.union_area).max(1);
+    let n = (f64::from(problem.target.area) / f64::from(one)).round() as usize;
+    Ok(n.clamp(1, max_actors.max(1)))
+}
+
+/// Depth range `(z_near_screen, z_near_light)` of the floor region actors stand in.
+pub fn floor_region(stage: &shadow_raster::stage::Stage) -> (f64, f64) {
+    let screen_z = f64::from(stage.screen.center.z);
+    let light_z = f64::from(stage.light.z);
+    let z0 = screen_z + 0.6;
+    (z0, z0 + 0.55 * (light_z - z0))
+}
+
+/// Occluded chains (first refinement): free joints on the way up from each hand and the head
+/// whose body parts have no unique shadow pixel.
+pub fn occluded_chains(problem: &Problem, eval: &Evaluation, actors: usize) -> Vec<usize> {
+    let skel = &problem.space.skeleton;
+    let dims = problem.space.dims();
+    let mut coords = Vec::new();
+    for a in 0..actors {
+        for end in ["LeftHand", "RightHand", "Head"] {
+            let Some(mut j) = skel.find(end) else {
+                continue;
+            };
+            loop {
+                let unique = eval
+                    .raw
+                    .part_unique
+                    .get(a * MAX_PARTS + j.min(MAX_PARTS - 1))
+                    .copied()
+                    .unwrap_or(1);
+                if unique != 0 {
+                    break;
+                }
+                if let Some(o) = problem.space.joint_offset(j) {
+                    coords.extend((0..3).map(|k| a * dims + o + k));
+                }
+                match skel.parent(j) {
+                    Some(p) if p != 0 => j = p,
+                    _ => break,
+                }
+            }
+            // The joint above the chain moves it as a whole.
+            if let Some(o) = problem.space.joint_offset(j)
+                && eval
+                    .raw
+                    .part_unique
+                    .get(a * MAX_PARTS + j)
+                    .copied()
+                    .unwrap_or(1)
+                    != 0
+                && !coords.is_empty()
+            {
+                coords.extend((0..3).map(|k| a * dims + o + k));
+            }
+        }
+    }
+    coords.sort_unstable();
+    coords.dedup();
+    coords
+}
+
+/// Second refinement: free joints (and their parents) of the parts nearest to at least 10 % of
+/// the missing-shadow pixels, plus those actors' roots.
+pub fn mismatch_parts(problem: &Problem, eval: &Evaluation, actors: usize) -> Vec<usize> {
+    let mut count = vec![0u32; actors * MAX_PARTS];
+    let mut total = 0u32;
+    for &m in &eval.raw.mismatch {
+        if m & 3 == MISMATCH_TARGET_ONLY
+            && m >> 2 > 0
+            && let Some(c) = count.get_mut((m >> 2) as usize - 1)
+        {
+            *c += 1;
+            total += 1;
+        }
+    }
+    let skel = &problem.space.skeleton;
+    let dims = problem.space.dims();
+    let mut coords = Vec::new();
+    for (g, &c) in count.iter().enumerate() {
+        if total == 0 || c * 10 < total {
+            continue;
+        }
+        let (a, part) = (g / MAX_PARTS, g % MAX_PARTS);
+        coords.extend((0..ROOT_DIMS).map(|k| a * dims + k));
+        let mut j = Some(part);
+        for _ in 0..3 {
+            let Some(jj) = j else { break };
+            if let Some(o) = problem.space.joint_offset(jj) {
+                coords.extend((0..3).map(|k| a * dims + o + k));
+            }
+            j = skel.parent(jj);
+        }
+    }
+    coords.sort_unstable();
+    coords.dedup();
+    coords
+}
+
+/// Where to add an actor: the floor x under the centroid of the largest missing area.
+fn new_actor_params(problem: &Problem, eval: &Evaluation, z: f64) -> Vec<f64> {
+    let w = problem.target.width as usize;
+    let (mut sx, mut n) = (0.0, 0.0);
+    for (k, (&t, &m)) in problem.target.bits.iter().zip(&eval.raw.image).enumerate() {
+        if t != 0 && m == 0 {
+            sx += (k % w) as f64 + 0.5;
+            n += 1.0;
+        }
+    }
+    let stage = &problem.stage;
+    let px = if n > 0.0 { sx / n } else { w as f64 / 2.0 };
+    // Screen x in metres → floor x at depth z by similar triangles from the light.
+    let screen_x =
+        (px / w as f64 - 0.5) * f64::from(stage.screen.width) + f64::from(stage.screen.center.x);
+    let (lx, lz, sz) = (
+        f64::from(stage.light.x),
+        f64::from(stage.light.z),
+        f64::from(stage.screen.center.z),
+    );
+    let x = lx + (screen_x - lx) * (lz - z) / (lz - sz);
+    problem
+        .space
+        .rest_params(x.clamp(-1.5, 1.5), z, std::f64::consts::PI)
+}
+
+/// CMA-ES from `x0` over the coordinates `coords` only (a refinement of §3.3.2); returns the
+/// best point and its energy.
+pub fn reduced_cma(
+    problem: &Problem,
+    backend: &mut dyn ShadowBackend,
+    x0: &[f64],
+    coords: &[usize],
+    actors: usize,
+    generations: u64,
+    seed: u64,
+) -> Result<(Vec<f64>, f64), SolveError> {
+    let mut quiet = |_: &Progress<'_>| {};
+    let mut search = Search {
+        problem,
+        backend,
+        progress: &mut quiet,
+        start: Instant::now(),
+        budget: None,
+        evaluations: 0,
+    };
+    let mut free = vec![false; x0.len()];
+    for &c in coords {
+        if let Some(f) = free.get_mut(c) {
+            *f = true;
+        }
+    }
+    search.cma("refine", x0, &free, actors, generations, seed)
+}
+
+/// The full search: trials, refinements, added actors.
+pub fn solve(
+    problem: &Problem,
+    backend: &mut dyn ShadowBackend,
+    opts: &SolveOptions,
+    progress: &mut dyn FnMut(&Progress<'_>),
+) -> Result<Solution, SolveError> {
+    let mut actors = match opts.actors {
+        Some(n) => n.clamp(1, opts.max_actors.max(1)),
+        None => strategy5_actor_count(problem, backend, opts.max_actors)?,
+    };
+    let mut search = Search {
+        problem,
+        backend,
+        progress,
+        start: Instant::now(),
+        budget: opts.time_budget,
+        evaluations: 0,
+    };
+    let full = EvalRequest {
+        parts: true,
+        mismatch: true,
+        images: true,
+        part_ids: false,
+    };
+    let mut steps = Vec::new();
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    // The best result over the actor counts tried (by IoU: energies of different counts differ).
+    let mut kept: Option<(Vec<f64>, Evaluation, usize)> = None;
+    let mut x0 = search.initial(actors);
+    loop {
+        let free = vec![true; x0.len()];
+        for trial in 0..opts.trials.max(1) {
+            let seed = opts
+                .seed
+                .wrapping_mul(1000)
+                .wrapping_add(trial as u64 + 100 * actors as u64);
+            let (x, e) = search.cma("cma", &x0, &free, actors, opts.generations, seed)?;
+            if best.as_ref().is_none_or(|b| e < b.1) && x.len() == actors * problem.space.dims() {
+                best = Some((x, e));
+            }
+        }
+        let Some((mut x, mut e)) = best
+            .clone()
+            .filter(|b| b.0.len() == actors * problem.space.dims())
+        else {
+            return Err(SolveError::Empty);
+        };
+        let mut eval = search.evaluate_one(&x, actors, &full)?;
+        steps.push(step("cma", actors, &eval, search.evaluations));
+        if opts.refine {
+            for round in 0..2 {
+                if eval.terms.iou >= opts.iou_goal || search.out_of_time() {
+                    break;
+                }
+                let (phase, coords) = match occluded_chains(problem, &eval, actors) {
+                    c if !c.is_empty() => ("occluded chains", c),
+                    _ => ("mismatch parts", mismatch_parts(problem, &eval, actors)),
+                };
+                if coords.is_empty() {
+                    break;
+                }
+                let mut free = vec![false; x.len()];
+                for &c in &coords {
+                    if let Some(f) = free.get_mut(c) {
+                        *f = true;
+                    }
+                }
+                let seed = opts.seed.wrapping_add(7919 * (round + 1));
+                let (xr, er) =
+                    search.cma(phase, &x, &free, actors, opts.refine_generations, seed)?;
+                if er < e {
+                    x = xr;
+                    e = er;
+                    eval = search.evaluate_one(&x, actors, &full)?;
+                    steps.push(step(phase, actors, &eval, search.evaluations));
+                }
+            }
+        }
+        let done = eval.terms.iou >= opts.iou_goal
+            || actors >= opts.max_actors
+            || !opts.refine
+            || search.out_of_time()
+            || opts.actors.is_some();
+        if kept.as_ref().is_none_or(|k| eval.terms.iou > k.1.terms.iou) {
+            kept = Some((x.clone(), eval.clone(), actors));
+        }
+        if done {
+            let (params, best, actors) = kept.unwrap_or((x, eval, actors));
+            return Ok(Solution {
+                actors,
+                params,
+                best,
+                evaluations: search.evaluations,
+                seconds: search.start.elapsed().as_secs_f64(),
+                steps,
+            });
+        }
+        // Last resort: one more actor where the shadow is missing most, then search again.
+        let z = x.get(1).copied().unwrap_or(1.5);
+        x0 = x.clone();
+        x0.extend(new_actor_params(problem, &eval, z));
+        actors += 1;
+        best = None;
+    }
+}
+
+fn step(phase: &str, actors: usize, eval: &Evaluation, evaluations: u64) -> Step {
+    Step {
+        phase: phase.to_owned(),
+        actors,
+        energy: eval.energy,
+        iou: eval.terms.iou,
+        evaluations,
+    }
+}
