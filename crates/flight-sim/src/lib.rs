@@ -1,5 +1,15 @@
 //! Physically simulated flying creatures (thesis ch. 5): articulated rigid bodies with a
 //! free-floating base (Featherstone dynamics), semi-implicit integration, PD servos, thin-shell
-//! wing polygons with per-polygon lift and drag (Eq. 5.12), gravity, ground and water; creature,
-//! keyframe and obstacle-world files; and a synthetic depth camera for visuomotor control.
-//! Tracked by issue 9.
+//! wing polygons with per-polygon lift and drag (Eq. 5.12), gravity, ground and water; creature
+//! and keyframe files; planar benchmark bodies. Tracked by issue 9.
+
+pub mod aba;
+pub mod aero;
+pub mod contact;
+pub mod model;
+pub mod servo;
+pub mod sim;
+pub mod spatial;
+
+pub use model::{Body, Joint, JointKind, Model, ModelError, Shape, Shell};
+pub use sim::{Energy, Environment, Integrator, SimConfig, SimError, Simulator, State};

@@ -1,0 +1,305 @@
+//! Physics validation: conservation laws, an independent double-pendulum integration, joint
+//! limits, file validation errors.
+
+use flight_sim::{Environment, Integrator, Model, ModelError, SimConfig, SimError, Simulator, State};
+use nalgebra::{DVector, Vector3};
+
+/// A free-floating tree with every joint type: revolute, universal, ball, fixed, and a branch.
+const TREE: &str = r#"{
+  "name": "tree",
+  "bodies": [
+    {"name": "base", "joint": {"type": "free"}, "offset": [0, 2, 0], "mass": 5,
+     "shape": {"box": [0.8, 0.3, 0.4]}},
+    {"name": "hinge", "parent": "base", "joint": {"type": "revolute", "axis": [0, 0, 1]},
+     "offset": [0.4, 0, 0], "mass": 1.5, "com": [0.3, 0, 0], "shape": {"box": [0.6, 0.1, 0.2]}},
+    {"name": "cross", "parent": "hinge", "joint": {"type": "universal", "axes": [[0, 1, 0], [0, 0, 1]]},
+     "offset": [0.6, 0, 0], "mass": 0.8, "com": [0.25, 0, 0],
+     "shape": {"capsule": {"radius": 0.05, "length": 0.4, "axis": "x"}}},
+    {"name": "ball", "parent": "base", "joint": {"type": "ball"},
+     "offset": [-0.4, 0, 0], "mass": 1.2, "com": [-0.3, 0.05, 0], "shape": {"box": [0.6, 0.15, 0.15]}},
+    {"name": "weld", "parent": "ball", "joint": {"type": "fixed"},
+     "offset": [-0.6, 0, 0], "mass": 0.4, "com": [-0.1, 0, 0], "shape": {"box": [0.2, 0.2, 0.2]}},
+    {"name": "tip", "parent": "weld", "joint": {"type": "revolute", "axis": [1, 1, 0]},
+     "offset": [-0.2, 0, 0], "mass": 0.3, "com": [0, -0.2, 0], "shape": {"box": [0.05, 0.4, 0.05]}}
+  ]
+}"#;
+
+fn tree_sim(integrator: Integrator) -> Simulator {
+    let model = Model::from_json(TREE, "tree.json").unwrap();
+    assert_eq!(model.nv, 6 + 1 + 2 + 3 + 1);
+    let config = SimConfig {
+        integrator,
+        environment: Environment::vacuum(),
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(model, config);
+    let mut s = State::zero(&sim.model);
+    let v = [0.3, -0.2, 0.25, 0.4, 0.1, -0.3, 1.0, -0.8, 0.6, 0.5, -0.7, 0.4, 1.2];
+    s.v = DVector::from_column_slice(&v);
+    s.q[7] = 0.2; // hinge
+    s.q[8] = -0.3; // universal
+    s.q[9] = 0.4;
+    sim.set_state(s).unwrap();
+    sim
+}
+
+fn relative(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-12)
+}
+
+#[test]
+fn energy_is_conserved_over_ten_seconds_without_damping_aero_or_gravity() {
+    for integrator in [Integrator::SemiImplicitEuler, Integrator::Rk4] {
+        let mut sim = tree_sim(integrator);
+        let e0 = sim.energy().total();
+        assert!(e0 > 1.0);
+        let mut worst: f64 = 0.0;
+        for _ in 0..100 {
+            sim.run(100).unwrap();
+            worst = worst.max(relative(sim.energy().total(), e0));
+        }
+        let last = relative(sim.energy().total(), e0);
+        eprintln!("{integrator:?}: worst relative energy drift {worst:.3e}, after 10 s {last:.3e}");
+        let tol = match integrator {
+            Integrator::SemiImplicitEuler => 1e-3,
+            Integrator::Rk4 => 1e-8,
+        };
+        assert!(worst < tol, "{integrator:?}: drift {worst:e}");
+    }
+}
+
+#[test]
+fn linear_and_angular_momentum_are_conserved() {
+    for integrator in [Integrator::SemiImplicitEuler, Integrator::Rk4] {
+        let mut sim = tree_sim(integrator);
+        let h0 = sim.momentum();
+        let scale = h0.norm();
+        let mut worst: f64 = 0.0;
+        for _ in 0..100 {
+            sim.run(100).unwrap();
+            worst = worst.max((sim.momentum() - h0).norm() / scale);
+        }
+        eprintln!("{integrator:?}: worst relative momentum error {worst:.3e}");
+        let tol = match integrator {
+            Integrator::SemiImplicitEuler => 1e-6,
+            Integrator::Rk4 => 1e-9,
+        };
+        assert!(worst < tol, "{integrator:?}: momentum error {worst:e}");
+    }
+}
+
+/// Compound double pendulum: link i has mass m, COM at distance a below its pivot, inertia I
+/// about the COM (z); the second pivot is l1 below the first.
+struct Pendulum {
+    m1: f64,
+    a1: f64,
+    i1: f64,
+    l1: f64,
+    m2: f64,
+    a2: f64,
+    i2: f64,
+    g: f64,
+}
+
+impl Pendulum {
+    /// Lagrangian equations of motion in absolute angles φ1, φ2.
+    fn accel(&self, p: [f64; 4]) -> [f64; 2] {
+        let [f1, f2, w1, w2] = p;
+        let d = f1 - f2;
+        let m11 = self.m1 * self.a1 * self.a1 + self.i1 + self.m2 * self.l1 * self.l1;
+        let m12 = self.m2 * self.l1 * self.a2 * d.cos();
+        let m22 = self.m2 * self.a2 * self.a2 + self.i2;
+        let k = self.m2 * self.l1 * self.a2 * d.sin();
+        let r1 = -k * w2 * w2 - (self.m1 * self.a1 + self.m2 * self.l1) * self.g * f1.sin();
+        let r2 = k * w1 * w1 - self.m2 * self.a2 * self.g * f2.sin();
+        let det = m11 * m22 - m12 * m12;
+        [(m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det]
+    }
+    fn rk4(&self, mut p: [f64; 4], dt: f64, steps: usize) -> [f64; 4] {
+        let f = |p: [f64; 4]| {
+            let a = self.accel(p);
+            [p[2], p[3], a[0], a[1]]
+        };
+        let add = |p: [f64; 4], k: [f64; 4], h: f64| std::array::from_fn(|i| p[i] + h * k[i]);
+        for _ in 0..steps {
+            let k1 = f(p);
+            let k2 = f(add(p, k1, dt / 2.0));
+            let k3 = f(add(p, k2, dt / 2.0));
+            let k4 = f(add(p, k3, dt));
+            p = std::array::from_fn(|i| p[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        }
+        p
+    }
+    fn json(&self) -> String {
+        format!(
+            r#"{{"name": "double pendulum", "bodies": [
+            {{"name": "upper", "joint": {{"type": "revolute", "axis": [0, 0, 1]}}, "offset": [0, 0, 0],
+              "mass": {}, "com": [0, -{}, 0], "inertia": [0.01, 0.01, {}]}},
+            {{"name": "lower", "parent": "upper", "joint": {{"type": "revolute", "axis": [0, 0, 1]}},
+              "offset": [0, -{}, 0], "mass": {}, "com": [0, -{}, 0], "inertia": [0.01, 0.01, {}]}}]}}"#,
+            self.m1, self.a1, self.i1, self.l1, self.m2, self.a2, self.i2
+        )
+    }
+}
+
+const PENDULUM: Pendulum = Pendulum {
+    m1: 1.3,
+    a1: 0.4,
+    i1: 0.05,
+    l1: 0.9,
+    m2: 0.7,
+    a2: 0.35,
+    i2: 0.02,
+    g: 9.81,
+};
+
+fn pendulum_sim(integrator: Integrator) -> Simulator {
+    let model = Model::from_json(&PENDULUM.json(), "pendulum.json").unwrap();
+    let config = SimConfig {
+        integrator,
+        environment: Environment {
+            aerodynamics: false,
+            ..Environment::air()
+        },
+        ..SimConfig::default()
+    };
+    Simulator::new(model, config)
+}
+
+#[test]
+fn double_pendulum_accelerations_match_the_lagrangian() {
+    let mut sim = pendulum_sim(Integrator::SemiImplicitEuler);
+    for (t1, t2, w1, w2) in [(0.3, -0.5, 0.0, 0.0), (1.2, 0.7, -1.5, 2.0), (-2.0, 2.5, 3.0, -0.4)] {
+        let mut s = State::zero(&sim.model);
+        s.q = DVector::from_column_slice(&[t1, t2]);
+        s.v = DVector::from_column_slice(&[w1, w2]);
+        let qdd = sim.accelerations_at(&s).unwrap();
+        // Relative coordinates: φ1 = θ1, φ2 = θ1 + θ2.
+        let a = PENDULUM.accel([t1, t1 + t2, w1, w1 + w2]);
+        assert!((qdd[0] - a[0]).abs() < 1e-10, "{} vs {}", qdd[0], a[0]);
+        assert!((qdd[1] - (a[1] - a[0])).abs() < 1e-10, "{} vs {}", qdd[1], a[1] - a[0]);
+    }
+}
+
+#[test]
+fn double_pendulum_trajectory_matches_a_small_step_rk4_of_its_equations() {
+    let (t1, t2) = (1.0, -0.6);
+    let reference = PENDULUM.rk4([t1, t1 + t2, 0.0, 0.0], 1e-5, 100_000);
+    for (integrator, tol) in [(Integrator::Rk4, 1e-7), (Integrator::SemiImplicitEuler, 2e-2)] {
+        let mut sim = pendulum_sim(integrator);
+        let mut s = State::zero(&sim.model);
+        s.q = DVector::from_column_slice(&[t1, t2]);
+        sim.set_state(s).unwrap();
+        sim.run(1000).unwrap();
+        let q = &sim.state.q;
+        let e1 = (q[0] - reference[0]).abs();
+        let e2 = (q[0] + q[1] - reference[1]).abs();
+        eprintln!("{integrator:?}: angle errors after 1 s {e1:.2e} {e2:.2e}");
+        assert!(e1 < tol && e2 < tol, "{integrator:?}: {e1:e} {e2:e}");
+    }
+}
+
+#[test]
+fn a_joint_pushed_against_its_limit_stays_there() {
+    let json = r#"{"name": "stop", "bodies": [
+      {"name": "arm", "joint": {"type": "revolute", "axis": [0, 0, 1], "lower": [-0.5], "upper": [0.3]},
+       "mass": 2, "com": [0.5, 0, 0], "shape": {"box": [1, 0.1, 0.1]}},
+      {"name": "hand", "parent": "arm", "joint": {"type": "revolute", "axis": [0, 0, 1]},
+       "offset": [1, 0, 0], "mass": 0.5, "com": [0.2, 0, 0], "shape": {"box": [0.4, 0.1, 0.1]}}]}"#;
+    let model = Model::from_json(json, "stop.json").unwrap();
+    let config = SimConfig {
+        environment: Environment {
+            aerodynamics: false,
+            ..Environment::air()
+        },
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(model, config);
+    let mut reached = None;
+    for step in 0..3000 {
+        sim.step().unwrap();
+        let q = sim.state.q[0];
+        assert!(q >= -0.5 - 1e-12, "passed the limit: {q}");
+        if reached.is_none() && q <= -0.5 {
+            reached = Some(step);
+        }
+        if let Some(r) = reached
+            && step > r
+        {
+            assert!((q + 0.5).abs() < 1e-12, "left the limit at step {step}: {q}");
+        }
+    }
+    assert!(reached.is_some_and(|r| r < 1000));
+    // The free joint beyond the stop still swings.
+    assert!(sim.state.q[1].abs() > 0.1);
+}
+
+#[test]
+fn bad_creature_files_are_rejected_with_the_body_named() {
+    let cycle = r#"{"name": "c", "bodies": [
+      {"name": "root", "joint": {"type": "free"}, "mass": 1, "shape": {"box": [1, 1, 1]}},
+      {"name": "a", "parent": "b", "joint": {"type": "ball"}, "mass": 1, "shape": {"box": [1, 1, 1]}},
+      {"name": "b", "parent": "a", "joint": {"type": "ball"}, "mass": 1, "shape": {"box": [1, 1, 1]}}]}"#;
+    let err = Model::from_json(cycle, "cycle.json").unwrap_err();
+    let text = err.to_string();
+    assert!(matches!(err, ModelError::Body { .. }));
+    assert!(text.contains("cycle.json") && text.contains("(a)") && text.contains("cycle"), "{text}");
+
+    let missing = r#"{"name": "m", "bodies": [
+      {"name": "root", "joint": {"type": "free"}, "mass": 1, "shape": {"box": [1, 1, 1]}},
+      {"name": "wing", "parent": "torso", "joint": {"type": "ball"}, "mass": 1, "shape": {"box": [1, 1, 1]}}]}"#;
+    let text = Model::from_json(missing, "missing.json").unwrap_err().to_string();
+    assert!(
+        text.contains("bodies[1] (wing)") && text.contains("`torso`"),
+        "{text}"
+    );
+
+    let bad_type = r#"{"name": "t", "bodies": [
+      {"name": "root", "joint": {"type": "slider"}, "mass": 1, "shape": {"box": [1, 1, 1]}}]}"#;
+    let text = Model::from_json(bad_type, "t.json").unwrap_err().to_string();
+    assert!(text.contains("slider") && text.contains("root"), "{text}");
+
+    let syntax = "{\"name\": \"s\", \"bodies\": [ {\"name\": 3} ]}";
+    let text = Model::from_json(syntax, "s.json").unwrap_err().to_string();
+    assert!(text.contains("s.json") && text.contains("line 1"), "{text}");
+}
+
+#[test]
+fn divergence_is_reported_with_step_and_body() {
+    let json = r#"{"name": "d", "bodies": [
+      {"name": "root", "joint": {"type": "fixed"}, "mass": 1, "shape": {"box": [1, 1, 1]}},
+      {"name": "flail", "parent": "root", "joint": {"type": "revolute", "axis": [0, 0, 1], "kp": 1e9, "kd": 0},
+       "offset": [0.5, 0, 0], "mass": 0.01, "com": [0.05, 0, 0], "shape": {"box": [0.1, 0.01, 0.01]}}]}"#;
+    let model = Model::from_json(json, "d.json").unwrap();
+    let mut sim = Simulator::new(model, SimConfig::default());
+    sim.target[0] = 1.0;
+    let err = sim.run(10_000).unwrap_err();
+    match &err {
+        SimError::Diverged { body, step, .. } => {
+            assert_eq!(body, "flail");
+            assert!(*step > 0 && *step < 10_000);
+        }
+        other => panic!("unexpected {other:?}"),
+    }
+}
+
+#[test]
+fn free_body_without_forces_moves_in_a_straight_line() {
+    let json = r#"{"name": "brick", "bodies": [
+      {"name": "brick", "joint": {"type": "free"}, "mass": 3, "shape": {"box": [1, 0.5, 0.2]}}]}"#;
+    let model = Model::from_json(json, "brick.json").unwrap();
+    let config = SimConfig {
+        environment: Environment::vacuum(),
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(model, config);
+    let mut s = State::zero(&sim.model);
+    // Spin about the major axis (stable) while translating (body-frame velocity).
+    s.v = DVector::from_column_slice(&[0.0, 0.0, 2.0, 1.0, 0.5, 0.0]);
+    sim.set_state(s).unwrap();
+    sim.run(2000).unwrap();
+    let p = Vector3::new(sim.state.q[0], sim.state.q[1], sim.state.q[2]);
+    // The centre moves along the initial world velocity (1, 0.5, 0) at constant speed.
+    let expect = Vector3::new(1.0, 0.5, 0.0) * 2.0;
+    assert!((p - expect).norm() < 1e-5, "{p:?}");
+}
