@@ -150,12 +150,13 @@ pub fn kinematics(model: &Model, q: &[f64], v: &[f64], scratch: &mut [BodyScratc
     }
 }
 
-/// Passes 2 and 3 of the ABA: given kinematics, joint forces `tau` and the external forces in
-/// `scratch[i].f_ext`, writes the joint accelerations into `qdd`. Returns the index of a body
+/// Passes 2 and 3 of the ABA: given kinematics, joint forces `tau`, joint armature (added to
+/// the joint-space inertia diagonal) and the external forces in `scratch[i].f_ext`, writes the joint accelerations into `qdd`. Returns the index of a body
 /// whose articulated inertia is singular, if any.
 pub fn articulated_dynamics(
     model: &Model,
     tau: &[f64],
+    armature: &[f64],
     scratch: &mut [BodyScratch],
     qdd: &mut [f64],
 ) -> Result<(), usize> {
@@ -184,6 +185,7 @@ pub fn articulated_dynamics(
                 for c in 0..k {
                     d[(a, c)] = sc.s[a].dot(&sc.u[c]);
                 }
+                d[(a, a)] += armature[vi + a];
             }
             sc.dinv = match k {
                 0 => Matrix3::zeros(),

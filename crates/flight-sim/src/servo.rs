@@ -1,33 +1,60 @@
-//! PD servos (§5.3.1): each actuated joint tracks a target pose with
-//! τ = k_p·(q_target − q − dt·q̇) − k_d·q̇ (the "stable PD" form of Tan et al. 2011, which
-//! evaluates the spring at the next step's position), clamped to the joint's torque limit.
+//! PD servos (§5.3.1): each actuated joint tracks a target pose. With step `h` (the time step
+//! for the semi-implicit integrator, 0 for an explicit evaluation) the torque is the stable-PD
+//! form of Tan et al. (2011),
+//! τ = k_p·(q_target − q − h·q̇_next) − k_d·q̇_next with q̇_next = q̇ + h·q̈,
+//! i.e. an explicit part plus −(k_d + h·k_p)·h·q̈, which the articulated-body algorithm absorbs
+//! as joint armature (exact, O(n)). A torque past the joint's limit is clamped and explicit.
 
 use crate::aba::quat_at;
 use crate::model::{Joint, JointKind};
 use nalgebra::Vector3;
 
-/// Servo torque (up to three components) of one joint at positions `q`, velocities `v`,
-/// targets `target` (layout of q).
+/// Servo output for one joint: explicit torque and the implicit coefficient c (τ = τₑ − c·q̈)
+/// per DoF.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoTorque {
+    pub explicit: Vector3<f64>,
+    pub implicit: Vector3<f64>,
+}
+
+/// Servo torque of one joint at positions `q`, velocities `v`, targets `target` (layout of q).
 #[inline]
-pub fn pd_torque(j: &Joint, q: &[f64], v: &[f64], target: &[f64], qi: usize, vi: usize, dt: f64) -> Vector3<f64> {
+pub fn pd_torque(
+    j: &Joint,
+    q: &[f64],
+    v: &[f64],
+    target: &[f64],
+    qi: usize,
+    vi: usize,
+    h: f64,
+) -> ServoTorque {
     let n = j.kind.nv();
-    let mut err = Vector3::zeros();
-    match j.kind {
+    let mut out = ServoTorque {
+        explicit: Vector3::zeros(),
+        implicit: Vector3::zeros(),
+    };
+    let err = match j.kind {
         JointKind::Revolute { .. } | JointKind::Universal { .. } => {
+            let mut e = Vector3::zeros();
             for k in 0..n {
-                err[k] = target[qi + k] - q[qi + k];
+                e[k] = target[qi + k] - q[qi + k];
             }
+            e
         }
-        JointKind::Ball => {
-            // Rotation vector taking the current orientation to the target, child frame.
-            err = (quat_at(q, qi).inverse() * quat_at(target, qi)).scaled_axis();
-        }
-        JointKind::Free | JointKind::Fixed => return Vector3::zeros(),
-    }
-    let mut t = Vector3::zeros();
+        // Rotation vector taking the current orientation to the target, child frame.
+        JointKind::Ball => (quat_at(q, qi).inverse() * quat_at(target, qi)).scaled_axis(),
+        JointKind::Free | JointKind::Fixed => return out,
+    };
+    let c = (j.kd + h * j.kp) * h;
     for k in 0..n {
         let qd = v[vi + k];
-        t[k] = (j.kp * (err[k] - dt * qd) - j.kd * qd).clamp(-j.torque_limit, j.torque_limit);
+        let t = j.kp * (err[k] - h * qd) - j.kd * qd;
+        if t.abs() <= j.torque_limit {
+            out.explicit[k] = t;
+            out.implicit[k] = c;
+        } else {
+            out.explicit[k] = t.clamp(-j.torque_limit, j.torque_limit);
+        }
     }
-    t
+    out
 }

@@ -190,6 +190,8 @@ pub struct Simulator {
     pub servo_torque: DVector<f64>,
     scratch: Vec<BodyScratch>,
     tau: DVector<f64>,
+    armature: DVector<f64>,
+    servo_implicit: DVector<f64>,
     qdd: DVector<f64>,
     rk: Rk4Buffers,
     contact_points: Vec<Vec<contact::ContactPoint>>,
@@ -215,6 +217,8 @@ impl Simulator {
             servo_torque: DVector::zeros(nv),
             scratch: vec![BodyScratch::default(); model.bodies.len()],
             tau: DVector::zeros(nv),
+            armature: DVector::zeros(nv),
+            servo_implicit: DVector::zeros(nv),
             qdd: DVector::zeros(nv),
             rk: Rk4Buffers {
                 q0: DVector::zeros(nq),
@@ -457,8 +461,15 @@ impl Simulator {
                 ));
             }
         }
-        // Joint forces.
+        // Joint forces; with the semi-implicit integrator, damping, springs and servos are
+        // evaluated at the next step's velocity (implicit terms become joint armature).
+        let h = match self.config.integrator {
+            Integrator::SemiImplicitEuler => self.config.dt,
+            Integrator::Rk4 => 0.0,
+        };
         self.tau.copy_from(&self.applied);
+        self.armature.fill(0.0);
+        self.servo_implicit.fill(0.0);
         for b in &model.bodies {
             let j = &b.joint;
             let (qi, vi, n) = (b.q_index, b.v_index, j.kind.nv());
@@ -469,18 +480,22 @@ impl Simulator {
             if j.stiffness > 0.0 {
                 let d = spring_deflection(&j.kind, &j.rest, qs, qi);
                 for k in 0..n {
-                    self.tau[vi + k] -= j.stiffness * d[k];
+                    self.tau[vi + k] -= j.stiffness * (d[k] + h * v[vi + k]);
+                    self.armature[vi + k] += j.stiffness * h * h;
                 }
             }
             for k in 0..n {
                 self.tau[vi + k] -= j.damping * v[vi + k];
+                self.armature[vi + k] += j.damping * h;
             }
             if j.actuated {
-                let t = servo::pd_torque(j, qs, v.as_slice(), self.target.as_slice(), qi, vi, self.config.dt);
+                let t = servo::pd_torque(j, qs, v.as_slice(), self.target.as_slice(), qi, vi, h);
                 for k in 0..n {
-                    self.tau[vi + k] += t[k];
+                    self.tau[vi + k] += t.explicit[k];
+                    self.armature[vi + k] += t.implicit[k];
                     if record {
-                        self.servo_torque[vi + k] = t[k];
+                        self.servo_torque[vi + k] = t.explicit[k];
+                        self.servo_implicit[vi + k] = t.implicit[k];
                     }
                 }
             }
@@ -521,11 +536,21 @@ impl Simulator {
             }
             sc.f_ext = f;
         }
-        let tau = std::mem::replace(&mut self.tau, DVector::zeros(0));
-        let r = articulated_dynamics(model, tau.as_slice(), &mut self.scratch, self.qdd.as_mut_slice());
-        self.tau = tau;
+        let r = articulated_dynamics(
+            model,
+            self.tau.as_slice(),
+            self.armature.as_slice(),
+            &mut self.scratch,
+            self.qdd.as_mut_slice(),
+        );
         if let Err(i) = r {
             return Err(self.diverged(i, "singular articulated inertia".into()));
+        }
+        if record {
+            // Servo torque actually applied: explicit part − c·q̈.
+            for k in 0..self.qdd.len() {
+                self.servo_torque[k] -= self.servo_implicit[k] * self.qdd[k];
+            }
         }
         Ok(())
     }

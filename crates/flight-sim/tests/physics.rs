@@ -271,7 +271,16 @@ fn divergence_is_reported_with_step_and_body() {
       {"name": "flail", "parent": "root", "joint": {"type": "revolute", "axis": [0, 0, 1], "kp": 1e9, "kd": 0},
        "offset": [0.5, 0, 0], "mass": 0.01, "com": [0.05, 0, 0], "shape": {"box": [0.1, 0.01, 0.01]}}]}"#;
     let model = Model::from_json(json, "d.json").unwrap();
-    let mut sim = Simulator::new(model, SimConfig::default());
+    // The semi-implicit servo is unconditionally stable; the explicit RK4 one is not at this gain.
+    let config = SimConfig {
+        integrator: Integrator::Rk4,
+        ..SimConfig::default()
+    };
+    let mut stable = Simulator::new(model.clone(), SimConfig::default());
+    stable.target[0] = 1.0;
+    stable.run(1000).unwrap();
+    assert!((stable.state.q[0] - 1.0).abs() < 1e-3);
+    let mut sim = Simulator::new(model, config);
     sim.target[0] = 1.0;
     let err = sim.run(10_000).unwrap_err();
     match &err {
@@ -281,6 +290,7 @@ fn divergence_is_reported_with_step_and_body() {
         }
         other => panic!("unexpected {other:?}"),
     }
+    assert!(err.to_string().contains("flail") && err.to_string().contains("step"));
 }
 
 #[test]
