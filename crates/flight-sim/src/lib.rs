@@ -6,10 +6,12 @@
 pub mod aba;
 pub mod aero;
 pub mod contact;
+pub mod keyframes;
 pub mod model;
 pub mod servo;
 pub mod sim;
 pub mod spatial;
 
-pub use model::{Body, Joint, JointKind, Model, ModelError, Shape, Shell};
+pub use keyframes::{KeyframeError, Keyframes};
+pub use model::{Body, Habitat, Joint, JointKind, Model, ModelError, Shape, Shell};
 pub use sim::{Energy, Environment, Integrator, SimConfig, SimError, Simulator, State};

@@ -250,10 +250,19 @@ pub struct Body {
     pub v_index: usize,
 }
 
+/// The default surroundings of a creature.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Habitat {
+    Air,
+    Water,
+    Ground,
+}
+
 /// A creature: bodies in topological order (parents before children).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Model {
     pub name: String,
+    pub habitat: Habitat,
     pub bodies: Vec<Body>,
     pub nq: usize,
     pub nv: usize,
@@ -309,6 +318,10 @@ pub struct CreatureSpec {
     #[serde(default)]
     pub description: String,
     pub bodies: Vec<BodySpec>,
+    /// Where the creature lives: "air" (default), "water" (zero gravity, as in the thesis) or
+    /// "ground" (air with a ground plane at y = 0).
+    #[serde(default)]
+    pub environment: Option<String>,
 }
 
 /// JSON schema: one body.
@@ -641,8 +654,20 @@ fn build(spec: CreatureSpec, file: &str) -> Result<Model, ModelError> {
         nq += kind.nq();
         nv += kind.nv();
     }
+    let habitat = match spec.environment.as_deref() {
+        None | Some("air") => Habitat::Air,
+        Some("water") => Habitat::Water,
+        Some("ground") => Habitat::Ground,
+        Some(other) => {
+            return Err(ModelError::Creature {
+                file: file.to_string(),
+                message: format!("environment `{other}`: expected air, water or ground"),
+            });
+        }
+    };
     Ok(Model {
         name: spec.name,
+        habitat,
         bodies,
         nq,
         nv,

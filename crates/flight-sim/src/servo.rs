@@ -3,7 +3,8 @@
 //! form of Tan et al. (2011),
 //! τ = k_p·(q_target − q − h·q̇_next) − k_d·q̇_next with q̇_next = q̇ + h·q̈,
 //! i.e. an explicit part plus −(k_d + h·k_p)·h·q̈, which the articulated-body algorithm absorbs
-//! as joint armature (exact, O(n)). A torque past the joint's limit is clamped and explicit.
+//! as joint armature (exact, O(n)). Past the joint's torque limit both parts are scaled by
+//! limit/|τₑ|, so the explicit torque equals the limit and the servo stays implicit.
 
 use crate::aba::quat_at;
 use crate::model::{Joint, JointKind};
@@ -49,12 +50,15 @@ pub fn pd_torque(
     for k in 0..n {
         let qd = v[vi + k];
         let t = j.kp * (err[k] - h * qd) - j.kd * qd;
-        if t.abs() <= j.torque_limit {
-            out.explicit[k] = t;
-            out.implicit[k] = c;
+        // Saturation: scale both parts by limit/|τₑ| (gains reduced for this step), which keeps
+        // the servo implicit; an explicitly clamped torque chatters on light links.
+        let scale = if t.abs() <= j.torque_limit {
+            1.0
         } else {
-            out.explicit[k] = t.clamp(-j.torque_limit, j.torque_limit);
-        }
+            j.torque_limit / t.abs()
+        };
+        out.explicit[k] = t * scale;
+        out.implicit[k] = c * scale;
     }
     out
 }

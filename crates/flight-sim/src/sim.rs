@@ -90,6 +90,17 @@ impl Environment {
             ..Environment::air()
         }
     }
+    /// The default environment of a creature's habitat.
+    pub fn for_habitat(h: crate::model::Habitat) -> Environment {
+        match h {
+            crate::model::Habitat::Air => Environment::air(),
+            crate::model::Habitat::Water => Environment::water_zero_gravity(),
+            crate::model::Habitat::Ground => Environment {
+                ground: Some(Ground::default()),
+                ..Environment::air()
+            },
+        }
+    }
     /// Nothing: no gravity, no fluid (for conservation tests).
     pub fn vacuum() -> Environment {
         Environment {
@@ -289,6 +300,33 @@ impl Simulator {
     pub fn momentum(&mut self) -> Vector6<f64> {
         self.update_kinematics();
         aba::momentum(&self.model, &self.scratch)
+    }
+
+    /// Axis-aligned world bounding box (min, max) of all shapes and shells in the current pose.
+    pub fn bounding_box(&mut self) -> (Vector3<f64>, Vector3<f64>) {
+        self.update_kinematics();
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        for (b, sc) in self.model.bodies.iter().zip(&self.scratch) {
+            let mut add = |p: Vector3<f64>| {
+                let w = sc.position + sc.world_from_body * p;
+                lo = lo.inf(&w);
+                hi = hi.sup(&w);
+            };
+            if let Some(shape) = &b.shape {
+                let h = shape.half_extents();
+                for k in 0..8 {
+                    let sign = |bit: usize| if k & bit == 0 { -1.0 } else { 1.0 };
+                    add(b.com + Vector3::new(sign(1) * h.x, sign(2) * h.y, sign(4) * h.z));
+                }
+            }
+            for shell in &b.shells {
+                for v in &shell.vertices {
+                    add(*v);
+                }
+            }
+        }
+        (lo, hi)
     }
 
     /// Total centre of mass.

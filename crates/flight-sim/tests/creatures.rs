@@ -1,0 +1,109 @@
+//! The creature files in assets/creatures: sizes, masses and DoF of thesis Table 5.1 / §5.2.1,
+//! and keyframe tracking under PD servos for 5 s.
+
+use flight_sim::aba::quat_at;
+use flight_sim::{Environment, JointKind, Keyframes, Model, SimConfig, Simulator};
+use std::path::PathBuf;
+
+fn dir() -> PathBuf {
+    skeleton::data::workspace_root().join("assets/creatures")
+}
+
+fn load(name: &str) -> Model {
+    Model::load(&dir().join(format!("{name}.json"))).unwrap()
+}
+
+#[test]
+fn creatures_have_the_thesis_masses_sizes_and_degrees_of_freedom() {
+    // name, actuated DoF, mass, (length x, height y, width z) where the thesis gives them.
+    let table: [(&str, usize, Option<f64>, Option<[f64; 3]>); 6] = [
+        ("dragon", 22, Some(104.0), Some([5.0, 0.6, 9.1])),
+        ("worm", 34, Some(92.0), Some([5.2, 0.4, 5.3])),
+        ("spore", 18, Some(24.0), Some([7.4, 8.6, 7.4])),
+        ("luxo", 3, None, None),
+        ("turtle", 6, None, None),
+        ("bird", 14, None, None),
+    ];
+    for (name, dof, mass, size) in table {
+        let model = load(name);
+        assert_eq!(model.actuated_dof(), dof, "{name} DoF");
+        if let Some(m) = mass {
+            assert!((model.mass() - m).abs() < 1e-9, "{name} mass {}", model.mass());
+        }
+        if let Some(s) = size {
+            let mut sim = Simulator::new(model, SimConfig::default());
+            let (lo, hi) = sim.bounding_box();
+            let ext = hi - lo;
+            for k in 0..3 {
+                assert!((ext[k] - s[k]).abs() < 1e-6, "{name} extent {k}: {} vs {}", ext[k], s[k]);
+            }
+        }
+    }
+    let bird = load("bird");
+    let feathers = bird.bodies.iter().filter(|b| b.name.contains("feather") || b.name.contains("ary")).count();
+    assert!(feathers >= 13);
+    assert!(bird.bodies.iter().filter(|b| b.joint.stiffness > 0.0 && !b.joint.actuated).count() == feathers);
+}
+
+fn track(creature: &str, keys: &str, seconds: f64) -> (Simulator, f64) {
+    let model = load(creature);
+    let kf = Keyframes::load(&dir().join(format!("{creature}.{keys}.keyframes.json")), &model).unwrap();
+    let env = Environment::for_habitat(model.habitat);
+    let mut sim = Simulator::new(model, SimConfig { environment: env, ..SimConfig::default() });
+    let steps = (seconds / sim.config.dt).round() as usize;
+    let mut err_sum = 0.0;
+    let mut err_n = 0usize;
+    for _ in 0..steps {
+        let t = sim.state.time;
+        sim.target.copy_from(kf.target_at(t));
+        sim.step()
+            .unwrap_or_else(|e| panic!("{creature} {keys}: {e}"));
+        // Tracking error (hinge angles, ball rotation angle) at the end of each held frame.
+        let phase = (t / kf.frame_time).fract();
+        if phase > 0.95 {
+            for b in sim.model.bodies.iter().filter(|b| b.joint.actuated) {
+                if b.joint.kind == JointKind::Ball {
+                    let q = quat_at(sim.state.q.as_slice(), b.q_index);
+                    let t = quat_at(sim.target.as_slice(), b.q_index);
+                    err_sum += q.angle_to(&t);
+                    err_n += 1;
+                    continue;
+                }
+                for k in 0..b.joint.kind.nv() {
+                    let i = b.q_index + k;
+                    err_sum += (sim.state.q[i] - sim.target[i]).abs();
+                    err_n += 1;
+                }
+            }
+        }
+    }
+    (sim, err_sum / err_n.max(1) as f64)
+}
+
+#[test]
+fn every_creature_tracks_its_keyframes_for_five_seconds() {
+    for (c, k) in [
+        ("dragon", "energetic"),
+        ("dragon", "gentle"),
+        ("dragon", "glide"),
+        ("dragon", "dive"),
+        ("worm", "synchronous"),
+        ("worm", "alternating"),
+        ("worm", "twisting"),
+        ("spore", "flap"),
+        ("luxo", "hop"),
+        ("turtle", "swim"),
+        ("bird", "flap"),
+    ] {
+        let (mut sim, err) = track(c, k, 5.0);
+        let e = sim.energy();
+        eprintln!("{c} {k}: mean joint tracking error {err:.4} rad, KE {:.1} J, com {:?}", e.kinetic, sim.center_of_mass());
+        assert!(e.total().is_finite());
+        if c == "turtle" || c == "spore" {
+            // Mirror-symmetric strokes swim straight: no sideways drift.
+            let com = sim.center_of_mass();
+            assert!(com.z.abs() < 1e-6 && (c == "turtle" || com.x.abs() < 1e-6), "{com:?}");
+        }
+        assert!(err < 0.1, "{c} {k}: mean tracking error {err}");
+    }
+}
