@@ -6,6 +6,7 @@
 pub mod aba;
 pub mod aero;
 pub mod contact;
+pub mod export;
 pub mod keyframes;
 pub mod model;
 pub mod servo;
