@@ -3,6 +3,7 @@
 mod bench_cma;
 mod convert;
 mod demo;
+mod flight;
 mod info;
 mod motion_io;
 mod silhouette;
@@ -30,6 +31,9 @@ enum Command {
     /// The main job on embedded defaults: pose the embedded body, write silhouettes and an
     /// animated two-character glTF.
     Demo(demo::DemoArgs),
+    /// Physically simulated creatures (thesis ch. 5).
+    #[command(subcommand)]
+    Flight(flight::FlightCommand),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -39,6 +43,8 @@ enum Command {
 enum BenchCommand {
     /// CMA-ES on standard test functions: evaluations to target and strategy overhead.
     Cma(bench_cma::BenchCmaArgs),
+    /// Articulated-body physics with aerodynamics: µs per step.
+    Flight(flight::BenchFlightArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -66,5 +72,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Silhouette(args) => silhouette::run(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
+        Command::Flight(cmd) => flight::run(&cmd),
+        Command::Bench(BenchCommand::Flight(args)) => flight::bench(&args),
     }
 }

@@ -1,0 +1,304 @@
+//! `choreo flight simulate` (trajectory CSV, animated glTF, energy/momentum report) and
+//! `choreo bench flight` (µs per physics step).
+
+use anyhow::{Context, bail};
+use flight_sim::export::{Recording, write_csv, write_glb};
+use flight_sim::{Environment, Integrator, Keyframes, Model, SimConfig, Simulator};
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// `choreo flight …` subcommands.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum FlightCommand {
+    /// Simulate a creature tracking its keyframes under PD servos.
+    Simulate(SimulateArgs),
+}
+
+/// Options shared by simulation and benchmark.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PhysicsArgs {
+    /// Creature JSON file (assets/creatures/*.json).
+    #[arg(long)]
+    pub creature: PathBuf,
+    /// Keyframes: a name (`energetic` → <dir>/<creature>.energetic.keyframes.json) or a path.
+    /// Without it the servos hold the zero pose.
+    #[arg(long)]
+    pub keyframes: Option<String>,
+    /// Switch off the thin-shell aerodynamics.
+    #[arg(long)]
+    pub no_aero: bool,
+    /// Switch off gravity.
+    #[arg(long)]
+    pub no_gravity: bool,
+    /// Switch off the servos (passive dynamics).
+    #[arg(long)]
+    pub passive: bool,
+    /// Physics time step in seconds.
+    #[arg(long, default_value_t = 0.001)]
+    pub dt: f64,
+    /// Integrator: euler (semi-implicit) | rk4.
+    #[arg(long, default_value = "euler")]
+    pub integrator: String,
+}
+
+/// Arguments of `choreo flight simulate`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 5.0)]
+    pub seconds: f64,
+    /// Seed of the initial joint-velocity perturbation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Standard deviation (rad/s) of a random initial velocity on every DoF (0 = none).
+    #[arg(long, default_value_t = 0.0)]
+    pub perturb: f64,
+    /// Output folder (trajectory.csv, <creature>.glb, report.json).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Samples per second written to the CSV and glTF.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `choreo bench flight`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchFlightArgs {
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Timed steps (after 10% warm-up).
+    #[arg(long, default_value_t = 20_000)]
+    pub steps: usize,
+    /// Repetitions; the median is reported.
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+struct Setup {
+    sim: Simulator,
+    keyframes: Option<Keyframes>,
+}
+
+fn setup(p: &PhysicsArgs) -> anyhow::Result<Setup> {
+    let model = Model::load(&p.creature)?;
+    let integrator = match p.integrator.as_str() {
+        "euler" => Integrator::SemiImplicitEuler,
+        "rk4" => Integrator::Rk4,
+        other => bail!("--integrator: unknown `{other}` (expected euler or rk4)"),
+    };
+    if !(p.dt > 0.0 && p.dt <= 0.1) {
+        bail!("--dt: expected a step in (0, 0.1] seconds, got {}", p.dt);
+    }
+    let mut environment = Environment::for_habitat(model.habitat);
+    if p.no_aero {
+        environment.aerodynamics = false;
+    }
+    if p.no_gravity {
+        environment.gravity = nalgebra::Vector3::zeros();
+    }
+    let keyframes = match &p.keyframes {
+        None => None,
+        Some(k) => Some(Keyframes::load(&keyframe_path(&p.creature, &model.name, k), &model)?),
+    };
+    let mut model = model;
+    if p.passive {
+        for b in &mut model.bodies {
+            b.joint.actuated = false;
+        }
+    }
+    let sim = Simulator::new(
+        model,
+        SimConfig {
+            dt: p.dt,
+            integrator,
+            environment,
+            ..SimConfig::default()
+        },
+    );
+    Ok(Setup { sim, keyframes })
+}
+
+fn keyframe_path(creature: &Path, name: &str, k: &str) -> PathBuf {
+    let as_path = PathBuf::from(k);
+    if as_path.is_file() {
+        return as_path;
+    }
+    let dir = creature.parent().unwrap_or(Path::new("."));
+    dir.join(format!("{name}.{k}.keyframes.json"))
+}
+
+/// Runs `choreo flight …`.
+pub fn run(cmd: &FlightCommand) -> anyhow::Result<()> {
+    match cmd {
+        FlightCommand::Simulate(args) => simulate(args),
+    }
+}
+
+fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
+    if !(args.seconds > 0.0) {
+        bail!("--seconds: expected > 0, got {}", args.seconds);
+    }
+    if !(args.fps > 0.0) {
+        bail!("--fps: expected > 0, got {}", args.fps);
+    }
+    let Setup { mut sim, keyframes } = setup(&args.physics)?;
+    if args.perturb > 0.0 {
+        let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+        for k in 0..sim.state.v.len() {
+            // Box–Muller normal deviates.
+            let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+            sim.state.v[k] = args.perturb * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        }
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("--out: cannot create {}", args.out.display()))?;
+    let steps = (args.seconds / sim.config.dt).round() as u64;
+    let every = ((1.0 / args.fps) / sim.config.dt).round().max(1.0) as u64;
+    let mut rec = Recording::default();
+    if let Some(k) = &keyframes {
+        sim.target.copy_from(k.target_at(0.0));
+    }
+    let e0 = sim.energy();
+    let h0 = sim.momentum();
+    rec.record(&mut sim);
+    let bar = indicatif::ProgressBar::new(steps);
+    if args.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let mut effort = 0.0;
+    let mut peak_torque: f64 = 0.0;
+    let started = Instant::now();
+    for s in 1..=steps {
+        if let Some(k) = &keyframes {
+            sim.target.copy_from(k.target_at(sim.state.time));
+        }
+        sim.step()?;
+        effort += sim.servo_torque.norm_squared() * sim.config.dt;
+        peak_torque = peak_torque.max(sim.servo_torque.amax());
+        if s % every == 0 || s == steps {
+            rec.record(&mut sim);
+        }
+        if s % 1000 == 0 {
+            bar.set_position(s);
+        }
+    }
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let e1 = sim.energy();
+    let h1 = sim.momentum();
+    let com = sim.center_of_mass();
+    let csv = args.out.join("trajectory.csv");
+    write_csv(&csv, &sim.model, &rec)?;
+    let glb = args.out.join(format!("{}.glb", sim.model.name));
+    write_glb(&glb, &sim.model, &rec)?;
+    let report = serde_json::json!({
+        "creature": sim.model.name,
+        "keyframes": keyframes.as_ref().map(|k| k.name.clone()),
+        "seconds": sim.state.time,
+        "steps": steps,
+        "dt": sim.config.dt,
+        "aerodynamics": sim.config.environment.aerodynamics,
+        "energy_start": {"kinetic": e0.kinetic, "potential": e0.potential, "total": e0.total()},
+        "energy_end": {"kinetic": e1.kinetic, "potential": e1.potential, "total": e1.total()},
+        "momentum_start": h0.as_slice(),
+        "momentum_end": h1.as_slice(),
+        "center_of_mass_end": com.as_slice(),
+        "servo_effort": effort,
+        "peak_servo_torque": peak_torque,
+        "wall_seconds": wall,
+        "us_per_step": wall * 1e6 / steps as f64,
+        "trajectory_csv": csv.display().to_string(),
+        "gltf": glb.display().to_string(),
+    });
+    skeleton::atomic::write_atomic(&args.out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())
+        .with_context(|| format!("cannot write {}", args.out.join("report.json").display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "{}: {:.2} s simulated in {wall:.2} s ({:.1} µs/step); energy {:.1} → {:.1} J; centre of mass {:.2?}",
+            sim.model.name,
+            sim.state.time,
+            wall * 1e6 / steps as f64,
+            e0.total(),
+            e1.total(),
+            com.as_slice()
+        );
+        println!("wrote {}, {}", csv.display(), glb.display());
+    }
+    Ok(())
+}
+
+/// Runs `choreo bench flight`.
+pub fn bench(args: &BenchFlightArgs) -> anyhow::Result<()> {
+    if args.steps == 0 || args.repeats == 0 {
+        bail!("--steps and --repeats: expected at least 1");
+    }
+    let mut times = Vec::with_capacity(args.repeats);
+    let mut name = String::new();
+    let mut info = (0, 0, 0);
+    for _ in 0..args.repeats {
+        let Setup { mut sim, keyframes } = setup(&args.physics)?;
+        name.clone_from(&sim.model.name);
+        info = (
+            sim.model.bodies.len(),
+            sim.model.nv,
+            sim.model.bodies.iter().map(|b| b.shells.len()).sum::<usize>(),
+        );
+        let warm = (args.steps / 10).max(1);
+        for _ in 0..warm {
+            if let Some(k) = &keyframes {
+                sim.target.copy_from(k.target_at(sim.state.time));
+            }
+            sim.step()?;
+        }
+        let t = Instant::now();
+        for _ in 0..args.steps {
+            if let Some(k) = &keyframes {
+                sim.target.copy_from(k.target_at(sim.state.time));
+            }
+            sim.step()?;
+        }
+        times.push(t.elapsed().as_secs_f64() * 1e6 / args.steps as f64);
+    }
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "creature": name,
+                "bodies": info.0,
+                "dof": info.1,
+                "shells": info.2,
+                "aerodynamics": !args.physics.no_aero,
+                "servos": !args.physics.passive,
+                "integrator": args.physics.integrator,
+                "steps": args.steps,
+                "us_per_step": median,
+                "us_per_step_all": times,
+            }))?
+        );
+    } else {
+        println!(
+            "{name}: {median:.2} µs/step (median of {}; {} bodies, {} DoF, {} shells, aero {})",
+            args.repeats,
+            info.0,
+            info.1,
+            info.2,
+            !args.physics.no_aero
+        );
+    }
+    Ok(())
+}
