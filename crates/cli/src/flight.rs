@@ -1,6 +1,9 @@
 //! `choreo flight simulate` (trajectory CSV, animated glTF, energy/momentum report) and
 //! `choreo bench flight` (µs per physics step).
 
+// `!(x > 0.0)` is used on purpose: it also rejects NaN arguments.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use anyhow::{Context, bail};
 use flight_sim::export::{Recording, write_csv, write_glb};
 use flight_sim::{Environment, Integrator, Keyframes, Model, SimConfig, Simulator};
@@ -109,7 +112,10 @@ fn setup(p: &PhysicsArgs) -> anyhow::Result<Setup> {
     }
     let keyframes = match &p.keyframes {
         None => None,
-        Some(k) => Some(Keyframes::load(&keyframe_path(&p.creature, &model.name, k), &model)?),
+        Some(k) => Some(Keyframes::load(
+            &keyframe_path(&p.creature, &model.name, k),
+            &model,
+        )?),
     };
     let mut model = model;
     if p.passive {
@@ -158,7 +164,8 @@ fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         for k in 0..sim.state.v.len() {
             // Box–Muller normal deviates.
             let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-            sim.state.v[k] = args.perturb * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+            sim.state.v[k] =
+                args.perturb * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
         }
     }
     std::fs::create_dir_all(&args.out)
@@ -221,8 +228,11 @@ fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         "trajectory_csv": csv.display().to_string(),
         "gltf": glb.display().to_string(),
     });
-    skeleton::atomic::write_atomic(&args.out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())
-        .with_context(|| format!("cannot write {}", args.out.join("report.json").display()))?;
+    skeleton::atomic::write_atomic(
+        &args.out.join("report.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )
+    .with_context(|| format!("cannot write {}", args.out.join("report.json").display()))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -254,7 +264,11 @@ pub fn bench(args: &BenchFlightArgs) -> anyhow::Result<()> {
         info = (
             sim.model.bodies.len(),
             sim.model.nv,
-            sim.model.bodies.iter().map(|b| b.shells.len()).sum::<usize>(),
+            sim.model
+                .bodies
+                .iter()
+                .map(|b| b.shells.len())
+                .sum::<usize>(),
         );
         let warm = (args.steps / 10).max(1);
         for _ in 0..warm {
@@ -293,11 +307,7 @@ pub fn bench(args: &BenchFlightArgs) -> anyhow::Result<()> {
     } else {
         println!(
             "{name}: {median:.2} µs/step (median of {}; {} bodies, {} DoF, {} shells, aero {})",
-            args.repeats,
-            info.0,
-            info.1,
-            info.2,
-            !args.physics.no_aero
+            args.repeats, info.0, info.1, info.2, !args.physics.no_aero
         );
     }
     Ok(())

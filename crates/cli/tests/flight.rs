@@ -20,11 +20,24 @@ fn flight_simulate_writes_trajectory_gltf_and_report() {
     let out = tempfile::tempdir().unwrap();
     let creature = creatures().join("dragon.json");
     let args = [
-        "flight", "simulate", "--creature", creature.to_str().unwrap(), "--keyframes", "gentle",
-        "--seconds", "0.5", "--out", out.path().to_str().unwrap(), "--json",
+        "flight",
+        "simulate",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--keyframes",
+        "gentle",
+        "--seconds",
+        "0.5",
+        "--out",
+        out.path().to_str().unwrap(),
+        "--json",
     ];
     let run = choreo(&args);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let report: Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(report["creature"], "dragon");
     assert_eq!(report["keyframes"], "gentle");
@@ -40,7 +53,8 @@ fn flight_simulate_writes_trajectory_gltf_and_report() {
     assert_eq!(csv.lines().count(), 1 + 1 + 15 + 1);
     assert!(out.path().join("dragon.glb").is_file());
     let on_disk: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("report.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("report.json")).unwrap())
+            .unwrap();
     assert_eq!(on_disk["steps"], 500);
 
     // Same seed, same perturbed run; another seed differs.
@@ -70,16 +84,31 @@ fn flight_errors_name_the_file_and_the_problem() {
     )
     .unwrap();
     let run = choreo(&[
-        "flight", "simulate", "--creature", bad.to_str().unwrap(), "--seconds", "0.1", "--out",
+        "flight",
+        "simulate",
+        "--creature",
+        bad.to_str().unwrap(),
+        "--seconds",
+        "0.1",
+        "--out",
         dir.path().to_str().unwrap(),
     ]);
     assert!(!run.status.success());
     let err = String::from_utf8_lossy(&run.stderr);
-    assert!(err.contains("bad.json") && err.contains("wing") && err.contains("torso"), "{err}");
+    assert!(
+        err.contains("bad.json") && err.contains("wing") && err.contains("torso"),
+        "{err}"
+    );
     let creature = creatures().join("dragon.json");
     let run = choreo(&[
-        "flight", "simulate", "--creature", creature.to_str().unwrap(), "--keyframes", "nosuch",
-        "--out", dir.path().to_str().unwrap(),
+        "flight",
+        "simulate",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--keyframes",
+        "nosuch",
+        "--out",
+        dir.path().to_str().unwrap(),
     ]);
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("dragon.nosuch.keyframes.json"));
@@ -89,9 +118,21 @@ fn flight_errors_name_the_file_and_the_problem() {
 fn bench_flight_reports_the_model_size() {
     let creature = creatures().join("worm.json");
     let run = choreo(&[
-        "bench", "flight", "--creature", creature.to_str().unwrap(), "--steps", "200", "--repeats", "1", "--json",
+        "bench",
+        "flight",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--steps",
+        "200",
+        "--repeats",
+        "1",
+        "--json",
     ]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let v: Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(v["creature"], "worm");
     assert_eq!(v["dof"], 34 + 6);

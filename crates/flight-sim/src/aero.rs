@@ -101,17 +101,30 @@ mod tests {
         let s = plate();
         assert!((s.area - 1.0).abs() < 1e-12);
         // Falling face first at 2 m/s.
-        let f = shell_force(&s, &Vector6::new(0.0, 0.0, 0.0, 0.0, -2.0, 0.0), &Vector3::zeros(), 1.0);
+        let f = shell_force(
+            &s,
+            &Vector6::new(0.0, 0.0, 0.0, 0.0, -2.0, 0.0),
+            &Vector3::zeros(),
+            1.0,
+        );
         let expect = 0.5 * 4.0 * drag_coefficient(std::f64::consts::FRAC_PI_2);
         assert!((f[4] - expect).abs() < 1e-9 && f[3].abs() < 1e-12 && f[5].abs() < 1e-12);
         // Moving along +x with the plate pitched nose-up by 10° (wind from ahead): lift is +y.
         let a = 10f64.to_radians();
         let v_body = Vector3::new(a.cos(), -a.sin(), 0.0) * 10.0; // velocity in plate axes
-        let f = shell_force(&s, &join(&Vector3::zeros(), &v_body), &Vector3::zeros(), 1.0);
+        let f = shell_force(
+            &s,
+            &join(&Vector3::zeros(), &v_body),
+            &Vector3::zeros(),
+            1.0,
+        );
         let f_world_y = a.sin() * f[3] + a.cos() * f[4];
         assert!(f_world_y > 0.0, "lift {f_world_y}");
         let speed = 10.0;
         let expect_l = 0.5 * speed * speed * lift_coefficient(a);
-        assert!((f_world_y - expect_l).abs() < 1e-9, "{f_world_y} vs {expect_l}");
+        assert!(
+            (f_world_y - expect_l).abs() < 1e-9,
+            "{f_world_y} vs {expect_l}"
+        );
     }
 }

@@ -6,7 +6,8 @@ use crate::model::{Body, Shape};
 use crate::spatial::join;
 use nalgebra::{Vector3, Vector6};
 
-/// Ground plane y = `height` with penalty parameters.
+/// Ground plane y = `height` with penalty parameters. The penalty is explicit: keep
+/// damping·dt/m and √(stiffness/m)·dt well below 1 for the lightest body m that touches.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ground {
     pub height: f64,
@@ -23,7 +24,7 @@ impl Default for Ground {
         Ground {
             height: 0.0,
             stiffness: 2.0e4,
-            damping: 5.0e2,
+            damping: 1.5e2,
             friction: 0.8,
         }
     }

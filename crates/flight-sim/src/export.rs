@@ -46,12 +46,7 @@ impl Recording {
         let poses = sim
             .bodies()
             .iter()
-            .map(|b| {
-                (
-                    b.position,
-                    UnitQuaternion::from_matrix(&b.world_from_body),
-                )
-            })
+            .map(|b| (b.position, UnitQuaternion::from_matrix(&b.world_from_body)))
             .collect();
         self.frames.push(Frame {
             time: sim.state.time,
@@ -132,7 +127,8 @@ impl Bin {
         while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
-        let mut view = json!({"buffer": 0, "byteOffset": self.data.len(), "byteLength": bytes.len()});
+        let mut view =
+            json!({"buffer": 0, "byteOffset": self.data.len(), "byteLength": bytes.len()});
         if let Some(t) = target {
             view["target"] = json!(t);
         }
@@ -140,7 +136,14 @@ impl Bin {
         self.views.push(view);
         self.views.len() - 1
     }
-    fn floats(&mut self, v: &[f32], kind: &str, comps: usize, target: Option<u32>, minmax: bool) -> usize {
+    fn floats(
+        &mut self,
+        v: &[f32],
+        kind: &str,
+        comps: usize,
+        target: Option<u32>,
+        minmax: bool,
+    ) -> usize {
         let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         let view = self.push(&bytes, target);
         let mut acc = json!({"bufferView": view, "componentType": 5126, "count": v.len() / comps, "type": kind});
@@ -162,7 +165,9 @@ impl Bin {
     fn indices(&mut self, v: &[u32]) -> usize {
         let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         let view = self.push(&bytes, Some(34963));
-        self.accessors.push(json!({"bufferView": view, "componentType": 5125, "count": v.len(), "type": "SCALAR"}));
+        self.accessors.push(
+            json!({"bufferView": view, "componentType": 5125, "count": v.len(), "type": "SCALAR"}),
+        );
         self.accessors.len() - 1
     }
 }
@@ -233,23 +238,31 @@ pub fn write_glb(path: &Path, model: &Model, rec: &Recording) -> Result<(), Expo
     let t_acc = bin.floats(&times, "SCALAR", 1, None, true);
     let mut samplers = Vec::new();
     let mut channels = Vec::new();
-    for i in 0..model.bodies.len() {
+    for (i, node) in nodes.iter_mut().enumerate() {
         let mut tr = Vec::with_capacity(times.len() * 3);
         let mut rot = Vec::with_capacity(times.len() * 4);
         for f in &rec.frames {
-            let (p, r) = f.poses.get(i).copied().unwrap_or((Vector3::zeros(), UnitQuaternion::identity()));
+            let (p, r) = f
+                .poses
+                .get(i)
+                .copied()
+                .unwrap_or((Vector3::zeros(), UnitQuaternion::identity()));
             tr.extend([p.x as f32, p.y as f32, p.z as f32]);
             rot.extend([r.i as f32, r.j as f32, r.k as f32, r.w as f32]);
         }
         let a = bin.floats(&tr, "VEC3", 3, None, false);
         samplers.push(json!({"input": t_acc, "output": a, "interpolation": "LINEAR"}));
-        channels.push(json!({"sampler": samplers.len() - 1, "target": {"node": i, "path": "translation"}}));
+        channels.push(
+            json!({"sampler": samplers.len() - 1, "target": {"node": i, "path": "translation"}}),
+        );
         let a = bin.floats(&rot, "VEC4", 4, None, false);
         samplers.push(json!({"input": t_acc, "output": a, "interpolation": "LINEAR"}));
-        channels.push(json!({"sampler": samplers.len() - 1, "target": {"node": i, "path": "rotation"}}));
+        channels.push(
+            json!({"sampler": samplers.len() - 1, "target": {"node": i, "path": "rotation"}}),
+        );
         if let Some((p, r)) = rec.frames[0].poses.get(i) {
-            nodes[i]["translation"] = json!([p.x as f32, p.y as f32, p.z as f32]);
-            nodes[i]["rotation"] = json!([r.i as f32, r.j as f32, r.k as f32, r.w as f32]);
+            node["translation"] = json!([p.x as f32, p.y as f32, p.z as f32]);
+            node["rotation"] = json!([r.i as f32, r.j as f32, r.k as f32, r.w as f32]);
         }
     }
     while !bin.data.len().is_multiple_of(4) {

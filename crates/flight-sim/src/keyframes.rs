@@ -93,7 +93,10 @@ impl Keyframes {
             return Err(ferr("`poses` is empty: expected at least one pose".into()));
         }
         if !(spec.frame_time > 0.0) {
-            return Err(ferr(format!("frame_time must be > 0, got {}", spec.frame_time)));
+            return Err(ferr(format!(
+                "frame_time must be > 0, got {}",
+                spec.frame_time
+            )));
         }
         let zero = State::zero(model).q;
         let mut targets = Vec::with_capacity(spec.poses.len());

@@ -3,12 +3,16 @@
 //! wing polygons with per-polygon lift and drag (Eq. 5.12), gravity, ground and water; creature
 //! and keyframe files; planar benchmark bodies. Tracked by issue 9.
 
+// `!(x > 0.0)` is used on purpose: it also rejects NaN read from input files.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod aba;
 pub mod aero;
 pub mod contact;
 pub mod export;
 pub mod keyframes;
 pub mod model;
+pub mod planar;
 pub mod servo;
 pub mod sim;
 pub mod spatial;

@@ -499,7 +499,8 @@ fn build(spec: CreatureSpec, file: &str) -> Result<Model, ModelError> {
             "fixed" => JointKind::Fixed,
             "revolute" | "hinge" => JointKind::Revolute {
                 axis: unit(
-                    j.axis.ok_or_else(|| e("revolute joint needs `axis`".into()))?,
+                    j.axis
+                        .ok_or_else(|| e("revolute joint needs `axis`".into()))?,
                     "axis",
                 )?,
             },
@@ -548,7 +549,9 @@ fn build(spec: CreatureSpec, file: &str) -> Result<Model, ModelError> {
             (None, None) => None,
             (Some(lo), Some(hi)) => {
                 if matches!(kind, JointKind::Ball) {
-                    return Err(e("limits are supported on revolute and universal joints only".into()));
+                    return Err(e(
+                        "limits are supported on revolute and universal joints only".into(),
+                    ));
                 }
                 if (0..angles).any(|k| lo[k] > hi[k]) {
                     return Err(e("joint.lower must not exceed joint.upper".into()));
@@ -560,9 +563,16 @@ fn build(spec: CreatureSpec, file: &str) -> Result<Model, ModelError> {
         let rest = read3(&j.rest, "rest")?.unwrap_or([0.0; 3]);
         let actuated = j.actuated.unwrap_or(j.kp > 0.0) && angles > 0;
         let kd = j.kd.unwrap_or(2.0 * j.kp.max(0.0).sqrt());
-        for (v, what) in [(j.damping, "damping"), (j.stiffness, "stiffness"), (j.kp, "kp"), (kd, "kd")] {
+        for (v, what) in [
+            (j.damping, "damping"),
+            (j.stiffness, "stiffness"),
+            (j.kp, "kp"),
+            (kd, "kd"),
+        ] {
             if !(v >= 0.0) || !v.is_finite() {
-                return Err(e(format!("joint.{what} must be a finite number ≥ 0, got {v}")));
+                return Err(e(format!(
+                    "joint.{what} must be a finite number ≥ 0, got {v}"
+                )));
             }
         }
         let torque_limit = j.torque_limit.unwrap_or(f64::INFINITY);
@@ -589,7 +599,11 @@ fn build(spec: CreatureSpec, file: &str) -> Result<Model, ModelError> {
                     "x" => 0,
                     "y" => 1,
                     "z" => 2,
-                    other => return Err(e(format!("shape.capsule.axis `{other}`: expected x, y or z"))),
+                    other => {
+                        return Err(e(format!(
+                            "shape.capsule.axis `{other}`: expected x, y or z"
+                        )));
+                    }
                 };
                 if !(*radius > 0.0) || !(*length >= 0.0) {
                     return Err(e("capsule radius must be > 0 and length ≥ 0".into()));
@@ -610,7 +624,9 @@ fn build(spec: CreatureSpec, file: &str) -> Result<Model, ModelError> {
             }
             (None, Some(s)) => s.inertia(b.mass),
             (None, None) => {
-                return Err(e("needs a `shape` or an `inertia` to define its inertia".into()));
+                return Err(e(
+                    "needs a `shape` or an `inertia` to define its inertia".into()
+                ));
             }
         };
         let com = v3(b.com);
@@ -622,8 +638,11 @@ fn build(spec: CreatureSpec, file: &str) -> Result<Model, ModelError> {
                 s.name.clone()
             };
             let verts: Vec<Vector3<f64>> = s.vertices.iter().map(|&a| v3(a)).collect();
-            let shell = Shell::new(name, verts)
-                .ok_or_else(|| e(format!("shells[{k}] needs ≥ 3 vertices spanning a non-zero area")))?;
+            let shell = Shell::new(name, verts).ok_or_else(|| {
+                e(format!(
+                    "shells[{k}] needs ≥ 3 vertices spanning a non-zero area"
+                ))
+            })?;
             shells.push(shell);
         }
         let parent = parent_of[i].map(|p| new_index[p]);

@@ -2,9 +2,7 @@
 //! torques (passive springs, damping, PD servos), semi-implicit Euler (default) or RK4
 //! integration, joint limits and divergence detection.
 
-use crate::aba::{
-    self, BodyScratch, articulated_dynamics, kinematics, quat_at, set_quat,
-};
+use crate::aba::{self, BodyScratch, articulated_dynamics, kinematics, quat_at, set_quat};
 use crate::aero;
 use crate::contact::{self, Ground, Sphere};
 use crate::model::{JointKind, Model};
@@ -289,7 +287,12 @@ impl Simulator {
             potential -= b.mass * g.dot(&aba::com_world(&self.model, &self.scratch, i));
             let k = b.joint.stiffness;
             if k > 0.0 {
-                let d = spring_deflection(&b.joint.kind, &b.joint.rest, self.state.q.as_slice(), b.q_index);
+                let d = spring_deflection(
+                    &b.joint.kind,
+                    &b.joint.rest,
+                    self.state.q.as_slice(),
+                    b.q_index,
+                );
                 potential += 0.5 * k * d.norm_squared();
             }
         }
@@ -396,14 +399,20 @@ impl Simulator {
                 }
             }
             let r = sc.world_from_body;
-            let (n, ff) = (r * Vector3::new(f[0], f[1], f[2]), r * Vector3::new(f[3], f[4], f[5]));
+            let (n, ff) = (
+                r * Vector3::new(f[0], f[1], f[2]),
+                r * Vector3::new(f[3], f[4], f[5]),
+            );
             h += join(&(n + sc.position.cross(&ff)), &ff) * dt;
         }
         Some(h)
     }
 
     fn single_free_root(&self) -> bool {
-        self.model.bodies.first().is_some_and(|b| b.joint.kind == JointKind::Free)
+        self.model
+            .bodies
+            .first()
+            .is_some_and(|b| b.joint.kind == JointKind::Free)
             && self.model.bodies.iter().skip(1).all(|b| b.parent.is_some())
     }
 
@@ -414,7 +423,12 @@ impl Simulator {
         for k in 0..6 {
             v[k] = 0.0;
         }
-        kinematics(&self.model, self.state.q.as_slice(), v.as_slice(), &mut self.scratch);
+        kinematics(
+            &self.model,
+            self.state.q.as_slice(),
+            v.as_slice(),
+            &mut self.scratch,
+        );
         let h_joints = aba::momentum(&self.model, &self.scratch);
         let mut inertia = Matrix6::zeros();
         for (b, sc) in self.model.bodies.iter().zip(&self.scratch) {
@@ -452,7 +466,6 @@ impl Simulator {
         rk.v0.copy_from(&self.state.v);
         let mut qs = self.state.q.clone();
         let mut vs = self.state.v.clone();
-        let weights = [0.5, 0.5, 1.0];
         let mut result = Ok(());
         for s in 0..4 {
             if let Err(e) = self.accelerations(&qs, &vs, s == 0) {
@@ -462,7 +475,7 @@ impl Simulator {
             position_rates(&self.model, &qs, &vs, &mut rk.kq[s]);
             rk.kv[s].copy_from(&self.qdd);
             if s < 3 {
-                let h = weights[s] * dt;
+                let h = if s == 2 { dt } else { 0.5 * dt };
                 qs.copy_from(&rk.q0);
                 qs.axpy(h, &rk.kq[s], 1.0);
                 vs.copy_from(&rk.v0);
@@ -483,7 +496,12 @@ impl Simulator {
     }
 
     /// Evaluates joint forces, external forces and the ABA at (q, v) into `self.qdd`.
-    fn accelerations(&mut self, q: &DVector<f64>, v: &DVector<f64>, record: bool) -> Result<(), SimError> {
+    fn accelerations(
+        &mut self,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        record: bool,
+    ) -> Result<(), SimError> {
         let model = &self.model;
         kinematics(model, q.as_slice(), v.as_slice(), &mut self.scratch);
         if record {
@@ -553,7 +571,8 @@ impl Simulator {
             let mut f = join(&b.com.cross(&fg), &fg);
             if env.viscous_drag > 0.0 {
                 let w = Vector3::new(sc.velocity[0], sc.velocity[1], sc.velocity[2]);
-                let vc = Vector3::new(sc.velocity[3], sc.velocity[4], sc.velocity[5]) + w.cross(&b.com)
+                let vc = Vector3::new(sc.velocity[3], sc.velocity[4], sc.velocity[5])
+                    + w.cross(&b.com)
                     - body_from_world * env.wind;
                 let fd = -vc * (env.viscous_drag * b.mass);
                 f += join(&b.com.cross(&fd), &fd);
@@ -626,7 +645,9 @@ impl Simulator {
             let qs = &self.state.q.as_slice()[b.q_index..b.q_index + b.joint.kind.nq()];
             let vs = &self.state.v.as_slice()[b.v_index..b.v_index + b.joint.kind.nv()];
             if qs.iter().chain(vs).any(|x| !x.is_finite()) {
-                return Err(self.diverged(i, "non-finite joint position or velocity (NaN/inf)".into()));
+                return Err(
+                    self.diverged(i, "non-finite joint position or velocity (NaN/inf)".into())
+                );
             }
         }
         Ok(())

@@ -121,7 +121,11 @@ impl Transform {
 
 /// Quaternion exponential step: `q ⊗ exp(ω·dt/2)` with ω in the rotated (child) frame.
 #[inline]
-pub fn integrate_rotation(q: &UnitQuaternion<f64>, omega: &Vector3<f64>, dt: f64) -> UnitQuaternion<f64> {
+pub fn integrate_rotation(
+    q: &UnitQuaternion<f64>,
+    omega: &Vector3<f64>,
+    dt: f64,
+) -> UnitQuaternion<f64> {
     q * UnitQuaternion::from_scaled_axis(omega * dt)
 }
 
@@ -131,7 +135,9 @@ mod tests {
 
     #[test]
     fn block_inertia_transform_matches_matrix_product() {
-        let e = *UnitQuaternion::from_euler_angles(0.3, -0.7, 1.1).to_rotation_matrix().matrix();
+        let e = *UnitQuaternion::from_euler_angles(0.3, -0.7, 1.1)
+            .to_rotation_matrix()
+            .matrix();
         let x = Transform {
             e,
             r: Vector3::new(0.4, -1.2, 0.5),

@@ -21,9 +21,15 @@ fn flat_plate_falling_face_first_reaches_terminal_velocity() {
         sim.run(4000).unwrap();
         let vy = sim.state.v[4]; // body-frame linear y; the plate does not rotate
         let area = side * side;
-        let expect = (2.0 * mass * 9.81 / (AIR_DENSITY * area * drag_coefficient(std::f64::consts::FRAC_PI_2))).sqrt();
+        let expect = (2.0 * mass * 9.81
+            / (AIR_DENSITY * area * drag_coefficient(std::f64::consts::FRAC_PI_2)))
+        .sqrt();
         eprintln!("terminal velocity {:.5} expected {expect:.5}", -vy);
-        assert!(((-vy) - expect).abs() / expect < 0.02, "{} vs {expect}", -vy);
+        assert!(
+            ((-vy) - expect).abs() / expect < 0.02,
+            "{} vs {expect}",
+            -vy
+        );
         // Without air it keeps accelerating.
         let config = SimConfig {
             environment: Environment {

@@ -13,10 +13,13 @@ fn load(name: &str) -> Model {
     Model::load(&dir().join(format!("{name}.json"))).unwrap()
 }
 
+/// name, actuated DoF, mass, extent (x, y, z).
+type Row = (&'static str, usize, Option<f64>, Option<[f64; 3]>);
+
 #[test]
 fn creatures_have_the_thesis_masses_sizes_and_degrees_of_freedom() {
     // name, actuated DoF, mass, (length x, height y, width z) where the thesis gives them.
-    let table: [(&str, usize, Option<f64>, Option<[f64; 3]>); 6] = [
+    let table: [Row; 6] = [
         ("dragon", 22, Some(104.0), Some([5.0, 0.6, 9.1])),
         ("worm", 34, Some(92.0), Some([5.2, 0.4, 5.3])),
         ("spore", 18, Some(24.0), Some([7.4, 8.6, 7.4])),
@@ -28,28 +31,57 @@ fn creatures_have_the_thesis_masses_sizes_and_degrees_of_freedom() {
         let model = load(name);
         assert_eq!(model.actuated_dof(), dof, "{name} DoF");
         if let Some(m) = mass {
-            assert!((model.mass() - m).abs() < 1e-9, "{name} mass {}", model.mass());
+            assert!(
+                (model.mass() - m).abs() < 1e-9,
+                "{name} mass {}",
+                model.mass()
+            );
         }
         if let Some(s) = size {
             let mut sim = Simulator::new(model, SimConfig::default());
             let (lo, hi) = sim.bounding_box();
             let ext = hi - lo;
             for k in 0..3 {
-                assert!((ext[k] - s[k]).abs() < 1e-6, "{name} extent {k}: {} vs {}", ext[k], s[k]);
+                assert!(
+                    (ext[k] - s[k]).abs() < 1e-6,
+                    "{name} extent {k}: {} vs {}",
+                    ext[k],
+                    s[k]
+                );
             }
         }
     }
     let bird = load("bird");
-    let feathers = bird.bodies.iter().filter(|b| b.name.contains("feather") || b.name.contains("ary")).count();
+    let feathers = bird
+        .bodies
+        .iter()
+        .filter(|b| b.name.contains("feather") || b.name.contains("ary"))
+        .count();
     assert!(feathers >= 13);
-    assert!(bird.bodies.iter().filter(|b| b.joint.stiffness > 0.0 && !b.joint.actuated).count() == feathers);
+    assert!(
+        bird.bodies
+            .iter()
+            .filter(|b| b.joint.stiffness > 0.0 && !b.joint.actuated)
+            .count()
+            == feathers
+    );
 }
 
 fn track(creature: &str, keys: &str, seconds: f64) -> (Simulator, f64) {
     let model = load(creature);
-    let kf = Keyframes::load(&dir().join(format!("{creature}.{keys}.keyframes.json")), &model).unwrap();
+    let kf = Keyframes::load(
+        &dir().join(format!("{creature}.{keys}.keyframes.json")),
+        &model,
+    )
+    .unwrap();
     let env = Environment::for_habitat(model.habitat);
-    let mut sim = Simulator::new(model, SimConfig { environment: env, ..SimConfig::default() });
+    let mut sim = Simulator::new(
+        model,
+        SimConfig {
+            environment: env,
+            ..SimConfig::default()
+        },
+    );
     let steps = (seconds / sim.config.dt).round() as usize;
     let mut err_sum = 0.0;
     let mut err_n = 0usize;
@@ -97,12 +129,19 @@ fn every_creature_tracks_its_keyframes_for_five_seconds() {
     ] {
         let (mut sim, err) = track(c, k, 5.0);
         let e = sim.energy();
-        eprintln!("{c} {k}: mean joint tracking error {err:.4} rad, KE {:.1} J, com {:?}", e.kinetic, sim.center_of_mass());
+        eprintln!(
+            "{c} {k}: mean joint tracking error {err:.4} rad, KE {:.1} J, com {:?}",
+            e.kinetic,
+            sim.center_of_mass()
+        );
         assert!(e.total().is_finite());
         if c == "turtle" || c == "spore" {
             // Mirror-symmetric strokes swim straight: no sideways drift.
             let com = sim.center_of_mass();
-            assert!(com.z.abs() < 1e-6 && (c == "turtle" || com.x.abs() < 1e-6), "{com:?}");
+            assert!(
+                com.z.abs() < 1e-6 && (c == "turtle" || com.x.abs() < 1e-6),
+                "{com:?}"
+            );
         }
         assert!(err < 0.1, "{c} {k}: mean tracking error {err}");
     }

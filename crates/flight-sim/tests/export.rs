@@ -29,7 +29,10 @@ fn validator() -> Option<PathBuf> {
     if dir.join("node_modules/gltf-validator").is_dir() {
         return Some(dir.join("validate.js"));
     }
-    assert!(!required, "CHOREO_REQUIRE_VALIDATOR=1 but the validator is not installed");
+    assert!(
+        !required,
+        "CHOREO_REQUIRE_VALIDATOR=1 but the validator is not installed"
+    );
     eprintln!("skipping glTF-Validator: run `cd tools/gltf-validate && npm install` to enable");
     None
 }
@@ -46,7 +49,12 @@ fn dragon_run_exports_a_csv_and_a_valid_animated_gltf() {
     let header: Vec<&str> = lines[0].split(',').collect();
     assert_eq!(header.len(), 1 + sim.model.nq + sim.model.nv + 2);
     assert_eq!(header[2], "q.trunk2.y");
-    let last: Vec<f64> = lines.last().unwrap().split(',').map(|x| x.parse().unwrap()).collect();
+    let last: Vec<f64> = lines
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
     assert!((last[2] - rec.frames.last().unwrap().q[1]).abs() < 1e-12);
     assert!(last[2] < 20.0, "the dragon sinks under gravity");
 
@@ -56,13 +64,28 @@ fn dragon_run_exports_a_csv_and_a_valid_animated_gltf() {
     assert_eq!(doc.nodes().count(), sim.model.bodies.len());
     assert_eq!(doc.animations().count(), 1);
     if let Some(script) = validator() {
-        let out = std::process::Command::new("node").arg(script).arg(&glb).output().unwrap();
+        let out = std::process::Command::new("node")
+            .arg(script)
+            .arg(&glb)
+            .output()
+            .unwrap();
         let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let errors = report["issues"]["numErrors"].as_u64().unwrap();
-        assert_eq!(errors, 0, "{}", serde_json::to_string_pretty(&report["issues"]).unwrap());
+        assert_eq!(
+            errors,
+            0,
+            "{}",
+            serde_json::to_string_pretty(&report["issues"]).unwrap()
+        );
     }
 }
 
-fn gltf_import(path: &std::path::Path) -> (gltf::Document, Vec<gltf::buffer::Data>, Vec<gltf::image::Data>) {
+fn gltf_import(
+    path: &std::path::Path,
+) -> (
+    gltf::Document,
+    Vec<gltf::buffer::Data>,
+    Vec<gltf::image::Data>,
+) {
     gltf::import(path).unwrap()
 }

@@ -1,7 +1,9 @@
 //! Physics validation: conservation laws, an independent double-pendulum integration, joint
 //! limits, file validation errors.
 
-use flight_sim::{Environment, Integrator, Model, ModelError, SimConfig, SimError, Simulator, State};
+use flight_sim::{
+    Environment, Integrator, Model, ModelError, SimConfig, SimError, Simulator, State,
+};
 use nalgebra::{DVector, Vector3};
 
 /// A free-floating tree with every joint type: revolute, universal, ball, fixed, and a branch.
@@ -34,7 +36,9 @@ fn tree_sim(integrator: Integrator) -> Simulator {
     };
     let mut sim = Simulator::new(model, config);
     let mut s = State::zero(&sim.model);
-    let v = [0.3, -0.2, 0.25, 0.4, 0.1, -0.3, 1.0, -0.8, 0.6, 0.5, -0.7, 0.4, 1.2];
+    let v = [
+        0.3, -0.2, 0.25, 0.4, 0.1, -0.3, 1.0, -0.8, 0.6, 0.5, -0.7, 0.4, 1.2,
+    ];
     s.v = DVector::from_column_slice(&v);
     s.q[7] = 0.2; // hinge
     s.q[8] = -0.3; // universal
@@ -126,7 +130,9 @@ impl Pendulum {
             let k2 = f(add(p, k1, dt / 2.0));
             let k3 = f(add(p, k2, dt / 2.0));
             let k4 = f(add(p, k3, dt));
-            p = std::array::from_fn(|i| p[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+            p = std::array::from_fn(|i| {
+                p[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
         }
         p
     }
@@ -169,7 +175,11 @@ fn pendulum_sim(integrator: Integrator) -> Simulator {
 #[test]
 fn double_pendulum_accelerations_match_the_lagrangian() {
     let mut sim = pendulum_sim(Integrator::SemiImplicitEuler);
-    for (t1, t2, w1, w2) in [(0.3, -0.5, 0.0, 0.0), (1.2, 0.7, -1.5, 2.0), (-2.0, 2.5, 3.0, -0.4)] {
+    for (t1, t2, w1, w2) in [
+        (0.3, -0.5, 0.0, 0.0),
+        (1.2, 0.7, -1.5, 2.0),
+        (-2.0, 2.5, 3.0, -0.4),
+    ] {
         let mut s = State::zero(&sim.model);
         s.q = DVector::from_column_slice(&[t1, t2]);
         s.v = DVector::from_column_slice(&[w1, w2]);
@@ -177,7 +187,12 @@ fn double_pendulum_accelerations_match_the_lagrangian() {
         // Relative coordinates: φ1 = θ1, φ2 = θ1 + θ2.
         let a = PENDULUM.accel([t1, t1 + t2, w1, w1 + w2]);
         assert!((qdd[0] - a[0]).abs() < 1e-10, "{} vs {}", qdd[0], a[0]);
-        assert!((qdd[1] - (a[1] - a[0])).abs() < 1e-10, "{} vs {}", qdd[1], a[1] - a[0]);
+        assert!(
+            (qdd[1] - (a[1] - a[0])).abs() < 1e-10,
+            "{} vs {}",
+            qdd[1],
+            a[1] - a[0]
+        );
     }
 }
 
@@ -185,7 +200,10 @@ fn double_pendulum_accelerations_match_the_lagrangian() {
 fn double_pendulum_trajectory_matches_a_small_step_rk4_of_its_equations() {
     let (t1, t2) = (1.0, -0.6);
     let reference = PENDULUM.rk4([t1, t1 + t2, 0.0, 0.0], 1e-5, 100_000);
-    for (integrator, tol) in [(Integrator::Rk4, 1e-7), (Integrator::SemiImplicitEuler, 2e-2)] {
+    for (integrator, tol) in [
+        (Integrator::Rk4, 1e-7),
+        (Integrator::SemiImplicitEuler, 2e-2),
+    ] {
         let mut sim = pendulum_sim(integrator);
         let mut s = State::zero(&sim.model);
         s.q = DVector::from_column_slice(&[t1, t2]);
@@ -226,7 +244,10 @@ fn a_joint_pushed_against_its_limit_stays_there() {
         if let Some(r) = reached
             && step > r
         {
-            assert!((q + 0.5).abs() < 1e-12, "left the limit at step {step}: {q}");
+            assert!(
+                (q + 0.5).abs() < 1e-12,
+                "left the limit at step {step}: {q}"
+            );
         }
     }
     assert!(reached.is_some_and(|r| r < 1000));
@@ -243,12 +264,17 @@ fn bad_creature_files_are_rejected_with_the_body_named() {
     let err = Model::from_json(cycle, "cycle.json").unwrap_err();
     let text = err.to_string();
     assert!(matches!(err, ModelError::Body { .. }));
-    assert!(text.contains("cycle.json") && text.contains("(a)") && text.contains("cycle"), "{text}");
+    assert!(
+        text.contains("cycle.json") && text.contains("(a)") && text.contains("cycle"),
+        "{text}"
+    );
 
     let missing = r#"{"name": "m", "bodies": [
       {"name": "root", "joint": {"type": "free"}, "mass": 1, "shape": {"box": [1, 1, 1]}},
       {"name": "wing", "parent": "torso", "joint": {"type": "ball"}, "mass": 1, "shape": {"box": [1, 1, 1]}}]}"#;
-    let text = Model::from_json(missing, "missing.json").unwrap_err().to_string();
+    let text = Model::from_json(missing, "missing.json")
+        .unwrap_err()
+        .to_string();
     assert!(
         text.contains("bodies[1] (wing)") && text.contains("`torso`"),
         "{text}"
@@ -256,7 +282,9 @@ fn bad_creature_files_are_rejected_with_the_body_named() {
 
     let bad_type = r#"{"name": "t", "bodies": [
       {"name": "root", "joint": {"type": "slider"}, "mass": 1, "shape": {"box": [1, 1, 1]}}]}"#;
-    let text = Model::from_json(bad_type, "t.json").unwrap_err().to_string();
+    let text = Model::from_json(bad_type, "t.json")
+        .unwrap_err()
+        .to_string();
     assert!(text.contains("slider") && text.contains("root"), "{text}");
 
     let syntax = "{\"name\": \"s\", \"bodies\": [ {\"name\": 3} ]}";
