@@ -201,6 +201,7 @@ pub struct Simulator {
     tau: DVector<f64>,
     armature: DVector<f64>,
     servo_implicit: DVector<f64>,
+    v_joints: DVector<f64>,
     qdd: DVector<f64>,
     rk: Rk4Buffers,
     contact_points: Vec<Vec<contact::ContactPoint>>,
@@ -210,6 +211,8 @@ pub struct Simulator {
 struct Rk4Buffers {
     q0: DVector<f64>,
     v0: DVector<f64>,
+    qs: DVector<f64>,
+    vs: DVector<f64>,
     kq: [DVector<f64>; 4],
     kv: [DVector<f64>; 4],
 }
@@ -228,10 +231,13 @@ impl Simulator {
             tau: DVector::zeros(nv),
             armature: DVector::zeros(nv),
             servo_implicit: DVector::zeros(nv),
+            v_joints: DVector::zeros(nv),
             qdd: DVector::zeros(nv),
             rk: Rk4Buffers {
                 q0: DVector::zeros(nq),
                 v0: DVector::zeros(nv),
+                qs: DVector::zeros(nq),
+                vs: DVector::zeros(nv),
                 kq: std::array::from_fn(|_| DVector::zeros(nq)),
                 kv: std::array::from_fn(|_| DVector::zeros(nv)),
             },
@@ -419,14 +425,14 @@ impl Simulator {
     /// Sets the base velocity so that the total momentum equals `h` at the new configuration
     /// and joint velocities (composite rigid-body inertia of the whole tree).
     fn project_base_velocity(&mut self, h: &Vector6<f64>) {
-        let mut v = self.state.v.clone_owned();
+        self.v_joints.copy_from(&self.state.v);
         for k in 0..6 {
-            v[k] = 0.0;
+            self.v_joints[k] = 0.0;
         }
         kinematics(
             &self.model,
             self.state.q.as_slice(),
-            v.as_slice(),
+            self.v_joints.as_slice(),
             &mut self.scratch,
         );
         let h_joints = aba::momentum(&self.model, &self.scratch);
@@ -458,14 +464,18 @@ impl Simulator {
             Rk4Buffers {
                 q0: DVector::zeros(0),
                 v0: DVector::zeros(0),
+                qs: DVector::zeros(0),
+                vs: DVector::zeros(0),
                 kq: std::array::from_fn(|_| DVector::zeros(0)),
                 kv: std::array::from_fn(|_| DVector::zeros(0)),
             },
         );
         rk.q0.copy_from(&self.state.q);
         rk.v0.copy_from(&self.state.v);
-        let mut qs = self.state.q.clone();
-        let mut vs = self.state.v.clone();
+        let mut qs = std::mem::take(&mut rk.qs);
+        let mut vs = std::mem::take(&mut rk.vs);
+        qs.copy_from(&self.state.q);
+        vs.copy_from(&self.state.v);
         let mut result = Ok(());
         for s in 0..4 {
             if let Err(e) = self.accelerations(&qs, &vs, s == 0) {
@@ -491,6 +501,8 @@ impl Simulator {
             }
             normalize_quaternions(&self.model, &mut self.state.q);
         }
+        rk.qs = qs;
+        rk.vs = vs;
         self.rk = rk;
         result
     }

@@ -341,3 +341,29 @@ fn free_body_without_forces_moves_in_a_straight_line() {
     let expect = Vector3::new(1.0, 0.5, 0.0) * 2.0;
     assert!((p - expect).norm() < 1e-5, "{p:?}");
 }
+
+#[test]
+fn a_box_dropped_on_a_spherical_obstacle_comes_to_rest_on_top() {
+    let json = r#"{"name": "crate", "bodies": [
+      {"name": "crate", "joint": {"type": "free"}, "offset": [0, 2, 0], "mass": 2,
+       "shape": {"box": [0.4, 0.4, 0.4]}}]}"#;
+    let model = Model::from_json(json, "crate.json").unwrap();
+    let config = SimConfig {
+        environment: Environment {
+            aerodynamics: false,
+            obstacles: vec![flight_sim::contact::Sphere {
+                center: Vector3::new(0.0, 0.0, 0.0),
+                radius: 1.0,
+            }],
+            ..Environment::air()
+        },
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(model, config);
+    sim.run(4000).unwrap();
+    // The four bottom corners (±0.2, −0.2, ±0.2) sit on the sphere: the centre rests at
+    // 0.2 + √(1 − 0.08) ≈ 1.159 (a little lower by the penalty depth).
+    let y = sim.state.q[1];
+    assert!((y - (0.92f64.sqrt() + 0.2)).abs() < 0.01, "{y}");
+    assert!(sim.energy().kinetic < 1e-4);
+}
