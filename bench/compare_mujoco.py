@@ -172,9 +172,15 @@ def main():
     a = ap.parse_args()
     print(f"MuJoCo {mujoco.__version__}; choreo {a.choreo}")
     print("\n## trajectory cross-check, hinge22, 1 s, same initial state (perturb 0.5 rad/s, seed 1)")
-    for integ in ("RK4", "Euler"):
+    # Stated tolerances: both RK4 solutions agree to 1e-6; the two semi-implicit Euler schemes
+    # differ at O(dt) (flight-sim balances the base momentum, MuJoCo does not) within 5e-3.
+    failed = False
+    for integ, tol in (("RK4", 1e-6), ("Euler", 5e-3)):
         ang, pos, n = trajectory_check(a.choreo, integ)
-        print(f"| {integ} vs {integ} | {n} steps | max angle diff {ang:.2e} rad | max base position diff {pos:.2e} m |")
+        ok = ang < tol and pos < tol
+        failed |= not ok
+        print(f"| {integ} vs {integ} | {n} steps | max angle diff {ang:.2e} rad | "
+              f"max base position diff {pos:.2e} m | tolerance {tol:g} | {'ok' if ok else 'FAIL'} |")
     print("\n## µs/step, one core, dt = 0.001, PD/joint springs holding the zero pose")
     print("| model | DoF | flight-sim | flight-sim + per-polygon aero | MuJoCo plain | MuJoCo + ellipsoid fluid |")
     print("|---|---|---|---|---|---|")
@@ -188,6 +194,8 @@ def main():
         mj_fluid = time_mujoco(creature, True, a.steps, a.repeats)
         print(f"| {name} ({aero['shells']} shells) | {aero['dof']} | {plain['us_per_step']:.2f} | "
               f"{aero['us_per_step']:.2f} | {mj_plain:.2f} | {mj_fluid:.2f} |")
+    if failed:
+        sys.exit("trajectory cross-check outside its tolerance")
 
 
 if __name__ == "__main__":
