@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """Cross-check flight-sim against MuJoCo (not part of the test run).
 
-1. Trajectory: the same free-floating 22-hinge tree (assets/creatures/hinge22.json) from the
-   same random initial velocities, gravity on, no servos/air/contacts, 1 s at dt = 0.001; both
-   engines with RK4 and both with their semi-implicit Euler. Reports the largest joint-angle and
-   base-position difference over the second.
+1. Trajectory: the same free-floating 22-hinge tree (assets/creatures/hinge22.json), and the
+   dragon (ball, universal and hinge joints), from the same random initial velocities, gravity
+   on, no servos/air/contacts, 1 s at dt = 0.001; both engines with RK4 and both with their
+   semi-implicit Euler. Reports the largest joint-angle / orientation and base-position
+   difference over the second against a stated tolerance.
 2. Speed: µs/step of `choreo bench flight` (PD servos holding the zero pose; with and without
    per-polygon aerodynamics) and of MuJoCo (`mj_step(nstep=N)`, Euler, joint springs/dampers
    with the same gains as PD; plain and with its ellipsoid fluid model at density 1.275), one
@@ -112,8 +113,19 @@ def run_choreo(choreo, args):
     return json.loads(out.stdout)
 
 
-def trajectory_check(choreo, integrator, seconds=1.0, seed=1, perturb=0.5):
-    path = os.path.join(CREATURES, "hinge22.json")
+def quat_angle(a, b):
+    """Angle of conj(a)·b, accurate for tiny angles."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    w = aw * bw + ax * bx + ay * by + az * bz
+    x = aw * bx - ax * bw - ay * bz + az * by
+    y = aw * by + ax * bz - ay * bw - az * bx
+    z = aw * bz - ax * by + ay * bx - az * bw
+    return 2 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
+
+
+def trajectory_check(choreo, integrator, name="hinge22", seconds=1.0, seed=1, perturb=0.5):
+    path = os.path.join(CREATURES, f"{name}.json")
     creature = json.load(open(path))
     with tempfile.TemporaryDirectory() as tmp:
         run_choreo(choreo, ["flight", "simulate", "--creature", path, "--passive", "--no-aero",
@@ -138,16 +150,24 @@ def trajectory_check(choreo, integrator, seconds=1.0, seed=1, perturb=0.5):
     d.qvel[:] = v0
     d.qvel[0:3] = r @ v0[3:6]
     d.qvel[3:6] = v0[0:3]
+    # Which q entries are quaternions (free base orientation, ball joints).
+    quats = [3]
+    for j in range(1, model.njnt):
+        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
+            quats.append(int(model.jnt_qposadr[j]))
+    in_quat = set(i for a in quats for i in range(a, a + 4))
+    angles = [i for i in range(7, nq) if i not in in_quat]
     worst_angle, worst_pos = 0.0, 0.0
     times = cols[:, 0]
     for k in range(1, len(times)):
         mujoco.mj_step(model, d)
         ours = cols[k, 1:1 + nq]
         worst_pos = max(worst_pos, float(np.abs(ours[0:3] - d.qpos[0:3]).max()))
-        # Base orientation difference as an angle; hinge angles directly.
-        dq = abs(float(np.dot(ours[3:7], d.qpos[3:7])))
-        worst_angle = max(worst_angle, 2 * math.acos(min(1.0, dq)),
-                          float(np.abs(ours[7:] - d.qpos[7:]).max()))
+        # Orientation differences as angles; hinge angles directly.
+        for a in quats:
+            worst_angle = max(worst_angle, quat_angle(ours[a:a + 4], d.qpos[a:a + 4]))
+        if angles:
+            worst_angle = max(worst_angle, float(np.abs(ours[angles] - d.qpos[angles]).max()))
     return worst_angle, worst_pos, len(times) - 1
 
 
@@ -171,16 +191,17 @@ def main():
     ap.add_argument("--repeats", type=int, default=5)
     a = ap.parse_args()
     print(f"MuJoCo {mujoco.__version__}; choreo {a.choreo}")
-    print("\n## trajectory cross-check, hinge22, 1 s, same initial state (perturb 0.5 rad/s, seed 1)")
-    # Stated tolerances: both RK4 solutions agree to 1e-6; the two semi-implicit Euler schemes
+    print("\n## trajectory cross-check, 1 s, same initial state (perturb 0.5 rad/s, seed 1)")
+    # Stated tolerances: both RK4 solutions agree to 1e-9; the two semi-implicit Euler schemes
     # differ at O(dt) (flight-sim balances the base momentum, MuJoCo does not) within 5e-3.
     failed = False
-    for integ, tol in (("RK4", 1e-6), ("Euler", 5e-3)):
-        ang, pos, n = trajectory_check(a.choreo, integ)
-        ok = ang < tol and pos < tol
-        failed |= not ok
-        print(f"| {integ} vs {integ} | {n} steps | max angle diff {ang:.2e} rad | "
-              f"max base position diff {pos:.2e} m | tolerance {tol:g} | {'ok' if ok else 'FAIL'} |")
+    for name in ("hinge22", "dragon"):
+        for integ, tol in (("RK4", 1e-9), ("Euler", 5e-3)):
+            ang, pos, n = trajectory_check(a.choreo, integ, name)
+            ok = ang < tol and pos < tol
+            failed |= not ok
+            print(f"| {name} | {integ} vs {integ} | {n} steps | max angle diff {ang:.2e} rad | "
+                  f"max base position diff {pos:.2e} m | tolerance {tol:g} | {'ok' if ok else 'FAIL'} |")
     print("\n## µs/step, one core, dt = 0.001, PD/joint springs holding the zero pose")
     print("| model | DoF | flight-sim | flight-sim + per-polygon aero | MuJoCo plain | MuJoCo + ellipsoid fluid |")
     print("|---|---|---|---|---|---|")
