@@ -146,3 +146,29 @@ fn every_creature_tracks_its_keyframes_for_five_seconds() {
         assert!(err < 0.1, "{c} {k}: mean tracking error {err}");
     }
 }
+
+#[test]
+fn luxo_hops_off_the_ground_and_does_not_sink_into_it() {
+    let model = load("luxo");
+    let kf = Keyframes::load(&dir().join("luxo.hop.keyframes.json"), &model).unwrap();
+    let env = Environment::for_habitat(model.habitat);
+    assert!(env.ground.is_some());
+    let mut sim = Simulator::new(
+        model,
+        SimConfig {
+            environment: env,
+            ..SimConfig::default()
+        },
+    );
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for _ in 0..3000 {
+        sim.target.copy_from(kf.target_at(sim.state.time));
+        sim.step().unwrap();
+        let (blo, _) = sim.bounding_box();
+        lo = lo.min(blo.y);
+        hi = hi.max(sim.state.q[1]);
+    }
+    // The base box is 0.1 m tall and starts resting at y ≈ 0.05.
+    assert!(hi > 0.15, "never left the ground: base peak {hi}");
+    assert!(lo > -0.01, "sank into the ground: lowest point {lo}");
+}
