@@ -98,7 +98,7 @@ def dragon():
                  [-0.8, 0, 0], 2, [-0.5, 0, 0], [1.0, 0.05, 1.2],
                  [quad("tail_r", 0.0, -1.0, 0.0, 0.6), quad("tail_l", 0.0, -1.0, 0.0, -0.6)]))
     for side, s in (("r", 1), ("l", -1)):
-        b.append(box(f"humerus_{side}", "trunk2", servo("ball", wing, 8000), [0, 0.1, s * 0.25], 4,
+        b.append(box(f"humerus_{side}", "trunk2", servo("ball", wing, 8000), [0.4, 0.1, s * 0.25], 4,
                      [0, 0, s * 0.95], [0.3, 0.1, 1.9],
                      [quad(f"humerus_{side}_in", 0.3, -1.1, 0.0, s * 0.95),
                       quad(f"humerus_{side}_out", 0.3, -1.1, s * 0.95, s * 1.9)]))

@@ -209,6 +209,9 @@ fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
     write_csv(&csv, &sim.model, &rec)?;
     let glb = args.out.join(format!("{}.glb", sim.model.name));
     write_glb(&glb, &sim.model, &rec)?;
+    let png = args.out.join("trajectory.png");
+    skeleton::atomic::write_png_atomic(&png, &side_view(&sim.model, &rec))
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", png.display()))?;
     let report = serde_json::json!({
         "creature": sim.model.name,
         "keyframes": keyframes.as_ref().map(|k| k.name.clone()),
@@ -227,6 +230,7 @@ fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         "us_per_step": wall * 1e6 / steps as f64,
         "trajectory_csv": csv.display().to_string(),
         "gltf": glb.display().to_string(),
+        "picture": png.display().to_string(),
     });
     skeleton::atomic::write_atomic(
         &args.out.join("report.json"),
@@ -245,7 +249,12 @@ fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
             e1.total(),
             com.as_slice()
         );
-        println!("wrote {}, {}", csv.display(), glb.display());
+        println!(
+            "wrote {}, {}, {}",
+            csv.display(),
+            glb.display(),
+            png.display()
+        );
     }
     Ok(())
 }
@@ -311,4 +320,95 @@ pub fn bench(args: &BenchFlightArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Side view (x right, y up) of the creature's boxes and wing shells at up to 12 instants, with
+/// the base path; later instants are drawn darker.
+fn side_view(model: &Model, rec: &Recording) -> image::RgbImage {
+    use nalgebra::Vector3;
+    let (w, h) = (960u32, 540u32);
+    let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([250, 250, 245]));
+    // World-space outline segments per sampled frame.
+    let picks: Vec<usize> = if rec.frames.len() <= 12 {
+        (0..rec.frames.len()).collect()
+    } else {
+        (0..12).map(|k| k * (rec.frames.len() - 1) / 11).collect()
+    };
+    let mut segments: Vec<(usize, Vector3<f64>, Vector3<f64>)> = Vec::new();
+    for (n, &fi) in picks.iter().enumerate() {
+        let f = &rec.frames[fi];
+        for (b, (p, r)) in model.bodies.iter().zip(&f.poses) {
+            let to_world = |v: Vector3<f64>| p + r * v;
+            for s in &b.shells {
+                for k in 0..s.vertices.len() {
+                    let (a, c) = (s.vertices[k], s.vertices[(k + 1) % s.vertices.len()]);
+                    segments.push((n, to_world(a), to_world(c)));
+                }
+            }
+            if let Some(shape) = &b.shape {
+                let he = shape.half_extents();
+                let corner = |k: usize| {
+                    let sg = |bit: usize| if k & bit == 0 { -1.0 } else { 1.0 };
+                    to_world(b.com + Vector3::new(sg(1) * he.x, sg(2) * he.y, sg(4) * he.z))
+                };
+                for k in 0..8 {
+                    for bit in [1, 2, 4] {
+                        if k & bit == 0 {
+                            segments.push((n, corner(k), corner(k | bit)));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let path: Vec<Vector3<f64>> = rec
+        .frames
+        .iter()
+        .filter_map(|f| f.poses.first().map(|p| p.0))
+        .collect();
+    let (mut lo, mut hi) = (
+        Vector3::repeat(f64::INFINITY),
+        Vector3::repeat(f64::NEG_INFINITY),
+    );
+    for p in segments
+        .iter()
+        .flat_map(|s| [s.1, s.2])
+        .chain(path.iter().copied())
+    {
+        lo = lo.inf(&p);
+        hi = hi.sup(&p);
+    }
+    if !(hi.x >= lo.x) {
+        return img;
+    }
+    let span = ((hi.x - lo.x) / (w as f64 - 40.0))
+        .max((hi.y - lo.y) / (h as f64 - 40.0))
+        .max(1e-6);
+    let cx = (lo.x + hi.x) / 2.0;
+    let cy = (lo.y + hi.y) / 2.0;
+    let px = |p: &Vector3<f64>| {
+        (
+            w as f64 / 2.0 + (p.x - cx) / span,
+            h as f64 / 2.0 - (p.y - cy) / span,
+        )
+    };
+    let mut line = |a: (f64, f64), b: (f64, f64), color: [u8; 3]| {
+        let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
+        for i in 0..=steps {
+            let t = i as f64 / steps as f64;
+            let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+            if x >= 0.0 && y >= 0.0 && (x as u32) < w && (y as u32) < h {
+                img.put_pixel(x as u32, y as u32, image::Rgb(color));
+            }
+        }
+    };
+    for win in path.windows(2) {
+        line(px(&win[0]), px(&win[1]), [60, 120, 200]);
+    }
+    let last = picks.len().max(2) - 1;
+    for (n, a, b) in &segments {
+        let shade = (200.0 - 170.0 * (*n as f64 / last as f64)) as u8;
+        line(px(a), px(b), [shade, shade / 2 + 20, 30]);
+    }
+    img
 }

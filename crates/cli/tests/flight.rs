@@ -52,6 +52,8 @@ fn flight_simulate_writes_trajectory_gltf_and_report() {
     // header, t = 0, every 33rd step (15 samples) and the final state
     assert_eq!(csv.lines().count(), 1 + 1 + 15 + 1);
     assert!(out.path().join("dragon.glb").is_file());
+    let png = image::open(out.path().join("trajectory.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (960, 540));
     let on_disk: Value =
         serde_json::from_str(&std::fs::read_to_string(out.path().join("report.json")).unwrap())
             .unwrap();

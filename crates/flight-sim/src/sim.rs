@@ -350,6 +350,10 @@ impl Simulator {
 
     /// Advances one time step.
     pub fn step(&mut self) -> Result<(), SimError> {
+        self.check_len("servo targets", self.target.len(), self.model.nq)?;
+        self.check_len("applied joint forces", self.applied.len(), self.model.nv)?;
+        self.check_len("positions", self.state.q.len(), self.model.nq)?;
+        self.check_len("velocities", self.state.v.len(), self.model.nv)?;
         let dt = self.config.dt;
         match self.config.integrator {
             Integrator::SemiImplicitEuler => {

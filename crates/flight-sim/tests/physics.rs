@@ -367,3 +367,11 @@ fn a_box_dropped_on_a_spherical_obstacle_comes_to_rest_on_top() {
     assert!((y - (0.92f64.sqrt() + 0.2)).abs() < 0.01, "{y}");
     assert!(sim.energy().kinetic < 1e-4);
 }
+
+#[test]
+fn wrongly_sized_targets_are_an_error_not_a_panic() {
+    let mut sim = tree_sim(Integrator::SemiImplicitEuler);
+    sim.target = DVector::zeros(3);
+    let err = sim.step().unwrap_err();
+    assert!(err.to_string().contains("servo targets") && err.to_string().contains("tree"), "{err}");
+}
