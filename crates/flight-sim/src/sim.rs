@@ -609,6 +609,15 @@ impl Simulator {
             }
             sc.f_ext = f;
         }
+        for (i, b) in model.bodies.iter().enumerate() {
+            let (vi, n) = (b.v_index, b.joint.kind.nv());
+            let bad_tau = self.tau.as_slice()[vi..vi + n]
+                .iter()
+                .any(|t| !t.is_finite());
+            if bad_tau || self.scratch[i].f_ext.iter().any(|f| !f.is_finite()) {
+                return Err(self.diverged(i, "non-finite joint or external force (NaN/inf)".into()));
+            }
+        }
         let r = articulated_dynamics(
             model,
             self.tau.as_slice(),

@@ -373,5 +373,102 @@ fn wrongly_sized_targets_are_an_error_not_a_panic() {
     let mut sim = tree_sim(Integrator::SemiImplicitEuler);
     sim.target = DVector::zeros(3);
     let err = sim.step().unwrap_err();
-    assert!(err.to_string().contains("servo targets") && err.to_string().contains("tree"), "{err}");
+    assert!(
+        err.to_string().contains("servo targets") && err.to_string().contains("tree"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_passive_spring_joint_oscillates_at_its_natural_frequency_and_damping_decays_it() {
+    // A hinge about z with stiffness k and inertia I about the axis: period 2π√(I/k).
+    let (k, izz): (f64, f64) = (8.0, 0.5);
+    let json = format!(
+        r#"{{"name": "spring", "bodies": [{{"name": "flap", "joint": {{"type": "revolute", "axis": [0, 0, 1],
+          "stiffness": {k}}}, "mass": 1, "inertia": [0.1, 0.1, {izz}]}}]}}"#
+    );
+    let model = Model::from_json(&json, "spring.json").unwrap();
+    for (integrator, tol) in [
+        (Integrator::Rk4, 1e-6),
+        (Integrator::SemiImplicitEuler, 1e-2),
+    ] {
+        let config = SimConfig {
+            integrator,
+            environment: Environment::vacuum(),
+            ..SimConfig::default()
+        };
+        let mut sim = Simulator::new(model.clone(), config);
+        sim.state.q[0] = 0.3;
+        // Time of the first upward zero crossing of q (three quarters of a period).
+        let mut prev = sim.state.q[0];
+        let mut crossing = None;
+        for _ in 0..10_000 {
+            sim.step().unwrap();
+            let q = sim.state.q[0];
+            if prev < 0.0 && q >= 0.0 {
+                let frac = -prev / (q - prev);
+                crossing = Some(sim.state.time - sim.config.dt * (1.0 - frac));
+                break;
+            }
+            prev = q;
+        }
+        let period = 2.0 * std::f64::consts::PI * (izz / k).sqrt();
+        let t = crossing.unwrap();
+        assert!(
+            (t - 0.75 * period).abs() < tol * period,
+            "{integrator:?}: {t} vs {}",
+            0.75 * period
+        );
+    }
+    // With damping d the amplitude decays as exp(−d t / 2I).
+    let json = json.replace("\"stiffness\"", "\"damping\": 0.4, \"stiffness\"");
+    let model = Model::from_json(&json, "spring.json").unwrap();
+    let config = SimConfig {
+        integrator: Integrator::Rk4,
+        environment: Environment::vacuum(),
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(model, config);
+    sim.state.q[0] = 0.3;
+    sim.run(3000).unwrap();
+    let energy = sim.energy().total();
+    let e0 = 0.5 * k * 0.09;
+    // Energy decays as exp(−d t / I) on average (to a few % over whole periods).
+    let expect = e0 * (-0.4 * 3.0 / izz).exp();
+    assert!((energy / expect - 1.0).abs() < 0.1, "{energy} vs {expect}");
+}
+
+#[test]
+fn servo_torque_holding_an_arm_level_balances_gravity() {
+    let json = r#"{"name": "arm", "bodies": [
+      {"name": "arm", "joint": {"type": "revolute", "axis": [0, 0, 1], "kp": 5000, "kd": 100},
+       "mass": 2, "com": [0.5, 0, 0], "shape": {"box": [1, 0.1, 0.1]}}]}"#;
+    let model = Model::from_json(json, "arm.json").unwrap();
+    let config = SimConfig {
+        environment: Environment {
+            aerodynamics: false,
+            ..Environment::air()
+        },
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(model, config);
+    sim.run(3000).unwrap();
+    // Static balance: τ = m g r cos q, and the arm sags by τ / k_p.
+    let tau = sim.servo_torque[0];
+    let q = sim.state.q[0];
+    assert!(q < -1e-3);
+    assert!((tau - 2.0 * 9.81 * 0.5 * q.cos()).abs() < 1e-6, "{tau}");
+    assert!((sim.state.q[0] + tau / 5000.0).abs() < 1e-6);
+}
+
+#[test]
+fn non_finite_forces_are_reported_as_divergence() {
+    let mut sim = tree_sim(Integrator::SemiImplicitEuler);
+    sim.applied[8] = f64::NAN;
+    let err = sim.step().unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("step 0") && text.contains("non-finite") && text.contains("`cross`"),
+        "{text}"
+    );
 }
