@@ -366,13 +366,18 @@ impl Simulator {
                 let target = self.momentum_after_impulse(dt);
                 self.state.v.axpy(dt, &self.qdd, 1.0);
                 integrate_positions(&self.model, &mut self.state.q, &self.state.v, dt);
+                // Joint stops first, so that the base absorbs their impulse and momentum is
+                // still balanced.
+                self.enforce_limits();
                 if let Some(h) = target {
                     self.project_base_velocity(&h);
                 }
             }
-            Integrator::Rk4 => self.rk4_step(dt)?,
+            Integrator::Rk4 => {
+                self.rk4_step(dt)?;
+                self.enforce_limits();
+            }
         }
-        self.enforce_limits();
         self.state.time += dt;
         self.state.step += 1;
         self.check_finite()

@@ -472,3 +472,28 @@ fn non_finite_forces_are_reported_as_divergence() {
         "{text}"
     );
 }
+
+#[test]
+fn a_joint_stop_on_a_floating_body_keeps_momentum() {
+    let json = r#"{"name": "stop", "bodies": [
+      {"name": "base", "joint": {"type": "free"}, "mass": 3, "shape": {"box": [0.6, 0.2, 0.2]}},
+      {"name": "arm", "parent": "base", "joint": {"type": "revolute", "axis": [0, 0, 1], "lower": [-0.2], "upper": [0.2]},
+       "offset": [0.3, 0, 0], "mass": 1, "com": [0.3, 0, 0], "shape": {"box": [0.6, 0.1, 0.1]}}]}"#;
+    let model = Model::from_json(json, "stop.json").unwrap();
+    let config = SimConfig {
+        environment: Environment::vacuum(),
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(model, config);
+    sim.state.v[6] = 2.0;
+    let h0 = sim.momentum();
+    let mut peak = f64::NEG_INFINITY;
+    for _ in 0..1000 {
+        sim.step().unwrap();
+        peak = peak.max(sim.state.q[7]);
+    }
+    // It reaches the stop, never passes it (and centrifugal forces later pull it off again).
+    assert!((peak - 0.2).abs() < 1e-12, "peak {peak}");
+    let err = (sim.momentum() - h0).norm() / h0.norm();
+    assert!(err < 1e-9, "momentum error {err}");
+}
