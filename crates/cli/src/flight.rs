@@ -36,6 +36,9 @@ pub struct PhysicsArgs {
     /// Switch off gravity.
     #[arg(long)]
     pub no_gravity: bool,
+    /// Uniform wind velocity "x,y,z" in m/s (world frame).
+    #[arg(long, value_parser = parse_vec3)]
+    pub wind: Option<nalgebra::Vector3<f64>>,
     /// Switch off the servos (passive dynamics).
     #[arg(long)]
     pub passive: bool,
@@ -110,6 +113,9 @@ fn setup(p: &PhysicsArgs) -> anyhow::Result<Setup> {
     if p.no_gravity {
         environment.gravity = nalgebra::Vector3::zeros();
     }
+    if let Some(w) = p.wind {
+        environment.wind = w;
+    }
     let keyframes = match &p.keyframes {
         None => None,
         Some(k) => Some(Keyframes::load(
@@ -133,6 +139,19 @@ fn setup(p: &PhysicsArgs) -> anyhow::Result<Setup> {
         },
     );
     Ok(Setup { sim, keyframes })
+}
+
+fn parse_vec3(text: &str) -> Result<nalgebra::Vector3<f64>, String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let values: Result<Vec<f64>, _> = parts.iter().map(|p| p.parse::<f64>()).collect();
+    match values {
+        Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
+            Ok(nalgebra::Vector3::new(v[0], v[1], v[2]))
+        }
+        _ => Err(format!(
+            "expected three finite numbers \"x,y,z\", got `{text}`"
+        )),
+    }
 }
 
 fn keyframe_path(creature: &Path, name: &str, k: &str) -> PathBuf {
@@ -219,6 +238,7 @@ fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         "steps": steps,
         "dt": sim.config.dt,
         "aerodynamics": sim.config.environment.aerodynamics,
+        "wind": sim.config.environment.wind.as_slice(),
         "energy_start": {"kinetic": e0.kinetic, "potential": e0.potential, "total": e0.total()},
         "energy_end": {"kinetic": e1.kinetic, "potential": e1.potential, "total": e1.total()},
         "momentum_start": h0.as_slice(),

@@ -114,6 +114,18 @@ fn flight_errors_name_the_file_and_the_problem() {
     ]);
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("dragon.nosuch.keyframes.json"));
+    let run = choreo(&[
+        "flight",
+        "simulate",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--wind",
+        "1,2",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("x,y,z"));
 }
 
 #[test]

@@ -172,3 +172,43 @@ fn luxo_hops_off_the_ground_and_does_not_sink_into_it() {
     assert!(hi > 0.15, "never left the ground: base peak {hi}");
     assert!(lo > -0.01, "sank into the ground: lowest point {lo}");
 }
+
+#[test]
+fn bad_keyframes_are_rejected_with_pose_and_joint_named() {
+    let model = load("dragon");
+    let check = |text: &str, needles: &[&str]| {
+        let err = Keyframes::from_json(text, "k.json", &model)
+            .unwrap_err()
+            .to_string();
+        for n in needles {
+            assert!(err.contains(n), "{err} lacks {n}");
+        }
+    };
+    check(
+        r#"{"creature": "dragon", "name": "x", "poses": [{}, {"wing": [1]}]}"#,
+        &["k.json", "poses[1].wing", "no body"],
+    );
+    check(
+        r#"{"creature": "dragon", "name": "x", "poses": [{"humerus_r": [1, 2]}]}"#,
+        &["poses[0].humerus_r", "expected 3"],
+    );
+    check(
+        r#"{"creature": "dragon", "name": "x", "poses": [{"trunk2": [1]}]}"#,
+        &["trunk2", "not actuated"],
+    );
+    check(
+        r#"{"creature": "worm", "name": "x", "poses": [{}]}"#,
+        &["`worm`", "`dragon`"],
+    );
+    // A valid pose sets exactly the named joints.
+    let kf = Keyframes::from_json(
+        r#"{"creature": "dragon", "name": "x", "frame_time": 0.1, "poses": [{"hand_r": [0.5]}, {}]}"#,
+        "k.json",
+        &model,
+    )
+    .unwrap();
+    let hand = &model.bodies[model.body_index("hand_r").unwrap()];
+    assert_eq!(kf.target_at(0.05)[hand.q_index], 0.5);
+    assert_eq!(kf.target_at(0.15)[hand.q_index], 0.0);
+    assert_eq!(kf.target_at(0.25)[hand.q_index], 0.5);
+}
