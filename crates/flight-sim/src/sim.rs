@@ -248,6 +248,31 @@ impl Simulator {
         }
     }
 
+    /// Sets the servo targets from an action vector (§5.3.1: the action is a target pose): one
+    /// value per actuated DoF in body order — angles for revolute/universal joints, a rotation
+    /// vector for ball joints. Its length is `model.actuated_dof()`.
+    pub fn set_action(&mut self, action: &[f64]) -> Result<(), SimError> {
+        self.check_len("action values", action.len(), self.model.actuated_dof())?;
+        let mut k = 0;
+        for b in self.model.bodies.iter().filter(|b| b.joint.actuated) {
+            let n = b.joint.kind.nv();
+            let a = &action[k..k + n];
+            match b.joint.kind {
+                JointKind::Ball => {
+                    let r = UnitQuaternion::from_scaled_axis(Vector3::new(a[0], a[1], a[2]));
+                    set_quat(self.target.as_mut_slice(), b.q_index, &r);
+                }
+                _ => {
+                    for (i, x) in a.iter().enumerate() {
+                        self.target[b.q_index + i] = *x;
+                    }
+                }
+            }
+            k += n;
+        }
+        Ok(())
+    }
+
     /// Replaces the state (checking its dimensions).
     pub fn set_state(&mut self, state: State) -> Result<(), SimError> {
         self.check_len("positions", state.q.len(), self.model.nq)?;

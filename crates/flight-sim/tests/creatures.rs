@@ -212,3 +212,24 @@ fn bad_keyframes_are_rejected_with_pose_and_joint_named() {
     assert_eq!(kf.target_at(0.15)[hand.q_index], 0.0);
     assert_eq!(kf.target_at(0.25)[hand.q_index], 0.5);
 }
+
+#[test]
+fn an_action_vector_sets_the_same_targets_as_keyframes() {
+    let model = load("dragon");
+    let kf = Keyframes::load(&dir().join("dragon.energetic.keyframes.json"), &model).unwrap();
+    let mut sim = Simulator::new(model, SimConfig::default());
+    // Build the action from the keyframe target: angles, and rotation vectors for ball joints.
+    let target = kf.target_at(0.0).clone();
+    let mut action = Vec::new();
+    for b in sim.model.bodies.iter().filter(|b| b.joint.actuated) {
+        if b.joint.kind == JointKind::Ball {
+            action.extend(quat_at(target.as_slice(), b.q_index).scaled_axis().iter());
+        } else {
+            action.extend((0..b.joint.kind.nv()).map(|k| target[b.q_index + k]));
+        }
+    }
+    assert_eq!(action.len(), 22);
+    sim.set_action(&action).unwrap();
+    assert!((&sim.target - &target).amax() < 1e-12);
+    assert!(sim.set_action(&action[..21]).is_err());
+}
