@@ -45,6 +45,9 @@ pub struct PhysicsArgs {
     /// Physics time step in seconds.
     #[arg(long, default_value_t = 0.001)]
     pub dt: f64,
+    /// Semi-implicit Euler without the base momentum balance (plain symplectic Euler).
+    #[arg(long)]
+    pub no_momentum_balance: bool,
     /// Integrator: euler (semi-implicit) | rk4.
     #[arg(long, default_value = "euler")]
     pub integrator: String,
@@ -135,6 +138,7 @@ fn setup(p: &PhysicsArgs) -> anyhow::Result<Setup> {
             dt: p.dt,
             integrator,
             environment,
+            conserve_momentum: !p.no_momentum_balance,
             ..SimConfig::default()
         },
     );

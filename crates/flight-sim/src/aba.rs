@@ -89,48 +89,34 @@ pub fn rot_axis(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
 
 /// Pass 1 of the ABA: transforms, world poses, velocities and velocity-product terms.
 pub fn kinematics(model: &Model, q: &[f64], v: &[f64], scratch: &mut [BodyScratch]) {
+    positions(model, q, scratch);
+    velocities(model, v, scratch);
+}
+
+/// The position half of pass 1: joint transforms, world poses and motion subspaces.
+pub fn positions(model: &Model, q: &[f64], scratch: &mut [BodyScratch]) {
     for (i, b) in model.bodies.iter().enumerate() {
-        let (qi, vi) = (b.q_index, b.v_index);
-        let r_pj = joint_rotation(&b.joint.kind, q, qi);
-        let (parent_rot, parent_pos, parent_vel) = match b.parent {
-            Some(p) => (
-                scratch[p].world_from_body,
-                scratch[p].position,
-                scratch[p].velocity,
-            ),
-            None => (Matrix3::identity(), Vector3::zeros(), Vector6::zeros()),
+        let qi = b.q_index;
+        let (parent_rot, parent_pos) = match b.parent {
+            Some(p) => (scratch[p].world_from_body, scratch[p].position),
+            None => (Matrix3::identity(), Vector3::zeros()),
         };
         let sc = &mut scratch[i];
-        let offset = match b.joint.kind {
-            JointKind::Free => Vector3::new(q[qi], q[qi + 1], q[qi + 2]),
-            _ => b.parent_from_joint,
-        };
-        sc.x = Transform {
-            e: r_pj.transpose(),
-            r: offset,
-        };
-        sc.world_from_body = parent_rot * r_pj;
-        sc.position = parent_pos + parent_rot * offset;
-        let (vj, cj) = match b.joint.kind {
+        let (r_pj, offset) = match b.joint.kind {
             JointKind::Free => (
-                Vector6::new(v[vi], v[vi + 1], v[vi + 2], v[vi + 3], v[vi + 4], v[vi + 5]),
-                Vector6::zeros(),
+                joint_rotation(&b.joint.kind, q, qi),
+                Vector3::new(q[qi], q[qi + 1], q[qi + 2]),
             ),
-            JointKind::Fixed => (Vector6::zeros(), Vector6::zeros()),
-            JointKind::Revolute { axis } => {
-                sc.s[0] = join(&axis, &Vector3::zeros());
-                (sc.s[0] * v[vi], Vector6::zeros())
-            }
             JointKind::Universal { axes } => {
                 let r1 = rot_axis(&axes[1], q[qi + 1]);
                 let s0 = r1.transpose() * axes[0];
                 sc.s[0] = join(&s0, &Vector3::zeros());
                 sc.s[1] = join(&axes[1], &Vector3::zeros());
-                let cj = -v[vi] * v[vi + 1] * axes[1].cross(&s0);
-                (
-                    sc.s[0] * v[vi] + sc.s[1] * v[vi + 1],
-                    join(&cj, &Vector3::zeros()),
-                )
+                (rot_axis(&axes[0], q[qi]) * r1, b.parent_from_joint)
+            }
+            JointKind::Revolute { axis } => {
+                sc.s[0] = join(&axis, &Vector3::zeros());
+                (rot_axis(&axis, q[qi]), b.parent_from_joint)
             }
             JointKind::Ball => {
                 for k in 0..3 {
@@ -138,11 +124,48 @@ pub fn kinematics(model: &Model, q: &[f64], v: &[f64], scratch: &mut [BodyScratc
                     e[k] = 1.0;
                     sc.s[k] = e;
                 }
+                (joint_rotation(&b.joint.kind, q, qi), b.parent_from_joint)
+            }
+            JointKind::Fixed => (Matrix3::identity(), b.parent_from_joint),
+        };
+        sc.x = Transform {
+            e: r_pj.transpose(),
+            r: offset,
+        };
+        sc.world_from_body = parent_rot * r_pj;
+        sc.position = parent_pos + parent_rot * offset;
+    }
+}
+
+/// The velocity half of pass 1 (needs [`positions`] for the same q): body velocities and
+/// velocity-product accelerations.
+pub fn velocities(model: &Model, v: &[f64], scratch: &mut [BodyScratch]) {
+    for (i, b) in model.bodies.iter().enumerate() {
+        let vi = b.v_index;
+        let parent_vel = match b.parent {
+            Some(p) => scratch[p].velocity,
+            None => Vector6::zeros(),
+        };
+        let sc = &mut scratch[i];
+        let (vj, cj) = match b.joint.kind {
+            JointKind::Free => (
+                Vector6::new(v[vi], v[vi + 1], v[vi + 2], v[vi + 3], v[vi + 4], v[vi + 5]),
+                Vector6::zeros(),
+            ),
+            JointKind::Fixed => (Vector6::zeros(), Vector6::zeros()),
+            JointKind::Revolute { .. } => (sc.s[0] * v[vi], Vector6::zeros()),
+            JointKind::Universal { axes } => {
+                let s0 = Vector3::new(sc.s[0][0], sc.s[0][1], sc.s[0][2]);
+                let cj = -v[vi] * v[vi + 1] * axes[1].cross(&s0);
                 (
-                    Vector6::new(v[vi], v[vi + 1], v[vi + 2], 0.0, 0.0, 0.0),
-                    Vector6::zeros(),
+                    sc.s[0] * v[vi] + sc.s[1] * v[vi + 1],
+                    join(&cj, &Vector3::zeros()),
                 )
             }
+            JointKind::Ball => (
+                Vector6::new(v[vi], v[vi + 1], v[vi + 2], 0.0, 0.0, 0.0),
+                Vector6::zeros(),
+            ),
         };
         let vel = sc.x.apply_motion(&parent_vel) + vj;
         sc.velocity = vel;

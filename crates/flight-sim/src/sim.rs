@@ -7,7 +7,7 @@ use crate::aero;
 use crate::contact::{self, Ground, Sphere};
 use crate::model::{JointKind, Model};
 use crate::servo;
-use crate::spatial::{Transform, integrate_rotation, join};
+use crate::spatial::{Transform, integrate_rotation, join, spatial_inertia};
 use nalgebra::{DVector, Matrix6, Quaternion, UnitQuaternion, Vector3, Vector6};
 
 /// Errors raised while stepping.
@@ -202,6 +202,9 @@ pub struct Simulator {
     armature: DVector<f64>,
     servo_implicit: DVector<f64>,
     v_joints: DVector<f64>,
+    /// q of the positions currently in `scratch` (reused by the next evaluation).
+    positions_q: DVector<f64>,
+    positions_valid: bool,
     qdd: DVector<f64>,
     rk: Rk4Buffers,
     contact_points: Vec<Vec<contact::ContactPoint>>,
@@ -232,6 +235,8 @@ impl Simulator {
             armature: DVector::zeros(nv),
             servo_implicit: DVector::zeros(nv),
             v_joints: DVector::zeros(nv),
+            positions_q: DVector::zeros(nq),
+            positions_valid: false,
             qdd: DVector::zeros(nv),
             rk: Rk4Buffers {
                 q0: DVector::zeros(nq),
@@ -469,14 +474,15 @@ impl Simulator {
             self.v_joints.as_slice(),
             &mut self.scratch,
         );
+        self.positions_q.copy_from(&self.state.q);
+        self.positions_valid = true;
         let h_joints = aba::momentum(&self.model, &self.scratch);
         let mut inertia = Matrix6::zeros();
         for (b, sc) in self.model.bodies.iter().zip(&self.scratch) {
-            let body_from_world = Transform {
-                e: sc.world_from_body.transpose(),
-                r: sc.position,
-            };
-            inertia += body_from_world.inertia_to_parent(&b.spatial_inertia);
+            // Spatial inertia about the world origin from the world COM and rotated inertia.
+            let r = &sc.world_from_body;
+            let c = sc.position + r * b.com;
+            inertia += spatial_inertia(b.mass, &c, &(r * b.inertia_com * r.transpose()));
         }
         if let Some(chol) = inertia.cholesky() {
             let v_world = chol.solve(&(h - h_joints));
@@ -548,8 +554,12 @@ impl Simulator {
         v: &DVector<f64>,
         record: bool,
     ) -> Result<(), SimError> {
+        if !(self.positions_valid && self.positions_q == *q) {
+            aba::positions(&self.model, q.as_slice(), &mut self.scratch);
+        }
+        self.positions_valid = false;
         let model = &self.model;
-        kinematics(model, q.as_slice(), v.as_slice(), &mut self.scratch);
+        aba::velocities(model, v.as_slice(), &mut self.scratch);
         if record {
             let ke = aba::kinetic_energy(model, &self.scratch);
             let limit = self.config.max_specific_energy * model.mass();
