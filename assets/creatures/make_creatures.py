@@ -8,6 +8,7 @@ The creature dimensions, masses, DoF counts and PD gains follow thesis Table 5.1
 import json
 import math
 import os
+import re
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -43,9 +44,12 @@ def quad(name, x0, x1, z0, z1, y=0.0, x0b=None, x1b=None):
 
 
 def write(name, data):
+    text = json.dumps(data, indent=1)
+    # Keep numeric vectors on one line.
+    text = re.sub(r"\[\s+([-\d.e,\s]+?)\s+\]",
+                  lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]", text)
     with open(os.path.join(HERE, name), "w") as f:
-        json.dump(data, f, indent=1)
-        f.write("\n")
+        f.write(text + "\n")
 
 
 # ---------------------------------------------------------------- quaternion helpers
