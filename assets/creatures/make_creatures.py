@@ -306,9 +306,25 @@ def turtle_keys():
 
 
 # ---------------------------------------------------------------- bird
+def feather_body(name, parent, offset, length, width, sweep=0.0, centred=False):
+    """A feather: a thin shell of `length` along the shaft (pointing back, turned by `sweep`
+    about y) and `width` across it, on a passive spring universal joint."""
+    dx, dz = -math.cos(sweep), math.sin(sweep)      # shaft direction
+    cx, cz = -dz, dx                                 # across the shaft (span side)
+    w0, w1 = (-width / 2, width / 2) if centred else (0.0, width)
+
+    def pt(a, w):
+        return [r6(dx * a + cx * w), 0, r6(dz * a + cz * w)]
+
+    shell = {"name": name, "vertices": [pt(0, w0), pt(length, w0), pt(length, w1), pt(0, w1)]}
+    joint = {"type": "universal", "axes": [[0, 0, 1], [1, 0, 0]], "stiffness": 0.004, "damping": 4e-5}
+    mid = pt(length / 2, (w0 + w1) / 2)
+    b = box(name, parent, joint, offset, 0.0004, mid, [r6(length), 0.001, r6(abs(width))], [shell])
+    return b
+
+
 def bird():
     kp = 4.0
-    feather = {"type": "revolute", "axis": [0, 0, 1], "stiffness": 0.02, "damping": 2e-4}
     b = [box("trunk", None, {"type": "free"}, [0, 20, 0], 0.22, [0, 0, 0], [0.16, 0.07, 0.07])]
     for side, s in (("r", 1), ("l", -1)):
         b.append(box(f"humerus_{side}", "trunk", servo("ball", kp, 3.0, kd_ratio=0.01), [0.03, 0.02, s * 0.035],
@@ -318,27 +334,27 @@ def bird():
                      [0, 0, s * 0.07], 0.008, [0, 0, s * 0.04], [0.012, 0.008, 0.08]))
         b.append(box(f"manus_{side}", f"ulna_{side}", servo("revolute", kp, 1.0, kd_ratio=0.01, axis=[0, 1, 0]),
                      [0, 0, s * 0.08], 0.005, [0, 0, s * 0.03], [0.01, 0.006, 0.06]))
-        # Flexible feathers: thin shells on passive spring joints (bend about the span axis).
-        for k in range(2):
-            z0 = s * 0.04 * k
-            b.append(box(f"secondary{k}_{side}", f"ulna_{side}", dict(feather), [0, 0, r6(z0)], 0.001,
-                         [-0.04, 0, s * 0.02], [0.08, 0.002, 0.04],
-                         [quad(f"secondary{k}_{side}", 0.0, -0.08, 0.0, s * 0.04)]))
-        for k in range(3):
-            z0 = s * 0.02 * k
-            b.append(box(f"primary{k}_{side}", f"manus_{side}", dict(feather), [0, 0, r6(z0)], 0.001,
-                         [-0.02, 0, s * 0.04], [0.05, 0.002, 0.08],
-                         [quad(f"primary{k}_{side}", 0.01, -0.04, 0.0, s * 0.08, x1b=-0.02)]))
+        # Flexible feathers (§5.2.1: 10 primaries on the manus, 8 secondaries on the ulna): thin
+        # shells on passive spring-damper universal joints that bend (about the span axis z) and
+        # twist (about the shaft, x).
+        for k in range(8):
+            z0 = s * 0.01 * k
+            b.append(feather_body(f"secondary{k}_{side}", f"ulna_{side}", [0, 0, r6(z0)], 0.07, s * 0.01))
+        for k in range(10):
+            z0 = s * 0.006 * k
+            b.append(feather_body(f"primary{k}_{side}", f"manus_{side}", [0, 0, r6(z0)], 0.07 + 0.005 * k,
+                                  s * 0.009, sweep=-s * 0.05 * k))
     b.append(box("tail", "trunk", servo("universal", kp, 1.0, kd_ratio=0.01, axes=[[0, 0, 1], [1, 0, 0]]),
                  [-0.08, 0, 0], 0.004, [-0.03, 0, 0], [0.06, 0.005, 0.05]))
-    for k, z in enumerate((-0.025, 0.0, 0.025)):
-        fk = dict(feather)
-        fk["axis"] = [0, 0, 1]
-        b.append(box(f"tail_feather{k}", "tail", fk, [-0.05, 0, z], 0.001, [-0.05, 0, 0],
-                     [0.1, 0.002, 0.03], [quad(f"tail_feather{k}", 0.0, -0.1, -0.015, 0.015)]))
+    # Twelve tail feathers fanned over ±33°.
+    for k in range(12):
+        ang = (k - 5.5) / 5.5 * 0.58
+        b.append(feather_body(f"tail_feather{k}", "tail", [-0.05, 0, r6(0.004 * (k - 5.5))], 0.1, 0.012,
+                              sweep=ang, centred=True))
     return {"name": "bird", "description": "Dove-like bird (§5.2.1, Fig. 5.2): trunk, humerus/ulna/"
-            "manus per wing (shoulder 3, elbow 2, wrist 1 DoF), a 2-DoF tail; feathers are thin "
-            "shells on passive spring joints; 14 actuated DoF.", "bodies": b}
+            "manus per wing (shoulder 3, elbow 2, wrist 1 DoF), a 2-DoF tail; 10 primary and 8 "
+            "secondary feathers per wing and 12 tail feathers, thin shells on passive spring "
+            "joints that bend and twist; 14 actuated DoF.", "bodies": b}
 
 
 def bird_keys():

@@ -52,18 +52,17 @@ fn creatures_have_the_thesis_masses_sizes_and_degrees_of_freedom() {
         }
     }
     let bird = load("bird");
-    let feathers = bird
+    // §5.2.1: ten primaries and eight secondaries per wing, twelve tail feathers, all passive.
+    let feathers: Vec<_> = bird
         .bodies
         .iter()
         .filter(|b| b.name.contains("feather") || b.name.contains("ary"))
-        .count();
-    assert!(feathers >= 13);
+        .collect();
+    assert_eq!(feathers.len(), 2 * (10 + 8) + 12);
     assert!(
-        bird.bodies
+        feathers
             .iter()
-            .filter(|b| b.joint.stiffness > 0.0 && !b.joint.actuated)
-            .count()
-            == feathers
+            .all(|b| b.joint.stiffness > 0.0 && !b.joint.actuated && b.shells.len() == 1)
     );
 }
 
