@@ -253,10 +253,10 @@ def spore_keys():
 def luxo():
     kp = 300.0
     b = [box("base", None, {"type": "free"}, [0, 0.06, 0], 2.0, [0, 0, 0], [0.4, 0.1, 0.4])]
-    b.append(capsule("leg", "base", servo("universal", kp, 80, kd_ratio=0.01, axes=[[0, 0, 1], [1, 0, 0]],
+    b.append(capsule("leg", "base", servo("universal", kp, 30, kd_ratio=0.01, axes=[[0, 0, 1], [1, 0, 0]],
                                           lower=[-1.2, -0.8], upper=[1.2, 0.8]),
                      [0, 0.05, 0], 0.5, [0, 0.25, 0], 0.04, 0.42, "y"))
-    b.append(box("head", "leg", servo("revolute", kp, 60, kd_ratio=0.01, axis=[0, 0, 1], lower=[-2.0], upper=[2.0]),
+    b.append(box("head", "leg", servo("revolute", kp, 20, kd_ratio=0.01, axis=[0, 0, 1], lower=[-2.0], upper=[2.0]),
                  [0, 0.5, 0], 0.8, [0.12, 0, 0], [0.3, 0.15, 0.2]))
     return {"name": "luxo", "environment": "ground", "description": "Thesis luxo (§5.2.1, Fig. 5.2): base, leg, head; "
             "universal (leg to base) and hinge (head to leg); 3 actuated DoF, hops on the ground.",
