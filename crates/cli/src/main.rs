@@ -4,6 +4,7 @@ mod bench_cma;
 mod bench_shadow;
 mod convert;
 mod demo;
+mod flight;
 mod info;
 mod motion_io;
 mod shadow;
@@ -36,6 +37,9 @@ enum Command {
     /// Shadow theatre stage tools.
     #[command(subcommand)]
     Shadow(ShadowCommand),
+    /// Physically simulated creatures (thesis ch. 5).
+    #[command(subcommand)]
+    Flight(flight::FlightCommand),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -55,6 +59,8 @@ enum BenchCommand {
     Cma(bench_cma::BenchCmaArgs),
     /// Shadow evaluations per second (render + every cost kernel) on the CPU or GPU backend.
     Shadow(bench_shadow::BenchShadowArgs),
+    /// Articulated-body physics with aerodynamics: µs per step.
+    Flight(flight::BenchFlightArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -85,5 +91,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
         Command::Bench(BenchCommand::Shadow(args)) => bench_shadow::run(&args),
+        Command::Flight(cmd) => flight::run(&cmd),
+        Command::Bench(BenchCommand::Flight(args)) => flight::bench(&args),
     }
 }
