@@ -43,6 +43,9 @@ pub struct BenchShadowArgs {
     /// only the second refinement of §3.3.2 reads.
     #[arg(long)]
     pub no_mismatch: bool,
+    /// Also write a contact sheet PNG of the first batch's shadows over the target.
+    #[arg(long)]
+    pub sheet: Option<std::path::PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -139,13 +142,55 @@ pub fn run(args: &BenchShadowArgs) -> Result<()> {
     if let Some(b) = batches.first() {
         backend.evaluate(&scene, b, &target, &request)?;
     }
+    if let (Some(path), Some(b)) = (&args.sheet, batches.first()) {
+        let shots = backend.evaluate(&scene, b, &target, &images)?;
+        let target_png = Target::from_mask(
+            Mask::from_fn(args.size as usize, args.size as usize, |x, y| {
+                target
+                    .bits
+                    .get(y * args.size as usize + x)
+                    .is_some_and(|&t| t != 0)
+            }),
+            &TargetOptions::default(),
+        );
+        let tiles: Vec<_> = shots
+            .iter()
+            .map(|r| {
+                shadow_raster::shadow_overlay(
+                    &crate::shadow::shadow_image(r, args.size, args.size),
+                    Some(&target_png),
+                )
+            })
+            .collect();
+        let captions: Vec<String> = shots
+            .iter()
+            .enumerate()
+            .map(|(k, r)| {
+                let t = shadow_raster::eval::ShadowTerms::new(r, &target);
+                format!("{k} XOR {}", t.coverage())
+            })
+            .collect();
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)?;
+        }
+        shadow_raster::write_png(path, &shadow_raster::contact_sheet(&tiles, 8, &captions))?;
+    }
     let progress = indicatif::ProgressBar::new(args.batches as u64);
     let start = std::time::Instant::now();
     let mut checksum = 0u64;
     for k in 0..args.batches {
         let batch = &batches[k % batches.len()];
         let out = backend.evaluate(&scene, batch, &target, &request)?;
-        checksum += out.iter().map(|r| u64::from(r.union_area)).sum::<u64>();
+        if k == 0 {
+            // The first batch's shadows and costs: comparable across backends and threads.
+            checksum = out
+                .iter()
+                .map(|r| {
+                    let t = shadow_raster::eval::ShadowTerms::new(r, &target);
+                    u64::from(r.union_area) + u64::from(t.coverage()) + u64::from(t.coherence)
+                })
+                .sum::<u64>();
+        }
         progress.inc(1);
     }
     progress.finish_and_clear();
@@ -165,7 +210,7 @@ pub fn run(args: &BenchShadowArgs) -> Result<()> {
         "seconds": seconds,
         "evaluations_per_second": rate,
         "ms_per_batch": 1e3 * seconds / args.batches as f64,
-        "union_checksum": checksum,
+        "first_batch_checksum": checksum,
     });
     if args.json {
         println!("{}", serde_json::to_string_pretty(&value)?);

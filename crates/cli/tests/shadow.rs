@@ -138,12 +138,12 @@ fn bench_is_deterministic_across_threads_and_backends() {
     };
     let one = run(&["--threads", "1"]);
     let two = run(&["--threads", "2"]);
-    assert_eq!(one["union_checksum"], two["union_checksum"]);
-    assert!(one["union_checksum"].as_u64().unwrap() > 0);
+    assert_eq!(one["first_batch_checksum"], two["first_batch_checksum"]);
+    assert!(one["first_batch_checksum"].as_u64().unwrap() > 0);
     assert!(one["evaluations_per_second"].as_f64().unwrap() > 0.0);
     assert_eq!(one["triangles"].as_u64(), Some(2000));
     if gpu_available("bench shadow") {
         let gpu = run(&["--backend", "gpu"]);
-        assert_eq!(gpu["union_checksum"], one["union_checksum"]);
+        assert_eq!(gpu["first_batch_checksum"], one["first_batch_checksum"]);
     }
 }
