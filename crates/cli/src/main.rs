@@ -4,6 +4,7 @@ mod bench_cma;
 mod convert;
 mod demo;
 mod info;
+mod motion;
 mod motion_io;
 mod silhouette;
 
@@ -30,6 +31,8 @@ enum Command {
     /// The main job on embedded defaults: pose the embedded body, write silhouettes and an
     /// animated two-character glTF.
     Demo(demo::DemoArgs),
+    /// Labelled motion database, motion graph and connecting paths (thesis §4.2–4.3.1).
+    Motion(motion::MotionArgs),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -65,6 +68,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Convert(args) => convert::run(&args),
         Command::Silhouette(args) => silhouette::run(&args),
         Command::Demo(args) => demo::run(&args),
+        Command::Motion(args) => motion::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
     }
 }
