@@ -119,7 +119,7 @@ fn build(a: &BuildArgs) -> anyhow::Result<()> {
     if let Some(t) = a.threshold {
         opts.graph.threshold = t;
     }
-    let bar = indicatif::ProgressBar::new(4);
+    let bar = indicatif::ProgressBar::new(5);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{pos}/{len} {msg} {elapsed}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -174,9 +174,14 @@ fn print_report(r: &pipeline::BuildReport) {
     if !r.isolated_event_clips.is_empty() {
         println!("  isolated        {}", r.isolated_event_clips.join(", "));
     }
+    println!("interaction pairs {}", r.interaction_pairs);
     println!(
-        "seconds           database {:.2}, labels {:.2}, graph {:.2}, paths {:.2}",
-        r.seconds.database, r.seconds.labels, r.seconds.motion_graph, r.seconds.connecting_paths
+        "seconds           database {:.2}, labels {:.2}, graph {:.2}, paths {:.2}, pairs {:.2}",
+        r.seconds.database,
+        r.seconds.labels,
+        r.seconds.motion_graph,
+        r.seconds.connecting_paths,
+        r.seconds.interaction_pairs
     );
     if !r.cached.is_empty() {
         println!("from cache        {}", r.cached.join(", "));

@@ -15,3 +15,4 @@ pub mod paths;
 pub mod synth;
 pub mod annotate;
 pub mod pipeline;
+pub mod interaction;

@@ -13,6 +13,7 @@ use std::time::Instant;
 pub const GRAPH_FILE: &str = "motion_graph.bin";
 pub const PATHS_FILE: &str = "path_table.bin";
 pub const LABELS_COPY: &str = "labels.json";
+pub const PAIRS_FILE: &str = "interaction_pairs.json";
 
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
@@ -27,6 +28,7 @@ pub struct BuildOptions {
     pub db: DbOptions,
     pub graph: GraphOptions,
     pub paths: PathOptions,
+    pub interaction: crate::interaction::InteractionOptions,
 }
 
 /// Figures of one build (the `--json` output).
@@ -49,6 +51,7 @@ pub struct BuildReport {
     pub path_pairs: usize,
     pub path_count: usize,
     pub isolated_event_clips: Vec<String>,
+    pub interaction_pairs: usize,
     pub seconds: StageSeconds,
     pub cached: Vec<String>,
 }
@@ -59,6 +62,7 @@ pub struct StageSeconds {
     pub labels: f64,
     pub motion_graph: f64,
     pub connecting_paths: f64,
+    pub interaction_pairs: f64,
 }
 
 /// Everything the later stages use.
@@ -67,6 +71,7 @@ pub struct Built {
     pub segments: Vec<Segment>,
     pub graph: MotionGraph,
     pub paths: PathTable,
+    pub pairs: Vec<crate::interaction::InteractionPair>,
     pub report: BuildReport,
 }
 
@@ -151,6 +156,16 @@ pub fn build(
         &mut hits,
     )?;
     let t_paths = t.elapsed().as_secs_f64();
+    progress("interaction pairs");
+    let t = Instant::now();
+    let pairs = crate::interaction::interaction_pairs(&db, &segments, &opts.interaction);
+    let pairs_path = out_dir.join(PAIRS_FILE);
+    let text = serde_json::to_string_pretty(&pairs).unwrap_or_default();
+    skeleton::atomic::write_atomic(&pairs_path, text.as_bytes()).map_err(|err| DbError::Write {
+        path: pairs_path.clone(),
+        err,
+    })?;
+    let t_pairs = t.elapsed().as_secs_f64();
     let mut clips_per_verb = BTreeMap::new();
     for s in &segments {
         *clips_per_verb.entry(s.verb.clone()).or_insert(0) += 1;
@@ -181,11 +196,13 @@ pub fn build(
         path_pairs: paths.entries.len(),
         path_count: paths.path_count(),
         isolated_event_clips: paths.isolated.clone(),
+        interaction_pairs: pairs.len(),
         seconds: StageSeconds {
             database: t_db,
             labels: t_labels,
             motion_graph: t_graph,
             connecting_paths: t_paths,
+            interaction_pairs: t_pairs,
         },
         cached: hits,
     };
@@ -194,6 +211,7 @@ pub fn build(
         segments,
         graph,
         paths,
+        pairs,
         report,
     })
 }

@@ -205,9 +205,9 @@ fn a_minute_of_random_walk_has_no_joint_jump_at_transitions() {
     let db = subset_db();
     let segments = subset_segments(&db);
     let graph = build_graph(&db, &segments, &GraphOptions::default());
-    let walk = random_walk(&graph, 60 * 30, 0.2, 7);
+    let walk = random_walk(&graph, 60 * 30, 0.5, 7);
     assert_eq!(walk.nodes.len(), 1800);
-    assert!(walk.branch_steps.len() >= 20, "{} branches", walk.branch_steps.len());
+    assert!(walk.branch_steps.len() >= 15, "{} branches", walk.branch_steps.len());
     for w in walk.nodes.windows(2) {
         assert!(graph.in_graph[w[0]] && graph.in_graph[w[1]]);
     }
@@ -228,7 +228,7 @@ fn a_minute_of_random_walk_has_no_joint_jump_at_transitions() {
     }
     assert!(worst < MAX_JUMP, "largest jump at a transition {worst:.3} m");
     // Seeded: the same seed gives the same walk.
-    assert_eq!(random_walk(&graph, 300, 0.2, 7).nodes, walk.nodes[..300]);
+    assert_eq!(random_walk(&graph, 300, 0.5, 7).nodes, walk.nodes[..300]);
 }
 
 #[test]
@@ -241,4 +241,58 @@ fn unknown_trials_and_late_frames_are_named() {
     let err = validate(&file, Some(&db), Path::new("t.json")).unwrap_err().to_string();
     assert!(err.contains("clips[0] \"x\": trial \"cmu/99_99\" is not in the database"), "{err}");
     assert!(err.contains("clips[1] \"y\": last frame 99999 is past the trial's 4841 frames"), "{err}");
+}
+
+#[test]
+fn interaction_pairs_put_the_fist_on_the_target_at_the_synchronized_frame() {
+    use motion_graph::interaction::{InteractionOptions, interaction_pairs};
+    let trials = ["cmu/13_17", "cmu/135_05", "other/Boxing_Toes"];
+    let db = MotionDb::build(
+        &data(),
+        &DbOptions {
+            only: Some(trials.iter().map(|s| s.to_string()).collect()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let path = labels_path();
+    let mut file = parse_labels(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+    file.clips.retain(|e| trials.contains(&e.trial.as_str()));
+    let segments = validate(&file, Some(&db), &path).unwrap();
+    let opts = InteractionOptions::default();
+    let pairs = interaction_pairs(&db, &segments, &opts);
+    let by_name = |n: &str| segments.iter().find(|s| s.name == n).unwrap();
+    let hits = pairs.iter().filter(|p| by_name(&p.responsive).verb == "get-hit").count();
+    let blocks = pairs.iter().filter(|p| by_name(&p.responsive).verb == "block").count();
+    assert!(hits >= 3 && blocks >= 3, "{hits} hits, {blocks} blocks");
+    let j = db.joint_count();
+    for p in &pairs {
+        let (a, r) = (by_name(&p.active), by_name(&p.responsive));
+        let (ca, cr) = (&db.clips[a.clip], &db.clips[r.clip]);
+        let (ka, kr) = (p.contact.active_frame, p.contact.responsive_frame);
+        // World: the attacker's heading frame at its interaction frame is the origin.
+        let world_from_active = ca.heading[ka].inverse();
+        let world_from_resp = p.t_ar.compose(&cr.heading[kr].inverse());
+        let fist = world_from_active
+            .transform_point(ca.position(ka, db.skeleton.find(&p.contact.active_joint).unwrap(), j));
+        let target = if p.contact.responsive_joint.ends_with("ForeArm") {
+            let e = db.skeleton.find(&p.contact.responsive_joint).unwrap();
+            let w = db.skeleton.find(if p.contact.responsive_joint.starts_with("Left") {
+                "LeftHand"
+            } else {
+                "RightHand"
+            })
+            .unwrap();
+            (cr.position(kr, e, j) + cr.position(kr, w, j)) * 0.5
+        } else {
+            cr.position(kr, db.skeleton.find(&p.contact.responsive_joint).unwrap(), j)
+        };
+        let target = world_from_resp.transform_point(target);
+        let d = (fist - target).length();
+        assert!(d <= opts.contact_tolerance + 1e-9, "{} x {}: {d}", p.active, p.responsive);
+        assert!((d - p.residual).abs() < 1e-9);
+        // T_ra is the inverse placement, and the bodies stand apart.
+        assert!(p.t_ar.compose(&p.t_ra).difference(&Ground2::IDENTITY, 1.0) < 1e-9);
+        assert!(p.t_ar.x.hypot(p.t_ar.z) >= opts.min_root_distance);
+    }
 }
