@@ -302,6 +302,36 @@ pub fn propose(s: &Signals, kind: TrialKind, hits: bool) -> Vec<Proposal> {
         }
         f += 1;
     }
+    // Ducks: in boxing, the hips dip by more than 20 cm below the surrounding second and rise.
+    if kind == TrialKind::Boxing {
+        let neg: Vec<f64> = s.hips_height.iter().map(|h| -h).collect();
+        for p in local_peaks(&neg, f64::NEG_INFINITY, sec(0.5)) {
+            let (a, b) = (p.saturating_sub(sec(1.0)), (p + sec(1.0)).min(n - 1));
+            let around = (a..=b).map(|f| s.hips_height[f]).fold(f64::NEG_INFINITY, f64::max);
+            let depth = around - s.hips_height[p];
+            if depth < 0.2 || s.hips_height[p] < low {
+                continue;
+            }
+            let level = s.hips_height[p] + 0.3 * depth;
+            let mut first = p;
+            while first > a && s.hips_height[first] < level + 0.4 * depth {
+                first -= 1;
+            }
+            let mut last = p;
+            while last < b && s.hips_height[last] < level + 0.4 * depth {
+                last += 1;
+            }
+            out.push(Proposal {
+                first,
+                last,
+                verb: "duck",
+                effector: None,
+                interaction: Some(p),
+                target: Some("head"),
+                note: format!("auto: hips dip {depth:.2} m"),
+            });
+        }
+    }
     // Hits taken: head jolts while the hands are slow.
     if hits {
         for p in local_peaks(&s.head_jolt, 1.8, sec(0.4)) {
@@ -350,7 +380,7 @@ fn resolve_overlaps(mut props: Vec<Proposal>) -> Vec<Proposal> {
     let priority = |v: &str| match v {
         "fall-down" | "get-up" => 0,
         "kick" => 1,
-        "punch" | "sword-strike" | "block" | "get-hit" => 2,
+        "punch" | "sword-strike" | "block" | "get-hit" | "duck" => 2,
         _ => 3,
     };
     props.sort_by_key(|p| (priority(p.verb), p.first));

@@ -151,7 +151,9 @@ pub fn place_pair(
         return None;
     }
     let keep = match responsive.verb.as_str() {
-        "dodge" | "duck" => gap > opts.contact_tolerance && gap <= opts.miss_margin,
+        // The fist passes over the ducking head, near it but not touching.
+        "duck" => placed.y < e.y && gap > opts.contact_tolerance && gap <= opts.miss_margin,
+        "dodge" => gap > opts.contact_tolerance && gap <= opts.miss_margin,
         _ => gap <= opts.contact_tolerance,
     };
     keep.then(|| InteractionPair {
