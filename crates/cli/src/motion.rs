@@ -44,6 +44,9 @@ pub struct BuildArgs {
     /// Transition threshold (mean squared point distance, m²).
     #[arg(long)]
     pub threshold: Option<f64>,
+    /// Most branches of a connecting path.
+    #[arg(long, default_value_t = 6)]
+    pub max_branches: usize,
     /// Print the figures as JSON.
     #[arg(long)]
     pub json: bool,
@@ -116,6 +119,7 @@ fn build(a: &BuildArgs) -> anyhow::Result<()> {
         },
         ..Default::default()
     };
+    opts.paths.max_branches = a.max_branches;
     if let Some(t) = a.threshold {
         opts.graph.threshold = t;
     }
@@ -133,7 +137,10 @@ fn build(a: &BuildArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let mut value = serde_json::to_value(&built.report)?;
     if let Some(obj) = value.as_object_mut() {
-        obj.insert("peak_memory_mib".into(), serde_json::json!(peak_memory_mib()));
+        obj.insert(
+            "peak_memory_mib".into(),
+            serde_json::json!(peak_memory_mib()),
+        );
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&value)?);
@@ -159,7 +166,11 @@ fn print_report(r: &pipeline::BuildReport) {
         .iter()
         .map(|(v, n)| format!("{v} {n}"))
         .collect();
-    println!("labels            {} event clips: {}", r.event_clips, verbs.join(", "));
+    println!(
+        "labels            {} event clips: {}",
+        r.event_clips,
+        verbs.join(", ")
+    );
     println!(
         "motion graph      {} nodes ({:.1} min), {} edges, {} transitions, mean branching {:.3}",
         r.graph_nodes, r.scc_minutes, r.graph_edges, r.graph_transitions, r.mean_branching
@@ -256,7 +267,8 @@ fn annotate(a: &AnnotateArgs) -> anyhow::Result<()> {
     let data = skeleton::data::resolve_data_dir(a.data.as_deref())?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("creating output directory '{}'", a.out.display()))?;
-    let report = motion_graph::annotate::annotate_trial(&data, &a.trial, a.labels.as_deref(), &a.out)?;
+    let report =
+        motion_graph::annotate::annotate_trial(&data, &a.trial, a.labels.as_deref(), &a.out)?;
     println!(
         "{} proposed segments -> {}\ntimeline -> {}",
         report.proposals,

@@ -86,9 +86,11 @@ fn build_stats_and_walk() {
         "--out",
         bvh.to_str().unwrap(),
     ]);
-    assert!(text.contains("301 frames"), "{text}");
-    let motion = skeleton::bvh::read_bvh(&bvh, &Default::default()).unwrap().motion;
-    assert_eq!(motion.frame_count(), 301);
+    assert!(text.contains("300 frames"), "{text}");
+    let motion = skeleton::bvh::read_bvh(&bvh, &Default::default())
+        .unwrap()
+        .motion;
+    assert_eq!(motion.frame_count(), 300);
     assert_eq!(motion.skeleton.len(), 31);
 }
 
@@ -118,7 +120,10 @@ fn annotate_writes_proposals_and_a_timeline() {
         .iter()
         .map(|c| c["verb"].as_str().unwrap())
         .collect();
-    assert!(verbs.contains(&"punch") && verbs.contains(&"fall-down"), "{verbs:?}");
+    assert!(
+        verbs.contains(&"punch") && verbs.contains(&"fall-down"),
+        "{verbs:?}"
+    );
     let png = image::open(dir.path().join("other_Boxing_Toes.timeline.png")).unwrap();
     assert_eq!(png.width(), 921 * 2);
 }
@@ -148,5 +153,8 @@ fn a_bad_label_file_names_the_entry() {
     ]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("clips[0] \"p\": verb \"punch\" needs an interaction frame"), "{err}");
+    assert!(
+        err.contains("clips[0] \"p\": verb \"punch\" needs an interaction frame"),
+        "{err}"
+    );
 }

@@ -158,7 +158,10 @@ pub fn trial_kind(description: &str) -> TrialKind {
         TrialKind::KarateBlock
     } else if d.contains("kick") || d.contains("geri") {
         TrialKind::KarateKick
-    } else if d.contains("empi") || d.contains("heian") || d.contains("oiduki") || d.contains("kata")
+    } else if d.contains("empi")
+        || d.contains("heian")
+        || d.contains("oiduki")
+        || d.contains("kata")
     {
         TrialKind::Karate
     } else if d.contains("box") || d.contains("punch") || d.contains("strike") {
@@ -192,8 +195,18 @@ pub fn propose(s: &Signals, kind: TrialKind, hits: bool) -> Vec<Proposal> {
         };
         let min_speed = if kind == TrialKind::Sword { 3.0 } else { 2.5 };
         for (speed, ext, above, eff) in [
-            (&s.left_hand_speed, &s.left_arm_extension, &s.left_hand_above_shoulder, "left-hand"),
-            (&s.right_hand_speed, &s.right_arm_extension, &s.right_hand_above_shoulder, "right-hand"),
+            (
+                &s.left_hand_speed,
+                &s.left_arm_extension,
+                &s.left_hand_above_shoulder,
+                "left-hand",
+            ),
+            (
+                &s.right_hand_speed,
+                &s.right_arm_extension,
+                &s.right_hand_above_shoulder,
+                "right-hand",
+            ),
         ] {
             for p in local_peaks(speed, min_speed, sec(0.25)) {
                 // Extension peak within 0.3 s after the speed peak.
@@ -307,7 +320,9 @@ pub fn propose(s: &Signals, kind: TrialKind, hits: bool) -> Vec<Proposal> {
         let neg: Vec<f64> = s.hips_height.iter().map(|h| -h).collect();
         for p in local_peaks(&neg, f64::NEG_INFINITY, sec(0.5)) {
             let (a, b) = (p.saturating_sub(sec(1.0)), (p + sec(1.0)).min(n - 1));
-            let around = (a..=b).map(|f| s.hips_height[f]).fold(f64::NEG_INFINITY, f64::max);
+            let around = (a..=b)
+                .map(|f| s.hips_height[f])
+                .fold(f64::NEG_INFINITY, f64::max);
             let depth = around - s.hips_height[p];
             if depth < 0.2 || s.hips_height[p] < low {
                 continue;
@@ -455,7 +470,12 @@ pub struct AnnotateReport {
 
 /// Proposal label file entries (source frames) for a clip.
 pub fn proposal_entries(clip: &Clip, props: &[Proposal], fps: f64) -> Vec<LabelEntry> {
-    let stem = clip.trial.rsplit('/').next().unwrap_or(&clip.trial).to_string();
+    let stem = clip
+        .trial
+        .rsplit('/')
+        .next()
+        .unwrap_or(&clip.trial)
+        .to_string();
     props
         .iter()
         .enumerate()
@@ -504,7 +524,9 @@ pub fn annotate_trial(
     let file = LabelFile {
         format: LABEL_FORMAT.into(),
         version: LABEL_VERSION,
-        description: format!("proposals for {trial} ({desc}); edit, then merge into the label file"),
+        description: format!(
+            "proposals for {trial} ({desc}); edit, then merge into the label file"
+        ),
         clips: proposal_entries(clip, &props, db.fps),
     };
     let stem = trial.replace('/', "_");
@@ -591,7 +613,11 @@ pub fn timeline(s: &Signals, props: &[Proposal], shipped: &[Proposal]) -> RgbIma
         if whole {
             let x = f as u32 * px;
             let thick = (t.round() as i64) % 10 == 0;
-            let c = if thick { Rgb([150, 150, 150]) } else { Rgb([225, 225, 225]) };
+            let c = if thick {
+                Rgb([150, 150, 150])
+            } else {
+                Rgb([225, 225, 225])
+            };
             for y in 0..h {
                 img.put_pixel(x, y, c);
             }

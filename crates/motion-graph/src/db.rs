@@ -27,11 +27,6 @@ pub const CONTACT_SPEED: f64 = 0.7;
 pub enum DbError {
     #[error("reading '{path}': {err}")]
     Io { path: PathBuf, err: std::io::Error },
-    #[error("'{path}': {err}")]
-    Bvh {
-        path: PathBuf,
-        err: skeleton::bvh::BvhError,
-    },
     #[error("'{path}': no motion files (*.bvh) under it")]
     NoFiles { path: PathBuf },
     #[error("'{path}': no trial has all 31 canonical joints to serve as the reference skeleton")]
@@ -115,13 +110,17 @@ impl Clip {
     pub fn position(&self, frame: usize, joint: usize, joints: usize) -> DVec3 {
         self.positions
             .get(frame * joints + joint)
-            .map_or(DVec3::ZERO, |p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+            .map_or(DVec3::ZERO, |p| {
+                DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+            })
     }
 
     pub fn velocity(&self, frame: usize, joint: usize, joints: usize) -> DVec3 {
         self.velocities
             .get(frame * joints + joint)
-            .map_or(DVec3::ZERO, |p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+            .map_or(DVec3::ZERO, |p| {
+                DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+            })
     }
 }
 
@@ -156,8 +155,16 @@ impl SkeletonData {
             .map(|(i, name)| Joint {
                 name: name.clone(),
                 parent: self.parents.get(i).copied().flatten(),
-                offset: self.offsets.get(i).map_or(DVec3::ZERO, |o| DVec3::from_array(*o)),
-                end_site: self.end_sites.get(i).copied().flatten().map(DVec3::from_array),
+                offset: self
+                    .offsets
+                    .get(i)
+                    .map_or(DVec3::ZERO, |o| DVec3::from_array(*o)),
+                end_site: self
+                    .end_sites
+                    .get(i)
+                    .copied()
+                    .flatten()
+                    .map(DVec3::from_array),
             })
             .collect();
         Skeleton::new(joints)
@@ -318,7 +325,10 @@ pub fn list_trials(data_dir: &Path) -> Result<Vec<(String, PathBuf)>, DbError> {
                     continue;
                 }
                 stack.push(path);
-            } else if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
+            } else if path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
+            {
                 let rel = path.strip_prefix(&root).unwrap_or(&path).with_extension("");
                 let id = rel
                     .components()
@@ -733,7 +743,10 @@ impl MotionDb {
 
     /// (clip, frame) of a global frame index.
     pub fn locate(&self, global: usize) -> (usize, usize) {
-        let c = self.clip_start.partition_point(|&s| s <= global).saturating_sub(1);
+        let c = self
+            .clip_start
+            .partition_point(|&s| s <= global)
+            .saturating_sub(1);
         (c, global - self.clip_start.get(c).copied().unwrap_or(0))
     }
 
@@ -745,9 +758,7 @@ impl MotionDb {
     pub fn clip_motion(&self, clip: usize) -> Option<Motion> {
         let c = self.clips.get(clip)?;
         let j = self.joint_count();
-        let poses = (0..c.frame_count())
-            .filter_map(|f| c.pose(f, j))
-            .collect();
+        let poses = (0..c.frame_count()).filter_map(|f| c.pose(f, j)).collect();
         Some(Motion {
             skeleton: self.skeleton.clone(),
             poses,
@@ -770,7 +781,11 @@ fn selected(data_dir: &Path, opts: &DbOptions) -> Result<Vec<(String, PathBuf)>,
 }
 
 /// `MAGIC ‖ version ‖ checksum ‖ postcard(value)`.
-pub fn encode_cache<T: Serialize>(value: &T, checksum: u64, path: &Path) -> Result<Vec<u8>, DbError> {
+pub fn encode_cache<T: Serialize>(
+    value: &T,
+    checksum: u64,
+    path: &Path,
+) -> Result<Vec<u8>, DbError> {
     let mut bytes = Vec::new();
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());

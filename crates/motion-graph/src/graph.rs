@@ -346,7 +346,11 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
     }
     let points: Vec<[f32; PCA_DIMS]> = valid
         .par_iter()
-        .map(|&f| features.row(f).map_or([0.0; PCA_DIMS], |r| project(r, &mean, &axes)))
+        .map(|&f| {
+            features
+                .row(f)
+                .map_or([0.0; PCA_DIMS], |r| project(r, &mean, &axes))
+        })
         .collect();
     let tree: ImmutableKdTree<f32, u32, PCA_DIMS, 32> = ImmutableKdTree::new_from_slice(&points);
     let threshold = opts.threshold as f32;
@@ -417,29 +421,35 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
     let lost: Vec<&Segment> = lost_events(db, segments, &in_graph);
     let mut repair = Vec::new();
     let relaxed = (opts.threshold * opts.repair_factor) as f32;
-    let valid_index: HashMap<usize, usize> = valid.iter().enumerate().map(|(k, &f)| (f, k)).collect();
+    let valid_index: HashMap<usize, usize> =
+        valid.iter().enumerate().map(|(k, &f)| (f, k)).collect();
     let reach = (opts.repair_seconds * db.fps).round() as usize;
     // Best branch `(i − 1) → j` with the window pair (i, j), j (or i − 1) in the component.
-    let best = |windows: &[usize], entering: bool, in_graph: &[bool]| -> Option<(f32, usize, usize)> {
-        windows
-            .par_iter()
-            .filter_map(|&w| {
-                let q = points.get(*valid_index.get(&w)?)?;
-                tree.nearest_n::<SquaredEuclidean>(q, NEIGHBOURS)
-                    .into_iter()
-                    .filter_map(|nb| {
-                        let other = *valid.get(nb.item as usize)?;
-                        let (i, j) = if entering { (other, w) } else { (w, other) };
-                        let member = if entering { i >= 1 && in_graph[i - 1] } else { in_graph[j] };
-                        if !member || !pair_ok(i, j) {
-                            return None;
-                        }
-                        Some((features.distance(i, j)?, i - 1, j))
-                    })
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-    };
+    let best =
+        |windows: &[usize], entering: bool, in_graph: &[bool]| -> Option<(f32, usize, usize)> {
+            windows
+                .par_iter()
+                .filter_map(|&w| {
+                    let q = points.get(*valid_index.get(&w)?)?;
+                    tree.nearest_n::<SquaredEuclidean>(q, NEIGHBOURS)
+                        .into_iter()
+                        .filter_map(|nb| {
+                            let other = *valid.get(nb.item as usize)?;
+                            let (i, j) = if entering { (other, w) } else { (w, other) };
+                            let member = if entering {
+                                i >= 1 && in_graph[i - 1]
+                            } else {
+                                in_graph[j]
+                            };
+                            if !member || !pair_ok(i, j) {
+                                return None;
+                            }
+                            Some((features.distance(i, j)?, i - 1, j))
+                        })
+                        .min_by(|a, b| a.0.total_cmp(&b.0))
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+        };
     for s in &lost {
         let (start, end) = (db.global(s.clip, s.first), db.global(s.clip, s.last));
         // Leave from the end frame or an idle frame after it (window starts one frame later).
@@ -452,7 +462,11 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
         // Enter the start frame or an idle frame before it.
         let mut entries = vec![start];
         let mut f = start;
-        while entries.len() < reach && f > 0 && !clip_last[f - 1] && class[f - 1] == FrameClass::Idle {
+        while entries.len() < reach
+            && f > 0
+            && !clip_last[f - 1]
+            && class[f - 1] == FrameClass::Idle
+        {
             f -= 1;
             entries.push(f);
         }
@@ -462,8 +476,16 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
             && d_out <= relaxed
             && d_in <= relaxed
         {
-            repair.push(Transition { from: a as u32, to: j as u32, cost: d_out });
-            repair.push(Transition { from: i as u32, to: b as u32, cost: d_in });
+            repair.push(Transition {
+                from: a as u32,
+                to: j as u32,
+                cost: d_out,
+            });
+            repair.push(Transition {
+                from: i as u32,
+                to: b as u32,
+                cost: d_in,
+            });
         }
     }
     let repair_transitions = repair.len();
@@ -518,7 +540,8 @@ fn lost_events<'a>(db: &MotionDb, segments: &'a [Segment], in_graph: &[bool]) ->
         .iter()
         .filter(|s| s.is_event())
         .filter(|s| {
-            (s.first..=s.last).any(|f| !in_graph.get(db.global(s.clip, f)).copied().unwrap_or(false))
+            (s.first..=s.last)
+                .any(|f| !in_graph.get(db.global(s.clip, f)).copied().unwrap_or(false))
         })
         .collect()
 }
@@ -529,8 +552,8 @@ pub fn largest_scc(n: usize, clip_last: &[bool], transitions: &[Transition]) -> 
     for _ in 0..n {
         g.add_node(());
     }
-    for f in 0..n.saturating_sub(1) {
-        if !clip_last[f] {
+    for (f, &last) in clip_last.iter().enumerate().take(n.saturating_sub(1)) {
+        if !last {
             g.add_edge((f as u32).into(), ((f + 1) as u32).into(), ());
         }
     }
@@ -570,9 +593,11 @@ pub fn step_delta(db: &MotionDb, f: usize) -> Ground2 {
 pub fn local_position(db: &MotionDb, f: usize, joint: usize) -> DVec3 {
     let (c, k) = db.locate(f);
     match db.clips.get(c) {
-        Some(clip) => clip.heading[k]
-            .inverse()
-            .transform_point(clip.position(k, joint, db.joint_count())),
+        Some(clip) => {
+            clip.heading[k]
+                .inverse()
+                .transform_point(clip.position(k, joint, db.joint_count()))
+        }
         None => DVec3::ZERO,
     }
 }

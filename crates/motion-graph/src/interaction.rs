@@ -130,7 +130,11 @@ pub fn place_pair(
     let ca = db.clips.get(active.clip)?;
     let cr = db.clips.get(responsive.clip)?;
     let j = db.joint_count();
-    let e = ca.heading.get(ka)?.inverse().transform_point(ca.position(ka, eff, j));
+    let e = ca
+        .heading
+        .get(ka)?
+        .inverse()
+        .transform_point(ca.position(ka, eff, j));
     let (target, target_name) = target_point(db, &key, responsive, kr, active.target.as_deref())?;
     // Responder's body forward in its heading frame (left × up).
     let inv_r = cr.heading.get(kr)?.inverse();

@@ -30,8 +30,18 @@ pub const VERBS: &[&str] = &[
 
 /// Adverbs of the vocabulary.
 pub const ADVERBS: &[&str] = &[
-    "hard", "gently", "fast", "slowly", "left", "right", "forward", "backward", "sideways",
-    "stealthily", "high", "low",
+    "hard",
+    "gently",
+    "fast",
+    "slowly",
+    "left",
+    "right",
+    "forward",
+    "backward",
+    "sideways",
+    "stealthily",
+    "high",
+    "low",
 ];
 
 /// Phrases of the vocabulary.
@@ -268,14 +278,13 @@ pub fn validate(
                 "{at}: role \"{}\", expected active, responsive, single or idle",
                 e.role
             )),
-            Some(r) if VERBS.contains(&e.verb.as_str()) && r != Role::of_verb(&e.verb) => {
-                problems.push(format!(
+            Some(r) if VERBS.contains(&e.verb.as_str()) && r != Role::of_verb(&e.verb) => problems
+                .push(format!(
                     "{at}: role \"{}\" does not fit verb \"{}\" (expected {:?})",
                     e.role,
                     e.verb,
                     Role::of_verb(&e.verb)
-                ))
-            }
+                )),
             _ => {}
         }
         if e.first >= e.last {
@@ -469,11 +478,29 @@ mod tests {
         dup.first = 700;
         dup.last = 650;
         let probs = problems(&file(vec![bad_verb, p, dup]));
-        assert!(probs.iter().any(|s| s.contains("clips[0] \"slap-1\"") && s.contains("verb \"slap\"")));
-        assert!(probs.iter().any(|s| s.contains("clips[1] \"punch-1\"") && s.contains("does not fit verb")));
-        assert!(probs.iter().any(|s| s.contains("clips[1] \"punch-1\"") && s.contains("needs an interaction frame")));
-        assert!(probs.iter().any(|s| s.contains("clips[2] \"punch-1\"") && s.contains("earlier entry")));
-        assert!(probs.iter().any(|s| s.contains("clips[2]") && s.contains("must be before")));
+        assert!(
+            probs
+                .iter()
+                .any(|s| s.contains("clips[0] \"slap-1\"") && s.contains("verb \"slap\""))
+        );
+        assert!(
+            probs
+                .iter()
+                .any(|s| s.contains("clips[1] \"punch-1\"") && s.contains("does not fit verb"))
+        );
+        assert!(probs.iter().any(
+            |s| s.contains("clips[1] \"punch-1\"") && s.contains("needs an interaction frame")
+        ));
+        assert!(
+            probs
+                .iter()
+                .any(|s| s.contains("clips[2] \"punch-1\"") && s.contains("earlier entry"))
+        );
+        assert!(
+            probs
+                .iter()
+                .any(|s| s.contains("clips[2]") && s.contains("must be before"))
+        );
     }
 
     #[test]
@@ -482,7 +509,11 @@ mod tests {
         k.interaction = Some(5);
         k.effector = Some("left-foot".into());
         let probs = problems(&file(vec![k]));
-        assert!(probs.iter().any(|s| s.contains("\"kick-1\"") && s.contains("outside [10, 100]")));
+        assert!(
+            probs
+                .iter()
+                .any(|s| s.contains("\"kick-1\"") && s.contains("outside [10, 100]"))
+        );
         let a = entry("a", "walk", "single");
         let mut b = entry("b", "run", "single");
         b.first = 90;

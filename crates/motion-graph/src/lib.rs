@@ -9,10 +9,10 @@ pub mod ground;
 
 pub use db::{CacheStatus, Clip, DbError, DbOptions, MotionDb};
 pub use ground::Ground2;
+pub mod annotate;
 pub mod graph;
+pub mod interaction;
 pub mod labels;
 pub mod paths;
-pub mod synth;
-pub mod annotate;
 pub mod pipeline;
-pub mod interaction;
+pub mod synth;

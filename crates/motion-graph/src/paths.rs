@@ -27,8 +27,8 @@ impl Default for PathOptions {
         Self {
             max_paths: 300,
             max_seconds: 4.0,
-            max_branches: 8,
-            visit_budget: 4_000_000,
+            max_branches: 6,
+            visit_budget: 500_000,
         }
     }
 }
@@ -104,21 +104,32 @@ impl PathTable {
 
 /// Fewest frame steps from each frame to any event start through idle frames (`u32::MAX`
 /// where none within `limit`).
-fn steps_to_event_start(graph: &MotionGraph, limit: u32) -> Vec<u32> {
+/// Predecessors of every frame, each with whether the edge is a branch.
+fn predecessors(graph: &MotionGraph) -> Vec<Vec<(u32, bool)>> {
     let n = graph.frames();
-    let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut preds: Vec<Vec<(u32, bool)>> = vec![Vec::new(); n];
     for f in 0..n {
         if !graph.in_graph[f] {
             continue;
         }
-        for (g, _) in graph.successors(f) {
-            preds[g].push(f as u32);
+        for (g, branch) in graph.successors(f) {
+            preds[g].push((f as u32, branch));
         }
     }
+    preds
+}
+
+fn steps_to_event_start(
+    graph: &MotionGraph,
+    preds: &[Vec<(u32, bool)>],
+    limit: u32,
+    starts: &[usize],
+) -> Vec<u32> {
+    let n = graph.frames();
     let mut dist = vec![u32::MAX; n];
     let mut queue = VecDeque::new();
-    for f in 0..n {
-        if graph.in_graph[f] && graph.class[f] == FrameClass::EventStart {
+    for &f in starts {
+        if graph.in_graph[f] && dist[f] != 0 {
             dist[f] = 0;
             queue.push_back(f);
         }
@@ -127,7 +138,7 @@ fn steps_to_event_start(graph: &MotionGraph, limit: u32) -> Vec<u32> {
         if dist[f] >= limit {
             continue;
         }
-        for &p in &preds[f] {
+        for &(p, _) in &preds[f] {
             let p = p as usize;
             if graph.class[p] == FrameClass::Idle && dist[p] == u32::MAX {
                 dist[p] = dist[f] + 1;
@@ -138,10 +149,47 @@ fn steps_to_event_start(graph: &MotionGraph, limit: u32) -> Vec<u32> {
     dist
 }
 
+/// Fewest branches from each frame to any event start through idle frames (0-1 BFS on the
+/// reversed graph; `u32::MAX` where none).
+fn branches_to_event_start(
+    graph: &MotionGraph,
+    preds: &[Vec<(u32, bool)>],
+    starts: &[usize],
+) -> Vec<u32> {
+    let n = graph.frames();
+    let mut dist = vec![u32::MAX; n];
+    let mut deque = VecDeque::new();
+    for &f in starts {
+        if graph.in_graph[f] && dist[f] != 0 {
+            dist[f] = 0;
+            deque.push_back(f);
+        }
+    }
+    while let Some(f) = deque.pop_front() {
+        for &(p, branch) in &preds[f] {
+            let p = p as usize;
+            if graph.class[p] != FrameClass::Idle {
+                continue;
+            }
+            let d = dist[f] + u32::from(branch);
+            if d < dist[p] {
+                dist[p] = d;
+                if branch {
+                    deque.push_back(p);
+                } else {
+                    deque.push_front(p);
+                }
+            }
+        }
+    }
+    dist
+}
+
 struct Search<'a> {
     db: &'a MotionDb,
     graph: &'a MotionGraph,
     h: &'a [u32],
+    b: &'a [u32],
     start_of: &'a HashMap<usize, Vec<usize>>,
     max_steps: u32,
     branches_wanted: usize,
@@ -162,6 +210,7 @@ impl Search<'_> {
         if steps > 0
             && let Some(targets) = self.start_of.get(&f)
         {
+            // An event start ends the path (full targets included: paths never pass one).
             if self.trail.len() == self.branches_wanted {
                 for &t in targets {
                     if !self.full[t] {
@@ -180,8 +229,10 @@ impl Search<'_> {
         }
         let next_m = m.compose(&step_delta(self.db, f));
         let left = self.max_steps - steps;
+        let budget = (self.branches_wanted - self.trail.len()) as u32;
         if let Some(g) = self.graph.next(f)
             && self.h[g] < left
+            && self.b[g] <= budget
             && self.admissible(g)
         {
             self.dfs(g, steps + 1, next_m);
@@ -189,7 +240,7 @@ impl Search<'_> {
         if self.trail.len() < self.branches_wanted {
             for t in self.graph.out(f) {
                 let g = t.to as usize;
-                if self.h[g] < left && self.admissible(g) {
+                if self.h[g] < left && self.b[g] < budget && self.admissible(g) {
                     self.trail.push((steps + 1, t.to));
                     self.dfs(g, steps + 1, next_m);
                     self.trail.pop();
@@ -224,7 +275,7 @@ pub fn build_path_table(
         })
         .collect();
     let max_steps = (opts.max_seconds * db.fps).floor() as u32;
-    let h = steps_to_event_start(graph, max_steps);
+    let preds = predecessors(graph);
     let mut start_of: HashMap<usize, Vec<usize>> = HashMap::new();
     for (k, &(a, _)) in event_frames.iter().enumerate() {
         if graph.in_graph[a as usize] {
@@ -241,10 +292,18 @@ pub fn build_path_table(
             let mut table: HashMap<usize, Vec<ConnectingPath>> = HashMap::new();
             let mut full = vec![false; events.len()];
             for k in 0..=opts.max_branches {
+                // Bounds towards the targets that still want paths.
+                let open: Vec<usize> = (0..events.len())
+                    .filter(|&t| !full[t])
+                    .map(|t| event_frames[t].0 as usize)
+                    .collect();
+                let h = steps_to_event_start(graph, &preds, max_steps, &open);
+                let b = branches_to_event_start(graph, &preds, &open);
                 let mut s = Search {
                     db,
                     graph,
                     h: &h,
+                    b: &b,
                     start_of: &start_of,
                     max_steps,
                     branches_wanted: k,

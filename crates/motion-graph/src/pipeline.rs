@@ -92,7 +92,10 @@ where
     if let Ok(bytes) = std::fs::read(path)
         && let Ok(v) = decode_cache::<T>(&bytes, key, path)
     {
-        hits.push(path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned()));
+        hits.push(
+            path.file_name()
+                .map_or(String::new(), |n| n.to_string_lossy().into_owned()),
+        );
         return Ok(v);
     }
     let v = build();
@@ -218,7 +221,9 @@ pub fn build(
 
 /// Loads a built directory (database, the labels copy, graph and paths) without checking
 /// inputs.
-pub fn load(out_dir: &Path) -> Result<(MotionDb, Vec<Segment>, MotionGraph, PathTable), PipelineError> {
+pub fn load(
+    out_dir: &Path,
+) -> Result<(MotionDb, Vec<Segment>, MotionGraph, PathTable), PipelineError> {
     let db = MotionDb::load_cache(out_dir)?;
     let segments = load_labels(&out_dir.join(LABELS_COPY), &db)?;
     let read = |name: &str| -> Result<Vec<u8>, DbError> {

@@ -52,7 +52,10 @@ fn cache_is_reused_and_rebuilt_when_stale() {
     assert_eq!(a.total_frames(), b.total_frames());
     assert_eq!(a.clips[0].positions, b.clips[0].positions);
     // Another frame rate changes the checksum: rebuilt with other frame counts.
-    let opts24 = DbOptions { fps: 24.0, ..opts.clone() };
+    let opts24 = DbOptions {
+        fps: 24.0,
+        ..opts.clone()
+    };
     let (c, s3) = MotionDb::load_or_build(&data(), dir.path(), &opts24).unwrap();
     assert_eq!(s3, CacheStatus::Built);
     assert!(c.total_frames() < a.total_frames());
@@ -73,8 +76,7 @@ fn database_is_canonical_metric_and_30_fps() {
     let key = db.key_joints().unwrap();
     for clip in &db.clips {
         // 120 fps CMU rows (first is the T-pose) and 100 fps Boxing_Toes, at 30 fps.
-        let expected = ((clip.source_frames - clip.first_source_frame - 1) as f64
-            / clip.source_fps
+        let expected = ((clip.source_frames - clip.first_source_frame - 1) as f64 / clip.source_fps
             * 30.0)
             .floor() as usize
             + 1;
@@ -86,7 +88,11 @@ fn database_is_canonical_metric_and_30_fps() {
             .collect();
         h.sort_by(f64::total_cmp);
         let median = h[h.len() / 2];
-        assert!((0.75..1.15).contains(&median), "{}: hips {median}", clip.trial);
+        assert!(
+            (0.75..1.15).contains(&median),
+            "{}: hips {median}",
+            clip.trial
+        );
         // Some frames have both feet down.
         assert!(clip.contacts.iter().any(|c| c[0] && c[1]), "{}", clip.trial);
     }
@@ -101,8 +107,19 @@ fn database_is_canonical_metric_and_30_fps() {
 fn shipped_label_file_is_valid_for_the_whole_data_set() {
     let db = MotionDb::build(&data(), &DbOptions::default()).unwrap();
     let segments = load_labels(&labels_path(), &db).unwrap();
-    let verbs: std::collections::BTreeSet<&str> = segments.iter().map(|s| s.verb.as_str()).collect();
-    for v in ["punch", "kick", "block", "get-hit", "fall-down", "get-up", "walk", "run", "sword-strike"] {
+    let verbs: std::collections::BTreeSet<&str> =
+        segments.iter().map(|s| s.verb.as_str()).collect();
+    for v in [
+        "punch",
+        "kick",
+        "block",
+        "get-hit",
+        "fall-down",
+        "get-up",
+        "walk",
+        "run",
+        "sword-strike",
+    ] {
         assert!(verbs.contains(v), "no {v} clip");
     }
     for s in &segments {
@@ -127,8 +144,14 @@ fn every_event_clip_has_paths_both_ways_or_is_reported_isolated() {
     assert_eq!(table.events.len(), events.len());
     let mut connected = 0;
     for (k, e) in events.iter().enumerate() {
-        let out = table.entries.iter().any(|p| p.from as usize == k && !p.paths.is_empty());
-        let inn = table.entries.iter().any(|p| p.to as usize == k && !p.paths.is_empty());
+        let out = table
+            .entries
+            .iter()
+            .any(|p| p.from as usize == k && !p.paths.is_empty());
+        let inn = table
+            .entries
+            .iter()
+            .any(|p| p.to as usize == k && !p.paths.is_empty());
         assert!(
             (out && inn) || table.isolated.contains(&e.name),
             "{} has out {out} in {inn} but is not reported isolated",
@@ -137,7 +160,11 @@ fn every_event_clip_has_paths_both_ways_or_is_reported_isolated() {
         assert!(!(out && inn && table.isolated.contains(&e.name)));
         connected += usize::from(out && inn);
     }
-    assert!(connected * 2 > events.len(), "{connected} of {}", events.len());
+    assert!(
+        connected * 2 > events.len(),
+        "{connected} of {}",
+        events.len()
+    );
     // Fewest branches first, each within the time limit, at most max_paths.
     for entry in &table.entries {
         assert!(entry.paths.len() <= 20);
@@ -194,7 +221,10 @@ fn stored_path_transform_and_duration_match_forward_kinematics() {
             branched += usize::from(!p.branches.is_empty());
         }
     }
-    assert!(checked > 20 && branched > 5, "{checked} paths, {branched} with branches");
+    assert!(
+        checked > 20 && branched > 5,
+        "{checked} paths, {branched} with branches"
+    );
 }
 
 #[test]
@@ -207,7 +237,11 @@ fn a_minute_of_random_walk_has_no_joint_jump_at_transitions() {
     let graph = build_graph(&db, &segments, &GraphOptions::default());
     let walk = random_walk(&graph, 60 * 30, 0.5, 7);
     assert_eq!(walk.nodes.len(), 1800);
-    assert!(walk.branch_steps.len() >= 15, "{} branches", walk.branch_steps.len());
+    assert!(
+        walk.branch_steps.len() >= 15,
+        "{} branches",
+        walk.branch_steps.len()
+    );
     for w in walk.nodes.windows(2) {
         assert!(graph.in_graph[w[0]] && graph.in_graph[w[1]]);
     }
@@ -226,7 +260,10 @@ fn a_minute_of_random_walk_has_no_joint_jump_at_transitions() {
             }
         }
     }
-    assert!(worst < MAX_JUMP, "largest jump at a transition {worst:.3} m");
+    assert!(
+        worst < MAX_JUMP,
+        "largest jump at a transition {worst:.3} m"
+    );
     // Seeded: the same seed gives the same walk.
     assert_eq!(random_walk(&graph, 300, 0.5, 7).nodes, walk.nodes[..300]);
 }
@@ -238,9 +275,17 @@ fn unknown_trials_and_late_frames_are_named() {
       {"name":"x","trial":"cmu/99_99","first":10,"last":50,"verb":"walk","role":"single"},
       {"name":"y","trial":"cmu/13_17","first":10,"last":99999,"verb":"walk","role":"single"}]}"#;
     let file = parse_labels(text, Path::new("t.json")).unwrap();
-    let err = validate(&file, Some(&db), Path::new("t.json")).unwrap_err().to_string();
-    assert!(err.contains("clips[0] \"x\": trial \"cmu/99_99\" is not in the database"), "{err}");
-    assert!(err.contains("clips[1] \"y\": last frame 99999 is past the trial's 4841 frames"), "{err}");
+    let err = validate(&file, Some(&db), Path::new("t.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("clips[0] \"x\": trial \"cmu/99_99\" is not in the database"),
+        "{err}"
+    );
+    assert!(
+        err.contains("clips[1] \"y\": last frame 99999 is past the trial's 4841 frames"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -262,9 +307,22 @@ fn interaction_pairs_put_the_fist_on_the_target_at_the_synchronized_frame() {
     let opts = InteractionOptions::default();
     let pairs = interaction_pairs(&db, &segments, &opts);
     let by_name = |n: &str| segments.iter().find(|s| s.name == n).unwrap();
-    let hits = pairs.iter().filter(|p| by_name(&p.responsive).verb == "get-hit").count();
-    let blocks = pairs.iter().filter(|p| by_name(&p.responsive).verb == "block").count();
-    assert!(hits >= 3 && blocks >= 3, "{hits} hits, {blocks} blocks");
+    let hits = pairs
+        .iter()
+        .filter(|p| by_name(&p.responsive).verb == "get-hit")
+        .count();
+    let blocks = pairs
+        .iter()
+        .filter(|p| by_name(&p.responsive).verb == "block")
+        .count();
+    let ducks = pairs
+        .iter()
+        .filter(|p| by_name(&p.responsive).verb == "duck")
+        .count();
+    assert!(
+        hits >= 3 && blocks >= 3 && ducks >= 1,
+        "{hits} hits, {blocks} blocks, {ducks} ducks"
+    );
     let j = db.joint_count();
     for p in &pairs {
         let (a, r) = (by_name(&p.active), by_name(&p.responsive));
@@ -273,23 +331,43 @@ fn interaction_pairs_put_the_fist_on_the_target_at_the_synchronized_frame() {
         // World: the attacker's heading frame at its interaction frame is the origin.
         let world_from_active = ca.heading[ka].inverse();
         let world_from_resp = p.t_ar.compose(&cr.heading[kr].inverse());
-        let fist = world_from_active
-            .transform_point(ca.position(ka, db.skeleton.find(&p.contact.active_joint).unwrap(), j));
+        let fist = world_from_active.transform_point(ca.position(
+            ka,
+            db.skeleton.find(&p.contact.active_joint).unwrap(),
+            j,
+        ));
         let target = if p.contact.responsive_joint.ends_with("ForeArm") {
             let e = db.skeleton.find(&p.contact.responsive_joint).unwrap();
-            let w = db.skeleton.find(if p.contact.responsive_joint.starts_with("Left") {
-                "LeftHand"
-            } else {
-                "RightHand"
-            })
-            .unwrap();
+            let w = db
+                .skeleton
+                .find(if p.contact.responsive_joint.starts_with("Left") {
+                    "LeftHand"
+                } else {
+                    "RightHand"
+                })
+                .unwrap();
             (cr.position(kr, e, j) + cr.position(kr, w, j)) * 0.5
         } else {
-            cr.position(kr, db.skeleton.find(&p.contact.responsive_joint).unwrap(), j)
+            cr.position(
+                kr,
+                db.skeleton.find(&p.contact.responsive_joint).unwrap(),
+                j,
+            )
         };
         let target = world_from_resp.transform_point(target);
         let d = (fist - target).length();
-        assert!(d <= opts.contact_tolerance + 1e-9, "{} x {}: {d}", p.active, p.responsive);
+        if r.verb == "duck" {
+            // The fist passes over the ducked head, within the margin but not touching.
+            assert!(fist.y > target.y, "{} x {}", p.active, p.responsive);
+            assert!(d > opts.contact_tolerance && d <= opts.miss_margin + 1e-9);
+        } else {
+            assert!(
+                d <= opts.contact_tolerance + 1e-9,
+                "{} x {}: {d}",
+                p.active,
+                p.responsive
+            );
+        }
         assert!((d - p.residual).abs() < 1e-9);
         // T_ra is the inverse placement, and the bodies stand apart.
         assert!(p.t_ar.compose(&p.t_ra).difference(&Ground2::IDENTITY, 1.0) < 1e-9);
