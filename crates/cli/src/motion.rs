@@ -129,11 +129,19 @@ fn build(a: &BuildArgs) -> anyhow::Result<()> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut stage = 0;
+    // Peak resident memory when each stage ends (the high-water mark only grows).
+    let mut peaks: Vec<(String, Option<f64>)> = Vec::new();
+    let mut current = String::new();
     let built = pipeline::build(&data, &a.labels, &a.out, &opts, &mut |name| {
+        if !current.is_empty() {
+            peaks.push((std::mem::take(&mut current), peak_memory_mib()));
+        }
+        current = name.to_string();
         bar.set_position(stage);
         bar.set_message(name.to_string());
         stage += 1;
     })?;
+    peaks.push((current, peak_memory_mib()));
     bar.finish_and_clear();
     let mut value = serde_json::to_value(&built.report)?;
     if let Some(obj) = value.as_object_mut() {
@@ -141,6 +149,11 @@ fn build(a: &BuildArgs) -> anyhow::Result<()> {
             "peak_memory_mib".into(),
             serde_json::json!(peak_memory_mib()),
         );
+        let stages: serde_json::Map<String, serde_json::Value> = peaks
+            .iter()
+            .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+            .collect();
+        obj.insert("peak_memory_mib_after_stage".into(), stages.into());
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&value)?);

@@ -242,5 +242,40 @@ pub fn load(
         crate::db::cache_checksum(&pb).unwrap_or(0),
         &out_dir.join(PATHS_FILE),
     )?;
+    let n = db.total_frames();
+    let bad = |what: &str, file: &str| {
+        PipelineError::Db(DbError::Cache {
+            path: out_dir.join(file),
+            what: what.to_string(),
+        })
+    };
+    if graph.in_graph.len() != n
+        || graph.clip_last.len() != n
+        || graph.class.len() != n
+        || graph.out_start.len() != n + 1
+        || graph
+            .transitions
+            .iter()
+            .any(|t| t.from as usize >= n || t.to as usize >= n)
+        || graph.out_start.last().copied().unwrap_or(0) as usize != graph.transitions.len()
+    {
+        return Err(bad(
+            &format!("graph does not match the database's {n} frames"),
+            GRAPH_FILE,
+        ));
+    }
+    if paths
+        .event_frames
+        .iter()
+        .any(|&(a, b)| a as usize >= n || b as usize >= n)
+        || paths.entries.iter().any(|e| {
+            e.from as usize >= paths.event_frames.len() || e.to as usize >= paths.event_frames.len()
+        })
+    {
+        return Err(bad(
+            &format!("path table does not match the database's {n} frames"),
+            PATHS_FILE,
+        ));
+    }
     Ok((db, segments, graph, paths))
 }
