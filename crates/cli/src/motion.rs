@@ -44,6 +44,9 @@ pub struct BuildArgs {
     /// Transition threshold (mean squared point distance, m²).
     #[arg(long)]
     pub threshold: Option<f64>,
+    /// Threshold factor for branches that reconnect event clips left outside the component.
+    #[arg(long)]
+    pub repair_factor: Option<f64>,
     /// Most branches of a connecting path.
     #[arg(long, default_value_t = 6)]
     pub max_branches: usize,
@@ -120,6 +123,9 @@ fn build(a: &BuildArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     opts.paths.max_branches = a.max_branches;
+    if let Some(r) = a.repair_factor {
+        opts.graph.repair_factor = r;
+    }
     if let Some(t) = a.threshold {
         opts.graph.threshold = t;
     }

@@ -106,6 +106,8 @@ pub struct GraphStats {
     pub scc_frames: usize,
     pub scc_transitions: usize,
     pub repair_transitions: usize,
+    /// Largest window distance among the reconnecting branches kept in the graph (m²).
+    pub repair_max_cost: f32,
     /// Mean out-degree of graph nodes (natural successor plus transitions).
     pub mean_branching: f64,
     pub scc_minutes: f64,
@@ -424,32 +426,43 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
     let valid_index: HashMap<usize, usize> =
         valid.iter().enumerate().map(|(k, &f)| (f, k)).collect();
     let reach = (opts.repair_seconds * db.fps).round() as usize;
-    // Best branch `(i − 1) → j` with the window pair (i, j), j (or i − 1) in the component.
-    let best =
-        |windows: &[usize], entering: bool, in_graph: &[bool]| -> Option<(f32, usize, usize)> {
-            windows
-                .par_iter()
-                .filter_map(|&w| {
-                    let q = points.get(*valid_index.get(&w)?)?;
-                    tree.nearest_n::<SquaredEuclidean>(q, NEIGHBOURS)
-                        .into_iter()
-                        .filter_map(|nb| {
-                            let other = *valid.get(nb.item as usize)?;
-                            let (i, j) = if entering { (other, w) } else { (w, other) };
-                            let member = if entering {
-                                i >= 1 && in_graph[i - 1]
-                            } else {
-                                in_graph[j]
-                            };
-                            if !member || !pair_ok(i, j) {
-                                return None;
-                            }
-                            Some((features.distance(i, j)?, i - 1, j))
-                        })
-                        .min_by(|a, b| a.0.total_cmp(&b.0))
-                })
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-        };
+    // Windows a reconnecting branch may land on or leave from: inside the component, with the
+    // previous frame inside too (a separate tree, so the nearest are all candidates).
+    let anchors: Vec<usize> = valid
+        .iter()
+        .copied()
+        .filter(|&f| f >= 1 && in_graph[f] && in_graph[f - 1] && clip_of[f] == clip_of[f - 1])
+        .collect();
+    let anchor_points: Vec<[f32; PCA_DIMS]> = anchors
+        .iter()
+        .filter_map(|f| valid_index.get(f).and_then(|&k| points.get(k)).copied())
+        .collect();
+    let anchor_tree: ImmutableKdTree<f32, u32, PCA_DIMS, 32> =
+        ImmutableKdTree::new_from_slice(&anchor_points);
+    // Best branch `(i − 1) → j` with the window pair (i, j), the other end an anchor.
+    let best = |windows: &[usize], entering: bool| -> Option<(f32, usize, usize)> {
+        if anchors.is_empty() {
+            return None;
+        }
+        windows
+            .par_iter()
+            .filter_map(|&w| {
+                let q = points.get(*valid_index.get(&w)?)?;
+                anchor_tree
+                    .nearest_n::<SquaredEuclidean>(q, NEIGHBOURS)
+                    .into_iter()
+                    .filter_map(|nb| {
+                        let other = *anchors.get(nb.item as usize)?;
+                        let (i, j) = if entering { (other, w) } else { (w, other) };
+                        if !pair_ok(i, j) {
+                            return None;
+                        }
+                        Some((features.distance(i, j)?, i - 1, j))
+                    })
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    };
     for s in &lost {
         let (start, end) = (db.global(s.clip, s.first), db.global(s.clip, s.last));
         // Leave from the end frame or an idle frame after it (window starts one frame later).
@@ -470,8 +483,8 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
             f -= 1;
             entries.push(f);
         }
-        let out = best(&exits, false, &in_graph);
-        let inn = best(&entries, true, &in_graph);
+        let out = best(&exits, false);
+        let inn = best(&entries, true);
         if let (Some((d_out, a, j)), Some((d_in, i, b))) = (out, inn)
             && d_out <= relaxed
             && d_in <= relaxed
@@ -489,6 +502,7 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
         }
     }
     let repair_transitions = repair.len();
+    let repair_list = repair.clone();
     if !repair.is_empty() {
         transitions.extend(repair);
         in_graph = largest_scc(n, &clip_last, &transitions);
@@ -528,6 +542,11 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
         scc_frames,
         scc_transitions: graph.transitions.len(),
         repair_transitions,
+        repair_max_cost: repair_list
+            .iter()
+            .filter(|t| graph.in_graph[t.from as usize] && graph.in_graph[t.to as usize])
+            .map(|t| t.cost)
+            .fold(0.0, f32::max),
         mean_branching: edges as f64 / scc_frames.max(1) as f64,
         scc_minutes: scc_frames as f64 / db.fps / 60.0,
         lost_event_clips: lost_names,

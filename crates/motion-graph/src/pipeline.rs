@@ -48,6 +48,9 @@ pub struct BuildReport {
     pub scc_frames: usize,
     pub scc_minutes: f64,
     pub lost_event_clips: Vec<String>,
+    /// Branches added to reconnect event clips, and the largest distance among them (m²).
+    pub repair_transitions: usize,
+    pub repair_max_cost: f32,
     pub path_pairs: usize,
     pub path_count: usize,
     pub isolated_event_clips: Vec<String>,
@@ -196,6 +199,8 @@ pub fn build(
         scc_frames: graph.stats.scc_frames,
         scc_minutes: graph.stats.scc_minutes,
         lost_event_clips: graph.stats.lost_event_clips.clone(),
+        repair_transitions: graph.stats.repair_transitions,
+        repair_max_cost: graph.stats.repair_max_cost,
         path_pairs: paths.entries.len(),
         path_count: paths.path_count(),
         isolated_event_clips: paths.isolated.clone(),

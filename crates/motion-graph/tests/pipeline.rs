@@ -260,6 +260,10 @@ fn a_minute_of_random_walk_has_no_joint_jump_at_transitions() {
             }
         }
     }
+    println!(
+        "{} branches, largest joint jump at a transition {worst:.3} m",
+        walk.branch_steps.len()
+    );
     assert!(
         worst < MAX_JUMP,
         "largest jump at a transition {worst:.3} m"
