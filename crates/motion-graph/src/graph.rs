@@ -302,6 +302,72 @@ fn project(row: &[f32], mean: &[f64], axes: &[Vec<f64>]) -> [f32; PCA_DIMS] {
     out
 }
 
+/// The k-d tree over the PCA projection of every valid window feature.
+pub struct WindowIndex {
+    /// Frames with a window feature; the tree's items index into this list.
+    pub valid: Vec<usize>,
+    pub points: Vec<[f32; PCA_DIMS]>,
+    pub tree: ImmutableKdTree<f32, u32, PCA_DIMS, 32>,
+}
+
+impl WindowIndex {
+    pub fn new(features: &WindowFeatures) -> Option<Self> {
+        let (mean, axes) = pca(features);
+        let valid: Vec<usize> = (0..features.valid.len())
+            .filter(|&f| features.valid[f])
+            .collect();
+        if valid.is_empty() {
+            return None;
+        }
+        let points: Vec<[f32; PCA_DIMS]> = valid
+            .par_iter()
+            .map(|&f| {
+                features
+                    .row(f)
+                    .map_or([0.0; PCA_DIMS], |r| project(r, &mean, &axes))
+            })
+            .collect();
+        let tree = ImmutableKdTree::new_from_slice(&points);
+        Some(Self {
+            valid,
+            points,
+            tree,
+        })
+    }
+
+    /// Every ordered pair `(i, j)` of windows with distance ≤ `threshold` that `keep` accepts,
+    /// with its distance: radius search in the projection (never an overestimate), then the
+    /// exact distance.
+    pub fn pairs_within<F>(
+        &self,
+        features: &WindowFeatures,
+        threshold: f32,
+        keep: &F,
+    ) -> Vec<(u32, u32, f32)>
+    where
+        F: Fn(usize, usize) -> bool + Sync,
+    {
+        self.valid
+            .par_iter()
+            .zip(self.points.par_iter())
+            .flat_map_iter(|(&i, q)| {
+                self.tree
+                    .within_unsorted::<SquaredEuclidean>(q, threshold)
+                    .into_iter()
+                    .filter_map(|nb| {
+                        let j = *self.valid.get(nb.item as usize)?;
+                        if !keep(i, j) {
+                            return None;
+                        }
+                        let d = features.distance(i, j)?;
+                        (d <= threshold).then_some((i as u32, j as u32, d))
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+}
+
 /// Which frames may start and end a branch.
 fn may_leave(class: FrameClass) -> bool {
     matches!(class, FrameClass::Idle | FrameClass::EventEnd)
@@ -341,20 +407,10 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
     let Some(features) = window_features(db, opts) else {
         return empty();
     };
-    let (mean, axes) = pca(&features);
-    let valid: Vec<usize> = (0..n).filter(|&f| features.valid[f]).collect();
-    if valid.is_empty() {
+    let Some(index) = WindowIndex::new(&features) else {
         return empty();
-    }
-    let points: Vec<[f32; PCA_DIMS]> = valid
-        .par_iter()
-        .map(|&f| {
-            features
-                .row(f)
-                .map_or([0.0; PCA_DIMS], |r| project(r, &mean, &axes))
-        })
-        .collect();
-    let tree: ImmutableKdTree<f32, u32, PCA_DIMS, 32> = ImmutableKdTree::new_from_slice(&points);
+    };
+    let (valid, points, tree) = (&index.valid, &index.points, &index.tree);
     let threshold = opts.threshold as f32;
     // A pair (i, j) stands for the branch (i − 1) → j: the window after i − 1 against j's.
     let pair_ok = |i: usize, j: usize| {
@@ -364,23 +420,7 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
             && may_leave(class[i - 1])
             && may_enter(class[j])
     };
-    let pairs: Vec<(u32, u32, f32)> = valid
-        .par_iter()
-        .zip(points.par_iter())
-        .flat_map_iter(|(&i, q)| {
-            tree.within_unsorted::<SquaredEuclidean>(q, threshold)
-                .into_iter()
-                .filter_map(|nb| {
-                    let j = *valid.get(nb.item as usize)?;
-                    if !pair_ok(i, j) {
-                        return None;
-                    }
-                    let d = features.distance(i, j)?;
-                    (d <= threshold).then_some((i as u32, j as u32, d))
-                })
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let pairs = index.pairs_within(&features, threshold, &pair_ok);
     let candidate_pairs = pairs.len();
     let lookup: HashMap<(u32, u32), f32> = pairs.iter().map(|&(i, j, d)| ((i, j), d)).collect();
     let mut transitions: Vec<Transition> = pairs

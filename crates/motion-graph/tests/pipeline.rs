@@ -378,3 +378,42 @@ fn interaction_pairs_put_the_fist_on_the_target_at_the_synchronized_frame() {
         assert!(p.t_ar.x.hypot(p.t_ar.z) >= opts.min_root_distance);
     }
 }
+
+#[test]
+fn kd_tree_search_finds_exactly_the_pairs_under_the_threshold() {
+    use motion_graph::graph::{WindowIndex, window_features};
+    let db = MotionDb::build(
+        &data(),
+        &DbOptions {
+            only: Some(vec![
+                "cmu/16_35".into(),
+                "cmu/09_01".into(),
+                "cmu/07_01".into(),
+            ]),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let opts = GraphOptions::default();
+    let features = window_features(&db, &opts).unwrap();
+    let index = WindowIndex::new(&features).unwrap();
+    for threshold in [0.004f32, 0.02, 0.1] {
+        let mut fast: Vec<(u32, u32)> = index
+            .pairs_within(&features, threshold, &|_, _| true)
+            .into_iter()
+            .map(|(i, j, _)| (i, j))
+            .collect();
+        fast.sort();
+        let mut brute = Vec::new();
+        for &i in &index.valid {
+            for &j in &index.valid {
+                if features.distance(i, j).unwrap() <= threshold {
+                    brute.push((i as u32, j as u32));
+                }
+            }
+        }
+        brute.sort();
+        assert!(brute.len() > index.valid.len(), "threshold {threshold}");
+        assert_eq!(fast, brute, "threshold {threshold}");
+    }
+}
