@@ -410,7 +410,7 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
     let Some(index) = WindowIndex::new(&features) else {
         return empty();
     };
-    let (valid, points, tree) = (&index.valid, &index.points, &index.tree);
+    let (valid, points) = (&index.valid, &index.points);
     let threshold = opts.threshold as f32;
     // A pair (i, j) stands for the branch (i − 1) → j: the window after i − 1 against j's.
     let pair_ok = |i: usize, j: usize| {
