@@ -26,7 +26,7 @@ pub const PCA_DIMS: usize = 16;
 /// Nearest windows examined per frame when reconnecting isolated event clips.
 const NEIGHBOURS: std::num::NonZeroUsize = match std::num::NonZeroUsize::new(64) {
     Some(k) => k,
-    None => panic!(),
+    None => std::num::NonZeroUsize::MIN,
 };
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
