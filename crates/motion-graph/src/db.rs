@@ -14,7 +14,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// Bumped whenever the cached layout or the preprocessing changes.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 const MAGIC: &[u8; 8] = b"CHMOTDB\0";
 /// Cache file name inside the output directory.
 pub const CACHE_FILE: &str = "motion_db.bin";

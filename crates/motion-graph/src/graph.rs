@@ -525,23 +525,27 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
         }
         let out = best(&exits, false);
         let inn = best(&entries, true);
-        if let (Some((d_out, a, j)), Some((d_in, i, b))) = (out, inn)
-            && d_out <= relaxed
-            && d_in <= relaxed
+        // Each side on its own: a clip may reach the component through a neighbouring clip
+        // (a fall through the lying frames to the get-up, which has the exit).
+        if let Some((d, a, j)) = out
+            && d <= relaxed
         {
             repair.push(Transition {
                 from: a as u32,
                 to: j as u32,
-                cost: d_out,
+                cost: d,
             });
+        }
+        if let Some((d, i, b)) = inn
+            && d <= relaxed
+        {
             repair.push(Transition {
                 from: i as u32,
                 to: b as u32,
-                cost: d_in,
+                cost: d,
             });
         }
     }
-    let repair_transitions = repair.len();
     let repair_list = repair.clone();
     if !repair.is_empty() {
         transitions.extend(repair);
@@ -581,7 +585,10 @@ pub fn build_graph(db: &MotionDb, segments: &[Segment], opts: &GraphOptions) -> 
         transitions_before_pruning: transitions_before,
         scc_frames,
         scc_transitions: graph.transitions.len(),
-        repair_transitions,
+        repair_transitions: repair_list
+            .iter()
+            .filter(|t| graph.in_graph[t.from as usize] && graph.in_graph[t.to as usize])
+            .count(),
         repair_max_cost: repair_list
             .iter()
             .filter(|t| graph.in_graph[t.from as usize] && graph.in_graph[t.to as usize])

@@ -165,6 +165,15 @@ fn every_event_clip_has_paths_both_ways_or_is_reported_isolated() {
         "{connected} of {}",
         events.len()
     );
+    // Hit, fall, lie, get up: the Boxing_Toes sequence is connected in order.
+    let idx = |n: &str| table.events.iter().position(|e| e == n).unwrap();
+    for (a, b) in [
+        ("Boxing_Toes-get-hit-00", "Boxing_Toes-fall-down-00"),
+        ("Boxing_Toes-fall-down-00", "Boxing_Toes-get-up-00"),
+    ] {
+        let entry = table.get(idx(a), idx(b)).unwrap();
+        assert!(entry.paths[0].branches.is_empty(), "{a} -> {b} plays on");
+    }
     // Fewest branches first, each within the time limit, at most max_paths.
     for entry in &table.entries {
         assert!(entry.paths.len() <= 20);
