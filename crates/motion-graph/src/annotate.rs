@@ -193,7 +193,7 @@ pub fn propose(s: &Signals, kind: TrialKind, hits: bool) -> Vec<Proposal> {
             TrialKind::KarateBlock => "block",
             _ => "punch",
         };
-        let min_speed = if kind == TrialKind::Sword { 3.0 } else { 2.5 };
+        let min_speed = if kind == TrialKind::Sword { 1.5 } else { 2.5 };
         for (speed, ext, above, eff) in [
             (
                 &s.left_hand_speed,
@@ -215,6 +215,10 @@ pub fn propose(s: &Signals, kind: TrialKind, hits: bool) -> Vec<Proposal> {
                     continue;
                 };
                 if verb == "punch" && ext[k] < 0.85 {
+                    continue;
+                }
+                // A two-handed sword swing counts once, on the right hand.
+                if verb == "sword-strike" && eff == "left-hand" && s.right_hand_speed[p] > 1.5 {
                     continue;
                 }
                 let (first, _) = valley_bounds(speed, p, sec(0.5), 0.6);
