@@ -6,6 +6,7 @@ mod convert;
 mod demo;
 mod flight;
 mod info;
+mod motion;
 mod motion_io;
 mod shadow;
 mod shadow_solve;
@@ -40,6 +41,8 @@ enum Command {
     /// Physically simulated creatures (thesis ch. 5).
     #[command(subcommand)]
     Flight(flight::FlightCommand),
+    /// Labelled motion database, motion graph and connecting paths (thesis §4.2–4.3.1).
+    Motion(motion::MotionArgs),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -89,6 +92,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Demo(args) => demo::run(&args),
         Command::Shadow(ShadowCommand::Render(args)) => shadow::run_render(&args),
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
+        Command::Motion(args) => motion::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
         Command::Bench(BenchCommand::Shadow(args)) => bench_shadow::run(&args),
         Command::Flight(cmd) => flight::run(&cmd),
