@@ -7,6 +7,7 @@ mod demo;
 mod info;
 mod motion_io;
 mod shadow;
+mod shadow_morph;
 mod silhouette;
 
 use anyhow::Result;
@@ -44,6 +45,9 @@ enum Command {
 enum ShadowCommand {
     /// Render posed actors' combined shadow, score it against a target and draw it.
     Render(shadow::ShadowRenderArgs),
+    /// Make a consistently triangulated target sequence from one silhouette by
+    /// as-rigid-as-possible deformation with handle keyframes.
+    Morph(shadow_morph::Args),
 }
 
 #[derive(Subcommand)]
@@ -79,6 +83,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Silhouette(args) => silhouette::run(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Shadow(ShadowCommand::Render(args)) => shadow::run_render(&args),
+        Command::Shadow(ShadowCommand::Morph(args)) => shadow_morph::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
         Command::Bench(BenchCommand::Shadow(args)) => bench_shadow::run(&args),
     }
