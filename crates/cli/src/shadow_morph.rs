@@ -113,7 +113,7 @@ pub fn run(args: &Args) -> Result<()> {
             "handles": sequence.handles.iter().map(|h| serde_json::json!({
                 "name": h.name,
                 "vertex": h.vertex,
-                "snap_distance": h.rest.distance(sequence.triangulation.vertices[h.vertex as usize]),
+                "snap_distance": sequence.triangulation.vertices.get(h.vertex as usize).map(|v| h.rest.distance(*v)),
             })).collect::<Vec<_>>(),
             "frames": sequence.frames.len(),
             "fps": sequence.fps,
@@ -172,7 +172,10 @@ fn frame_tile(sequence: &TargetSequence, i: usize, scale: u32, wireframe: bool) 
         }
     }
     for handle in &sequence.handles {
-        let p = frame.vertices[handle.vertex as usize] * s;
+        let Some(&p) = frame.vertices.get(handle.vertex as usize) else {
+            continue;
+        };
+        let p = p * s;
         let r = 2 * scale as i64;
         for dy in -r..=r {
             for dx in -r..=r {

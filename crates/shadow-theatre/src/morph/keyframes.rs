@@ -254,20 +254,24 @@ impl HandleKeyframes {
         let (k0, k1) = (&keys[seg], &keys[seg + 1]);
         let dt = k1.time - k0.time;
         let s = (t - k0.time) / dt;
+        // Position of handle h at key k (its rest position where a key lacks it).
+        let at = |k: usize, h: usize| -> DVec2 {
+            keys.get(k)
+                .and_then(|kf| kf.positions.get(h))
+                .or(self.handles.get(h).map(|handle| &handle.rest))
+                .copied()
+                .unwrap_or_default()
+        };
         match self.interpolation {
-            Interpolation::Linear => k0
-                .positions
-                .iter()
-                .zip(&k1.positions)
-                .map(|(a, b)| a.lerp(*b, s))
+            Interpolation::Linear => (0..self.handles.len())
+                .map(|h| at(seg, h).lerp(at(seg + 1, h), s))
                 .collect(),
             Interpolation::Smooth => {
                 let tangent = |k: usize, h: usize| -> DVec2 {
                     if k == 0 || k + 1 == keys.len() {
                         return DVec2::ZERO;
                     }
-                    (keys[k + 1].positions[h] - keys[k - 1].positions[h])
-                        / (keys[k + 1].time - keys[k - 1].time)
+                    (at(k + 1, h) - at(k - 1, h)) / (keys[k + 1].time - keys[k - 1].time)
                 };
                 let (h00, h10, h01, h11) = (
                     2.0 * s * s * s - 3.0 * s * s + 1.0,
@@ -277,9 +281,9 @@ impl HandleKeyframes {
                 );
                 (0..self.handles.len())
                     .map(|h| {
-                        k0.positions[h] * h00
+                        at(seg, h) * h00
                             + tangent(seg, h) * (h10 * dt)
-                            + k1.positions[h] * h01
+                            + at(seg + 1, h) * h01
                             + tangent(seg + 1, h) * (h11 * dt)
                     })
                     .collect()

@@ -136,9 +136,9 @@ impl Triangulation {
         }
     }
 
-    /// The three corner positions of a triangle (indices are valid by construction).
-    pub(crate) fn corners(&self, t: &[u32; 3]) -> [DVec2; 3] {
-        t.map(|i| self.vertices[i as usize])
+    /// The three rest corner positions of a triangle (the origin for an index out of range).
+    pub fn corners(&self, t: &[u32; 3]) -> [DVec2; 3] {
+        t.map(|i| self.vertices.get(i as usize).copied().unwrap_or_default())
     }
 
     /// Signed area of the mesh with these vertex positions (positive at rest).

@@ -232,6 +232,31 @@ impl TargetSequence {
         }
     }
 
+    /// The triangle of frame `frame` that contains screen point `p` and its barycentric
+    /// coordinates there (the 2D half of Alg. 1, line 3); the first such triangle in index
+    /// order, `None` outside the frame's shape.
+    pub fn locate(&self, frame: usize, p: DVec2) -> Option<(usize, [f64; 3])> {
+        let vertices = &self.frames.get(frame)?.vertices;
+        self.triangulation
+            .triangles
+            .iter()
+            .enumerate()
+            .find_map(|(k, t)| {
+                let [a, b, c] = t.map(|i| vertices.get(i as usize).copied());
+                let w = barycentric(p, [a?, b?, c?])?;
+                (w.iter().all(|&x| x >= -1e-12)).then_some((k, w))
+            })
+    }
+
+    /// The point with barycentric coordinates `w` in triangle `triangle` of frame `frame`
+    /// (Alg. 1, line 7 on the screen plane).
+    pub fn point_at(&self, frame: usize, triangle: usize, w: [f64; 3]) -> Option<DVec2> {
+        let vertices = &self.frames.get(frame)?.vertices;
+        let t = self.triangulation.triangles.get(triangle)?;
+        let [a, b, c] = t.map(|i| vertices.get(i as usize).copied());
+        Some(a? * w[0] + b? * w[1] + c? * w[2])
+    }
+
     /// Area ratio and distortion of every frame.
     pub fn reports(&self) -> Vec<FrameReport> {
         let rest = &self.triangulation;
@@ -362,6 +387,17 @@ impl TargetSequence {
         }
         Ok(sequence)
     }
+}
+
+/// Barycentric coordinates of `p` in a triangle (`None` if it is degenerate).
+fn barycentric(p: DVec2, [a, b, c]: [DVec2; 3]) -> Option<[f64; 3]> {
+    let area = (b - a).perp_dot(c - a);
+    if area == 0.0 || !area.is_finite() {
+        return None;
+    }
+    let wa = (b - p).perp_dot(c - p) / area;
+    let wb = (c - p).perp_dot(a - p) / area;
+    Some([wa, wb, 1.0 - wa - wb])
 }
 
 /// A mask as an 8-bit grey image (foreground 255).

@@ -251,3 +251,74 @@ fn handles_off_the_shape_or_on_one_vertex_are_named() {
         .to_string();
     assert!(message.contains("same mesh vertex"), "{message}");
 }
+
+#[test]
+fn distortion_of_analytic_maps() {
+    let rest = [DVec2::ZERO, DVec2::new(3.0, 0.0), DVec2::new(1.0, 2.0)];
+    let map = |f: &dyn Fn(DVec2) -> DVec2| triangle_distortion(rest, rest.map(f));
+    let r = DVec2::from_angle(1.1);
+    assert!((map(&|p| r.rotate(p) + DVec2::new(5.0, -2.0)) - 1.0).abs() < 1e-12);
+    assert!((map(&|p| p * 2.0) - 2.0).abs() < 1e-12);
+    assert!((map(&|p| p * 0.25) - 4.0).abs() < 1e-12);
+    // Stretch x by 1.5 and squeeze y by 0.8: max(1.5, 1/0.8).
+    assert!((map(&|p| DVec2::new(1.5 * p.x, 0.8 * p.y)) - 1.5).abs() < 1e-12);
+    assert_eq!(
+        map(&|p| DVec2::new(p.x, -p.y)),
+        f64::INFINITY,
+        "a mirror flips the triangle"
+    );
+}
+
+#[test]
+fn step_one_reproduces_a_similarity_and_step_two_removes_the_scale() {
+    let mesh = Triangulation::from_mask(&bar(), &MeshOptions::default()).unwrap();
+    let handles = handles_near(&mesh, &[DVec2::new(20.0, 40.0), DVec2::new(140.0, 40.0)]);
+    let arap = ArapDeformer::new(&mesh, &handles).unwrap();
+    let (scale, rotation, centre) = (1.3, DVec2::from_angle(-0.4), DVec2::new(80.0, 40.0));
+    let similar = |p: DVec2| centre + rotation.rotate(p - centre) * scale;
+    let targets: Vec<DVec2> = handles.iter().map(|&h| similar(mesh.vertices[h])).collect();
+    let step1 = arap.scale_free(&targets).unwrap();
+    let off = step1
+        .iter()
+        .zip(&mesh.vertices)
+        .map(|(s, r)| s.distance(similar(*r)))
+        .fold(0.0, f64::max);
+    assert!(off < 1e-6, "step 1 is the similarity: {off}");
+    // Step 2 asks for rest edge lengths: pulling the ends 1.3× apart stretches mostly near
+    // the handles, so the mean edge ratio stays well below 1.3.
+    let out = arap.deform(&targets).unwrap();
+    let before = edge_lengths(&mesh, &mesh.vertices);
+    let ratios: Vec<f64> = edge_lengths(&mesh, &out)
+        .iter()
+        .zip(&before)
+        .map(|(a, b)| a / b)
+        .collect();
+    let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    assert!(mean < 1.2, "mean edge ratio {mean}");
+    assert!(mean > 1.0, "the bar is stretched: {mean}");
+}
+
+#[test]
+fn barycentric_coordinates_carry_points_between_frames() {
+    let keys = HandleKeyframes::parse(
+        r#"{"frames": 3, "fps": 1, "interpolation": "linear",
+            "handles": [{"name": "l", "at": [20, 40]}, {"name": "r", "at": [140, 40]}],
+            "keyframes": [{"time": 0}, {"time": 2, "handles": {"l": [30, 60], "r": [150, 60]}}]}"#,
+    )
+    .unwrap();
+    let seq = morph_sequence(&bar(), "bar", &keys, &MorphOptions::default(), |_, _| {})
+        .unwrap()
+        .sequence;
+    // Both handles translate by (10, 20): the whole bar translates, so does every point.
+    let p = DVec2::new(77.3, 33.9);
+    let (triangle, w) = seq.locate(0, p).unwrap();
+    assert!(w.iter().all(|&x| (0.0..=1.0).contains(&x)));
+    let q = seq.point_at(2, triangle, w).unwrap();
+    assert!((q - p - DVec2::new(10.0, 20.0)).length() < 1e-2, "{q}");
+    let (_, back) = seq.locate(2, q).unwrap();
+    assert!(back.iter().zip(&w).all(|(a, b)| (a - b).abs() < 1e-3));
+    assert!(
+        seq.locate(0, DVec2::new(5.0, 5.0)).is_none(),
+        "outside the shape"
+    );
+}
