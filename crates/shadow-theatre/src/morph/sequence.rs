@@ -8,7 +8,7 @@ use super::keyframes::HandleKeyframes;
 use super::mesh::{MeshOptions, MeshStats, Triangulation};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
-use shadow_raster::target::Mask;
+use shadow_raster::target::{Mask, Target, TargetOptions};
 use std::path::Path;
 
 pub const FORMAT: &str = "choreo-target-sequence";
@@ -230,6 +230,13 @@ impl TargetSequence {
             ),
             None => Mask::new(self.width, self.height),
         }
+    }
+
+    /// Every frame as a scoring target (mask, SDF, contours), from its rasterized triangles.
+    pub fn targets(&self, options: &TargetOptions) -> Vec<Target> {
+        (0..self.frames.len())
+            .map(|i| Target::from_mask(self.frame_mask(i), options))
+            .collect()
     }
 
     /// The triangle of frame `frame` that contains screen point `p` and its barycentric

@@ -226,6 +226,10 @@ fn a_sequence_is_consistent_and_round_trips() {
     assert_eq!(&back, seq);
     let png = Mask::read_png(&dir.path().join(&seq.frames[2].mask), 128).unwrap();
     assert_eq!(png, seq.frame_mask(2));
+    let targets = seq.targets(&shadow_raster::target::TargetOptions::default());
+    assert_eq!(targets.len(), 4);
+    assert_eq!(targets[2].mask, png);
+    assert_eq!(targets[2].contours.len(), 1, "one outer loop");
     // A frame with a vertex missing is named.
     let mut broken = seq.clone();
     broken.frames[1].vertices.pop();
