@@ -9,6 +9,7 @@ mod info;
 mod motion;
 mod motion_io;
 mod shadow;
+mod shadow_morph;
 mod shadow_solve;
 mod silhouette;
 
@@ -54,6 +55,9 @@ enum ShadowCommand {
     Render(shadow::ShadowRenderArgs),
     /// Find principal poses of several actors whose combined shadow matches a target (§3.3).
     Solve(shadow_solve::ShadowSolveArgs),
+    /// Make a consistently triangulated target sequence from one silhouette by
+    /// as-rigid-as-possible deformation with handle keyframes.
+    Morph(shadow_morph::Args),
 }
 
 #[derive(Subcommand)]
@@ -93,6 +97,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Shadow(ShadowCommand::Render(args)) => shadow::run_render(&args),
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
         Command::Motion(args) => motion::run(&args),
+        Command::Shadow(ShadowCommand::Morph(args)) => shadow_morph::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
         Command::Bench(BenchCommand::Shadow(args)) => bench_shadow::run(&args),
         Command::Flight(cmd) => flight::run(&cmd),

@@ -8,5 +8,6 @@
 
 pub mod actor;
 pub mod energy;
+pub mod morph;
 pub mod physics;
 pub mod solver;
