@@ -1,29 +1,10 @@
 //! End-to-end runs of the `choreo` binary, as a user would type them.
 
+mod common;
+use common::{assets, choreo, ok_json};
+
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn assets() -> PathBuf {
-    skeleton::data::test_assets_dir()
-}
-
-fn choreo(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_choreo"))
-        .args(args)
-        .output()
-        .expect("the choreo binary runs")
-}
-
-fn ok_json(args: &[&str]) -> Value {
-    let out = choreo(args);
-    assert!(
-        out.status.success(),
-        "choreo {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
-}
+use std::path::Path;
 
 /// Asserts that two `choreo info --json` reports have the same `key` box corner within `tol`.
 fn assert_same_corner(a: &Value, b: &Value, key: &str, tol: impl Fn(f64) -> f64) {

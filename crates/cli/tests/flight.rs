@@ -1,18 +1,13 @@
 //! End-to-end runs of `choreo flight simulate` and `choreo bench flight`.
 
+mod common;
+use common::choreo;
+
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
 fn creatures() -> PathBuf {
     skeleton::data::workspace_root().join("assets/creatures")
-}
-
-fn choreo(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_choreo"))
-        .args(args)
-        .output()
-        .expect("the choreo binary runs")
 }
 
 #[test]

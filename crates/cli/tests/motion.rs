@@ -1,25 +1,10 @@
 //! `choreo motion build / stats / walk / annotate` end to end on a few CMU trials.
 
+mod common;
+use common::{choreo, ok};
+
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn choreo(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_choreo"))
-        .args(args)
-        .output()
-        .expect("the choreo binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = choreo(args);
-    assert!(
-        out.status.success(),
-        "choreo {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 const TRIALS: [&str; 2] = ["cmu/13_17", "other/Boxing_Toes"];
 

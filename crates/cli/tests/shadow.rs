@@ -1,29 +1,7 @@
 //! `choreo shadow render` and `choreo bench shadow` end to end.
 
-use serde_json::Value;
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn repo() -> PathBuf {
-    skeleton::data::workspace_root()
-}
-
-fn choreo(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_choreo"))
-        .args(args)
-        .output()
-        .expect("the choreo binary runs")
-}
-
-fn ok_json(args: &[&str]) -> Value {
-    let out = choreo(args);
-    assert!(
-        out.status.success(),
-        "choreo {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
-}
+mod common;
+use common::{choreo, ok_json, repo};
 
 fn gpu_available(what: &str) -> bool {
     shadow_raster::test_context(what).is_some()

@@ -1,20 +1,10 @@
 //! `choreo shadow morph` end to end, and the shipped target sequences.
 
+mod common;
+use common::{choreo, repo};
+
 use serde_json::Value;
 use shadow_theatre::morph::TargetSequence;
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn repo() -> PathBuf {
-    skeleton::data::workspace_root()
-}
-
-fn choreo(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_choreo"))
-        .args(args)
-        .output()
-        .expect("the choreo binary runs")
-}
 
 fn morph(target: &str, handles: &str, out: &std::path::Path) -> Value {
     let target = repo().join(target);
