@@ -32,8 +32,8 @@ fn morph(target: &str, handles: &str, out: &std::path::Path) -> Value {
 #[test]
 fn the_shipped_sequences_are_what_morph_makes_now() {
     for (target, name) in [
-        ("assets/silhouettes/rabbit_filled.png", "rabbit_ears"),
-        ("assets/silhouettes/elephant_filled.png", "elephant_trunk"),
+        ("assets/targets/rabbit_filled.png", "rabbit_ears"),
+        ("assets/targets/elephant_filled.png", "elephant_trunk"),
     ] {
         let dir = tempfile::tempdir().unwrap();
         let handles = format!("assets/sequences/{name}.handles.json");
@@ -83,7 +83,7 @@ fn a_malformed_handles_file_names_the_entry() {
         .replace("\"trunk_curl\": [230, 158]", "\"trunk_curly\": [230, 158]");
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, text).unwrap();
-    let target = repo().join("assets/silhouettes/elephant_filled.png");
+    let target = repo().join("assets/targets/elephant_filled.png");
     let out = dir.path().join("out");
     let run = choreo(&[
         "shadow",

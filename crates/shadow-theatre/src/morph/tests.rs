@@ -4,7 +4,7 @@ use shadow_raster::target::Mask;
 
 fn silhouette(name: &str) -> Mask {
     let path = skeleton::data::workspace_root()
-        .join("assets/silhouettes")
+        .join("assets/targets")
         .join(name);
     Mask::read_png(&path, 128).unwrap()
 }
