@@ -7,6 +7,7 @@ mod demo;
 mod info;
 mod motion_io;
 mod shadow;
+mod shadow_export;
 mod silhouette;
 
 use anyhow::Result;
@@ -44,6 +45,8 @@ enum Command {
 enum ShadowCommand {
     /// Render posed actors' combined shadow, score it against a target and draw it.
     Render(shadow::ShadowRenderArgs),
+    /// Export a solution as a glTF scene, one BVH per actor, or a printable STL/OBJ.
+    Export(shadow_export::ShadowExportArgs),
 }
 
 #[derive(Subcommand)]
@@ -79,6 +82,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Silhouette(args) => silhouette::run(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Shadow(ShadowCommand::Render(args)) => shadow::run_render(&args),
+        Command::Shadow(ShadowCommand::Export(args)) => shadow_export::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
         Command::Bench(BenchCommand::Shadow(args)) => bench_shadow::run(&args),
     }

@@ -5,3 +5,4 @@
 //! reduced degrees of freedom, adapts principal poses to a target sequence by generalized-cone
 //! barycentric transfer, IK and per-frame optimisation (Alg. 1, Eqs. 3.8–3.11), and exports the
 //! result as a glTF scene or printable STL/OBJ. Its implementation is tracked by issue 5.
+pub mod export;
