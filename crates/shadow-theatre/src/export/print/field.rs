@@ -86,64 +86,110 @@ impl SampledField {
         }
     }
 
-    /// Union with the solid bounded by closed, outward-oriented triangles. Each lattice column
-    /// (fixed x, z) is a vertical ray: crossings of triangles facing down enter (+1), facing up
-    /// leave (−1); the solid is where the winding number is ≥ 1. The value is the signed
-    /// vertical distance to the nearest boundary of that set along the column.
+    /// Union with the solid bounded by closed, outward-oriented triangles.
+    ///
+    /// Every lattice line along x, y and z is a ray: crossings of triangles facing against the
+    /// ray enter (+1), facing along it leave (−1), and the solid is where the winding number is
+    /// ≥ 1 (so overlapping parts and bodies merge). Inside is the majority of the three rays'
+    /// verdicts; the distance combines the three axial distances `d_a` to the nearest boundary
+    /// as `1/√(Σ 1/d_a²)`, which is exact for a locally planar surface (`d_a = d/|n_a|`).
     pub fn union_triangles(&mut self, triangles: &[[DVec3; 3]]) {
-        let l = self.lattice.clone();
-        let [nx, ny, nz] = l.dims;
+        let h = self.lattice.h;
+        let cap = 2.0 * h;
+        let n = self.values.len();
+        let mut inv_sq = vec![0.0f32; n];
+        let mut votes = vec![0u8; n];
+        for axis in 0..3 {
+            self.axial_distances(triangles, axis, cap, |idx, d| {
+                if d > 0.0 {
+                    votes[idx] += 1;
+                }
+                let a = d.abs().max(1e-6 * h);
+                if a < cap {
+                    inv_sq[idx] += (1.0 / (a * a)) as f32;
+                }
+            });
+        }
+        for idx in 0..n {
+            let mag = if inv_sq[idx] > 0.0 {
+                1.0 / f64::from(inv_sq[idx]).sqrt()
+            } else {
+                cap
+            };
+            let d = if votes[idx] >= 2 { mag } else { -mag };
+            let v = sample_value(d, h);
+            if v > self.values[idx] {
+                self.values[idx] = v;
+            }
+        }
+    }
+
+    /// Casts the lattice lines along `axis` through `triangles` and reports, for every lattice
+    /// point inside the winding ≥ 1 set or less than `cap` outside it (along its line), the
+    /// signed distance along the line to the set's nearest boundary (positive inside, capped
+    /// at `cap`).
+    fn axial_distances(
+        &self,
+        triangles: &[[DVec3; 3]],
+        axis: usize,
+        cap: f64,
+        mut report: impl FnMut(usize, f64),
+    ) {
+        let l = &self.lattice;
+        let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+        let (nu, nw, na) = (l.dims[u], l.dims[w], l.dims[axis]);
         // A tiny irrational shift of the rays keeps them off mesh edges and vertices.
-        let shift = DVec3::new(0.318_309_886e-5, 0.0, 0.577_215_664e-5) * l.h;
-        let mut crossings: Vec<Vec<(f64, i32)>> = vec![Vec::new(); nx * nz];
+        let (su, sw) = (0.318_309_886e-5 * l.h, 0.577_215_664e-5 * l.h);
+        let (ou, ow) = (l.origin[u] + su, l.origin[w] + sw);
+        let mut crossings: Vec<Vec<(f64, i32)>> = vec![Vec::new(); nu * nw];
+        let span = |lo: f64, hi: f64, o: f64, n: usize| -> Option<(usize, usize)> {
+            let first = ((lo - o) / l.h).ceil().max(0.0);
+            let last = ((hi - o) / l.h).floor().min(n as f64 - 1.0);
+            (first <= last).then_some((first as usize, last as usize))
+        };
         for t in triangles {
             let [a, b, c] = *t;
-            let ny_sign = (b - a).cross(c - a).y;
-            if ny_sign == 0.0 || !ny_sign.is_finite() {
+            let facing = (b - a).cross(c - a)[axis];
+            if facing == 0.0 || !facing.is_finite() {
                 continue;
             }
             let lo = a.min(b).min(c);
             let hi = a.max(b).max(c);
-            let span = |lo: f64, hi: f64, o: f64, n: usize| -> Option<(usize, usize)> {
-                let first = ((lo - o) / l.h).ceil().max(0.0);
-                let last = ((hi - o) / l.h).floor().min(n as f64 - 1.0);
-                (first <= last).then_some((first as usize, last as usize))
-            };
-            let Some((i0, i1)) = span(lo.x, hi.x, l.origin.x + shift.x, nx) else {
+            let (Some((i0, i1)), Some((k0, k1))) =
+                (span(lo[u], hi[u], ou, nu), span(lo[w], hi[w], ow, nw))
+            else {
                 continue;
             };
-            let Some((k0, k1)) = span(lo.z, hi.z, l.origin.z + shift.z, nz) else {
-                continue;
-            };
-            let area = (b.x - a.x) * (c.z - a.z) - (b.z - a.z) * (c.x - a.x);
+            let area = (b[u] - a[u]) * (c[w] - a[w]) - (b[w] - a[w]) * (c[u] - a[u]);
             if area == 0.0 {
                 continue;
             }
+            let enter = if facing < 0.0 { 1 } else { -1 };
             for k in k0..=k1 {
-                let z = l.origin.z + shift.z + l.h * k as f64;
+                let z = ow + l.h * k as f64;
                 for i in i0..=i1 {
-                    let x = l.origin.x + shift.x + l.h * i as f64;
-                    // Barycentric coordinates of (x, z) in the projected triangle.
-                    let wb = ((x - a.x) * (c.z - a.z) - (z - a.z) * (c.x - a.x)) / area;
-                    let wc = ((b.x - a.x) * (z - a.z) - (b.z - a.z) * (x - a.x)) / area;
+                    let x = ou + l.h * i as f64;
+                    // Barycentric coordinates of the ray in the projected triangle.
+                    let wb = ((x - a[u]) * (c[w] - a[w]) - (z - a[w]) * (c[u] - a[u])) / area;
+                    let wc = ((b[u] - a[u]) * (z - a[w]) - (b[w] - a[w]) * (x - a[u])) / area;
                     let wa = 1.0 - wb - wc;
                     if wa < 0.0 || wb < 0.0 || wc < 0.0 {
                         continue;
                     }
-                    let y = wa * a.y + wb * b.y + wc * c.y;
-                    let enter = if ny_sign < 0.0 { 1 } else { -1 };
-                    crossings[i + nx * k].push((y, enter));
+                    let y = wa * a[axis] + wb * b[axis] + wc * c[axis];
+                    crossings[i + nu * k].push((y, enter));
                 }
             }
         }
-        for k in 0..nz {
-            for i in 0..nx {
-                let column = &mut crossings[i + nx * k];
+        let mut intervals: Vec<(f64, f64)> = Vec::new();
+        for k in 0..nw {
+            for i in 0..nu {
+                let column = &mut crossings[i + nu * k];
                 if column.is_empty() {
                     continue;
                 }
                 column.sort_by(|p, q| p.0.total_cmp(&q.0));
-                let mut intervals: Vec<(f64, f64)> = Vec::new();
+                intervals.clear();
                 let (mut winding, mut start) = (0, 0.0);
                 for &(y, step) in column.iter() {
                     let before = winding;
@@ -158,8 +204,8 @@ impl SampledField {
                     continue;
                 }
                 let mut next = 0;
-                for j in 0..ny {
-                    let y = l.origin.y + l.h * j as f64;
+                for j in 0..na {
+                    let y = l.origin[axis] + l.h * j as f64;
                     while next + 1 < intervals.len() && intervals[next].1 < y {
                         next += 1;
                     }
@@ -167,7 +213,7 @@ impl SampledField {
                     for &(a, b) in
                         &intervals[next.saturating_sub(1)..(next + 2).min(intervals.len())]
                     {
-                        // Signed distance to the interval [a, b] along y.
+                        // Signed distance to the interval [a, b] along the line.
                         let s = if y < a {
                             y - a
                         } else if y > b {
@@ -177,10 +223,12 @@ impl SampledField {
                         };
                         d = d.max(s);
                     }
-                    let idx = l.index(i, j, k);
-                    let v = sample_value(d, l.h);
-                    if v > self.values[idx] {
-                        self.values[idx] = v;
+                    if d > -cap {
+                        let mut c = [0; 3];
+                        c[axis] = j;
+                        c[u] = i;
+                        c[w] = k;
+                        report(l.index(c[0], c[1], c[2]), d.min(cap));
                     }
                 }
             }
