@@ -1,5 +1,7 @@
 use super::print::field::{Lattice, SampledField};
-use super::print::{PrintOptions, build_print_mesh, marching_tetrahedra, mesh_stats};
+use super::print::{
+    PrintOptions, build_print_mesh, marching_tetrahedra, mesh_stats, self_intersections,
+};
 use super::*;
 use glam::{DQuat, DVec3};
 use skeleton::data::test_assets_dir;
@@ -131,7 +133,10 @@ fn cube_triangles(lo: DVec3, hi: DVec3) -> Vec<[DVec3; 3]> {
 #[test]
 fn overlapping_meshes_voxelize_to_their_union() {
     let mut tris = cube_triangles(DVec3::ZERO, DVec3::splat(10.0));
-    tris.extend(cube_triangles(DVec3::splat(5.0), DVec3::splat(15.0)));
+    let (lo, hi) = (DVec3::new(5.0, 4.3, 3.1), DVec3::new(15.2, 14.7, 13.9));
+    tris.extend(cube_triangles(lo, hi));
+    let overlap = (DVec3::splat(10.0) - lo).element_product();
+    let exact = 1000.0 + (hi - lo).element_product() - overlap;
     // Each cube is closed and outward.
     let flat: Vec<DVec3> = tris.iter().flatten().copied().collect();
     let one = mesh_stats(
@@ -150,14 +155,14 @@ fn overlapping_meshes_voxelize_to_their_union() {
     field.union_triangles(&tris);
     let mesh = marching_tetrahedra(&field);
     let s = mesh_stats(&mesh.positions, &mesh.triangles);
-    eprintln!("union of cubes: volume {} (exact 1875)", s.volume);
+    eprintln!("union of boxes: volume {} (exact {exact})", s.volume);
+    assert_eq!(self_intersections(&mesh.positions, &mesh.triangles), 0);
+    // The two input boxes as one triangle soup do intersect.
+    let soup: Vec<[u32; 3]> = (0..24).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
+    assert!(self_intersections(&flat, &soup) >= 6);
     assert_eq!(s.bad_edges, 0);
     assert_eq!((s.components, s.euler_characteristic), (1, 2));
-    assert!(
-        (s.volume / 1875.0 - 1.0).abs() < 0.03,
-        "volume {}",
-        s.volume
-    );
+    assert!((s.volume / exact - 1.0).abs() < 0.02, "volume {}", s.volume);
 }
 
 #[test]
@@ -237,6 +242,24 @@ fn two_actor_print_is_one_closed_manifold_on_the_plate() {
         s.bbox_max[1]
     );
     assert!(report.supports.iter().any(|s| s.0 == 0) && report.supports.iter().any(|s| s.0 == 1));
+    assert_eq!(self_intersections(&mesh.positions, &mesh.triangles), 0);
+    // The raw skinned bodies do self-intersect (linear blend skinning at the bent knee, the
+    // arms against the torso); the fused print does not.
+    let raw: Vec<u32> = body().indices.clone();
+    let tris: Vec<[u32; 3]> = raw.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let raw_hits: usize = sol
+        .actors
+        .iter()
+        .map(|a| {
+            let p: Vec<DVec3> = posed_vertices(body(), a)
+                .iter()
+                .map(|v| v.as_dvec3())
+                .collect();
+            self_intersections(&p, &tris)
+        })
+        .sum();
+    eprintln!("raw skinned bodies: {raw_hits} self-intersecting triangle pairs");
+    assert!(raw_hits > 0);
     let out = skeleton::data::workspace_root().join("target/test-pictures");
     std::fs::create_dir_all(&out).unwrap();
     preview::write_views_png(&out.join("shadow_print_two_actors.png"), &mesh, 400).unwrap();

@@ -142,3 +142,82 @@ pub fn encode_obj(mesh: &TriMesh, comment: &str) -> String {
     }
     out
 }
+
+/// Whether segment `p`–`q` crosses the interior of triangle `t` (Möller–Trumbore, with a small
+/// relative margin so touching at shared geometry does not count).
+fn segment_crosses(p: DVec3, q: DVec3, t: [DVec3; 3]) -> bool {
+    let d = q - p;
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let s = d.cross(e2);
+    let det = e1.dot(s);
+    let scale = e1.length() * e2.length() * d.length();
+    if det.abs() <= 1e-12 * scale {
+        return false;
+    }
+    let o = p - t[0];
+    let u = o.dot(s) / det;
+    let r = o.cross(e1);
+    let v = d.dot(r) / det;
+    let w = e2.dot(r) / det;
+    let eps = 1e-9;
+    u > eps && v > eps && u + v < 1.0 - eps && w > eps && w < 1.0 - eps
+}
+
+/// Pairs of triangles sharing no vertex where an edge of one crosses the other (a
+/// self-intersection), found through a uniform grid of triangle bounding boxes. Coplanar
+/// overlaps are not detected.
+pub fn self_intersections(positions: &[DVec3], triangles: &[[u32; 3]]) -> usize {
+    let corners = |t: &[u32; 3]| -> Option<[DVec3; 3]> {
+        let g = |i: u32| positions.get(i as usize).copied();
+        Some([g(t[0])?, g(t[1])?, g(t[2])?])
+    };
+    let tris: Vec<Option<[DVec3; 3]>> = triangles.iter().map(corners).collect();
+    let mean_edge = tris
+        .iter()
+        .flatten()
+        .map(|t| (t[1] - t[0]).length())
+        .sum::<f64>()
+        / tris.len().max(1) as f64;
+    let cell = (2.0 * mean_edge).max(1e-9);
+    let key = |p: DVec3| (p / cell).floor().as_i64vec3().to_array();
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    for (i, t) in tris.iter().enumerate() {
+        let Some(t) = t else { continue };
+        let lo = key(t[0].min(t[1]).min(t[2]));
+        let hi = key(t[0].max(t[1]).max(t[2]));
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    grid.entry([x, y, z]).or_default().push(i as u32);
+                }
+            }
+        }
+    }
+    let mut pairs = std::collections::HashSet::new();
+    for list in grid.values() {
+        for (n, &a) in list.iter().enumerate() {
+            for &b in &list[n + 1..] {
+                let (ta, tb) = (triangles[a as usize], triangles[b as usize]);
+                if ta.iter().any(|v| tb.contains(v)) {
+                    continue;
+                }
+                let (Some(pa), Some(pb)) = (tris[a as usize], tris[b as usize]) else {
+                    continue;
+                };
+                let lo = pa[0].min(pa[1]).min(pa[2]).max(pb[0].min(pb[1]).min(pb[2]));
+                let hi = pa[0].max(pa[1]).max(pa[2]).min(pb[0].max(pb[1]).max(pb[2]));
+                if lo.cmpgt(hi).any() {
+                    continue;
+                }
+                let crosses = (0..3).any(|e| {
+                    segment_crosses(pa[e], pa[(e + 1) % 3], pb)
+                        || segment_crosses(pb[e], pb[(e + 1) % 3], pa)
+                });
+                if crosses {
+                    pairs.insert((a.min(b), a.max(b)));
+                }
+            }
+        }
+    }
+    pairs.len()
+}

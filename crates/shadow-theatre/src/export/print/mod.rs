@@ -13,7 +13,7 @@ pub mod field;
 pub mod surface;
 
 use super::{ExportError, ShadowSolution, invalid};
-pub use check::{MeshStats, encode_obj, encode_stl, mesh_stats};
+pub use check::{MeshStats, encode_obj, encode_stl, mesh_stats, self_intersections};
 use field::{Lattice, SampledField, box_sdf, frustum_sdf};
 use glam::DVec3;
 use skeleton::mesh::SkinnedMesh;
