@@ -107,6 +107,40 @@ fn sphere_volume_matches_analytic() {
     );
 }
 
+#[test]
+fn smoothing_along_edges_brings_a_coarse_sphere_closer_and_keeps_it_closed() {
+    let (r, h) = (6.0, 1.0);
+    let mut field = SampledField::empty(Lattice {
+        origin: DVec3::new(-8.31, -8.17, -8.07),
+        h,
+        dims: [18, 18, 18],
+    });
+    // A binary-ish field (the clamp makes far samples ±1): a blocky start.
+    field.union_sdf(DVec3::splat(-r), DVec3::splat(r), |p| {
+        if p.length() < r { h } else { -h }
+    });
+    let (mut mesh, edges) = super::print::marching_tetrahedra_with_edges(&field);
+    let rms = |m: &super::print::TriMesh| {
+        (m.positions
+            .iter()
+            .map(|p| (p.length() - r).powi(2))
+            .sum::<f64>()
+            / m.positions.len() as f64)
+            .sqrt()
+    };
+    let before = rms(&mesh);
+    super::print::smooth_along_edges(&mut mesh, &edges, 3, |_| false);
+    let after = rms(&mesh);
+    eprintln!("sphere RMS radial error: {before:.3} → {after:.3}");
+    assert!(after < 0.9 * before, "{before} → {after}");
+    let s = mesh_stats(&mesh.positions, &mesh.triangles);
+    assert_eq!(
+        (s.bad_edges, s.components, s.euler_characteristic),
+        (0, 1, 2)
+    );
+    assert_eq!(self_intersections(&mesh.positions, &mesh.triangles), 0);
+}
+
 fn cube_triangles(lo: DVec3, hi: DVec3) -> Vec<[DVec3; 3]> {
     let c = |m: usize| {
         DVec3::new(

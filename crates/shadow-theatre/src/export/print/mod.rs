@@ -18,7 +18,9 @@ use field::{Lattice, SampledField, box_sdf, frustum_sdf};
 use glam::DVec3;
 use skeleton::mesh::SkinnedMesh;
 use std::path::Path;
-pub use surface::{TriMesh, marching_tetrahedra};
+pub use surface::{
+    TriMesh, marching_tetrahedra, marching_tetrahedra_with_edges, smooth_along_edges,
+};
 
 /// Print settings. Lengths ending in `_mm` are at print scale.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -36,6 +38,8 @@ pub struct PrintOptions {
     /// Foot joints higher than this above the floor (stage metres) get no support, except
     /// each actor's lowest one.
     pub support_max_height_m: f64,
+    /// Taubin smoothing iterations, each vertex kept on its lattice edge (0 = none).
+    pub smoothing_iterations: usize,
 }
 
 impl Default for PrintOptions {
@@ -48,6 +52,7 @@ impl Default for PrintOptions {
             support_top_radius_mm: 2.5,
             support_bottom_radius_mm: 4.0,
             support_max_height_m: 0.25,
+            smoothing_iterations: 3,
         }
     }
 }
@@ -250,7 +255,11 @@ pub fn build_print_mesh(
         field.union_sdf(lo, hi, |p| frustum_sdf(p, *top, y0, y1, r0, r1));
     }
     let (dropped, filled) = field.keep_largest_solid();
-    let mesh = marching_tetrahedra(&field);
+    let (mut mesh, edges) = marching_tetrahedra_with_edges(&field);
+    // The plate and the supports' feet come from exact distances and have sharp rims: only
+    // the bodies above them are smoothed.
+    let locked = |p: DVec3| p.y < t + 2.0 * h;
+    smooth_along_edges(&mut mesh, &edges, options.smoothing_iterations, locked);
     let stats = mesh_stats(&mesh.positions, &mesh.triangles);
     let report = PrintReport {
         options: options.clone(),

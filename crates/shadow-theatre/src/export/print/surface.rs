@@ -30,6 +30,8 @@ struct Builder<'a> {
     field: &'a SampledField,
     vertex_of_edge: HashMap<(u32, u32), u32>,
     mesh: TriMesh,
+    /// The lattice edge (end points) each vertex lies on.
+    edges: Vec<[DVec3; 2]>,
 }
 
 impl Builder<'_> {
@@ -53,6 +55,7 @@ impl Builder<'_> {
         let pq = l.point(d, e, f);
         let v = self.mesh.positions.len() as u32;
         self.mesh.positions.push(pp + (pq - pp) * t);
+        self.edges.push([pp, pq]);
         self.vertex_of_edge.insert(key, v);
         v
     }
@@ -116,15 +119,21 @@ impl Builder<'_> {
 /// The zero set of `field` as a closed triangle mesh, oriented with normals pointing from
 /// positive (inside) to negative samples.
 pub fn marching_tetrahedra(field: &SampledField) -> TriMesh {
+    marching_tetrahedra_with_edges(field).0
+}
+
+/// [`marching_tetrahedra`] plus, per vertex, the lattice edge it lies on.
+pub fn marching_tetrahedra_with_edges(field: &SampledField) -> (TriMesh, Vec<[DVec3; 2]>) {
     let l = &field.lattice;
     let [nx, ny, nz] = l.dims;
     let mut b = Builder {
         field,
         vertex_of_edge: HashMap::new(),
         mesh: TriMesh::default(),
+        edges: Vec::new(),
     };
     if nx < 2 || ny < 2 || nz < 2 {
-        return b.mesh;
+        return (b.mesh, b.edges);
     }
     for k in 0..nz - 1 {
         for j in 0..ny - 1 {
@@ -147,5 +156,81 @@ pub fn marching_tetrahedra(field: &SampledField) -> TriMesh {
             }
         }
     }
-    b.mesh
+    (b.mesh, b.edges)
+}
+
+/// Taubin smoothing (λ = 0.5, μ = −0.53 per iteration) of the surface's normal wiggles, with
+/// each vertex kept on its own lattice edge (between 2 % and 98 % of it): a vertex moves along
+/// its edge to the plane through its umbrella-smoothed position normal to its vertex normal.
+/// Vertices anywhere strictly inside their edges keep the marching-tetrahedra surface closed,
+/// consistently oriented and embedded, so smoothing cannot break the print. Vertices where
+/// `locked(position)` holds stay put (sharp features such as the plate).
+pub fn smooth_along_edges(
+    mesh: &mut TriMesh,
+    edges: &[[DVec3; 2]],
+    iterations: usize,
+    locked: impl Fn(DVec3) -> bool,
+) {
+    let n = mesh.positions.len();
+    if edges.len() != n {
+        return;
+    }
+    let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for t in &mesh.triangles {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            if let Some(list) = neighbours.get_mut(a as usize)
+                && !list.contains(&b)
+            {
+                list.push(b);
+            }
+            if let Some(list) = neighbours.get_mut(b as usize)
+                && !list.contains(&a)
+            {
+                list.push(a);
+            }
+        }
+    }
+    let fixed: Vec<bool> = mesh.positions.iter().map(|&p| locked(p)).collect();
+    let mut param: Vec<f64> = (0..n)
+        .map(|v| {
+            let [p, q] = edges[v];
+            (mesh.positions[v] - p).dot(q - p) / (q - p).length_squared().max(1e-300)
+        })
+        .collect();
+    for step in 0..2 * iterations {
+        let factor = if step % 2 == 0 { 0.5 } else { -0.53 };
+        let mut normals = vec![DVec3::ZERO; n];
+        for t in &mesh.triangles {
+            let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+            let f = (b - a).cross(c - a);
+            for &i in t {
+                normals[i as usize] += f;
+            }
+        }
+        let next: Vec<f64> = (0..n)
+            .map(|v| {
+                let list = &neighbours[v];
+                let normal = normals[v].normalize_or_zero();
+                let [p, q] = edges[v];
+                let dir = q - p;
+                let along = normal.dot(dir);
+                if fixed[v] || list.is_empty() || along.abs() < 0.2 * dir.length() {
+                    return param[v];
+                }
+                let mean = list
+                    .iter()
+                    .map(|&u| mesh.positions[u as usize])
+                    .sum::<DVec3>()
+                    / list.len() as f64;
+                let offset = normal.dot(mean - mesh.positions[v]) * factor;
+                (param[v] + offset / along).clamp(0.02, 0.98)
+            })
+            .collect();
+        param = next;
+        for v in 0..n {
+            let [p, q] = edges[v];
+            mesh.positions[v] = p + (q - p) * param[v];
+        }
+    }
 }
