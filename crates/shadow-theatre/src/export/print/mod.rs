@@ -231,11 +231,11 @@ pub fn build_print_mesh(
     let origin = DVec3::new(model_lo.x - 2.0 * h, -2.5 * h - below, model_lo.z - 2.0 * h);
     let dims = [0, 1, 2].map(|a| ((model_hi[a] - origin[a]) / h).ceil() as usize + 3);
     let points = dims.iter().map(|&d| d as f64).product::<f64>();
-    if points > 80e6 {
+    if points > 40e6 {
         return Err(invalid(
             file,
             "print options: voxel_mm",
-            format!("a lattice under 80 M points; {h} mm needs {points:.0} (raise voxel_mm)"),
+            format!("a lattice under 40 M points; {h} mm needs {points:.0} (raise voxel_mm)"),
         ));
     }
     let lattice = Lattice { origin, h, dims };
