@@ -9,6 +9,7 @@ mod info;
 mod motion;
 mod motion_io;
 mod shadow;
+mod shadow_export;
 mod shadow_morph;
 mod shadow_solve;
 mod silhouette;
@@ -58,6 +59,8 @@ enum ShadowCommand {
     /// Make a consistently triangulated target sequence from one silhouette by
     /// as-rigid-as-possible deformation with handle keyframes.
     Morph(shadow_morph::Args),
+    /// Export a solution as a glTF scene, one BVH per actor, or a printable STL/OBJ.
+    Export(shadow_export::ShadowExportArgs),
 }
 
 #[derive(Subcommand)]
@@ -98,6 +101,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
         Command::Motion(args) => motion::run(&args),
         Command::Shadow(ShadowCommand::Morph(args)) => shadow_morph::run(&args),
+        Command::Shadow(ShadowCommand::Export(args)) => shadow_export::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
         Command::Bench(BenchCommand::Shadow(args)) => bench_shadow::run(&args),
         Command::Flight(cmd) => flight::run(&cmd),

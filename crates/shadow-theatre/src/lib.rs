@@ -8,6 +8,7 @@
 
 pub mod actor;
 pub mod energy;
+pub mod export;
 pub mod morph;
 pub mod physics;
 pub mod solver;
