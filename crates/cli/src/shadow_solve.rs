@@ -3,10 +3,11 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use shadow_raster::eval::EvalRequest;
 use shadow_raster::scene::PoseBatch;
 use shadow_theatre::energy::{EnergyWeights, Hint, Problem};
+use shadow_theatre::export::{PosedActor, ShadowSolution, write_solution_json};
 use shadow_theatre::solver::{SolveOptions, solve};
 
 use crate::shadow::{load_shadow_body, load_stage, open_backend, read_target, shadow_image};
@@ -59,21 +60,6 @@ pub struct ShadowSolveArgs {
 struct Settings {
     weights: EnergyWeights,
     hints: Vec<Hint>,
-}
-
-/// One actor of `solution.json`.
-#[derive(Serialize)]
-struct ActorOut {
-    world_from_root: RigidOut,
-    /// Local joint rotations as [x, y, z, w].
-    rotations: Vec<[f64; 4]>,
-    root_translation: [f64; 3],
-}
-
-#[derive(Serialize)]
-struct RigidOut {
-    rotation: [f64; 4],
-    translation: [f64; 3],
 }
 
 pub fn run(args: &ShadowSolveArgs) -> Result<()> {
@@ -176,19 +162,6 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
     shadow_raster::write_png(&args.out.join("strip.png"), &strip)?;
 
     let reports = problem.actor_reports(&eval.actors);
-    let to4 = |q: glam::DQuat| [q.x, q.y, q.z, q.w];
-    let actors_out: Vec<ActorOut> = eval
-        .actors
-        .iter()
-        .map(|a| ActorOut {
-            world_from_root: RigidOut {
-                rotation: to4(a.world_from_root.rotation),
-                translation: a.world_from_root.translation.to_array(),
-            },
-            rotations: a.pose.rotations.iter().map(|&q| to4(q)).collect(),
-            root_translation: a.pose.root_translation.to_array(),
-        })
-        .collect();
     let weighted = eval.terms.weighted(&problem.weights);
     let summary = serde_json::json!({
         "target": args.target.display().to_string(),
@@ -196,7 +169,7 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
         "iou": eval.terms.iou,
         "contour_rms_px": eval.terms.contour_position.sqrt(),
         "energy": eval.energy,
-        "energies": weighted,
+        "energies": &weighted,
         "terms": eval.terms,
         "actor_reports": reports,
         "min_com_margin": reports.iter().map(|r| r.com_margin).fold(f64::INFINITY, f64::min),
@@ -207,14 +180,25 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
         "steps": solution.steps,
         "backend": backend.name(),
     });
-    let file = serde_json::json!({
-        "stage": stage,
-        "summary": summary,
-        "solution": { "actors": actors_out },
-    });
+    let solution_file = ShadowSolution {
+        stage: stage.clone(),
+        actors: eval
+            .actors
+            .iter()
+            .map(|a| PosedActor {
+                pose: a.pose.clone(),
+                world_from_root: a.world_from_root,
+            })
+            .collect(),
+        energies: weighted,
+        actor_shadow_area: eval.raw.actor_area.clone(),
+        iou: eval.terms.iou,
+    };
+    // `choreo shadow export --solution DIR` reads this.
+    write_solution_json(&args.out.join("solution.json"), &solution_file)?;
     crate::motion_io::write_atomic(
-        &args.out.join("solution.json"),
-        serde_json::to_string_pretty(&file)?.as_bytes(),
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);

@@ -125,3 +125,80 @@ fn bench_is_deterministic_across_threads_and_backends() {
         assert_eq!(gpu["first_batch_checksum"], one["first_batch_checksum"]);
     }
 }
+
+#[test]
+fn solve_writes_a_solution_that_export_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("solve");
+    let target = repo().join("assets/targets/triangle_filled.png");
+    let summary = ok_json(&[
+        "shadow",
+        "solve",
+        "--target",
+        target.to_str().unwrap(),
+        "--actors",
+        "2",
+        "--trials",
+        "1",
+        "--generations",
+        "3",
+        "--no-refine",
+        "--lod",
+        "1000",
+        "--seed",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(summary["actors"].as_u64(), Some(2));
+    let iou = summary["iou"].as_f64().unwrap();
+    assert!(iou > 0.05 && iou < 1.0, "{iou}");
+    assert_eq!(summary["evaluations"].as_u64(), Some(3 * 40 + 1));
+    for f in [
+        "overlay.png",
+        "mismatch.png",
+        "strip.png",
+        "solution.json",
+        "summary.json",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    // The same seed gives the same result.
+    let again = ok_json(&[
+        "shadow",
+        "solve",
+        "--target",
+        target.to_str().unwrap(),
+        "--actors",
+        "2",
+        "--trials",
+        "1",
+        "--generations",
+        "3",
+        "--no-refine",
+        "--lod",
+        "1000",
+        "--seed",
+        "5",
+        "--out",
+        dir.path().join("again").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(again["energy"], summary["energy"]);
+    // One BVH per actor from the solution.
+    let bvh_dir = dir.path().join("bvh");
+    let o = choreo(&[
+        "shadow",
+        "export",
+        "--solution",
+        out.to_str().unwrap(),
+        "--format",
+        "bvh",
+        "--out",
+        bvh_dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bvhs = std::fs::read_dir(&bvh_dir).unwrap().count();
+    assert_eq!(bvhs, 2);
+}
