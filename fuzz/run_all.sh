@@ -14,4 +14,7 @@ run() {
 rm -f fuzz-summary.log
 run bvh & run asf_amc & wait
 run gltf & run pose_json & wait
+run stage_json & run solution_json & wait
+run morph_handles & run creature_json & wait
+run labels_json & wait
 cat fuzz-summary.log
