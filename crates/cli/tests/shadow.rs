@@ -131,26 +131,29 @@ fn solve_writes_a_solution_that_export_reads() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("solve");
     let target = repo().join("assets/targets/triangle_filled.png");
-    let summary = ok_json(&[
-        "shadow",
-        "solve",
-        "--target",
-        target.to_str().unwrap(),
-        "--actors",
-        "2",
-        "--trials",
-        "1",
-        "--generations",
-        "3",
-        "--no-refine",
-        "--lod",
-        "1000",
-        "--seed",
-        "5",
-        "--out",
-        out.to_str().unwrap(),
-        "--json",
-    ]);
+    let solve = |out: &std::path::Path| {
+        ok_json(&[
+            "shadow",
+            "solve",
+            "--target",
+            target.to_str().unwrap(),
+            "--actors",
+            "2",
+            "--trials",
+            "1",
+            "--generations",
+            "3",
+            "--no-refine",
+            "--lod",
+            "1000",
+            "--seed",
+            "5",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let summary = solve(&out);
     assert_eq!(summary["actors"].as_u64(), Some(2));
     let iou = summary["iou"].as_f64().unwrap();
     assert!(iou > 0.05 && iou < 1.0, "{iou}");
@@ -165,26 +168,7 @@ fn solve_writes_a_solution_that_export_reads() {
         assert!(out.join(f).exists(), "{f}");
     }
     // The same seed gives the same result.
-    let again = ok_json(&[
-        "shadow",
-        "solve",
-        "--target",
-        target.to_str().unwrap(),
-        "--actors",
-        "2",
-        "--trials",
-        "1",
-        "--generations",
-        "3",
-        "--no-refine",
-        "--lod",
-        "1000",
-        "--seed",
-        "5",
-        "--out",
-        dir.path().join("again").to_str().unwrap(),
-        "--json",
-    ]);
+    let again = solve(&dir.path().join("again"));
     assert_eq!(again["energy"], summary["energy"]);
     // One BVH per actor from the solution.
     let bvh_dir = dir.path().join("bvh");
