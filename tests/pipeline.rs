@@ -98,17 +98,6 @@ fn an_exported_scene_reads_back_with_the_motion_and_body() {
 }
 
 /// The joint with the largest skinning weight of each vertex.
-fn dominant_joints(body: &SkinnedMesh) -> Vec<usize> {
-    body.joints
-        .iter()
-        .zip(&body.weights)
-        .map(|(j, w)| {
-            let k = (0..4).fold(0, |best, k| if w[k] > w[best] { k } else { best });
-            usize::from(j[k])
-        })
-        .collect()
-}
-
 #[test]
 fn body_spheres_fitted_on_the_real_body_have_human_radii_and_detect_contact() {
     use skeleton::spheres::{fit_body_spheres, penetration_depth};
@@ -118,7 +107,7 @@ fn body_spheres_fitted_on_the_real_body_have_human_radii_and_detect_contact() {
         &body.skeleton,
         &rest,
         &body.positions,
-        &dominant_joints(&body),
+        &body.dominant_joints(),
     )
     .unwrap();
     let radius_of = |name: &str| {

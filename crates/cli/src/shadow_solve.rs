@@ -10,7 +10,8 @@ use shadow_theatre::energy::{EnergyWeights, Hint, Problem};
 use shadow_theatre::export::{PosedActor, ShadowSolution, write_solution_json};
 use shadow_theatre::solver::{SolveOptions, solve};
 
-use crate::shadow::{load_shadow_body, load_stage, open_backend, read_target, shadow_image};
+use crate::motion_io::load_body;
+use crate::shadow::{load_stage, open_backend, read_target, shadow_image};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct ShadowSolveArgs {
@@ -87,8 +88,8 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
                 .with_context(|| format!("--actors {n}: expected a positive count or auto"))?,
         ),
     };
-    let body = load_shadow_body(args.body.as_deref(), None)?;
-    let lod = load_shadow_body(args.body.as_deref(), Some(args.lod))?;
+    let body = load_body(args.body.as_deref())?;
+    let lod = shadow_raster::decimate(&body, args.lod)?;
     let [w, h] = stage.screen.resolution;
     let target = read_target(&args.target, w, h)?;
     let problem = Problem::new(
@@ -138,19 +139,18 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
     // Fig. 3.8 strip: the whole shadow, then each actor's own.
     let mut tiles = vec![shadow_raster::shadow_overlay(&image, Some(&target))];
     let mut captions = vec!["ALL".to_owned()];
-    for (a, actor) in eval.actors.iter().enumerate() {
-        let mut batch = PoseBatch::new(&problem.scene.rig, 1)?;
+    // Every actor alone, as the candidates of one single-actor batch.
+    let mut batch = PoseBatch::new(&problem.scene.rig, 1)?;
+    for actor in &eval.actors {
         batch.push(&problem.scene.rig, &[actor.world_from_joint.as_slice()])?;
-        let request = EvalRequest {
-            images: true,
-            ..EvalRequest::default()
-        };
-        let raw = backend
-            .evaluate(&problem.scene, &batch, &problem.target, &request)?
-            .into_iter()
-            .next()
-            .context("no shadow of the actor")?;
-        let mut single = shadow_image(&raw, w, h);
+    }
+    let request = EvalRequest {
+        images: true,
+        ..EvalRequest::default()
+    };
+    let singles = backend.evaluate(&problem.scene, &batch, &problem.target, &request)?;
+    for (a, raw) in singles.iter().enumerate() {
+        let mut single = shadow_image(raw, w, h);
         // Keep the actor's colour: move its bit 0 to bit a.
         for b in &mut single.bits {
             *b = if *b != 0 { 1 << a } else { 0 };

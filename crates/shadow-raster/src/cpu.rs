@@ -36,6 +36,8 @@ struct Scratch {
     part_max: Vec<u32>,
     cracks: Vec<Crack>,
     cell_start: Vec<u32>,
+    /// Next free slot of each cell while bucketing.
+    cell_fill: Vec<u32>,
     cell_cracks: Vec<Crack>,
     /// Row prefix sums of shadow pixels and of their column indices, `(W + 1)` per row.
     row_count: Vec<u32>,
@@ -309,7 +311,7 @@ fn extract_cracks(w: u32, h: u32, mask: &[u32], bbox: Option<[i32; 4]>, out: &mu
     for y in j0 - 1..=j1 {
         for x in i0 - 1..=i1 {
             let here = at(x, y);
-            if x >= -1 && y >= 0 && here != at(x + 1, y) {
+            if y >= 0 && here != at(x + 1, y) {
                 let inside = if here { index(x, y) } else { index(x + 1, y) };
                 let (cx, cy) = (Q4 * (x + 1), Q4 * y + Q4 / 2);
                 out.push(Crack {
@@ -370,10 +372,11 @@ fn build_grid(w: u32, h: u32, s: &mut Scratch) {
             inside: 0,
         },
     );
-    let mut fill: Vec<u32> = s.cell_start.iter().take(n).copied().collect();
+    s.cell_fill.clear();
+    s.cell_fill.extend(s.cell_start.iter().take(n));
     for c in &s.cracks {
         let k = (cell_of(c.y, gy) * gx + cell_of(c.x, gx)) as usize;
-        if let Some(slot) = fill.get_mut(k) {
+        if let Some(slot) = s.cell_fill.get_mut(k) {
             if let Some(dst) = s.cell_cracks.get_mut(*slot as usize) {
                 *dst = *c;
             }

@@ -197,17 +197,12 @@ impl Problem {
         cost_target.check_size(scene.width(), scene.height())?;
         let space = PoseSpace::new(body, f64::from(stage.floor_height))?;
         let rest = skeleton::forward_kinematics(&body.skeleton, &body.rest_pose);
-        let dominant: Vec<usize> = body
-            .joints
-            .iter()
-            .zip(&body.weights)
-            .map(|(j, w)| {
-                let k = (0..4).max_by(|&a, &b| w[a].total_cmp(&w[b])).unwrap_or(0);
-                usize::from(j[k])
-            })
-            .collect();
-        let spheres =
-            skeleton::spheres::fit_body_spheres(&body.skeleton, &rest, &body.positions, &dominant)?;
+        let spheres = skeleton::spheres::fit_body_spheres(
+            &body.skeleton,
+            &rest,
+            &body.positions,
+            &body.dominant_joints(),
+        )?;
         let hints = hints
             .iter()
             .enumerate()

@@ -42,6 +42,19 @@ impl SkinnedMesh {
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
     }
+
+    /// The joint of each vertex's largest skin weight (ties go to the later influence slot),
+    /// e.g. for [`crate::spheres::fit_body_spheres`].
+    pub fn dominant_joints(&self) -> Vec<usize> {
+        self.joints
+            .iter()
+            .zip(&self.weights)
+            .map(|(j, w)| {
+                let k = (0..4).max_by(|&a, &b| w[a].total_cmp(&w[b])).unwrap_or(0);
+                usize::from(j[k])
+            })
+            .collect()
+    }
 }
 
 /// An unskinned triangle mesh in its node's local frame (from [`load_gltf_meshes`]).
