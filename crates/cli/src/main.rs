@@ -9,6 +9,7 @@ mod info;
 mod motion;
 mod motion_io;
 mod shadow;
+mod shadow_animate;
 mod shadow_export;
 mod shadow_morph;
 mod shadow_solve;
@@ -56,6 +57,8 @@ enum ShadowCommand {
     Render(shadow::ShadowRenderArgs),
     /// Find principal poses of several actors whose combined shadow matches a target (§3.3).
     Solve(shadow_solve::ShadowSolveArgs),
+    /// Animate principal poses through a target sequence (§3.4, Alg. 1).
+    Animate(shadow_animate::ShadowAnimateArgs),
     /// Make a consistently triangulated target sequence from one silhouette by
     /// as-rigid-as-possible deformation with handle keyframes.
     Morph(shadow_morph::Args),
@@ -99,6 +102,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Demo(args) => demo::run(&args),
         Command::Shadow(ShadowCommand::Render(args)) => shadow::run_render(&args),
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
+        Command::Shadow(ShadowCommand::Animate(args)) => shadow_animate::run(&args),
         Command::Motion(args) => motion::run(&args),
         Command::Shadow(ShadowCommand::Morph(args)) => shadow_morph::run(&args),
         Command::Shadow(ShadowCommand::Export(args)) => shadow_export::run(&args),

@@ -13,7 +13,7 @@ use shadow_raster::gpu_backend::GpuBackend;
 use shadow_raster::raster::ShadowImage;
 use shadow_raster::scene::{PoseBatch, ShadowRig, ShadowScene};
 use shadow_raster::stage::Stage;
-use shadow_raster::target::{Mask, Target, TargetOptions};
+use shadow_raster::target::{Mask, Placement, PlacementOptions, Target, TargetOptions};
 use skeleton::mesh::SkinnedMesh;
 use skeleton::{ForwardKinematics, Pose, RigidTransform};
 
@@ -28,9 +28,11 @@ pub struct ShadowRenderArgs {
     /// `position` is the floor point under the actor.
     #[arg(long)]
     pub poses: PathBuf,
-    /// Target silhouette PNG (bright = shadow), rescaled to the screen resolution.
+    /// Target silhouette PNG (bright = shadow), placed standing on the floor line.
     #[arg(long)]
     pub target: Option<PathBuf>,
+    #[command(flatten)]
+    pub placement: PlacementArgs,
     /// gpu | cpu.
     #[arg(long, default_value = "cpu")]
     pub backend: String,
@@ -119,19 +121,55 @@ pub fn place(
 }
 
 /// A target PNG rescaled (nearest neighbour) to `w × h`.
-pub fn read_target(path: &Path, w: u32, h: u32) -> Result<Target> {
-    let options = TargetOptions::default();
-    let t = Target::read_png(path, &options)?;
-    if t.mask.width == w as usize && t.mask.height == h as usize {
-        return Ok(t);
+/// Where a target PNG goes on the screen (see [`Placement::standing_on_floor`]).
+#[derive(Debug, Clone, clap::Args)]
+pub struct PlacementArgs {
+    /// Height of the target's foreground, metres on the screen; it stands on the floor line.
+    #[arg(long, default_value_t = PlacementOptions::default().height_m)]
+    pub target_height: f64,
+    /// Horizontal centre of the target, metres right of the screen's centre line.
+    #[arg(long, default_value_t = 0.0)]
+    pub target_x: f64,
+}
+
+impl PlacementArgs {
+    pub fn options(&self) -> Result<PlacementOptions> {
+        if !(self.target_height.is_finite() && self.target_height > 0.0) {
+            bail!(
+                "--target-height {}: expected a positive height in metres",
+                self.target_height
+            );
+        }
+        if !self.target_x.is_finite() {
+            bail!(
+                "--target-x {}: expected a finite offset in metres",
+                self.target_x
+            );
+        }
+        Ok(PlacementOptions {
+            height_m: self.target_height,
+            center_x_m: self.target_x,
+        })
     }
-    let mask = Mask::from_fn(w as usize, h as usize, |x, y| {
-        t.mask.get(
-            (x * t.mask.width / w as usize) as i64,
-            (y * t.mask.height / h as usize) as i64,
+}
+
+/// Reads a target PNG and places it on `stage`'s screen standing on the floor line.
+pub fn read_target(
+    path: &Path,
+    stage: &Stage,
+    placement: &PlacementOptions,
+) -> Result<(Target, Placement)> {
+    let options = TargetOptions::default();
+    let source = Mask::read_png(path, options.threshold)?;
+    let placed = Placement::standing_on_floor(&source, stage, placement).with_context(|| {
+        format!(
+            "{}: expected a silhouette (bright pixels) and a screen that meets the floor",
+            path.display()
         )
-    });
-    Ok(Target::from_mask(mask, &options))
+    })?;
+    let [w, h] = stage.screen.resolution;
+    let mask = placed.resample(&source, w as usize, h as usize);
+    Ok((Target::from_mask(mask, &options), placed))
 }
 
 fn read_poses(path: &Path, body: &SkinnedMesh) -> Result<Vec<Vec<RigidTransform>>> {
@@ -171,10 +209,11 @@ pub fn run_render(args: &ShadowRenderArgs) -> Result<()> {
     let body = load_shadow_body(args.body.as_deref(), args.lod)?;
     let actors = read_poses(&args.poses, &body)?;
     let [w, h] = stage.screen.resolution;
+    let placement = args.placement.options()?;
     let target = args
         .target
         .as_deref()
-        .map(|p| read_target(p, w, h))
+        .map(|p| read_target(p, &stage, &placement).map(|(t, _)| t))
         .transpose()?;
     let empty;
     let target_ref = match &target {

@@ -11,13 +11,26 @@ use shadow_theatre::export::{PosedActor, ShadowSolution, write_solution_json};
 use shadow_theatre::solver::{SolveOptions, solve};
 
 use crate::motion_io::load_body;
-use crate::shadow::{load_stage, open_backend, read_target, shadow_image};
+use crate::shadow::{PlacementArgs, load_stage, open_backend, read_target, shadow_image};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct ShadowSolveArgs {
-    /// Target silhouette PNG (bright = shadow), rescaled to the screen resolution.
+    /// Target silhouette PNG (bright = shadow), placed standing on the floor line.
     #[arg(long)]
     pub target: PathBuf,
+    #[command(flatten)]
+    pub search: SearchArgs,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The stage, body and principal-pose search settings shared by `solve` and `animate`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SearchArgs {
+    #[command(flatten)]
+    pub placement: PlacementArgs,
     /// Stage JSON; the default stage when omitted.
     #[arg(long)]
     pub stage: Option<PathBuf>,
@@ -35,7 +48,7 @@ pub struct ShadowSolveArgs {
     /// Generations per CMA-ES run (λ = 40).
     #[arg(long, default_value_t = 250)]
     pub generations: u64,
-    /// Wall-clock budget, seconds.
+    /// Wall-clock budget of the principal-pose search, seconds.
     #[arg(long)]
     pub time_budget: Option<f64>,
     /// Skip the refinements of §3.3.2 (occluded chains, mismatch parts, added actors).
@@ -50,48 +63,107 @@ pub struct ShadowSolveArgs {
     /// Triangles of the body that casts shadows during the search.
     #[arg(long, default_value_t = shadow_raster::lod::DEFAULT_LOD_TRIANGLES)]
     pub lod: usize,
-    #[arg(long)]
-    pub out: PathBuf,
-    #[arg(long)]
-    pub json: bool,
 }
 
 #[derive(Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-struct Settings {
-    weights: EnergyWeights,
-    hints: Vec<Hint>,
+pub struct Settings {
+    pub weights: EnergyWeights,
+    pub hints: Vec<Hint>,
+    /// Weights of the animation terms (Eqs. 3.8–3.11), for `animate`.
+    pub animation: shadow_theatre::animate::AnimationWeights,
+}
+
+/// What [`SearchArgs::prepare`] loads.
+pub struct Setup {
+    pub backend: Box<dyn shadow_raster::eval::ShadowBackend>,
+    pub stage: shadow_raster::stage::Stage,
+    pub settings: Settings,
+    pub body: skeleton::mesh::SkinnedMesh,
+    pub lod: skeleton::mesh::SkinnedMesh,
+    pub opts: SolveOptions,
+}
+
+impl SearchArgs {
+    pub fn prepare(&self) -> Result<Setup> {
+        let backend = open_backend(&self.backend)?;
+        let stage = load_stage(self.stage.as_deref())?;
+        let settings: Settings = match &self.settings {
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading {}", p.display()))?;
+                serde_json::from_str(&text).with_context(|| {
+                    format!(
+                        "{}: expected {{\"weights\": {{…}}, \"hints\": […], \"animation\": {{…}}}}",
+                        p.display()
+                    )
+                })?
+            }
+            None => Settings::default(),
+        };
+        let actors = match self.actors.as_str() {
+            "auto" => None,
+            n => Some(
+                n.parse::<usize>()
+                    .ok()
+                    .filter(|&n| n >= 1)
+                    .with_context(|| format!("--actors {n}: expected a positive count or auto"))?,
+            ),
+        };
+        let body = load_body(self.body.as_deref())?;
+        let lod = shadow_raster::decimate(&body, self.lod)?;
+        let opts = SolveOptions {
+            actors,
+            trials: self.trials,
+            seed: self.seed,
+            generations: self.generations,
+            time_budget: self.time_budget,
+            refine: !self.no_refine,
+            ..SolveOptions::default()
+        };
+        Ok(Setup {
+            backend,
+            stage,
+            settings,
+            body,
+            lod,
+            opts,
+        })
+    }
+}
+
+/// A spinner that shows the search's phase, generation, best energy and IoU live.
+pub fn search_progress() -> (
+    indicatif::ProgressBar,
+    impl FnMut(&shadow_theatre::solver::Progress<'_>),
+) {
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    let shown = bar.clone();
+    let report = move |p: &shadow_theatre::solver::Progress<'_>| {
+        shown.set_message(format!(
+            "{}: generation {}, best energy {:.4}, IoU {:.3}, {} evaluations",
+            p.phase, p.generation, p.best_energy, p.best_iou, p.evaluations
+        ));
+        shown.tick();
+    };
+    (bar, report)
 }
 
 pub fn run(args: &ShadowSolveArgs) -> Result<()> {
-    let mut backend = open_backend(&args.backend)?;
-    let stage = load_stage(args.stage.as_deref())?;
-    let settings: Settings = match &args.settings {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            serde_json::from_str(&text).with_context(|| {
-                format!(
-                    "{}: expected {{\"weights\": {{…}}, \"hints\": […]}}",
-                    p.display()
-                )
-            })?
-        }
-        None => Settings::default(),
-    };
-    let actors = match args.actors.as_str() {
-        "auto" => None,
-        n => Some(
-            n.parse::<usize>()
-                .ok()
-                .filter(|&n| n >= 1)
-                .with_context(|| format!("--actors {n}: expected a positive count or auto"))?,
-        ),
-    };
-    let body = load_body(args.body.as_deref())?;
-    let lod = shadow_raster::decimate(&body, args.lod)?;
+    let Setup {
+        mut backend,
+        stage,
+        settings,
+        body,
+        lod,
+        opts,
+    } = args.search.prepare()?;
     let [w, h] = stage.screen.resolution;
-    let target = read_target(&args.target, w, h)?;
+    let (target, placement) = read_target(&args.target, &stage, &args.search.placement.options()?)?;
     let problem = Problem::new(
         &stage,
         &body,
@@ -100,27 +172,7 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
         settings.weights.clone(),
         &settings.hints,
     )?;
-    let opts = SolveOptions {
-        actors,
-        trials: args.trials,
-        seed: args.seed,
-        generations: args.generations,
-        time_budget: args.time_budget,
-        refine: !args.no_refine,
-        ..SolveOptions::default()
-    };
-    let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} {elapsed} {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-    );
-    let mut report = |p: &shadow_theatre::solver::Progress<'_>| {
-        bar.set_message(format!(
-            "{}: generation {}, best energy {:.4}, IoU {:.3}, {} evaluations",
-            p.phase, p.generation, p.best_energy, p.best_iou, p.evaluations
-        ));
-        bar.tick();
-    };
+    let (bar, mut report) = search_progress();
     let solution = solve(&problem, backend.as_mut(), &opts, &mut report)?;
     bar.finish_and_clear();
 
@@ -165,6 +217,7 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
     let weighted = eval.terms.weighted(&problem.weights);
     let summary = serde_json::json!({
         "target": args.target.display().to_string(),
+        "placement": placement_json(&placement, &args.search.placement),
         "actors": solution.actors,
         "iou": eval.terms.iou,
         "contour_rms_px": eval.terms.contour_position.sqrt(),
@@ -180,20 +233,7 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
         "steps": solution.steps,
         "backend": backend.name(),
     });
-    let solution_file = ShadowSolution {
-        stage: stage.clone(),
-        actors: eval
-            .actors
-            .iter()
-            .map(|a| PosedActor {
-                pose: a.pose.clone(),
-                world_from_root: a.world_from_root,
-            })
-            .collect(),
-        energies: weighted,
-        actor_shadow_area: eval.raw.actor_area.clone(),
-        iou: eval.terms.iou,
-    };
+    let solution_file = shadow_solution(&stage, eval, &problem.weights);
     // `choreo shadow export --solution DIR` reads this.
     write_solution_json(&args.out.join("solution.json"), &solution_file)?;
     crate::motion_io::write_atomic(
@@ -216,4 +256,38 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// One solved frame in the export format (`choreo shadow export` reads it).
+pub fn shadow_solution(
+    stage: &shadow_raster::stage::Stage,
+    eval: &shadow_theatre::energy::Evaluation,
+    weights: &EnergyWeights,
+) -> ShadowSolution {
+    ShadowSolution {
+        stage: stage.clone(),
+        actors: eval
+            .actors
+            .iter()
+            .map(|a| PosedActor {
+                pose: a.pose.clone(),
+                world_from_root: a.world_from_root,
+            })
+            .collect(),
+        energies: eval.terms.weighted(weights),
+        actor_shadow_area: eval.raw.actor_area.clone(),
+        iou: eval.terms.iou,
+    }
+}
+
+pub fn placement_json(
+    placement: &shadow_raster::target::Placement,
+    args: &PlacementArgs,
+) -> serde_json::Value {
+    serde_json::json!({
+        "scale": placement.scale,
+        "offset_px": [placement.offset.x, placement.offset.y],
+        "height_m": args.target_height,
+        "center_x_m": args.target_x,
+    })
 }

@@ -492,7 +492,7 @@ mod tests {
             let lod = decimate(&full, DEFAULT_LOD_TRIANGLES).unwrap();
             // The default stage zoomed in on the actor: 2.8 m of screen at 384², 137 px/m.
             let mut stage = Stage::default();
-            stage.screen.center.y = 1.0;
+            stage.screen.center.y = 1.4;
             stage.screen.width = 2.8;
             stage.screen.height = 2.8;
             stage.screen.resolution = [384, 384];

@@ -67,15 +67,15 @@ pub enum StageError {
 }
 
 impl Default for Stage {
-    /// A 4 m × 4 m screen at z = −1 facing +z, 256² pixels, the light 8 m in front of it at
-    /// chest height, actors standing between.
+    /// A 4 m × 4 m screen at z = −1 facing +z standing on the floor, 256² pixels, the light
+    /// 8 m in front of it at chest height, actors standing between.
     fn default() -> Self {
         Self {
             light: Vec3::new(0.0, 1.3, 7.0),
             screen: Screen {
                 normal: Vec3::Z,
                 offset: -1.0,
-                center: Vec3::new(0.0, 1.6, -1.0),
+                center: Vec3::new(0.0, 2.0, -1.0),
                 up: Vec3::Y,
                 width: 4.0,
                 height: 4.0,
@@ -158,6 +158,15 @@ impl Stage {
                 "a position in front of the screen (n·l > d)",
             ));
         }
+        let (right, up) = self.screen_axes();
+        let lowest = s.center.y - 0.5 * (s.width * right.y.abs() + s.height * up.y.abs());
+        if lowest < self.floor_height - 1e-3 {
+            return Err(invalid(
+                "screen.center/height",
+                "a screen rectangle at or above the floor (y ≥ floor_height): below the floor \
+                 line shadows fall on the floor, not on the screen",
+            ));
+        }
         for p in &self.props {
             if !(p.center.is_finite()
                 && p.half_extents.is_finite()
@@ -198,6 +207,17 @@ impl Stage {
             (local.dot(right) / s.width + 0.5) * w as f32,
             (0.5 - local.dot(up) / s.height) * h as f32,
         ))
+    }
+
+    /// Image row (y down, may lie outside the image) where the screen meets the floor plane;
+    /// `None` for a screen whose "up" has no vertical component.
+    pub fn floor_row(&self) -> Option<f32> {
+        let (_, up) = self.screen_axes();
+        if up.y.abs() < 1e-6 {
+            return None;
+        }
+        let along_up = (self.floor_height - self.screen.center.y) / up.y;
+        Some((0.5 - along_up / self.screen.height) * self.screen.resolution[1] as f32)
     }
 
     /// Metres on the screen per pixel along x and y.

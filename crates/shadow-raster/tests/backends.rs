@@ -178,7 +178,7 @@ fn a_square_plate_casts_the_magnified_square() {
     );
     assert_eq!(raw.union_area, 64 * 64);
     assert_eq!(raw.actor_area, vec![64 * 64]);
-    // Centred on the foot of the light: x = 128 ± 32, y = (1.6 − 1.3)·64 + 128 ± 32.
+    // Centred on the foot of the light: x = 128 ± 32, y = (2.0 − 1.3)·64 + 128 ± 32.
     let mask = image_mask(&raw, &stage);
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
     for y in 0..256 {
@@ -190,7 +190,7 @@ fn a_square_plate_casts_the_magnified_square() {
         }
     }
     assert_eq!((xs.iter().min(), xs.iter().max()), (Some(&96), Some(&159)));
-    let y0 = 128 + (0.3f64 * 64.0).round() as i64 - 32;
+    let y0 = 128 + (0.7f64 * 64.0).round() as i64 - 32;
     assert_eq!(
         (ys.iter().min(), ys.iter().max()),
         (Some(&y0), Some(&(y0 + 63)))

@@ -146,6 +146,28 @@ impl PoseSpace {
             .map(|k| ROOT_DIMS + 3 * k)
     }
 
+    /// Ankle and toe joints of the left and right foot.
+    pub fn foot_joints(&self) -> [[usize; 2]; 2] {
+        self.legs.map(|l| [l.foot, l.toe])
+    }
+
+    /// Coordinates that decode to `pose`'s free-joint rotations at floor point `(x, z)` turned
+    /// by `yaw` (the inverse of [`Self::pose_of`] for limit-respecting rotations).
+    pub fn params_of(&self, pose: &Pose, x: f64, z: f64, yaw: f64) -> Vec<f64> {
+        let mut v = self.rest_params(x, z, yaw);
+        for (k, &j) in self.free.iter().enumerate() {
+            let (Some(rest), Some(q)) = (self.rest.rotations.get(j), pose.rotations.get(j)) else {
+                continue;
+            };
+            let r = (rest.inverse() * *q).normalize().to_scaled_axis();
+            let o = ROOT_DIMS + 3 * k;
+            if let Some(slot) = v.get_mut(o..o + 3) {
+                slot.copy_from_slice(&r.to_array());
+            }
+        }
+        v
+    }
+
     /// Decodes one actor's coordinates: rotations, limits, root on the floor, feet grounded.
     pub fn place(&self, params: &[f64], fk: &mut ForwardKinematics) -> PlacedActor {
         let at = |k: usize| params.get(k).copied().unwrap_or(0.0);

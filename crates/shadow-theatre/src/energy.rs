@@ -150,6 +150,7 @@ pub struct Evaluation {
 }
 
 /// Everything fixed during a solve: stage, shadow scene, target, pose space, spheres.
+#[derive(Clone)]
 pub struct Problem {
     pub stage: Stage,
     pub scene: ShadowScene,
@@ -230,6 +231,16 @@ impl Problem {
             weights,
             hints,
             rest_self_penetration,
+        })
+    }
+
+    /// The same stage, bodies and weights scoring another target (a frame of a sequence).
+    pub fn with_target(&self, target: &shadow_raster::target::Target) -> Result<Self, EnergyError> {
+        let cost_target = CostTarget::new(target, 2.0);
+        cost_target.check_size(self.scene.width(), self.scene.height())?;
+        Ok(Self {
+            target: cost_target,
+            ..self.clone()
         })
     }
 

@@ -7,6 +7,7 @@
 //! result as a glTF scene or printable STL/OBJ. Its implementation is tracked by issue 5.
 
 pub mod actor;
+pub mod animate;
 pub mod energy;
 pub mod export;
 pub mod morph;

@@ -10,7 +10,7 @@ use shadow_raster::eval::{EvalRequest, MISMATCH_TARGET_ONLY, ShadowBackend};
 use shadow_raster::scene::{MAX_PARTS, PoseBatch};
 use skeleton::ForwardKinematics;
 
-use crate::actor::ROOT_DIMS;
+use crate::actor::{PlacedActor, ROOT_DIMS};
 use crate::energy::{EnergyError, Evaluation, Problem};
 
 /// Population size of the thesis.
@@ -90,6 +90,17 @@ pub enum SolveError {
     Empty,
 }
 
+/// One CMA-ES run's settings.
+#[derive(Clone, Copy)]
+struct Run {
+    sigma: f64,
+    generations: u64,
+    seed: u64,
+}
+
+/// Energy added to every candidate's (the temporal terms of §3.4.2).
+pub type ExtraEnergy<'a> = &'a dyn Fn(&[PlacedActor]) -> f64;
+
 struct Search<'a> {
     problem: &'a Problem,
     backend: &'a mut dyn ShadowBackend,
@@ -97,6 +108,7 @@ struct Search<'a> {
     start: Instant,
     budget: Option<f64>,
     evaluations: u64,
+    extra: Option<ExtraEnergy<'a>>,
 }
 
 impl Search<'_> {
@@ -119,16 +131,21 @@ impl Search<'_> {
             .ok_or(SolveError::Empty)
     }
 
-    /// CMA-ES from `x0` over the coordinates where `free` is true (the rest held).
+    /// CMA-ES from `x0` with step size `sigma` (× per-coordinate scales) over the coordinates
+    /// where `free` is true (the rest held).
     fn cma(
         &mut self,
         phase: &str,
         x0: &[f64],
         free: &[bool],
         actors: usize,
-        generations: u64,
-        seed: u64,
+        run: Run,
     ) -> Result<(Vec<f64>, f64), SolveError> {
+        let Run {
+            sigma,
+            generations,
+            seed,
+        } = run;
         let dims = self.problem.space.dims();
         let (lo, hi) = self.bounds(actors);
         let stds: Vec<f64> = (0..x0.len())
@@ -153,9 +170,15 @@ impl Search<'_> {
             parallel: false,
             ..CmaOptions::default()
         };
-        let mut es = Cma::new(x0, 1.0, &opts)?;
+        let mut es = Cma::new(x0, sigma, &opts)?;
         let request = EvalRequest::default();
         let mut best = (x0.to_vec(), f64::INFINITY, 0.0);
+        if self.extra.is_some() {
+            // Elitist start for warm-started frames: the carried poses are kept unless beaten.
+            let e = self.evaluate_one(x0, actors, &request)?;
+            let f = e.energy + self.extra.map_or(0.0, |g| g(&e.actors));
+            best = (x0.to_vec(), f, e.terms.iou);
+        }
         for generation in 0..generations {
             if self.out_of_time() {
                 break;
@@ -164,15 +187,15 @@ impl Search<'_> {
             let xs: Vec<&[f64]> = pop.iter().collect();
             let evals = self.problem.evaluate(self.backend, &xs, actors, &request)?;
             self.evaluations += evals.len() as u64;
-            let fitness: Vec<f64> = evals.iter().map(|e| e.energy).collect();
-            if let Some((k, e)) = evals
+            let fitness: Vec<f64> = evals
                 .iter()
-                .enumerate()
-                .min_by(|a, b| a.1.energy.total_cmp(&b.1.energy))
-                && e.energy < best.1
-                && let Some(x) = xs.get(k)
+                .map(|e| e.energy + self.extra.map_or(0.0, |f| f(&e.actors)))
+                .collect();
+            if let Some((k, &f)) = fitness.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))
+                && f < best.1
+                && let (Some(x), Some(e)) = (xs.get(k), evals.get(k))
             {
-                best = (x.to_vec(), e.energy, e.terms.iou);
+                best = (x.to_vec(), f, e.terms.iou);
             }
             drop(xs);
             es.tell(&fitness)?;
@@ -209,38 +232,15 @@ impl Search<'_> {
     fn initial(&self, actors: usize) -> Vec<f64> {
         let p = self.problem;
         let stage = &p.stage;
-        let (z0, z1) = floor_region(stage);
-        let (w, h) = (p.target.width as usize, p.target.height as usize);
-        let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (usize::MAX, 0, usize::MAX, 0);
-        for (k, _) in p.target.bits.iter().enumerate().filter(|(_, b)| **b != 0) {
-            let (x, y) = (k % w.max(1), k / w.max(1));
-            (x_lo, x_hi, y_lo, y_hi) = (x_lo.min(x), x_hi.max(x), y_lo.min(y), y_hi.max(y));
-        }
+        let extent = TargetExtent::of(p);
         let (lx, lz, sz) = (
             f64::from(stage.light.x),
             f64::from(stage.light.z),
             f64::from(stage.screen.center.z),
         );
-        let metres_x = f64::from(stage.screen.width) / w.max(1) as f64;
-        let metres_y = f64::from(stage.screen.height) / h.max(1) as f64;
-        let (tw, th) = if x_lo <= x_hi {
-            (
-                ((x_hi - x_lo + 1) as f64) * metres_x,
-                ((y_hi - y_lo + 1) as f64) * metres_y,
-            )
-        } else {
-            (1.0, 1.7)
-        };
-        // Magnification (lz − sz)/(lz − z) that makes a 1.75 m actor as tall as the target.
-        let mag = (th / 1.75).max(1.05);
-        let z = (lz - (lz - sz) / mag).clamp(z0, z1);
+        let z = standing_depth(p);
         let mag = (lz - sz) / (lz - z);
-        let left = if x_lo <= x_hi {
-            (x_lo as f64 / w as f64 - 0.5) * f64::from(stage.screen.width)
-                + f64::from(stage.screen.center.x)
-        } else {
-            -0.5 * tw
-        };
+        let (left, tw) = (extent.left_m, extent.width_m);
         (0..actors)
             .flat_map(|a| {
                 let screen_x = left + tw * (a as f64 + 0.5) / actors as f64;
@@ -251,8 +251,69 @@ impl Search<'_> {
     }
 }
 
+/// The target's foreground box on the screen, metres.
+struct TargetExtent {
+    left_m: f64,
+    width_m: f64,
+    /// From the floor line (or the box's bottom) to the box's top.
+    height_m: f64,
+}
+
+impl TargetExtent {
+    fn of(p: &Problem) -> Self {
+        let stage = &p.stage;
+        let (w, h) = (p.target.width as usize, p.target.height as usize);
+        let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (usize::MAX, 0, usize::MAX, 0);
+        for (k, _) in p.target.bits.iter().enumerate().filter(|(_, b)| **b != 0) {
+            let (x, y) = (k % w.max(1), k / w.max(1));
+            (x_lo, x_hi, y_lo, y_hi) = (x_lo.min(x), x_hi.max(x), y_lo.min(y), y_hi.max(y));
+        }
+        if x_lo > x_hi {
+            return Self {
+                left_m: -0.5,
+                width_m: 1.0,
+                height_m: 1.7,
+            };
+        }
+        let metres_x = f64::from(stage.screen.width) / w.max(1) as f64;
+        let metres_y = f64::from(stage.screen.height) / h.max(1) as f64;
+        Self {
+            left_m: (x_lo as f64 / w as f64 - 0.5) * f64::from(stage.screen.width)
+                + f64::from(stage.screen.center.x),
+            width_m: (x_hi - x_lo + 1) as f64 * metres_x,
+            // Above the floor line where there is one.
+            height_m: stage
+                .floor_row()
+                .map_or((y_hi - y_lo + 1) as f64, |f| f64::from(f) - y_lo as f64)
+                * metres_y,
+        }
+    }
+}
+
+/// Depth (z) in the floor region where a standing actor's shadow reaches the target's top:
+/// with the light at height `l`, a head at height `H` casts at `l + (H − l)·m` for the
+/// magnification `m = (z_l − z_s)/(z_l − z)`.
+fn standing_depth(p: &Problem) -> f64 {
+    let stage = &p.stage;
+    let (z0, z1) = floor_region(stage);
+    let (ly, lz, sz) = (
+        f64::from(stage.light.y - stage.floor_height),
+        f64::from(stage.light.z),
+        f64::from(stage.screen.center.z),
+    );
+    const HEAD: f64 = 1.75;
+    let top = TargetExtent::of(p).height_m;
+    let mag = if HEAD > ly + 0.05 {
+        ((top - ly) / (HEAD - ly)).max(1.05)
+    } else {
+        (top / HEAD).max(1.05)
+    };
+    (lz - (lz - sz) / mag).clamp(z0, z1)
+}
+
 /// Strategy 5: actors from the target's area relative to what one actor can cover — the
-/// shadow of an actor with arms spread (±70°) at the front of the floor region.
+/// shadow of an actor with arms spread (±70°) at the depth where its shadow is as tall as the
+/// target (so a larger target on the same stage needs more actors).
 pub fn strategy5_actor_count(
     problem: &Problem,
     backend: &mut dyn ShadowBackend,
@@ -269,9 +330,9 @@ pub fn strategy5_actor_count(
             *q = glam::DQuat::from_axis_angle(glam::DVec3::Z, deg.to_radians());
         }
     }
-    let (_, hi) = floor_region(&problem.stage);
+    let z = standing_depth(problem);
     let mut fk = ForwardKinematics::default();
-    let placed = space.place_pose(pose, 0.0, hi, std::f64::consts::PI, &mut fk);
+    let placed = space.place_pose(pose, 0.0, z, std::f64::consts::PI, &mut fk);
     let mut batch = PoseBatch::new(&problem.scene.rig, 1).map_err(EnergyError::from)?;
     batch
         .push(&problem.scene.rig, &[placed.world_from_joint.as_slice()])
@@ -428,6 +489,7 @@ pub fn reduced_cma(
         start: Instant::now(),
         budget: None,
         evaluations: 0,
+        extra: None,
     };
     let mut free = vec![false; x0.len()];
     for &c in coords {
@@ -435,7 +497,46 @@ pub fn reduced_cma(
             *f = true;
         }
     }
-    search.cma("refine", x0, &free, actors, generations, seed)
+    let run = Run {
+        sigma: 1.0,
+        generations,
+        seed,
+    };
+    search.cma("refine", x0, &free, actors, run)
+}
+
+/// One CMA-ES run (λ = 40) over all coordinates from `x0` with step `sigma`, minimizing the
+/// problem's energy plus `extra` (Alg. 1, line 10); returns the best point, its total energy and
+/// the evaluations spent.
+#[allow(clippy::too_many_arguments)]
+pub fn optimize_from(
+    problem: &Problem,
+    backend: &mut dyn ShadowBackend,
+    x0: &[f64],
+    actors: usize,
+    sigma: f64,
+    generations: u64,
+    seed: u64,
+    extra: ExtraEnergy<'_>,
+    progress: &mut dyn FnMut(&Progress<'_>),
+) -> Result<(Vec<f64>, f64, u64), SolveError> {
+    let mut search = Search {
+        problem,
+        backend,
+        progress,
+        start: Instant::now(),
+        budget: None,
+        evaluations: 0,
+        extra: Some(extra),
+    };
+    let free = vec![true; x0.len()];
+    let run = Run {
+        sigma,
+        generations,
+        seed,
+    };
+    let (x, e) = search.cma("frame", x0, &free, actors, run)?;
+    Ok((x, e, search.evaluations))
 }
 
 /// The full search: trials, refinements, added actors.
@@ -456,6 +557,7 @@ pub fn solve(
         start: Instant::now(),
         budget: opts.time_budget,
         evaluations: 0,
+        extra: None,
     };
     let full = EvalRequest {
         parts: true,
@@ -468,6 +570,9 @@ pub fn solve(
     // The best result over the actor counts tried (by IoU: energies of different counts differ).
     let mut kept: Option<(Vec<f64>, Evaluation, usize)> = None;
     let mut x0 = search.initial(actors);
+    // Step size of the full runs: wide for the first count, narrower once an actor was added
+    // to a solved cast (its new actor is placed by a reduced run first).
+    let mut sigma = 1.0;
     loop {
         let free = vec![true; x0.len()];
         for trial in 0..opts.trials.max(1) {
@@ -475,7 +580,12 @@ pub fn solve(
                 .seed
                 .wrapping_mul(1000)
                 .wrapping_add(trial as u64 + 100 * actors as u64);
-            let (x, e) = search.cma("cma", &x0, &free, actors, opts.generations, seed)?;
+            let run = Run {
+                sigma,
+                generations: opts.generations,
+                seed,
+            };
+            let (x, e) = search.cma("cma", &x0, &free, actors, run)?;
             if best.as_ref().is_none_or(|b| e < b.1) && x.len() == actors * problem.space.dims() {
                 best = Some((x, e));
             }
@@ -507,8 +617,12 @@ pub fn solve(
                     }
                 }
                 let seed = opts.seed.wrapping_add(7919 * (round + 1));
-                let (xr, er) =
-                    search.cma(phase, &x, &free, actors, opts.refine_generations, seed)?;
+                let run = Run {
+                    sigma: 1.0,
+                    generations: opts.refine_generations,
+                    seed,
+                };
+                let (xr, er) = search.cma(phase, &x, &free, actors, run)?;
                 if er < e {
                     x = xr;
                     e = er;
@@ -517,12 +631,16 @@ pub fn solve(
                 }
             }
         }
+        // An added actor that did not raise the IoU ends the search (Fig. 3.5: actors are
+        // added while they help).
+        let improved = kept.as_ref().is_none_or(|k| eval.terms.iou > k.1.terms.iou);
         let done = eval.terms.iou >= opts.iou_goal
             || actors >= opts.max_actors
             || !opts.refine
+            || !improved
             || search.out_of_time()
             || opts.actors.is_some();
-        if kept.as_ref().is_none_or(|k| eval.terms.iou > k.1.terms.iou) {
+        if improved {
             kept = Some((x.clone(), eval.clone(), actors));
         }
         if done {
@@ -538,9 +656,21 @@ pub fn solve(
         }
         // Last resort: one more actor where the shadow is missing most, then search again.
         let z = x.get(1).copied().unwrap_or(1.5);
-        x0 = x.clone();
-        x0.extend(new_actor_params(problem, &eval, z));
+        let dims = problem.space.dims();
+        let mut grown = x.clone();
+        grown.extend(new_actor_params(problem, &eval, z));
         actors += 1;
+        let mut free = vec![false; grown.len()];
+        for f in free.iter_mut().skip((actors - 1) * dims) {
+            *f = true;
+        }
+        let run = Run {
+            sigma: 1.0,
+            generations: opts.refine_generations,
+            seed: opts.seed.wrapping_add(104_729 * actors as u64),
+        };
+        x0 = search.cma("new actor", &grown, &free, actors, run)?.0;
+        sigma = 0.5;
         best = None;
     }
 }

@@ -137,7 +137,7 @@ fn an_arm_hidden_in_the_body_shadow_is_an_occluded_chain() {
     let mut cpu = CpuBackend::new();
     let p = problem_for(Mask::new(96, 96), &stage, &body, &lod);
     // Seen from the light in profile (yaw 90°), the far arm hangs inside the body's shadow.
-    let x = p.space.rest_params(0.0, 2.0, std::f64::consts::FRAC_PI_2);
+    let x = p.space.rest_params(0.0, 1.5, std::f64::consts::FRAC_PI_2);
     let e = p.evaluate(&mut cpu, &[&x], 1, &ALL).unwrap().remove(0);
     let coords = occluded_chains(&p, &e, 1);
     let fore = ["LeftForeArm", "RightForeArm"].map(|n| {
@@ -150,7 +150,7 @@ fn an_arm_hidden_in_the_body_shadow_is_an_occluded_chain() {
         "one forearm is hidden: {coords:?}"
     );
     // Facing the light (yaw 0) both arms show: no chain.
-    let x = p.space.rest_params(0.0, 2.0, 0.0);
+    let x = p.space.rest_params(0.0, 1.5, 0.0);
     let e = p.evaluate(&mut cpu, &[&x], 1, &ALL).unwrap().remove(0);
     assert!(occluded_chains(&p, &e, 1).iter().all(|c| !fore.contains(c)));
 }

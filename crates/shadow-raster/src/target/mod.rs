@@ -3,10 +3,12 @@
 
 mod contour;
 mod mask;
+mod placement;
 mod sdf;
 
 pub use contour::{Contour, ContourKind, ContourSample, extract_contours};
 pub use mask::{Mask, MaskError};
+pub use placement::{Placement, PlacementOptions, foreground_bounds};
 pub use sdf::signed_distance_field;
 
 use std::path::Path;

@@ -478,8 +478,8 @@ fn gltf_scene_has_actors_light_and_screen_and_reloads() {
     let close = |v: &serde_json::Value, want: [f64; 3]| {
         (0..3).all(|k| (v[k].as_f64().unwrap() - want[k]).abs() < 1e-5)
     };
-    assert!(close(&acc["min"], [-2.0, -0.4, -1.0]), "{acc}");
-    assert!(close(&acc["max"], [2.0, 3.6, -1.0]), "{acc}");
+    assert!(close(&acc["min"], [-2.0, 0.0, -1.0]), "{acc}");
+    assert!(close(&acc["max"], [2.0, 4.0, -1.0]), "{acc}");
     // Three keyframes at 0, 0.1, 0.2 s.
     let input = &json["accessors"][json["animations"][0]["samplers"][0]["input"]
         .as_u64()

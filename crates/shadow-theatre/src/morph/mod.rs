@@ -40,7 +40,7 @@
 mod arap;
 mod keyframes;
 mod mesh;
-mod sequence;
+pub mod sequence;
 mod sparse;
 #[cfg(test)]
 mod tests;

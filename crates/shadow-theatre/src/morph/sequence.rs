@@ -255,6 +255,33 @@ impl TargetSequence {
             })
     }
 
+    /// [`Self::locate`], or outside the shape the triangle nearest in barycentric terms (the
+    /// largest smallest weight) with its extrapolated coordinates, so points just outside the
+    /// silhouette (a foot below it) still move with the shape.
+    pub fn locate_nearest(&self, frame: usize, p: DVec2) -> Option<(usize, [f64; 3])> {
+        if let Some(hit) = self.locate(frame, p) {
+            return Some(hit);
+        }
+        let vertices = &self.frames.get(frame)?.vertices;
+        self.triangulation
+            .triangles
+            .iter()
+            .enumerate()
+            .filter_map(|(k, t)| {
+                let [a, b, c] = t.map(|i| vertices.get(i as usize).copied());
+                let (a, b, c) = (a?, b?, c?);
+                let w = barycentric(p, [a, b, c])?;
+                // Distance to the triangle: 0 inside, else to its nearest edge.
+                let d = [(a, b), (b, c), (c, a)]
+                    .iter()
+                    .map(|&(u, v)| segment_distance(p, u, v))
+                    .fold(f64::INFINITY, f64::min);
+                Some((k, w, d))
+            })
+            .min_by(|x, y| x.2.total_cmp(&y.2))
+            .map(|(k, w, _)| (k, w))
+    }
+
     /// The point with barycentric coordinates `w` in triangle `triangle` of frame `frame`
     /// (Alg. 1, line 7 on the screen plane).
     pub fn point_at(&self, frame: usize, triangle: usize, w: [f64; 3]) -> Option<DVec2> {
@@ -397,6 +424,12 @@ impl TargetSequence {
 }
 
 /// Barycentric coordinates of `p` in a triangle (`None` if it is degenerate).
+fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let ab = b - a;
+    let t = ((p - a).dot(ab) / ab.length_squared().max(1e-300)).clamp(0.0, 1.0);
+    (a + ab * t).distance(p)
+}
+
 fn barycentric(p: DVec2, [a, b, c]: [DVec2; 3]) -> Option<[f64; 3]> {
     let area = (b - a).perp_dot(c - a);
     if area == 0.0 || !area.is_finite() {
