@@ -1,7 +1,8 @@
 //! `choreo demo`: the main job on embedded defaults (no files needed).
 //!
-//! Poses the embedded body (rest; arms raised ±40° about Z), writes their front silhouettes, and
-//! exports two characters performing a procedural arm-wave as one animated glTF scene.
+//! Poses the embedded body (rest; arms raised ±40° about Z), writes their front silhouettes,
+//! exports two characters performing a procedural arm-wave as one animated glTF scene, and
+//! solves the shadow theatre for the embedded triangle target (`shadow_triangle/`).
 
 use crate::motion_io::{load_body, write_atomic};
 use crate::silhouette::render_pose;
@@ -21,7 +22,13 @@ pub struct DemoArgs {
     /// Seconds of animation in the glTF scene.
     #[arg(long, default_value_t = 2.0)]
     pub seconds: f64,
+    /// Time budget of the shadow-theatre solve of the embedded triangle, seconds (0 skips it).
+    #[arg(long, default_value_t = 120.0)]
+    pub shadow_seconds: f64,
 }
+
+/// The triangle target of the shipped set (Apache-2.0, see assets/targets/NOTICE.md).
+const EMBEDDED_TRIANGLE: &[u8] = include_bytes!("../../../assets/targets/triangle.png");
 
 pub fn run(args: &DemoArgs) -> Result<()> {
     let body = load_body(None)?;
@@ -49,16 +56,51 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         scene.display(),
         characters.len()
     );
+    if args.shadow_seconds > 0.0 {
+        shadow_triangle(args)?;
+    }
     let summary = serde_json::json!({
         "silhouettes": ["silhouette_front_rest.png", "silhouette_front_arms_raised40.png"],
         "scene": "two_actors_wave.glb",
         "frames": wave.frame_count(),
         "fps": wave.fps(),
+        "shadow": (args.shadow_seconds > 0.0).then_some("shadow_triangle/summary.json"),
     });
     write_atomic(
         &args.out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )
+}
+
+/// `choreo shadow solve` on the embedded triangle with the default stage and body.
+fn shadow_triangle(args: &DemoArgs) -> Result<()> {
+    use crate::shadow::PlacementArgs;
+    use crate::shadow_solve::{SearchArgs, ShadowSolveArgs, run};
+    let target = args.out.join("target_triangle.png");
+    write_atomic(&target, EMBEDDED_TRIANGLE)?;
+    let placement = shadow_raster::target::PlacementOptions::default();
+    run(&ShadowSolveArgs {
+        target,
+        search: SearchArgs {
+            placement: PlacementArgs {
+                target_height: placement.height_m,
+                target_x: placement.center_x_m,
+            },
+            stage: None,
+            settings: None,
+            actors: "auto".to_owned(),
+            trials: 2,
+            seed: 1,
+            generations: 250,
+            time_budget: Some(args.shadow_seconds),
+            no_refine: false,
+            backend: "cpu".to_owned(),
+            body: None,
+            lod: shadow_raster::lod::DEFAULT_LOD_TRIANGLES,
+        },
+        out: args.out.join("shadow_triangle"),
+        json: false,
+    })
 }
 
 fn joint(body: &SkinnedMesh, name: &str) -> Result<usize> {

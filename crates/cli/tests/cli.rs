@@ -180,7 +180,15 @@ fn convert_bvh_resamples_and_changes_rotation_order() {
 #[test]
 fn demo_writes_silhouettes_and_a_two_character_scene() {
     let dir = tempfile::tempdir().unwrap();
-    let out = choreo(&["demo", "--out", path_str(dir.path()), "--seconds", "1"]);
+    let out = choreo(&[
+        "demo",
+        "--out",
+        path_str(dir.path()),
+        "--seconds",
+        "1",
+        "--shadow-seconds",
+        "2",
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -189,6 +197,14 @@ fn demo_writes_silhouettes_and_a_two_character_scene() {
     let summary: Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["frames"], 31);
+    // The shadow-theatre solve of the embedded triangle, on a tiny budget.
+    let shadow: Value = serde_json::from_slice(
+        &std::fs::read(dir.path().join("shadow_triangle/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let iou = shadow["iou"].as_f64().unwrap();
+    assert!(iou > 0.0 && iou <= 1.0, "{iou}");
+    assert!(dir.path().join("shadow_triangle/overlay.png").is_file());
     let scene = dir.path().join("two_actors_wave.glb");
     let v = ok_json(&["info", path_str(&scene), "--json"]);
     assert_eq!(v["joints"], 31);

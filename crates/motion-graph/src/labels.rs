@@ -62,6 +62,7 @@ pub const PHRASES: &[&str] = &[
     "roundhouse-kick",
     "knife-hand",
     "down-block",
+    "rising-block",
     "kata",
 ];
 
