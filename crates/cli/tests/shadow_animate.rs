@@ -56,6 +56,7 @@ fn animate_writes_every_frame_an_animated_scene_and_bvh() {
     assert!(summary["max_contact_drift_m"].as_f64().unwrap() < 0.2);
     let scene = skeleton::mesh::load_gltf(&out.join("animation.glb")).unwrap();
     assert!(!scene.positions.is_empty());
+    khronos_validator_finds_no_errors(&out.join("animation.glb"));
     let bvh = skeleton::bvh::read_bvh(&out.join("bvh/actor0.bvh"), &Default::default()).unwrap();
     assert_eq!(bvh.motion.poses.len(), 16);
     assert!(out.join("frames.png").is_file());
@@ -89,4 +90,25 @@ fn animate_writes_every_frame_an_animated_scene_and_bvh() {
     ]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains(&s(dir.path())));
+}
+
+/// The Khronos glTF-Validator (tools/gltf-validate, installed by CI, which sets
+/// CHOREO_REQUIRE_VALIDATOR=1) reports no errors.
+fn khronos_validator_finds_no_errors(path: &std::path::Path) {
+    let dir = repo().join("tools/gltf-validate");
+    if !dir.join("node_modules/gltf-validator").is_dir() {
+        assert!(
+            !std::env::var("CHOREO_REQUIRE_VALIDATOR").is_ok_and(|v| v == "1"),
+            "CHOREO_REQUIRE_VALIDATOR=1 but the validator is not installed"
+        );
+        eprintln!("skipping glTF-Validator: run `cd tools/gltf-validate && npm install`");
+        return;
+    }
+    let out = std::process::Command::new("node")
+        .arg(dir.join("validate.js"))
+        .arg(path)
+        .output()
+        .unwrap();
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["issues"]["numErrors"], 0, "{report}");
 }
