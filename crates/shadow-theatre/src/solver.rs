@@ -213,6 +213,33 @@ impl Search<'_> {
         Ok((best.0, best.1))
     }
 
+    /// The third refinement: a new actor in rest pose where the target is most uncovered,
+    /// placed by CMA-ES over its own coordinates with the cast held.
+    fn add_actor(
+        &mut self,
+        x: &[f64],
+        eval: &Evaluation,
+        actors: usize,
+        generations: u64,
+        seed: u64,
+    ) -> Result<Vec<f64>, SolveError> {
+        let problem = self.problem;
+        let z = x.get(1).copied().unwrap_or(1.5);
+        let dims = problem.space.dims();
+        let mut grown = x.to_vec();
+        grown.extend(new_actor_params(problem, eval, z));
+        let mut free = vec![false; grown.len()];
+        for f in free.iter_mut().skip(actors * dims) {
+            *f = true;
+        }
+        let run = Run {
+            sigma: 1.0,
+            generations,
+            seed,
+        };
+        Ok(self.cma("new actor", &grown, &free, actors + 1, run)?.0)
+    }
+
     fn bounds(&self, actors: usize) -> (Vec<f64>, Vec<f64>) {
         let (z0, z1) = floor_region(&self.problem.stage);
         let dims = self.problem.space.dims();
@@ -539,6 +566,30 @@ pub fn optimize_from(
     Ok((x, e, search.evaluations))
 }
 
+/// The third refinement on its own: `x` (with `actors` actors, scored as `eval`) plus one actor
+/// placed where the target is most uncovered; returns the grown coordinates.
+pub fn add_actor(
+    problem: &Problem,
+    backend: &mut dyn ShadowBackend,
+    x: &[f64],
+    eval: &Evaluation,
+    actors: usize,
+    generations: u64,
+    seed: u64,
+) -> Result<Vec<f64>, SolveError> {
+    let mut quiet = |_: &Progress<'_>| {};
+    let mut search = Search {
+        problem,
+        backend,
+        progress: &mut quiet,
+        start: Instant::now(),
+        budget: None,
+        evaluations: 0,
+        extra: None,
+    };
+    search.add_actor(x, eval, actors, generations, seed)
+}
+
 /// The full search: trials, refinements, added actors.
 pub fn solve(
     problem: &Problem,
@@ -655,21 +706,9 @@ pub fn solve(
             });
         }
         // Last resort: one more actor where the shadow is missing most, then search again.
-        let z = x.get(1).copied().unwrap_or(1.5);
-        let dims = problem.space.dims();
-        let mut grown = x.clone();
-        grown.extend(new_actor_params(problem, &eval, z));
+        let seed = opts.seed.wrapping_add(104_729 * (actors as u64 + 1));
+        x0 = search.add_actor(&x, &eval, actors, opts.refine_generations, seed)?;
         actors += 1;
-        let mut free = vec![false; grown.len()];
-        for f in free.iter_mut().skip((actors - 1) * dims) {
-            *f = true;
-        }
-        let run = Run {
-            sigma: 1.0,
-            generations: opts.refine_generations,
-            seed: opts.seed.wrapping_add(104_729 * actors as u64),
-        };
-        x0 = search.cma("new actor", &grown, &free, actors, run)?.0;
         sigma = 0.5;
         best = None;
     }

@@ -6,7 +6,9 @@ use shadow_raster::eval::{EvalRequest, ShadowBackend};
 use shadow_raster::stage::Stage;
 use shadow_raster::target::{Mask, Target, TargetOptions};
 use shadow_theatre::energy::{EnergyWeights, Problem};
-use shadow_theatre::solver::{mismatch_parts, occluded_chains, reduced_cma, strategy5_actor_count};
+use shadow_theatre::solver::{
+    add_actor, mismatch_parts, occluded_chains, reduced_cma, strategy5_actor_count,
+};
 use skeleton::ForwardKinematics;
 use skeleton::mesh::SkinnedMesh;
 
@@ -87,7 +89,12 @@ fn strategy_five_adds_actors_for_a_larger_target() {
 
 /// The shadow of one actor (parameters `x`) as a target mask.
 fn shadow_of(p: &Problem, backend: &mut dyn ShadowBackend, x: &[f64]) -> Mask {
-    let e = p.evaluate(backend, &[x], 1, &ALL).unwrap().remove(0);
+    shadow_of_cast(p, backend, x, 1)
+}
+
+/// The combined shadow of `actors` actors as a target mask.
+fn shadow_of_cast(p: &Problem, backend: &mut dyn ShadowBackend, x: &[f64], actors: usize) -> Mask {
+    let e = p.evaluate(backend, &[x], actors, &ALL).unwrap().remove(0);
     let [w, h] = p.stage.screen.resolution;
     Mask::from_fn(w as usize, h as usize, |i, j| {
         e.raw.image[j * w as usize + i] != 0
@@ -153,4 +160,37 @@ fn an_arm_hidden_in_the_body_shadow_is_an_occluded_chain() {
     let x = p.space.rest_params(0.0, 1.5, 0.0);
     let e = p.evaluate(&mut cpu, &[&x], 1, &ALL).unwrap().remove(0);
     assert!(occluded_chains(&p, &e, 1).iter().all(|c| !fore.contains(c)));
+}
+
+#[test]
+fn an_added_actor_fills_the_target_part_no_one_covers() {
+    let body = body();
+    let lod = shadow_raster::decimate(&body, 1500).unwrap();
+    let stage = small_stage();
+    let mut cpu = CpuBackend::new();
+    // The shadows of two rest-pose actors side by side are the target.
+    let empty = problem_for(Mask::new(96, 96), &stage, &body, &lod);
+    let mut both = empty.space.rest_params(-0.6, 1.5, std::f64::consts::PI);
+    both.extend(empty.space.rest_params(0.6, 1.5, std::f64::consts::PI));
+    let target = shadow_of_cast(&empty, &mut cpu, &both, 2);
+    let p = problem_for(target, &stage, &body, &lod);
+    // One actor stands in the left shadow; the right one is a hole.
+    let one = p.space.rest_params(-0.6, 1.5, std::f64::consts::PI);
+    let before = p.evaluate(&mut cpu, &[&one], 1, &ALL).unwrap().remove(0);
+    let grown = add_actor(&p, &mut cpu, &one, &before, 1, 30, 5).unwrap();
+    assert_eq!(grown.len(), 2 * p.space.dims());
+    assert_eq!(&grown[..p.space.dims()], one.as_slice(), "the cast is held");
+    let after = p.evaluate(&mut cpu, &[&grown], 2, &ALL).unwrap().remove(0);
+    assert!(
+        after.terms.iou > before.terms.iou + 0.25,
+        "IoU {} → {}",
+        before.terms.iou,
+        after.terms.iou
+    );
+    // The newcomer went to the right half.
+    assert!(
+        grown[p.space.dims()] > 0.0,
+        "new actor at x = {}",
+        grown[p.space.dims()]
+    );
 }
