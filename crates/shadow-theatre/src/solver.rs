@@ -240,6 +240,30 @@ impl Search<'_> {
         Ok(self.cma("new actor", &grown, &free, actors + 1, run)?.0)
     }
 
+    /// Drops actors whose shadow misses the screen entirely (they add nothing to the shape);
+    /// the remaining cast is scored again.
+    fn without_idle_actors(
+        &mut self,
+        params: Vec<f64>,
+        eval: Evaluation,
+        actors: usize,
+        request: &EvalRequest,
+    ) -> Result<(Vec<f64>, Evaluation, usize), SolveError> {
+        let dims = self.problem.space.dims();
+        let keep: Vec<usize> = (0..actors)
+            .filter(|&a| eval.raw.actor_area.get(a).is_none_or(|&area| area > 0))
+            .collect();
+        if keep.len() == actors || keep.is_empty() {
+            return Ok((params, eval, actors));
+        }
+        let kept: Vec<f64> = keep
+            .iter()
+            .flat_map(|&a| params.get(a * dims..(a + 1) * dims).unwrap_or(&[]).to_vec())
+            .collect();
+        let eval = self.evaluate_one(&kept, keep.len(), request)?;
+        Ok((kept, eval, keep.len()))
+    }
+
     fn bounds(&self, actors: usize) -> (Vec<f64>, Vec<f64>) {
         let (z0, z1) = floor_region(&self.problem.stage);
         let dims = self.problem.space.dims();
@@ -696,6 +720,7 @@ pub fn solve(
         }
         if done {
             let (params, best, actors) = kept.unwrap_or((x, eval, actors));
+            let (params, best, actors) = search.without_idle_actors(params, best, actors, &full)?;
             return Ok(Solution {
                 actors,
                 params,
