@@ -1,0 +1,171 @@
+//! Durable runs: the whole learner (networks, target networks, Adam state, replay memory, RNG
+//! position, counters and curve) written atomically every N episodes; a resumed run continues
+//! bit-identically to an uninterrupted one with the same seed.
+
+use crate::dql::{Learner, Strategy};
+use crate::env::Env;
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"CHRLCK01";
+
+/// Checkpoint errors, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("{file}: cannot read checkpoint: {source}")]
+    Read {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: cannot write checkpoint: {source}")]
+    Write {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: not a choreo RL checkpoint (expected header {expected:?})")]
+    Header { file: String, expected: String },
+    #[error("{file}: corrupt checkpoint at byte {offset}: {message}")]
+    Decode {
+        file: String,
+        offset: usize,
+        message: String,
+    },
+    #[error("learning failed: {0}")]
+    Learn(#[from] crate::mlp::MlpError),
+}
+
+/// Encodes a learner (header + postcard).
+pub fn encode(l: &Learner) -> Vec<u8> {
+    let mut out = MAGIC.to_vec();
+    if let Ok(body) = postcard::to_allocvec(l) {
+        out.extend_from_slice(&body);
+    }
+    out
+}
+
+/// Writes `l` to `path` atomically.
+pub fn save(path: &Path, l: &Learner) -> Result<(), CheckpointError> {
+    skeleton::atomic::write_atomic(path, &encode(l)).map_err(|source| CheckpointError::Write {
+        file: path.display().to_string(),
+        source,
+    })
+}
+
+/// Decodes bytes written by [`encode`]; `file` names the source in errors.
+pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
+    let Some(body) = bytes.strip_prefix(MAGIC.as_slice()) else {
+        return Err(CheckpointError::Header {
+            file: file.into(),
+            expected: String::from_utf8_lossy(MAGIC).into(),
+        });
+    };
+    let l: Learner = postcard::from_bytes(body).map_err(|e| CheckpointError::Decode {
+        file: file.into(),
+        offset: MAGIC.len(),
+        message: e.to_string(),
+    })?;
+    for (name, m) in [("policy", &l.policy), ("q", &l.q), ("policy_target", &l.policy_target), ("q_target", &l.q_target)] {
+        m.validate().map_err(|message| CheckpointError::Decode {
+            file: file.into(),
+            offset: MAGIC.len(),
+            message: format!("{name}: {message}"),
+        })?;
+    }
+    Ok(l)
+}
+
+/// Reads a checkpoint.
+pub fn load(path: &Path) -> Result<Learner, CheckpointError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| CheckpointError::Read {
+        file: file.clone(),
+        source,
+    })?;
+    decode(&bytes, &file)
+}
+
+/// Trains until the learner's budget or stop rule, `keep_going` says stop, or
+/// `stop_after_episode` (a simulated kill, for tests). Checkpoints every `every` episodes
+/// and at the end.
+pub fn train(
+    l: &mut Learner,
+    env: &Env,
+    path: Option<&Path>,
+    every: u64,
+    stop_after_episode: Option<u64>,
+    mut on_episode: impl FnMut(&Learner, Strategy) -> bool,
+) -> Result<(), CheckpointError> {
+    while !l.done() {
+        if stop_after_episode.is_some_and(|s| l.episode >= s) {
+            return Ok(());
+        }
+        let s = l.iterate(env)?;
+        if let Some(p) = path
+            && every > 0
+            && l.episode % every == 0
+        {
+            save(p, l)?;
+        }
+        if !on_episode(l, s) {
+            break;
+        }
+    }
+    if let Some(p) = path {
+        save(p, l)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dql::{DqlOptions, Method};
+    use crate::env::TaskKind;
+
+    fn setup() -> (Env, Learner) {
+        let mut env = Env::planar(TaskKind::Swimmer).unwrap();
+        env.horizon = 8;
+        let opts = DqlOptions {
+            hidden: 16,
+            batch: 8,
+            updates_per_episode: 4,
+            target_every: 3,
+            evo_generations: 2,
+            evo_popsize: 4,
+            evo_keep: 1,
+            eval_every: 4,
+            eval_goals: 2,
+            max_episodes: Some(12),
+            ..DqlOptions::default()
+        };
+        let l = Learner::new(&env, Method::EvoCacla, opts, 11).unwrap();
+        (env, l)
+    }
+
+    #[test]
+    fn resume_after_a_kill_matches_an_uninterrupted_run() {
+        let (env, mut a) = setup();
+        train(&mut a, &env, None, 0, None, |_, _| true).unwrap();
+        assert_eq!(a.episode, 12);
+        assert!(a.contributions[2] > 0, "no evolutionary episode: {:?}", a.contributions);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ck.bin");
+        let (_, mut b) = setup();
+        // Killed after episode 6; the last checkpoint is from episode 5.
+        train(&mut b, &env, Some(&path), 5, Some(6), |_, _| true).unwrap();
+        drop(b);
+        let mut c = load(&path).unwrap();
+        assert_eq!(c.episode, 5);
+        train(&mut c, &env, Some(&path), 5, None, |_, _| true).unwrap();
+        assert_eq!(c.policy.params, a.policy.params);
+        assert_eq!(c.q.params, a.q.params);
+        assert_eq!(c.adam_q, a.adam_q);
+        assert_eq!(c.replay, a.replay);
+        assert_eq!(c.rng, a.rng);
+        assert_eq!(c.curve, a.curve);
+        assert_eq!(encode(&c), encode(&a));
+        // Damaged files are reported, not loaded.
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(decode(&bytes[..bytes.len() / 2], "half").is_err());
+        assert!(matches!(decode(b"nonsense", "x"), Err(CheckpointError::Header { .. })));
+    }
+}

@@ -1,0 +1,669 @@
+//! Evolutionary deep Q-learning (§5.3.3, Alg. 6–7) and its base methods on one code path.
+//!
+//! Each episode draws a random task and one strategy: exploitation (a = π(s)), random
+//! exploration (a = π(s) + N(0, σ²)) or, for the evolutionary methods, evolutionary
+//! exploration — CMA-ES over the episode's action offsets around the policy, keeping
+//! experience from every intermediate trajectory, subsampled by a Boltzmann distribution over
+//! returns. Strategy probabilities are set so that the three contribute trajectories 3:1:1.
+//! Q is fitted to y = r + γ Q′(s′, π′(s′)) on every sampled tuple (Eq. 5.22, target networks
+//! π′, Q′ refreshed every 50 iterations); π is updated either CACLA-style — regressed onto the
+//! tuple's action only where the TD error y − Q(s, π(s)) is positive — or DDPG-style along
+//! ∂Q/∂a. Training stops on no improvement of the evaluation return or at the budget.
+
+use crate::env::Env;
+use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
+use crate::replay::{Batch, ReplayMemory, Transition};
+use crate::trajopt::normal;
+use cma::{Cma, CmaOptions, StopOptions};
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Learning method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Method {
+    Cacla,
+    EvoCacla,
+    Ddpg,
+    EvoDdpg,
+}
+
+impl Method {
+    pub fn parse(s: &str) -> Option<Method> {
+        match s {
+            "cacla" => Some(Method::Cacla),
+            "evo-cacla" => Some(Method::EvoCacla),
+            "ddpg" => Some(Method::Ddpg),
+            "evo-ddpg" => Some(Method::EvoDdpg),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Cacla => "cacla",
+            Method::EvoCacla => "evo-cacla",
+            Method::Ddpg => "ddpg",
+            Method::EvoDdpg => "evo-ddpg",
+        }
+    }
+
+    pub fn evolutionary(self) -> bool {
+        matches!(self, Method::EvoCacla | Method::EvoDdpg)
+    }
+
+    fn cacla(self) -> bool {
+        matches!(self, Method::Cacla | Method::EvoCacla)
+    }
+}
+
+/// Learning settings (thesis Table 5.1: learning rates 1e-3, γ = 0.99).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DqlOptions {
+    pub gamma: f32,
+    pub lr_policy: f32,
+    pub lr_q: f32,
+    pub batch: usize,
+    /// Minibatch updates per episode (Alg. 7 lines 12–25).
+    pub updates_per_episode: usize,
+    /// Target networks are refreshed every this many iterations (episodes).
+    pub target_every: u64,
+    /// Random-exploration noise (normalized action units).
+    pub explore_sigma: f32,
+    /// Evolutionary exploration: generations, samples per generation, initial σ and the
+    /// number of trajectories kept by Boltzmann subsampling.
+    pub evo_generations: usize,
+    pub evo_popsize: usize,
+    pub evo_sigma: f64,
+    pub evo_keep: usize,
+    /// Contribution ratio exploitation : random : evolutionary.
+    pub ratio: [f64; 3],
+    pub replay_capacity: usize,
+    /// Rewards are multiplied by this before learning.
+    pub reward_scale: f32,
+    /// Evaluate the greedy policy every this many episodes on `eval_goals` fixed tasks.
+    pub eval_every: u64,
+    pub eval_goals: usize,
+    /// Stop after this many evaluations without improvement (0 = never).
+    pub patience: u32,
+    /// Budgets (None = unlimited): episodes, simulated control steps.
+    pub max_episodes: Option<u64>,
+    pub max_steps: Option<u64>,
+    pub hidden: usize,
+}
+
+impl Default for DqlOptions {
+    fn default() -> Self {
+        DqlOptions {
+            gamma: 0.99,
+            lr_policy: 1e-3,
+            lr_q: 1e-3,
+            batch: 32,
+            updates_per_episode: 50,
+            target_every: 50,
+            explore_sigma: 0.3,
+            evo_generations: 4,
+            evo_popsize: 8,
+            evo_sigma: 0.3,
+            evo_keep: 8,
+            ratio: [3.0, 1.0, 1.0],
+            replay_capacity: 200_000,
+            reward_scale: 0.1,
+            eval_every: 10,
+            eval_goals: 8,
+            patience: 0,
+            max_episodes: None,
+            max_steps: None,
+            hidden: 64,
+        }
+    }
+}
+
+/// Exploration strategy of one episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Strategy {
+    Exploitation,
+    RandomExploration,
+    EvoExploration,
+}
+
+/// One row of the learning curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurveRow {
+    pub episode: u64,
+    /// Simulated control steps so far (all strategies).
+    pub steps: u64,
+    /// Mean greedy return over the evaluation tasks.
+    pub eval_return: f64,
+    pub success_rate: f64,
+}
+
+/// Greedy-policy evaluation summary.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EvalSummary {
+    pub mean_return: f64,
+    /// Flight: fraction of targets approached within `success_radius`.
+    pub success_rate: f64,
+    pub mean_final_distance: f64,
+    pub mean_min_distance: f64,
+    pub falls: usize,
+    pub episodes: usize,
+}
+
+/// Serialisable ChaCha8 position.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RngState {
+    pub seed: [u8; 32],
+    pub stream: u64,
+    pub word_pos: u128,
+}
+
+impl RngState {
+    pub fn of(r: &ChaCha8Rng) -> RngState {
+        RngState {
+            seed: r.get_seed(),
+            stream: r.get_stream(),
+            word_pos: r.get_word_pos(),
+        }
+    }
+    pub fn restore(&self) -> ChaCha8Rng {
+        let mut r = ChaCha8Rng::from_seed(self.seed);
+        r.set_stream(self.stream);
+        r.set_word_pos(self.word_pos);
+        r
+    }
+}
+
+/// The whole learner state (what a checkpoint holds).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Learner {
+    pub method: Method,
+    pub opts: DqlOptions,
+    pub seed: u64,
+    pub policy: Mlp,
+    pub q: Mlp,
+    pub policy_target: Mlp,
+    pub q_target: Mlp,
+    pub adam_policy: Adam,
+    pub adam_q: Adam,
+    pub replay: ReplayMemory,
+    pub rng: RngState,
+    pub episode: u64,
+    pub steps: u64,
+    /// Trajectories contributed per strategy.
+    pub contributions: [u64; 3],
+    pub curve: Vec<CurveRow>,
+    pub best_eval: f64,
+    pub evals_since_best: u32,
+    pub finished: bool,
+    /// Fixed evaluation goals.
+    pub eval_goals: Vec<[f64; 3]>,
+}
+
+/// Network shapes for an environment: π(s) and Q(s, a) with the two-branch input.
+pub fn network_specs(env: &Env, hidden: usize) -> (MlpSpec, MlpSpec) {
+    let d = env.dims();
+    let mut pb = vec![(d.dynamic, hidden)];
+    if d.task > 0 {
+        pb.push((d.task, hidden / 4));
+    }
+    let pi = MlpSpec {
+        branches: pb,
+        hidden: vec![hidden],
+        outputs: d.action,
+    };
+    let q = MlpSpec {
+        branches: vec![(d.dynamic, hidden), (d.task + d.action, hidden / 2)],
+        hidden: vec![hidden],
+        outputs: 1,
+    };
+    (pi, q)
+}
+
+/// Trajectory of one episode.
+#[derive(Debug, Clone)]
+pub struct Episode {
+    pub transitions: Vec<Transition>,
+    pub ret: f64,
+}
+
+/// Runs one closed-loop episode: a_t = π(s_t) + offset_t + noise.
+fn rollout(
+    env: &mut Env,
+    policy: &Mlp,
+    ws: &mut Workspace,
+    goal: Vector3<f64>,
+    offsets: Option<&[f32]>,
+    noise: Option<(&mut ChaCha8Rng, f32)>,
+) -> Episode {
+    let mut transitions = Vec::new();
+    let mut ret = 0.0;
+    if env.reset(goal).is_err() {
+        return Episode { transitions, ret: -1e6 };
+    }
+    let na = env.dims().action;
+    let mut noise = noise;
+    let mut s = Vec::new();
+    env.observe(&mut s);
+    for t in 0..env.horizon {
+        let mut a = match policy.forward(&s, 1, ws) {
+            Ok(y) => y.to_vec(),
+            Err(_) => vec![0.0; na],
+        };
+        if let Some(off) = offsets {
+            for (x, o) in a.iter_mut().zip(&off[t * na..(t + 1) * na]) {
+                *x += o;
+            }
+        }
+        if let Some((rng, sigma)) = noise.as_mut() {
+            for x in a.iter_mut() {
+                *x += *sigma * normal(*rng);
+            }
+        }
+        for x in a.iter_mut() {
+            *x = x.clamp(-2.0, 2.0);
+        }
+        let r = match env.step(&a) {
+            Ok(r) => r,
+            Err(_) => crate::env::StepResult {
+                reward: -1e3,
+                done: true,
+                fell: true,
+            },
+        };
+        let mut s2 = Vec::new();
+        env.observe(&mut s2);
+        ret += r.reward;
+        transitions.push(Transition {
+            s: std::mem::take(&mut s),
+            a,
+            r: r.reward as f32,
+            s2: s2.clone(),
+            done: r.fell,
+        });
+        s = s2;
+        if r.done {
+            break;
+        }
+    }
+    Episode { transitions, ret }
+}
+
+impl Learner {
+    /// A fresh learner with Xavier-initialised networks.
+    pub fn new(env: &Env, method: Method, opts: DqlOptions, seed: u64) -> Result<Learner, MlpError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (ps, qs) = network_specs(env, opts.hidden);
+        let policy = Mlp::new(&ps, &mut rng)?;
+        let q = Mlp::new(&qs, &mut rng)?;
+        let d = env.dims();
+        let mut grng = ChaCha8Rng::seed_from_u64(seed ^ 0xe7a1);
+        let eval_goals = (0..opts.eval_goals)
+            .map(|_| {
+                let g = env.sample_goal(&mut grng);
+                [g.x, g.y, g.z]
+            })
+            .collect();
+        Ok(Learner {
+            method,
+            seed,
+            adam_policy: Adam::new(policy.n_params(), opts.lr_policy),
+            adam_q: Adam::new(q.n_params(), opts.lr_q),
+            policy_target: policy.clone(),
+            q_target: q.clone(),
+            policy,
+            q,
+            replay: ReplayMemory::new(d.dynamic + d.task, d.action, opts.replay_capacity),
+            rng: RngState::of(&rng),
+            episode: 0,
+            steps: 0,
+            contributions: [0; 3],
+            curve: Vec::new(),
+            best_eval: f64::NEG_INFINITY,
+            evals_since_best: 0,
+            finished: false,
+            eval_goals,
+            opts,
+        })
+    }
+
+    /// Adds initial experience (e.g. from trajectory optimization) and fits π to its actions.
+    pub fn pretrain(&mut self, tuples: &[Transition], iterations: usize) -> Result<(), MlpError> {
+        for t in tuples {
+            self.replay.push(t);
+        }
+        if tuples.is_empty() {
+            return Ok(());
+        }
+        let ns = self.replay.state_dim;
+        let x: Vec<f32> = tuples.iter().flat_map(|t| t.s.iter().copied()).collect();
+        let y: Vec<f32> = tuples.iter().flat_map(|t| t.a.iter().copied()).collect();
+        let n = x.len() / ns.max(1);
+        let (mut ws, mut d, mut g) = (Workspace::default(), Vec::new(), Vec::new());
+        for _ in 0..iterations {
+            self.policy.forward(&x, n, &mut ws)?;
+            Mlp::mse_grad(&ws, &y, &mut d)?;
+            self.policy.backward(&mut ws, &d, &mut g, None)?;
+            self.adam_policy.step(&mut self.policy.params, &g)?;
+        }
+        self.policy_target = self.policy.clone();
+        Ok(())
+    }
+
+    /// Whether the budget or the no-improvement rule has ended training.
+    pub fn done(&self) -> bool {
+        self.finished
+            || self.opts.max_episodes.is_some_and(|m| self.episode >= m)
+            || self.opts.max_steps.is_some_and(|m| self.steps >= m)
+    }
+
+    fn strategy(&self, rng: &mut ChaCha8Rng) -> Strategy {
+        let [w0, w1, w2] = self.opts.ratio;
+        // Probabilities so that trajectory contributions follow the ratio: an evolutionary
+        // episode contributes `evo_keep` trajectories.
+        let pe = if self.method.evolutionary() {
+            w2 / self.opts.evo_keep.max(1) as f64
+        } else {
+            0.0
+        };
+        let total = w0 + w1 + pe;
+        let u = rng.random::<f64>() * total;
+        if u < pe {
+            Strategy::EvoExploration
+        } else if u < pe + w1 {
+            Strategy::RandomExploration
+        } else {
+            Strategy::Exploitation
+        }
+    }
+
+    /// One iteration of Alg. 7: an episode with a random task, then minibatch updates.
+    pub fn iterate(&mut self, env: &Env) -> Result<Strategy, MlpError> {
+        let mut rng = self.rng.restore();
+        let goal = env.sample_goal(&mut rng);
+        let strategy = self.strategy(&mut rng);
+        let mut e = env.clone();
+        let mut ws = Workspace::default();
+        let episodes = match strategy {
+            Strategy::Exploitation => {
+                vec![rollout(&mut e, &self.policy, &mut ws, goal, None, None)]
+            }
+            Strategy::RandomExploration => {
+                let sigma = self.opts.explore_sigma;
+                vec![rollout(&mut e, &self.policy, &mut ws, goal, None, Some((&mut rng, sigma)))]
+            }
+            Strategy::EvoExploration => self.evo_exploration(env, goal, &mut rng),
+        };
+        let k = match strategy {
+            Strategy::Exploitation => 0,
+            Strategy::RandomExploration => 1,
+            Strategy::EvoExploration => 2,
+        };
+        self.contributions[k] += episodes.len() as u64;
+        if strategy != Strategy::EvoExploration {
+            self.steps += episodes.iter().map(|e| e.transitions.len() as u64).sum::<u64>();
+        }
+        for ep in &episodes {
+            for t in &ep.transitions {
+                let mut t = t.clone();
+                t.r *= self.opts.reward_scale;
+                self.replay.push(&t);
+            }
+        }
+        for _ in 0..self.opts.updates_per_episode {
+            self.update(&mut rng)?;
+        }
+        self.episode += 1;
+        if self.episode % self.opts.target_every.max(1) == 0 {
+            self.policy_target.params.copy_from_slice(&self.policy.params);
+            self.q_target.params.copy_from_slice(&self.q.params);
+        }
+        self.rng = RngState::of(&rng);
+        if self.opts.eval_every > 0 && self.episode % self.opts.eval_every == 0 {
+            let s = self.evaluate(env, 2.0);
+            self.curve.push(CurveRow {
+                episode: self.episode,
+                steps: self.steps,
+                eval_return: s.mean_return,
+                success_rate: s.success_rate,
+            });
+            if s.mean_return > self.best_eval {
+                self.best_eval = s.mean_return;
+                self.evals_since_best = 0;
+            } else {
+                self.evals_since_best += 1;
+                if self.opts.patience > 0 && self.evals_since_best >= self.opts.patience {
+                    self.finished = true;
+                }
+            }
+        }
+        Ok(strategy)
+    }
+
+    /// Alg. 6 lines 17–29: CMA-ES over per-step offsets around π, all intermediate
+    /// trajectories kept, then `evo_keep` of them drawn by a Boltzmann distribution.
+    fn evo_exploration(&mut self, env: &Env, goal: Vector3<f64>, rng: &mut ChaCha8Rng) -> Vec<Episode> {
+        let na = env.dims().action;
+        let dim = env.horizon * na;
+        let copts = CmaOptions {
+            popsize: Some(self.opts.evo_popsize.max(2)),
+            seed: rng.random(),
+            parallel: false,
+            stop: StopOptions {
+                max_iter: Some(self.opts.evo_generations as u64),
+                tolfun: None,
+                tolx: None,
+                stagnation: false,
+                ..StopOptions::default()
+            },
+            ..CmaOptions::default()
+        };
+        let Ok(mut es) = Cma::new(&vec![0.0; dim], self.opts.evo_sigma, &copts) else {
+            return Vec::new();
+        };
+        let mut all: Vec<Episode> = Vec::new();
+        let policy = &self.policy;
+        for _ in 0..self.opts.evo_generations {
+            let pop: Vec<Vec<f32>> = es
+                .ask()
+                .iter()
+                .map(|x| x.iter().map(|v| *v as f32).collect())
+                .collect();
+            let eps: Vec<Episode> = pop
+                .par_iter()
+                .map_init(
+                    || (env.clone(), Workspace::default()),
+                    |(e, ws), off| rollout(e, policy, ws, goal, Some(off), None),
+                )
+                .collect();
+            let fit: Vec<f64> = eps.iter().map(|e| -e.ret).collect();
+            if es.tell(&fit).is_err() {
+                break;
+            }
+            all.extend(eps);
+        }
+        self.steps += all.iter().map(|e| e.transitions.len() as u64).sum::<u64>();
+        boltzmann_subsample(all, self.opts.evo_keep, rng)
+    }
+
+    /// One minibatch update of Q and π (Alg. 7 lines 12–25).
+    fn update(&mut self, rng: &mut ChaCha8Rng) -> Result<(), MlpError> {
+        if self.replay.len() < self.opts.batch {
+            return Ok(());
+        }
+        let mut b = Batch::default();
+        self.replay.sample(self.opts.batch, rng, &mut b);
+        let n = b.len;
+        let (ns, na) = (self.replay.state_dim, self.replay.action_dim);
+        let mut ws = Workspace::default();
+        // y = r + γ Q′(s′, π′(s′))
+        let a2 = self.policy_target.forward(&b.s2, n, &mut ws)?.to_vec();
+        let q2 = self.q_target.forward(&concat(&b.s2, ns, &a2, na, n), n, &mut ws)?.to_vec();
+        let y: Vec<f32> = (0..n)
+            .map(|i| b.r[i] + if b.done[i] { 0.0 } else { self.opts.gamma * q2[i] })
+            .collect();
+        // Q on every tuple.
+        let (mut d, mut g) = (Vec::new(), Vec::new());
+        self.q.forward(&concat(&b.s, ns, &b.a, na, n), n, &mut ws)?;
+        Mlp::mse_grad(&ws, &y, &mut d)?;
+        self.q.backward(&mut ws, &d, &mut g, None)?;
+        self.adam_q.step(&mut self.q.params, &g)?;
+        let a_pi = self.policy.forward(&b.s, n, &mut ws)?.to_vec();
+        if self.method.cacla() {
+            // π towards a where the TD error y − Q(s, π(s)) is positive.
+            let qpi = self.q.forward(&concat(&b.s, ns, &a_pi, na, n), n, &mut ws)?.to_vec();
+            let keep: Vec<usize> = (0..n).filter(|&i| y[i] - qpi[i] > 0.0).collect();
+            if keep.is_empty() {
+                return Ok(());
+            }
+            let xs: Vec<f32> = keep.iter().flat_map(|&i| b.s[i * ns..(i + 1) * ns].iter().copied()).collect();
+            let ys: Vec<f32> = keep.iter().flat_map(|&i| b.a[i * na..(i + 1) * na].iter().copied()).collect();
+            self.policy.forward(&xs, keep.len(), &mut ws)?;
+            Mlp::mse_grad(&ws, &ys, &mut d)?;
+            self.policy.backward(&mut ws, &d, &mut g, None)?;
+        } else {
+            // DDPG: ascend ∂Q(s, π(s))/∂a through π.
+            let x = concat(&b.s, ns, &a_pi, na, n);
+            let mut qws = Workspace::default();
+            self.q.forward(&x, n, &mut qws)?;
+            let dq = vec![-1.0 / n as f32; n];
+            let mut dx = vec![0.0f32; x.len()];
+            let mut gq = Vec::new();
+            self.q.backward(&mut qws, &dq, &mut gq, Some(&mut dx))?;
+            let da: Vec<f32> = (0..n)
+                .flat_map(|i| dx[i * (ns + na) + ns..(i + 1) * (ns + na)].iter().copied())
+                .collect();
+            self.policy.forward(&b.s, n, &mut ws)?;
+            self.policy.backward(&mut ws, &da, &mut g, None)?;
+        }
+        self.adam_policy.step(&mut self.policy.params, &g)?;
+        Ok(())
+    }
+
+    /// Greedy rollouts on the fixed evaluation goals.
+    pub fn evaluate(&self, env: &Env, success_radius: f64) -> EvalSummary {
+        let goals: Vec<Vector3<f64>> = self.eval_goals.iter().map(|g| Vector3::new(g[0], g[1], g[2])).collect();
+        evaluate_policy(&self.policy, env, &goals, success_radius)
+    }
+
+}
+
+/// Runs the greedy policy on each goal (in parallel).
+pub fn evaluate_policy(
+    policy: &Mlp,
+    env: &Env,
+    goals: &[Vector3<f64>],
+    success_radius: f64,
+) -> EvalSummary {
+    let res: Vec<(f64, f64, f64, bool)> = goals
+        .par_iter()
+        .map_init(
+            || (env.clone(), Workspace::default()),
+            |(e, ws), g| {
+                let ep = rollout(e, policy, ws, *g, None, None);
+                let fell = ep.transitions.last().is_some_and(|t| t.done);
+                let fin = (crate::env::root_position(&e.sim) - g).norm();
+                (ep.ret, fin, e.min_distance, fell)
+            },
+        )
+        .collect();
+    let n = res.len().max(1) as f64;
+    let flight = env.kind == crate::env::TaskKind::Flight;
+    EvalSummary {
+        mean_return: res.iter().map(|r| r.0).sum::<f64>() / n,
+        success_rate: if flight {
+            res.iter().filter(|r| r.2 <= success_radius).count() as f64 / n
+        } else {
+            0.0
+        },
+        mean_final_distance: res.iter().map(|r| r.1).sum::<f64>() / n,
+        mean_min_distance: res.iter().map(|r| r.2).sum::<f64>() / n,
+        falls: res.iter().filter(|r| r.3).count(),
+        episodes: res.len(),
+    }
+}
+
+fn concat(s: &[f32], ns: usize, a: &[f32], na: usize, n: usize) -> Vec<f32> {
+    let mut out = Vec::with_capacity(n * (ns + na));
+    for i in 0..n {
+        out.extend_from_slice(&s[i * ns..(i + 1) * ns]);
+        out.extend_from_slice(&a[i * na..(i + 1) * na]);
+    }
+    out
+}
+
+/// Draws `keep` trajectories without replacement with probability ∝ exp((R − R_max)/T),
+/// T the standard deviation of the returns.
+pub fn boltzmann_subsample<R: Rng>(mut all: Vec<Episode>, keep: usize, rng: &mut R) -> Vec<Episode> {
+    if all.len() <= keep {
+        return all;
+    }
+    let n = all.len() as f64;
+    let mean = all.iter().map(|e| e.ret).sum::<f64>() / n;
+    let sd = (all.iter().map(|e| (e.ret - mean).powi(2)).sum::<f64>() / n).sqrt().max(1e-9);
+    let mut out = Vec::with_capacity(keep);
+    while out.len() < keep && !all.is_empty() {
+        let rmax = all.iter().map(|e| e.ret).fold(f64::NEG_INFINITY, f64::max);
+        let w: Vec<f64> = all.iter().map(|e| ((e.ret - rmax) / sd).exp()).collect();
+        let total: f64 = w.iter().sum();
+        let mut u = rng.random::<f64>() * total;
+        let mut pick = w.len() - 1;
+        for (i, wi) in w.iter().enumerate() {
+            if u < *wi {
+                pick = i;
+                break;
+            }
+            u -= wi;
+        }
+        out.push(all.swap_remove(pick));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::TaskKind;
+
+    #[test]
+    fn boltzmann_prefers_high_returns() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mut high = 0;
+        for _ in 0..200 {
+            let eps: Vec<Episode> = (0..10)
+                .map(|i| Episode {
+                    transitions: Vec::new(),
+                    ret: i as f64,
+                })
+                .collect();
+            let kept = boltzmann_subsample(eps, 2, &mut rng);
+            assert_eq!(kept.len(), 2);
+            high += kept.iter().filter(|e| e.ret >= 7.0).count();
+        }
+        // Uniform sampling would keep a top-3 trajectory 30% of the time.
+        assert!(high as f64 / 400.0 > 0.5, "{high}");
+    }
+
+    #[test]
+    fn network_sizes_and_rng_state_round_trip() {
+        let model = flight_sim::Model::load(&skeleton::data::workspace_root().join("assets/creatures/dragon.json")).unwrap();
+        let kf = flight_sim::Keyframes::load(
+            &skeleton::data::workspace_root().join("assets/creatures/dragon.energetic.keyframes.json"),
+            &model,
+        )
+        .unwrap();
+        let env = Env::flight(model, &kf, 10);
+        let l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 3).unwrap();
+        // ≈ 10k parameters each (thesis §5.3.3).
+        assert!((8_000..13_000).contains(&l.policy.n_params()), "{}", l.policy.n_params());
+        assert!((8_000..13_000).contains(&l.q.n_params()), "{}", l.q.n_params());
+        let mut r = ChaCha8Rng::seed_from_u64(9);
+        let _: u64 = r.random();
+        let st = RngState::of(&r);
+        let mut back = st.restore();
+        assert_eq!(r.random::<u64>(), back.random::<u64>());
+        let _ = TaskKind::Flight;
+    }
+}

@@ -1,0 +1,450 @@
+//! Episodic control tasks on `flight-sim` (§5.3.1): the action is a target pose held for one
+//! control step by the PD servos. Flight: fly to a random target (Eqs. 5.15–5.20 rewards);
+//! planar benchmarks (§5.3.4): swimmer and runner move forward, the humanoid stands up.
+//!
+//! Actions are written relative to a base pose (the keyframe of the current control step for
+//! flight, zero for the benchmarks) and scaled per DoF: target = base + scale ⊙ a.
+
+use crate::reward::{RewardInputs, RewardTerms, RewardWeights};
+use flight_sim::aba::quat_at;
+use flight_sim::{Environment, JointKind, Keyframes, Model, SimConfig, SimError, Simulator, State};
+use nalgebra::Vector3;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Which task an [`Env`] poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TaskKind {
+    /// Fly to a target position (task state: target in the root frame).
+    Flight,
+    /// Planar swimmer: forward speed.
+    Swimmer,
+    /// Half-cheetah-like runner: forward speed.
+    Runner,
+    /// Humanoid lying on its back: raise the torso.
+    Standup,
+}
+
+impl TaskKind {
+    pub fn parse(s: &str) -> Option<TaskKind> {
+        match s {
+            "swimmer" => Some(TaskKind::Swimmer),
+            "runner" | "half-cheetah" => Some(TaskKind::Runner),
+            "standup" | "humanoid" => Some(TaskKind::Standup),
+            _ => None,
+        }
+    }
+}
+
+/// Result of one control step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepResult {
+    pub reward: f64,
+    /// The episode ended (horizon or fall).
+    pub done: bool,
+    /// The creature fell (terminal failure).
+    pub fell: bool,
+}
+
+/// Sizes of the state parts and the action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Dims {
+    pub dynamic: usize,
+    pub task: usize,
+    pub action: usize,
+}
+
+/// Flight target sampling region (relative to the start, root frame at rest = world).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TargetRegion {
+    /// Distance ahead (min, max), metres.
+    pub distance: (f64, f64),
+    /// Azimuth half-range, radians.
+    pub azimuth: f64,
+    /// Height offset (min, max), metres.
+    pub height: (f64, f64),
+}
+
+impl Default for TargetRegion {
+    fn default() -> Self {
+        TargetRegion {
+            distance: (15.0, 25.0),
+            azimuth: 0.6,
+            height: (-4.0, 4.0),
+        }
+    }
+}
+
+/// An episodic task around one simulator.
+#[derive(Debug, Clone)]
+pub struct Env {
+    pub kind: TaskKind,
+    pub sim: Simulator,
+    pub initial: State,
+    /// Base action per control step of the loop (keyframes) or one zero pose.
+    pub base: Vec<Vec<f64>>,
+    pub scale: Vec<f64>,
+    pub substeps: usize,
+    pub horizon: usize,
+    pub weights: RewardWeights,
+    pub region: TargetRegion,
+    pub goal: Vector3<f64>,
+    /// Control steps taken in the episode.
+    pub t: usize,
+    /// Closest approach to the goal in the episode (flight).
+    pub min_distance: f64,
+    start: Vector3<f64>,
+}
+
+/// Action-layout angles of the actuated joints at positions `q` (ball joints as rotation
+/// vectors), the layout of [`Simulator::set_action`].
+pub fn actuated_pose(model: &Model, q: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(model.actuated_dof());
+    for b in model.bodies.iter().filter(|b| b.joint.actuated) {
+        match b.joint.kind {
+            JointKind::Ball => {
+                let r = quat_at(q, b.q_index).scaled_axis();
+                out.extend_from_slice(&[r.x, r.y, r.z]);
+            }
+            JointKind::Revolute { .. } | JointKind::Universal { .. } => {
+                out.extend_from_slice(&q[b.q_index..b.q_index + b.joint.kind.nq()]);
+            }
+            JointKind::Free | JointKind::Fixed => {}
+        }
+    }
+    out
+}
+
+/// Joint velocities of the actuated joints in action layout.
+fn actuated_velocity(model: &Model, v: &[f64], out: &mut Vec<f32>) {
+    for b in model.bodies.iter().filter(|b| b.joint.actuated) {
+        let n = b.joint.kind.nv();
+        out.extend(v[b.v_index..b.v_index + n].iter().map(|x| (*x * 0.1) as f32));
+    }
+}
+
+impl Env {
+    /// Flight to targets for a creature with its keyframes (the base actions).
+    pub fn flight(model: Model, keyframes: &Keyframes, horizon: usize) -> Env {
+        let environment = Environment::for_habitat(model.habitat);
+        let control_dt = keyframes.frame_time;
+        let weights = RewardWeights::for_creature(&model.name);
+        let base: Vec<Vec<f64>> = keyframes
+            .targets
+            .iter()
+            .map(|q| actuated_pose(&model, q.as_slice()))
+            .collect();
+        let scale = vec![0.3; model.actuated_dof()];
+        Env::build(
+            TaskKind::Flight,
+            model,
+            environment,
+            base,
+            scale,
+            control_dt,
+            horizon,
+            weights,
+        )
+    }
+
+    /// A planar benchmark body with its environment.
+    pub fn planar(kind: TaskKind) -> Result<Env, flight_sim::ModelError> {
+        let (model, environment) = match kind {
+            TaskKind::Swimmer => flight_sim::planar::swimmer()?,
+            TaskKind::Runner => flight_sim::planar::runner()?,
+            TaskKind::Standup | TaskKind::Flight => flight_sim::planar::humanoid()?,
+        };
+        let scale = joint_half_ranges(&model);
+        let base = vec![joint_mid_ranges(&model)];
+        Ok(Env::build(
+            kind,
+            model,
+            environment,
+            base,
+            scale,
+            0.05,
+            100,
+            RewardWeights::for_creature(""),
+        ))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        kind: TaskKind,
+        model: Model,
+        environment: Environment,
+        base: Vec<Vec<f64>>,
+        scale: Vec<f64>,
+        control_dt: f64,
+        horizon: usize,
+        weights: RewardWeights,
+    ) -> Env {
+        let config = SimConfig {
+            environment,
+            ..SimConfig::default()
+        };
+        let substeps = ((control_dt / config.dt).round() as usize).max(1);
+        let mut sim = Simulator::new(model, config);
+        let initial = sim.state.clone();
+        let start = root_position(&sim);
+        if let Some(b) = base.first() {
+            let _ = sim.set_action(b);
+        }
+        Env {
+            kind,
+            sim,
+            initial,
+            base,
+            scale,
+            substeps,
+            horizon: horizon.max(1),
+            weights,
+            region: TargetRegion::default(),
+            goal: start,
+            t: 0,
+            min_distance: f64::INFINITY,
+            start,
+        }
+    }
+
+    /// Sizes of the observation parts and the action.
+    pub fn dims(&self) -> Dims {
+        let a = self.sim.model.actuated_dof();
+        Dims {
+            dynamic: 3 + 3 + 3 + 1 + 2 * a + 2,
+            task: if self.kind == TaskKind::Flight { 3 } else { 0 },
+            action: a,
+        }
+    }
+
+    /// Draws a random goal (flight targets; the benchmarks have none).
+    pub fn sample_goal<R: Rng>(&self, rng: &mut R) -> Vector3<f64> {
+        let r = &self.region;
+        let d = rng.random_range(r.distance.0..=r.distance.1);
+        let az = rng.random_range(-r.azimuth..=r.azimuth);
+        let h = rng.random_range(r.height.0..=r.height.1);
+        self.start + Vector3::new(d * az.cos(), h, d * az.sin())
+    }
+
+    /// Restarts from the reference initial state with `goal`.
+    pub fn reset(&mut self, goal: Vector3<f64>) -> Result<(), SimError> {
+        self.sim.set_state(self.initial.clone())?;
+        self.goal = goal;
+        self.t = 0;
+        self.min_distance = (root_position(&self.sim) - goal).norm();
+        Ok(())
+    }
+
+    /// The base action of the current control step.
+    pub fn base_action(&self) -> &[f64] {
+        let n = self.base.len().max(1);
+        self.base.get(self.t % n).map_or(&[], |v| v.as_slice())
+    }
+
+    /// Observation: dynamic state then task state (f32, roughly unit scale).
+    pub fn observe(&mut self, out: &mut Vec<f32>) {
+        out.clear();
+        let q = self.sim.state.q.as_slice();
+        let v = self.sim.state.v.as_slice();
+        let world_from_root = quat_at(q, 3);
+        let root_from_world = world_from_root.inverse();
+        let up = root_from_world * Vector3::y();
+        out.extend(up.iter().map(|x| *x as f32));
+        out.extend(v[0..3].iter().map(|x| (*x * 0.3) as f32));
+        out.extend(v[3..6].iter().map(|x| (*x * 0.1) as f32));
+        let height = q[1] - self.start.y;
+        out.push((height * 0.1) as f32);
+        let pose = actuated_pose(&self.sim.model, q);
+        out.extend(pose.iter().map(|x| *x as f32));
+        actuated_velocity(&self.sim.model, v, out);
+        let n = self.base.len().max(1) as f64;
+        let phase = std::f64::consts::TAU * (self.t as f64 % n) / n;
+        out.push(phase.sin() as f32);
+        out.push(phase.cos() as f32);
+        if self.kind == TaskKind::Flight {
+            let p = root_from_world * (self.goal - root_position(&self.sim));
+            out.extend(p.iter().map(|x| (*x * 0.05) as f32));
+        }
+    }
+
+    /// Target pose (action layout) for normalized action `a`.
+    pub fn target_pose(&self, a: &[f32]) -> Vec<f64> {
+        self.base_action()
+            .iter()
+            .zip(&self.scale)
+            .zip(a)
+            .map(|((b, s), x)| b + s * (*x as f64).clamp(-2.0, 2.0))
+            .collect()
+    }
+
+    /// Applies normalized action `a` for one control step.
+    pub fn step(&mut self, a: &[f32]) -> Result<StepResult, SimError> {
+        let target = self.target_pose(a);
+        self.sim.set_action(&target)?;
+        let mut torque_sq = 0.0;
+        let x0 = root_position(&self.sim);
+        let h0 = self.sim.center_of_mass().y;
+        for _ in 0..self.substeps {
+            self.sim.step()?;
+            torque_sq += self.sim.servo_torque.norm_squared();
+            if self.kind == TaskKind::Flight {
+                let d = (root_position(&self.sim) - self.goal).norm();
+                self.min_distance = self.min_distance.min(d);
+            }
+        }
+        torque_sq /= self.substeps as f64;
+        self.t += 1;
+        let penetration = self.penetration();
+        let q = self.sim.state.q.as_slice();
+        let world_from_root = quat_at(q, 3);
+        let up_dot = (world_from_root * Vector3::y()).y;
+        let dt = self.substeps as f64 * self.sim.config.dt;
+        let a2: f64 = a.iter().map(|x| (*x as f64).powi(2)).sum();
+        let (reward, fell) = match self.kind {
+            TaskKind::Flight => {
+                let p = self.goal - root_position(&self.sim);
+                let omega = Vector3::new(
+                    self.sim.state.v[0],
+                    self.sim.state.v[1],
+                    self.sim.state.v[2],
+                );
+                let dev: f64 = target
+                    .iter()
+                    .zip(self.base_action())
+                    .map(|(x, b)| (x - b).powi(2))
+                    .sum();
+                let inputs = RewardInputs {
+                    target_sq: p.norm_squared(),
+                    penetration,
+                    torque_sq,
+                    omega_sq: omega.norm_squared(),
+                    up_dot,
+                    deviation_sq: dev,
+                };
+                let r = RewardTerms::new(&self.weights, &inputs).total();
+                let fell = q[1] < self.start.y - 15.0 || up_dot < 0.0;
+                (r, fell)
+            }
+            TaskKind::Swimmer => ((q[0] - x0.x) / dt - 1e-3 * a2, false),
+            TaskKind::Runner => ((q[0] - x0.x) / dt - 0.05 * a2, up_dot < -0.3),
+            TaskKind::Standup => {
+                let h = self.sim.center_of_mass().y;
+                (5.0 * h + (h - h0) / dt - 0.01 * a2, false)
+            }
+        };
+        // A fall ends the episode: charge the steps it skips so that falling early never pays.
+        let reward = if fell {
+            reward - 20.0 * (self.horizon.saturating_sub(self.t) + 1) as f64
+        } else {
+            reward
+        };
+        Ok(StepResult {
+            reward,
+            done: fell || self.t >= self.horizon,
+            fell,
+        })
+    }
+
+    /// Deepest penetration of a body's centre into an obstacle sphere (plus 0.3 m margin).
+    fn penetration(&mut self) -> f64 {
+        if self.sim.config.environment.obstacles.is_empty() {
+            return 0.0;
+        }
+        self.sim.update_kinematics();
+        let obstacles = &self.sim.config.environment.obstacles;
+        let mut d: f64 = 0.0;
+        for sc in self.sim.bodies() {
+            for o in obstacles {
+                d = d.max(o.radius + 0.3 - (sc.position - o.center).norm());
+            }
+        }
+        d
+    }
+}
+
+/// Root (free joint) position.
+pub fn root_position(sim: &Simulator) -> Vector3<f64> {
+    let q = &sim.state.q;
+    Vector3::new(q[0], q[1], q[2])
+}
+
+fn joint_half_ranges(model: &Model) -> Vec<f64> {
+    range_map(model, |lo, hi| {
+        if lo.is_finite() && hi.is_finite() {
+            0.5 * (hi - lo)
+        } else {
+            0.8
+        }
+    })
+}
+
+fn joint_mid_ranges(model: &Model) -> Vec<f64> {
+    range_map(model, |lo, hi| {
+        if lo.is_finite() && hi.is_finite() {
+            0.5 * (hi + lo)
+        } else {
+            0.0
+        }
+    })
+}
+
+fn range_map(model: &Model, f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    for b in model.bodies.iter().filter(|b| b.joint.actuated) {
+        let n = b.joint.kind.nv();
+        for k in 0..n {
+            let (lo, hi) = match (&b.joint.limits, b.joint.kind) {
+                (Some((l, h)), JointKind::Revolute { .. } | JointKind::Universal { .. }) => {
+                    (l[k], h[k])
+                }
+                _ => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            out.push(f(lo, hi));
+        }
+    }
+    out
+}
+
+/// Rolls out normalized actions `actions` (T × action) open loop from a reset with `goal`;
+/// returns per-step rewards and whether the creature fell.
+pub fn rollout_open_loop(
+    env: &mut Env,
+    goal: Vector3<f64>,
+    actions: &[f32],
+) -> Result<(Vec<f64>, bool), SimError> {
+    env.reset(goal)?;
+    let na = env.dims().action.max(1);
+    let mut rewards = Vec::new();
+    for a in actions.chunks_exact(na) {
+        let r = env.step(a)?;
+        rewards.push(r.reward);
+        if r.done {
+            return Ok((rewards, r.fell));
+        }
+    }
+    Ok((rewards, false))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn swimmer_observation_and_reward_shapes() {
+        let mut env = Env::planar(TaskKind::Swimmer).unwrap();
+        let d = env.dims();
+        assert_eq!(d.action, 2);
+        assert_eq!(d.task, 0);
+        env.reset(Vector3::zeros()).unwrap();
+        let mut obs = Vec::new();
+        env.observe(&mut obs);
+        assert_eq!(obs.len(), d.dynamic + d.task);
+        // At rest with the servo at mid range nothing moves: zero speed reward.
+        let r = env.step(&[0.0, 0.0]).unwrap();
+        assert!(r.reward.abs() < 1e-6, "{r:?}");
+        assert!(!r.done);
+        // A ball joint's rotation vector comes back from q.
+        let pose = actuated_pose(&env.sim.model, env.sim.state.q.as_slice());
+        assert_eq!(pose.len(), 2);
+    }
+}

@@ -1,0 +1,276 @@
+//! Initial policy construction (§5.3.2, Alg. 5): the user's keyframes, PD-tracked, are the
+//! initial action sequence; CMA-ES maximises the episode reward (Eq. 5.14) over a compact
+//! parametrization of it — one offset pose per keyframe slot, repeated every wingbeat — and,
+//! for optimization under uncertainty, each candidate's reward is the mean over K neighbours
+//! whose per-step actions are perturbed by N(0, diag σ²) (Alg. 5 line 6 replaced). Rollouts of
+//! a generation run in parallel (rayon). The result is a physically valid trajectory and its
+//! experience tuples.
+
+use crate::env::{Env, root_position};
+use crate::replay::Transition;
+use cma::{Cma, CmaOptions, StopOptions};
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Trajectory optimization settings (thesis: 100 generations × 8 samples × 10 neighbours).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajOptOptions {
+    pub generations: usize,
+    pub popsize: usize,
+    /// Neighbours per candidate for the expected reward; 0 = plain CMA-ES.
+    pub robust_k: usize,
+    /// Per-step action perturbation (normalized action units) of the neighbours.
+    pub robust_sigma: f32,
+    /// Initial CMA step size (normalized action units).
+    pub sigma0: f64,
+    pub seed: u64,
+}
+
+impl Default for TrajOptOptions {
+    fn default() -> Self {
+        TrajOptOptions {
+            generations: 100,
+            popsize: 8,
+            robust_k: 10,
+            robust_sigma: 0.3,
+            sigma0: 0.5,
+            seed: 1,
+        }
+    }
+}
+
+/// Per-generation record.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Generation {
+    pub generation: usize,
+    /// Best (expected) episode reward of the generation.
+    pub best: f64,
+    pub mean: f64,
+}
+
+/// An optimized open-loop trajectory.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrajOptResult {
+    /// Compact parameters (one normalized offset pose per keyframe slot).
+    pub theta: Vec<f64>,
+    /// Normalized actions per control step (horizon × action).
+    pub actions: Vec<f32>,
+    /// Nominal (unperturbed) episode reward and whether it fell.
+    pub reward: f64,
+    pub fell: bool,
+    /// Root positions after each control step of the nominal rollout.
+    pub root_path: Vec<[f64; 3]>,
+    pub history: Vec<Generation>,
+    /// Experience tuples (s, a, r, s′) of the nominal rollout.
+    #[serde(skip)]
+    pub tuples: Vec<Transition>,
+    pub simulations: u64,
+}
+
+/// The goal of the initial trajectory: straight ahead of the start by `distance`.
+pub fn straight_goal(env: &Env, distance: f64) -> Vector3<f64> {
+    let mut e = env.clone();
+    let _ = e.reset(Vector3::zeros());
+    root_position(&e.sim) + Vector3::new(distance, 0.0, 0.0)
+}
+
+/// Expands compact parameters to per-step normalized actions.
+pub fn expand(env: &Env, theta: &[f64]) -> Vec<f32> {
+    let na = env.dims().action;
+    let slots = env.base.len().max(1);
+    let mut out = Vec::with_capacity(env.horizon * na);
+    for t in 0..env.horizon {
+        let k = t % slots;
+        out.extend(theta[k * na..(k + 1) * na].iter().map(|x| *x as f32));
+    }
+    out
+}
+
+/// Standard normal sample (Box–Muller).
+pub fn normal<R: Rng>(rng: &mut R) -> f32 {
+    let u: f64 = rng.random::<f64>().max(1e-300);
+    let v: f64 = rng.random();
+    ((-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()) as f32
+}
+
+/// Episode reward of open-loop `actions` (a fall ends it with its penalty).
+pub fn episode_reward(env: &mut Env, goal: Vector3<f64>, actions: &[f32]) -> (f64, bool) {
+    match crate::env::rollout_open_loop(env, goal, actions) {
+        Ok((r, fell)) => (r.iter().sum(), fell),
+        // A diverged simulation is the worst outcome.
+        Err(_) => (-1e6, true),
+    }
+}
+
+/// Runs Alg. 5 (with the robust line 6 when `robust_k > 0`) from the keyframes.
+pub fn optimize(
+    env: &Env,
+    goal: Vector3<f64>,
+    opts: &TrajOptOptions,
+    mut progress: impl FnMut(&Generation),
+) -> Result<TrajOptResult, cma::CmaError> {
+    let na = env.dims().action;
+    let dim = env.base.len().max(1) * na;
+    let copts = CmaOptions {
+        popsize: Some(opts.popsize.max(2)),
+        seed: opts.seed,
+        parallel: false,
+        stop: StopOptions {
+            max_iter: Some(opts.generations as u64),
+            tolfun: None,
+            tolx: None,
+            stagnation: false,
+            ..StopOptions::default()
+        },
+        ..CmaOptions::default()
+    };
+    let mut es = Cma::new(&vec![0.0; dim], opts.sigma0, &copts)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x5eed_7a0b);
+    let k = opts.robust_k.max(1);
+    let mut history = Vec::new();
+    let mut simulations = 0u64;
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for generation in 0..opts.generations {
+        let pop: Vec<Vec<f64>> = es.ask().iter().map(|x| x.to_vec()).collect();
+        // Perturbed neighbours drawn on this thread (deterministic), evaluated in parallel.
+        let mut jobs: Vec<(usize, Vec<f32>)> = Vec::with_capacity(pop.len() * k);
+        for (j, x) in pop.iter().enumerate() {
+            let base = expand(env, x);
+            for _ in 0..k {
+                let mut a = base.clone();
+                if opts.robust_k > 0 {
+                    for v in &mut a {
+                        *v += opts.robust_sigma * normal(&mut rng);
+                    }
+                }
+                jobs.push((j, a));
+            }
+        }
+        let rewards: Vec<f64> = jobs
+            .par_iter()
+            .map_init(|| env.clone(), |e, (_, a)| episode_reward(e, goal, a).0)
+            .collect();
+        simulations += jobs.len() as u64;
+        let mut expected = vec![0.0; pop.len()];
+        for ((j, _), r) in jobs.iter().zip(&rewards) {
+            expected[*j] += r / k as f64;
+        }
+        let fitness: Vec<f64> = expected.iter().map(|r| -r).collect();
+        es.tell(&fitness)?;
+        let (gbest_j, gbest) = expected
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |acc, (j, r)| if r > acc.1 { (j, r) } else { acc });
+        if best.as_ref().is_none_or(|(b, _)| gbest > *b) {
+            best = Some((gbest, pop[gbest_j].clone()));
+        }
+        let g = Generation {
+            generation,
+            best: gbest,
+            mean: expected.iter().sum::<f64>() / expected.len().max(1) as f64,
+        };
+        progress(&g);
+        history.push(g);
+    }
+    let theta = best.map(|b| b.1).unwrap_or_else(|| vec![0.0; dim]);
+    let actions = expand(env, &theta);
+    let (tuples, root_path, reward, fell) = record(env, goal, &actions);
+    Ok(TrajOptResult {
+        theta,
+        actions,
+        reward,
+        fell,
+        root_path,
+        history,
+        tuples,
+        simulations: simulations + 1,
+    })
+}
+
+type Recorded = (Vec<Transition>, Vec<[f64; 3]>, f64, bool);
+
+/// Nominal rollout of `actions` with its experience tuples and root path.
+pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
+    let mut e = env.clone();
+    let mut tuples = Vec::new();
+    let mut path = Vec::new();
+    let mut total = 0.0;
+    if e.reset(goal).is_err() {
+        return (tuples, path, -1e6, true);
+    }
+    let na = e.dims().action.max(1);
+    let mut s = Vec::new();
+    e.observe(&mut s);
+    for a in actions.chunks_exact(na) {
+        let Ok(r) = e.step(a) else {
+            return (tuples, path, -1e6, true);
+        };
+        let mut s2 = Vec::new();
+        e.observe(&mut s2);
+        total += r.reward;
+        let p = root_position(&e.sim);
+        path.push([p.x, p.y, p.z]);
+        tuples.push(Transition {
+            s: std::mem::take(&mut s),
+            a: a.to_vec(),
+            r: r.reward as f32,
+            s2: s2.clone(),
+            done: r.fell,
+        });
+        s = s2;
+        if r.done {
+            return (tuples, path, total, r.fell);
+        }
+    }
+    (tuples, path, total, false)
+}
+
+/// Fraction of `trials` rollouts of `actions` with every per-step action perturbed by
+/// N(0, σ²) that do not fall (Fig. 5.16).
+pub fn survival_rate(env: &Env, goal: Vector3<f64>, actions: &[f32], sigma: f32, trials: usize, seed: u64) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let jobs: Vec<Vec<f32>> = (0..trials)
+        .map(|_| actions.iter().map(|a| a + sigma * normal(&mut rng)).collect())
+        .collect();
+    let ok: usize = jobs
+        .par_iter()
+        .map_init(|| env.clone(), |e, a| usize::from(!episode_reward(e, goal, a).1))
+        .sum();
+    ok as f64 / trials.max(1) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::TaskKind;
+
+    #[test]
+    fn cma_improves_on_the_initial_sequence() {
+        let mut env = Env::planar(TaskKind::Swimmer).unwrap();
+        env.horizon = 20;
+        // Two "keyframe" slots: the swimmer must discover an undulation over them.
+        env.base = vec![env.base[0].clone(), env.base[0].clone(), env.base[0].clone()];
+        let goal = Vector3::zeros();
+        let opts = TrajOptOptions {
+            generations: 12,
+            popsize: 8,
+            robust_k: 0,
+            sigma0: 0.6,
+            ..TrajOptOptions::default()
+        };
+        let r = optimize(&env, goal, &opts, |_| {}).unwrap();
+        let initial = episode_reward(&mut env.clone(), goal, &expand(&env, &vec![0.0; 6])).0;
+        assert!(initial.abs() < 1e-6);
+        assert!(r.reward > initial + 0.05, "{} vs {initial}", r.reward);
+        assert_eq!(r.tuples.len(), 20);
+        assert_eq!(r.simulations, 12 * 8 + 1);
+        // The tuples chain: s′ of one is s of the next, and rewards sum to the total.
+        assert_eq!(r.tuples[0].s2, r.tuples[1].s);
+        let sum: f64 = r.tuples.iter().map(|t| t.r as f64).sum();
+        assert!((sum - r.reward).abs() < 1e-3 * r.reward.abs().max(1.0));
+    }
+}
