@@ -18,6 +18,14 @@ use std::time::Instant;
 pub enum FlightCommand {
     /// Simulate a creature tracking its keyframes under PD servos.
     Simulate(SimulateArgs),
+    /// Trajectory optimization from keyframes (optionally under uncertainty, §5.3.2).
+    Optimize(crate::flight_rl::OptimizeArgs),
+    /// Evolutionary deep Q-learning (or CACLA / DDPG / Evo-DDPG) on targets or a benchmark.
+    Train(crate::flight_rl::TrainArgs),
+    /// Evaluate a trained run on random targets.
+    Eval(crate::flight_rl::EvalArgs),
+    /// Mean learning curves per method over several runs (PNG) and steps to the base's return.
+    Compare(crate::flight_rl::CompareArgs),
 }
 
 /// Options shared by simulation and benchmark.
@@ -171,6 +179,10 @@ fn keyframe_path(creature: &Path, name: &str, k: &str) -> PathBuf {
 pub fn run(cmd: &FlightCommand) -> anyhow::Result<()> {
     match cmd {
         FlightCommand::Simulate(args) => simulate(args),
+        FlightCommand::Optimize(args) => crate::flight_rl::optimize(args),
+        FlightCommand::Train(args) => crate::flight_rl::train(args),
+        FlightCommand::Eval(args) => crate::flight_rl::eval(args),
+        FlightCommand::Compare(args) => crate::flight_rl::compare(args),
     }
 }
 

@@ -5,6 +5,7 @@ mod bench_shadow;
 mod convert;
 mod demo;
 mod flight;
+mod flight_rl;
 mod info;
 mod motion;
 mod motion_io;
@@ -71,6 +72,8 @@ enum BenchCommand {
     Shadow(bench_shadow::BenchShadowArgs),
     /// Articulated-body physics with aerodynamics: µs per step.
     Flight(flight::BenchFlightArgs),
+    /// MLP forward + backward + Adam step: µs and GFLOP/s.
+    Mlp(flight_rl::BenchMlpArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -106,5 +109,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bench(BenchCommand::Shadow(args)) => bench_shadow::run(&args),
         Command::Flight(cmd) => flight::run(&cmd),
         Command::Bench(BenchCommand::Flight(args)) => flight::bench(&args),
+        Command::Bench(BenchCommand::Mlp(args)) => flight_rl::bench_mlp(&args),
     }
 }

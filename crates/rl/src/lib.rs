@@ -9,3 +9,4 @@ pub mod checkpoint;
 pub mod dql;
 pub mod replay;
 pub mod trajopt;
+pub mod plot;

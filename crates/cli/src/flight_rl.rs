@@ -1,0 +1,666 @@
+//! `choreo flight optimize | train | eval | compare` (thesis §5.3: trajectory optimization under
+//! uncertainty, evolutionary deep Q-learning, evaluation on random targets) and
+//! `choreo bench mlp`.
+
+use anyhow::{Context, bail};
+use flight_sim::{Keyframes, Model};
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rl::checkpoint;
+use rl::dql::{DqlOptions, Learner, Method, Strategy, evaluate_policy};
+use rl::env::{Env, TaskKind};
+use rl::mlp::{Adam, Mlp, MlpSpec, Workspace};
+use rl::plot::{PALETTE, Series, write_png};
+use rl::replay::Transition;
+use rl::trajopt::{self, TrajOptOptions};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `choreo flight optimize`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct OptimizeArgs {
+    /// Creature JSON file (assets/creatures/*.json).
+    #[arg(long)]
+    pub creature: PathBuf,
+    /// Keyframes: a name (`energetic`) or a path.
+    #[arg(long)]
+    pub keyframes: String,
+    /// Neighbours per candidate for the expected reward (0 = plain CMA-ES).
+    #[arg(long, default_value_t = 0)]
+    pub robust: usize,
+    /// Per-step perturbation σ of the neighbours (normalized action units; 1 = 0.3 rad).
+    #[arg(long, default_value_t = 0.3)]
+    pub robust_sigma: f32,
+    #[arg(long, default_value_t = 100)]
+    pub generations: usize,
+    #[arg(long, default_value_t = 8)]
+    pub popsize: usize,
+    /// Control steps of the trajectory.
+    #[arg(long, default_value_t = 25)]
+    pub horizon: usize,
+    /// Distance of the straight-ahead target (m).
+    #[arg(long, default_value_t = 20.0)]
+    pub distance: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also optimize the other variant (plain vs robust) with the same budget and write the
+    /// survival-vs-perturbation curves of both (robustness.csv / robustness.png).
+    #[arg(long)]
+    pub robustness_curve: bool,
+    /// Perturbed rollouts per perturbation size for the curve.
+    #[arg(long, default_value_t = 40)]
+    pub trials: usize,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `choreo flight train`.
+#[derive(Debug, Clone, clap::Args, Serialize, Deserialize)]
+pub struct TrainArgs {
+    /// Creature JSON file (flight to targets); or use --task for a planar benchmark.
+    #[arg(long)]
+    pub creature: Option<PathBuf>,
+    #[arg(long)]
+    pub keyframes: Option<String>,
+    /// Planar benchmark instead of a creature: swimmer | runner | standup.
+    #[arg(long)]
+    pub task: Option<String>,
+    /// evo-cacla | cacla | ddpg | evo-ddpg.
+    #[arg(long, default_value = "evo-cacla")]
+    pub method: String,
+    /// Wall-clock budget (not reproducible across machines; use --budget-steps for that).
+    #[arg(long)]
+    pub budget_minutes: Option<f64>,
+    /// Simulated control-step budget (all strategies together).
+    #[arg(long)]
+    pub budget_steps: Option<u64>,
+    /// Episode budget.
+    #[arg(long)]
+    pub episodes: Option<u64>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Episode length in control steps.
+    #[arg(long, default_value_t = 25)]
+    pub horizon: usize,
+    /// Flight: initial trajectory optimization generations (× 8 samples).
+    #[arg(long, default_value_t = 20)]
+    pub init_generations: usize,
+    /// Flight: neighbours of the robust initial trajectory optimization.
+    #[arg(long, default_value_t = 4)]
+    pub init_robust: usize,
+    /// Stop after this many evaluations without improvement (0 = never).
+    #[arg(long, default_value_t = 0)]
+    pub patience: u32,
+    #[arg(long, default_value_t = 10)]
+    pub eval_every: u64,
+    #[arg(long, default_value_t = 10)]
+    pub checkpoint_every: u64,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the run in --out from its checkpoint (its saved settings are used).
+    #[arg(long)]
+    pub resume: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `choreo flight eval`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct EvalArgs {
+    /// A run directory written by `choreo flight train`.
+    pub run_dir: PathBuf,
+    #[arg(long, default_value_t = 100)]
+    pub targets: usize,
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Success radius (m).
+    #[arg(long, default_value_t = 2.0)]
+    pub radius: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `choreo flight compare`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CompareArgs {
+    /// Run directories (any mix of methods and seeds on one task).
+    pub runs: Vec<PathBuf>,
+    /// Output PNG (mean evaluation return vs simulated steps per method).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `choreo bench mlp`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchMlpArgs {
+    /// Minibatch size.
+    #[arg(long, default_value_t = 32)]
+    pub batch: usize,
+    /// Timed steps per repetition.
+    #[arg(long, default_value_t = 2000)]
+    pub iters: usize,
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn keyframe_path(creature: &Path, k: &str) -> anyhow::Result<PathBuf> {
+    let as_path = PathBuf::from(k);
+    if as_path.is_file() {
+        return Ok(as_path);
+    }
+    let stem = creature
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .with_context(|| format!("{}: no file name", creature.display()))?;
+    let dir = creature.parent().unwrap_or(Path::new("."));
+    Ok(dir.join(format!("{stem}.{k}.keyframes.json")))
+}
+
+fn flight_env(creature: &Path, keyframes: &str, horizon: usize) -> anyhow::Result<Env> {
+    let model = Model::load(creature)?;
+    let kp = keyframe_path(creature, keyframes)?;
+    let kf = Keyframes::load(&kp, &model)?;
+    Ok(Env::flight(model, &kf, horizon))
+}
+
+fn write_json<T: Serialize>(path: &Path, v: &T) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(v)?;
+    skeleton::atomic::write_atomic(path, text.as_bytes()).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template(&format!("{what} [{{bar:30}}] {{pos}}/{{len}} {{msg}} ({{elapsed}})")) {
+        pb.set_style(style);
+    }
+    pb
+}
+
+#[derive(Serialize)]
+struct OptimizeReport {
+    creature: String,
+    robust: usize,
+    reward: f64,
+    fell: bool,
+    simulations: u64,
+    seconds: f64,
+    final_position: [f64; 3],
+    robustness: Option<Vec<RobustnessRow>>,
+}
+
+#[derive(Serialize, Clone, Copy)]
+struct RobustnessRow {
+    sigma: f32,
+    survival_plain: f64,
+    survival_robust: f64,
+}
+
+fn optimize_once(env: &Env, goal: Vector3<f64>, args: &OptimizeArgs, robust: usize) -> anyhow::Result<trajopt::TrajOptResult> {
+    let opts = TrajOptOptions {
+        generations: args.generations,
+        popsize: args.popsize,
+        robust_k: robust,
+        robust_sigma: args.robust_sigma,
+        seed: args.seed,
+        ..TrajOptOptions::default()
+    };
+    let pb = bar(args.generations as u64, if robust > 0 { "robust CMA-ES" } else { "CMA-ES" });
+    let r = trajopt::optimize(env, goal, &opts, |g| {
+        pb.set_message(format!("best {:.1}", g.best));
+        pb.inc(1);
+    })?;
+    pb.finish_and_clear();
+    Ok(r)
+}
+
+fn save_trajectory(dir: &Path, name: &str, r: &trajopt::TrajOptResult) -> anyhow::Result<()> {
+    write_json(&dir.join(format!("{name}.json")), r)?;
+    let tuples = postcard::to_allocvec(&r.tuples)?;
+    skeleton::atomic::write_atomic(&dir.join(format!("{name}.tuples.bin")), &tuples)?;
+    let mut csv = String::from("generation,best,mean\n");
+    for g in &r.history {
+        csv.push_str(&format!("{},{},{}\n", g.generation, g.best, g.mean));
+    }
+    skeleton::atomic::write_atomic(&dir.join(format!("{name}.history.csv")), csv.as_bytes())?;
+    Ok(())
+}
+
+/// `choreo flight optimize`.
+pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    let env = flight_env(&args.creature, &args.keyframes, args.horizon)?;
+    let goal = trajopt::straight_goal(&env, args.distance);
+    let t0 = Instant::now();
+    let main = optimize_once(&env, goal, args, args.robust)?;
+    let name = if args.robust > 0 { "robust" } else { "plain" };
+    save_trajectory(&args.out, name, &main)?;
+    let mut robustness = None;
+    if args.robustness_curve {
+        let other_k = if args.robust > 0 { 0 } else { 10 };
+        let other = optimize_once(&env, goal, args, other_k)?;
+        save_trajectory(&args.out, if other_k > 0 { "robust" } else { "plain" }, &other)?;
+        let (plain, robust) = if args.robust > 0 { (&other, &main) } else { (&main, &other) };
+        let sigmas = [0.0f32, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0];
+        let mut rows = Vec::new();
+        let pb = bar(sigmas.len() as u64, "robustness");
+        for (i, &s) in sigmas.iter().enumerate() {
+            let seed = args.seed.wrapping_add(1000 + i as u64);
+            rows.push(RobustnessRow {
+                sigma: s,
+                survival_plain: trajopt::survival_rate(&env, goal, &plain.actions, s, args.trials, seed),
+                survival_robust: trajopt::survival_rate(&env, goal, &robust.actions, s, args.trials, seed),
+            });
+            pb.inc(1);
+        }
+        pb.finish_and_clear();
+        let mut csv = String::from("sigma,survival_plain,survival_robust\n");
+        for r in &rows {
+            csv.push_str(&format!("{},{},{}\n", r.sigma, r.survival_plain, r.survival_robust));
+        }
+        skeleton::atomic::write_atomic(&args.out.join("robustness.csv"), csv.as_bytes())?;
+        let series = vec![
+            Series {
+                points: rows.iter().map(|r| (r.sigma as f64, r.survival_plain)).collect(),
+                color: PALETTE[1],
+            },
+            Series {
+                points: rows.iter().map(|r| (r.sigma as f64, r.survival_robust)).collect(),
+                color: PALETTE[0],
+            },
+        ];
+        write_png(&args.out.join("robustness.png"), &series).map_err(anyhow::Error::msg)?;
+        robustness = Some(rows);
+    }
+    let last = main.root_path.last().copied().unwrap_or([0.0; 3]);
+    let report = OptimizeReport {
+        creature: env.sim.model.name.clone(),
+        robust: args.robust,
+        reward: main.reward,
+        fell: main.fell,
+        simulations: main.simulations,
+        seconds: t0.elapsed().as_secs_f64(),
+        final_position: last,
+        robustness,
+    };
+    write_json(&args.out.join("report.json"), &report)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "{}: reward {:.1}{} after {} simulations in {:.1} s; wrote {}",
+            report.creature,
+            report.reward,
+            if report.fell { " (falls)" } else { "" },
+            report.simulations,
+            report.seconds,
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
+    match (&a.task, &a.creature) {
+        (Some(t), _) => {
+            let kind = TaskKind::parse(t).with_context(|| format!("--task: unknown `{t}` (expected swimmer, runner or standup)"))?;
+            let mut env = Env::planar(kind)?;
+            env.horizon = a.horizon.max(1);
+            Ok(env)
+        }
+        (None, Some(c)) => {
+            let k = a.keyframes.as_deref().context("--keyframes is required with --creature")?;
+            flight_env(c, k, a.horizon)
+        }
+        (None, None) => bail!("expected --creature C.json --keyframes NAME, or --task swimmer|runner|standup"),
+    }
+}
+
+fn load_config(dir: &Path) -> anyhow::Result<TrainArgs> {
+    let p = dir.join("config.json");
+    let text = std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read run settings", p.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a run settings file", p.display()))
+}
+
+#[derive(Serialize)]
+struct TrainReport {
+    method: String,
+    episodes: u64,
+    steps: u64,
+    contributions: [u64; 3],
+    best_eval: f64,
+    final_eval: Option<f64>,
+    seconds: f64,
+    finished_by: String,
+}
+
+/// `choreo flight train`.
+pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
+    let ck = args.out.join("checkpoint.bin");
+    let (cfg, mut learner) = if args.resume {
+        let mut cfg = load_config(&args.out)?;
+        // A new wall-clock budget may be given for the continuation.
+        if args.budget_minutes.is_some() {
+            cfg.budget_minutes = args.budget_minutes;
+        }
+        let l = checkpoint::load(&ck)?;
+        (cfg, l)
+    } else {
+        if ck.exists() {
+            bail!("{}: a run exists here; pass --resume to continue it", ck.display());
+        }
+        std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+        let method = Method::parse(&args.method)
+            .with_context(|| format!("--method: unknown `{}` (expected evo-cacla, cacla, ddpg or evo-ddpg)", args.method))?;
+        let env = train_env(args)?;
+        let opts = DqlOptions {
+            max_episodes: args.episodes,
+            max_steps: args.budget_steps,
+            patience: args.patience,
+            eval_every: args.eval_every,
+            reward_scale: if env.kind == TaskKind::Flight { 0.01 } else { 0.1 },
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, method, opts, args.seed)?;
+        if env.kind == TaskKind::Flight && args.init_generations > 0 {
+            let goal = trajopt::straight_goal(&env, 20.0);
+            let topts = TrajOptOptions {
+                generations: args.init_generations,
+                robust_k: args.init_robust,
+                seed: args.seed,
+                ..TrajOptOptions::default()
+            };
+            let pb = bar(args.init_generations as u64, "initial trajectory");
+            let r = trajopt::optimize(&env, goal, &topts, |g| {
+                pb.set_message(format!("best {:.1}", g.best));
+                pb.inc(1);
+            })?;
+            pb.finish_and_clear();
+            save_trajectory(&args.out, "initial", &r)?;
+            let scaled: Vec<Transition> = r
+                .tuples
+                .iter()
+                .map(|t| Transition {
+                    r: t.r * l.opts.reward_scale,
+                    ..t.clone()
+                })
+                .collect();
+            l.pretrain(&scaled, 300)?;
+            l.steps += r.simulations * env.horizon as u64;
+        }
+        write_json(&args.out.join("config.json"), args)?;
+        checkpoint::save(&ck, &l)?;
+        (args.clone(), l)
+    };
+    let env = train_env(&cfg)?;
+    let t0 = Instant::now();
+    let limit = cfg.budget_minutes.map(|m| m * 60.0);
+    let total = learner.opts.max_episodes.unwrap_or(0);
+    let pb = bar(total, learner.method.name());
+    pb.set_position(learner.episode);
+    let mut stopped_by_clock = false;
+    checkpoint::train(&mut learner, &env, Some(&ck), cfg.checkpoint_every, None, |l, s| {
+        pb.set_position(l.episode);
+        let tag = match s {
+            Strategy::Exploitation => "exploit",
+            Strategy::RandomExploration => "random",
+            Strategy::EvoExploration => "evo",
+        };
+        let last = l.curve.last().map_or(f64::NAN, |c| c.eval_return);
+        pb.set_message(format!("{tag}, steps {}, eval {last:.1}", l.steps));
+        if limit.is_some_and(|lim| t0.elapsed().as_secs_f64() >= lim) {
+            stopped_by_clock = true;
+            return false;
+        }
+        true
+    })?;
+    pb.finish_and_clear();
+    write_outputs(&args.out, &learner)?;
+    let finished_by = if stopped_by_clock {
+        "wall-clock budget"
+    } else if learner.finished {
+        "no improvement"
+    } else {
+        "budget"
+    };
+    let report = TrainReport {
+        method: learner.method.name().into(),
+        episodes: learner.episode,
+        steps: learner.steps,
+        contributions: learner.contributions,
+        best_eval: learner.best_eval,
+        final_eval: learner.curve.last().map(|c| c.eval_return),
+        seconds: t0.elapsed().as_secs_f64(),
+        finished_by: finished_by.into(),
+    };
+    write_json(&args.out.join("summary.json"), &report)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "{}: {} episodes, {} steps, best eval {:.2} ({finished_by}); wrote {}",
+            report.method,
+            report.episodes,
+            report.steps,
+            report.best_eval,
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
+    let mut csv = String::from("episode,steps,eval_return,success_rate\n");
+    for c in &l.curve {
+        csv.push_str(&format!("{},{},{},{}\n", c.episode, c.steps, c.eval_return, c.success_rate));
+    }
+    skeleton::atomic::write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
+    let series = vec![Series {
+        points: l.curve.iter().map(|c| (c.steps as f64, c.eval_return)).collect(),
+        color: PALETTE[0],
+    }];
+    write_png(&dir.join("curve.png"), &series).map_err(anyhow::Error::msg)?;
+    skeleton::atomic::write_atomic(&dir.join("policy.bin"), &l.policy.to_bytes())?;
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct EvalReport {
+    targets: usize,
+    success_rate: f64,
+    mean_final_distance: f64,
+    mean_min_distance: f64,
+    falls: usize,
+    mean_return: f64,
+}
+
+/// `choreo flight eval`.
+pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
+    let cfg = load_config(&args.run_dir)?;
+    let l = checkpoint::load(&args.run_dir.join("checkpoint.bin"))?;
+    let env = train_env(&cfg)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+    let goals: Vec<Vector3<f64>> = (0..args.targets).map(|_| env.sample_goal(&mut rng)).collect();
+    let s = evaluate_policy(&l.policy, &env, &goals, args.radius);
+    let r = EvalReport {
+        targets: s.episodes,
+        success_rate: s.success_rate,
+        mean_final_distance: s.mean_final_distance,
+        mean_min_distance: s.mean_min_distance,
+        falls: s.falls,
+        mean_return: s.mean_return,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "{} targets: success {:.0}% (within {} m), mean final distance {:.2} m, falls {}",
+            r.targets,
+            100.0 * r.success_rate,
+            args.radius,
+            r.mean_final_distance,
+            r.falls
+        );
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct MethodCurve {
+    method: String,
+    seeds: usize,
+    /// Mean over seeds of the evaluation return at each evaluation point (by index).
+    steps: Vec<f64>,
+    mean_return: Vec<f64>,
+    final_return: f64,
+}
+
+#[derive(Serialize)]
+struct CompareReport {
+    methods: Vec<MethodCurve>,
+    /// For each evolutionary method: simulated steps at which its mean curve first reaches
+    /// the final mean return of its base method, and that as a fraction of the base's steps.
+    steps_to_base_final: Vec<(String, Option<f64>, Option<f64>)>,
+}
+
+/// `choreo flight compare`: mean curves per method and steps to reach the base's final return.
+pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
+    let mut by_method: std::collections::BTreeMap<String, Vec<Vec<(f64, f64)>>> = Default::default();
+    for dir in &args.runs {
+        let l = checkpoint::load(&dir.join("checkpoint.bin"))?;
+        by_method
+            .entry(l.method.name().to_string())
+            .or_default()
+            .push(l.curve.iter().map(|c| (c.steps as f64, c.eval_return)).collect());
+    }
+    let mut methods = Vec::new();
+    for (m, runs) in &by_method {
+        let n = runs.iter().map(|r| r.len()).min().unwrap_or(0);
+        let k = runs.len() as f64;
+        let steps: Vec<f64> = (0..n).map(|i| runs.iter().map(|r| r[i].0).sum::<f64>() / k).collect();
+        let mean: Vec<f64> = (0..n).map(|i| runs.iter().map(|r| r[i].1).sum::<f64>() / k).collect();
+        methods.push(MethodCurve {
+            method: m.clone(),
+            seeds: runs.len(),
+            final_return: mean.last().copied().unwrap_or(f64::NAN),
+            steps,
+            mean_return: mean,
+        });
+    }
+    let mut reach = Vec::new();
+    for (evo, base) in [("evo-cacla", "cacla"), ("evo-ddpg", "ddpg")] {
+        let (Some(e), Some(b)) = (methods.iter().find(|m| m.method == evo), methods.iter().find(|m| m.method == base)) else {
+            continue;
+        };
+        let hit = e.steps.iter().zip(&e.mean_return).find(|(_, r)| **r >= b.final_return).map(|(s, _)| *s);
+        let base_steps = b.steps.last().copied();
+        let frac = match (hit, base_steps) {
+            (Some(h), Some(bs)) if bs > 0.0 => Some(h / bs),
+            _ => None,
+        };
+        reach.push((evo.to_string(), hit, frac));
+    }
+    let order = ["cacla", "evo-cacla", "ddpg", "evo-ddpg"];
+    let series: Vec<Series> = methods
+        .iter()
+        .map(|m| Series {
+            points: m.steps.iter().copied().zip(m.mean_return.iter().copied()).collect(),
+            color: PALETTE[order.iter().position(|o| *o == m.method).unwrap_or(4)],
+        })
+        .collect();
+    write_png(&args.out, &series).map_err(anyhow::Error::msg)?;
+    let report = CompareReport {
+        methods,
+        steps_to_base_final: reach,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        for m in &report.methods {
+            println!("{}: {} seeds, final mean return {:.2}", m.method, m.seeds, m.final_return);
+        }
+        for (m, s, f) in &report.steps_to_base_final {
+            println!("{m}: reaches the base's final return at {s:?} steps ({f:?} of the base's)");
+        }
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct BenchMlpReport {
+    batch: usize,
+    params: usize,
+    layers: String,
+    us_per_step: f64,
+    gflops: f64,
+    avx2_fma: bool,
+}
+
+/// `choreo bench mlp`: forward + MSE + backward + Adam on the 60→64→64→34 tanh net.
+pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
+    if args.batch == 0 || args.iters == 0 || args.repeats == 0 {
+        bail!("--batch, --iters and --repeats must be ≥ 1");
+    }
+    let spec = MlpSpec {
+        branches: vec![(60, 64)],
+        hidden: vec![64],
+        outputs: 34,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut net = Mlp::new(&spec, &mut rng)?;
+    let mut adam = Adam::new(net.n_params(), 1e-4);
+    let b = args.batch;
+    let x: Vec<f32> = (0..b * 60).map(|i| ((i * 7919 % 1000) as f32 / 500.0) - 1.0).collect();
+    let t: Vec<f32> = (0..b * 34).map(|i| ((i * 104_729 % 1000) as f32 / 1000.0) - 0.5).collect();
+    let (mut ws, mut d, mut g) = (Workspace::default(), Vec::new(), Vec::new());
+    let mut step = |net: &mut Mlp| -> anyhow::Result<()> {
+        net.forward(&x, b, &mut ws)?;
+        Mlp::mse_grad(&ws, &t, &mut d)?;
+        net.backward(&mut ws, &d, &mut g, None)?;
+        adam.step(&mut net.params, &g)?;
+        Ok(())
+    };
+    for _ in 0..args.iters / 10 + 1 {
+        step(&mut net)?;
+    }
+    let mut times = Vec::new();
+    for _ in 0..args.repeats {
+        let t0 = Instant::now();
+        for _ in 0..args.iters {
+            step(&mut net)?;
+        }
+        times.push(t0.elapsed().as_secs_f64() / args.iters as f64);
+    }
+    times.sort_by(f64::total_cmp);
+    let sec = times[times.len() / 2];
+    let flops = 2.0 * b as f64 * (2 * net.macs_per_sample() + net.backward_input_macs_per_sample()) as f64;
+    #[cfg(target_arch = "x86_64")]
+    let simd = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    let simd = false;
+    let r = BenchMlpReport {
+        batch: b,
+        params: net.n_params(),
+        layers: "tanh 60-64-64-34 (linear output)".into(),
+        us_per_step: sec * 1e6,
+        gflops: flops / sec / 1e9,
+        avx2_fma: simd,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "batch {}: {:.2} µs per forward+backward+Adam step, {:.1} GFLOP/s ({} parameters)",
+            r.batch, r.us_per_step, r.gflops, r.params
+        );
+    }
+    Ok(())
+}
