@@ -174,12 +174,15 @@ fn flight_env(creature: &Path, keyframes: &str, horizon: usize) -> anyhow::Resul
 
 fn write_json<T: Serialize>(path: &Path, v: &T) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(v)?;
-    skeleton::atomic::write_atomic(path, text.as_bytes()).with_context(|| format!("{}: cannot write", path.display()))
+    skeleton::atomic::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))
 }
 
 fn bar(len: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
-    if let Ok(style) = ProgressStyle::with_template(&format!("{what} [{{bar:30}}] {{pos}}/{{len}} {{msg}} ({{elapsed}})")) {
+    if let Ok(style) = ProgressStyle::with_template(&format!(
+        "{what} [{{bar:30}}] {{pos}}/{{len}} {{msg}} ({{elapsed}})"
+    )) {
         pb.set_style(style);
     }
     pb
@@ -204,7 +207,12 @@ struct RobustnessRow {
     survival_robust: f64,
 }
 
-fn optimize_once(env: &Env, goal: Vector3<f64>, args: &OptimizeArgs, robust: usize) -> anyhow::Result<trajopt::TrajOptResult> {
+fn optimize_once(
+    env: &Env,
+    goal: Vector3<f64>,
+    args: &OptimizeArgs,
+    robust: usize,
+) -> anyhow::Result<trajopt::TrajOptResult> {
     let opts = TrajOptOptions {
         generations: args.generations,
         popsize: args.popsize,
@@ -213,7 +221,14 @@ fn optimize_once(env: &Env, goal: Vector3<f64>, args: &OptimizeArgs, robust: usi
         seed: args.seed,
         ..TrajOptOptions::default()
     };
-    let pb = bar(args.generations as u64, if robust > 0 { "robust CMA-ES" } else { "CMA-ES" });
+    let pb = bar(
+        args.generations as u64,
+        if robust > 0 {
+            "robust CMA-ES"
+        } else {
+            "CMA-ES"
+        },
+    );
     let r = trajopt::optimize(env, goal, &opts, |g| {
         pb.set_message(format!("best {:.1}", g.best));
         pb.inc(1);
@@ -236,7 +251,8 @@ fn save_trajectory(dir: &Path, name: &str, r: &trajopt::TrajOptResult) -> anyhow
 
 /// `choreo flight optimize`.
 pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
-    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let env = flight_env(&args.creature, &args.keyframes, args.horizon)?;
     let goal = trajopt::straight_goal(&env, args.distance);
     let t0 = Instant::now();
@@ -247,8 +263,16 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
     if args.robustness_curve {
         let other_k = if args.robust > 0 { 0 } else { 10 };
         let other = optimize_once(&env, goal, args, other_k)?;
-        save_trajectory(&args.out, if other_k > 0 { "robust" } else { "plain" }, &other)?;
-        let (plain, robust) = if args.robust > 0 { (&other, &main) } else { (&main, &other) };
+        save_trajectory(
+            &args.out,
+            if other_k > 0 { "robust" } else { "plain" },
+            &other,
+        )?;
+        let (plain, robust) = if args.robust > 0 {
+            (&other, &main)
+        } else {
+            (&main, &other)
+        };
         let sigmas = [0.0f32, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0];
         let mut rows = Vec::new();
         let pb = bar(sigmas.len() as u64, "robustness");
@@ -256,24 +280,47 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
             let seed = args.seed.wrapping_add(1000 + i as u64);
             rows.push(RobustnessRow {
                 sigma: s,
-                survival_plain: trajopt::survival_rate(&env, goal, &plain.actions, s, args.trials, seed),
-                survival_robust: trajopt::survival_rate(&env, goal, &robust.actions, s, args.trials, seed),
+                survival_plain: trajopt::survival_rate(
+                    &env,
+                    goal,
+                    &plain.actions,
+                    s,
+                    args.trials,
+                    seed,
+                ),
+                survival_robust: trajopt::survival_rate(
+                    &env,
+                    goal,
+                    &robust.actions,
+                    s,
+                    args.trials,
+                    seed,
+                ),
             });
             pb.inc(1);
         }
         pb.finish_and_clear();
         let mut csv = String::from("sigma,survival_plain,survival_robust\n");
         for r in &rows {
-            csv.push_str(&format!("{},{},{}\n", r.sigma, r.survival_plain, r.survival_robust));
+            csv.push_str(&format!(
+                "{},{},{}\n",
+                r.sigma, r.survival_plain, r.survival_robust
+            ));
         }
         skeleton::atomic::write_atomic(&args.out.join("robustness.csv"), csv.as_bytes())?;
         let series = vec![
             Series {
-                points: rows.iter().map(|r| (r.sigma as f64, r.survival_plain)).collect(),
+                points: rows
+                    .iter()
+                    .map(|r| (r.sigma as f64, r.survival_plain))
+                    .collect(),
                 color: PALETTE[1],
             },
             Series {
-                points: rows.iter().map(|r| (r.sigma as f64, r.survival_robust)).collect(),
+                points: rows
+                    .iter()
+                    .map(|r| (r.sigma as f64, r.survival_robust))
+                    .collect(),
                 color: PALETTE[0],
             },
         ];
@@ -311,22 +358,30 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
 fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
     match (&a.task, &a.creature) {
         (Some(t), _) => {
-            let kind = TaskKind::parse(t).with_context(|| format!("--task: unknown `{t}` (expected swimmer, runner or standup)"))?;
+            let kind = TaskKind::parse(t).with_context(|| {
+                format!("--task: unknown `{t}` (expected swimmer, runner or standup)")
+            })?;
             let mut env = Env::planar(kind)?;
             env.horizon = a.horizon.max(1);
             Ok(env)
         }
         (None, Some(c)) => {
-            let k = a.keyframes.as_deref().context("--keyframes is required with --creature")?;
+            let k = a
+                .keyframes
+                .as_deref()
+                .context("--keyframes is required with --creature")?;
             flight_env(c, k, a.horizon)
         }
-        (None, None) => bail!("expected --creature C.json --keyframes NAME, or --task swimmer|runner|standup"),
+        (None, None) => {
+            bail!("expected --creature C.json --keyframes NAME, or --task swimmer|runner|standup")
+        }
     }
 }
 
 fn load_config(dir: &Path) -> anyhow::Result<TrainArgs> {
     let p = dir.join("config.json");
-    let text = std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read run settings", p.display()))?;
+    let text = std::fs::read_to_string(&p)
+        .with_context(|| format!("{}: cannot read run settings", p.display()))?;
     serde_json::from_str(&text).with_context(|| format!("{}: not a run settings file", p.display()))
 }
 
@@ -355,18 +410,30 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         (cfg, l)
     } else {
         if ck.exists() {
-            bail!("{}: a run exists here; pass --resume to continue it", ck.display());
+            bail!(
+                "{}: a run exists here; pass --resume to continue it",
+                ck.display()
+            );
         }
-        std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
-        let method = Method::parse(&args.method)
-            .with_context(|| format!("--method: unknown `{}` (expected evo-cacla, cacla, ddpg or evo-ddpg)", args.method))?;
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("{}: cannot create", args.out.display()))?;
+        let method = Method::parse(&args.method).with_context(|| {
+            format!(
+                "--method: unknown `{}` (expected evo-cacla, cacla, ddpg or evo-ddpg)",
+                args.method
+            )
+        })?;
         let env = train_env(args)?;
         let opts = DqlOptions {
             max_episodes: args.episodes,
             max_steps: args.budget_steps,
             patience: args.patience,
             eval_every: args.eval_every,
-            reward_scale: if env.kind == TaskKind::Flight { 0.01 } else { 0.1 },
+            reward_scale: if env.kind == TaskKind::Flight {
+                0.01
+            } else {
+                0.1
+            },
             ..DqlOptions::default()
         };
         let mut l = Learner::new(&env, method, opts, args.seed)?;
@@ -407,21 +474,28 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     let pb = bar(total, learner.method.name());
     pb.set_position(learner.episode);
     let mut stopped_by_clock = false;
-    checkpoint::train(&mut learner, &env, Some(&ck), cfg.checkpoint_every, None, |l, s| {
-        pb.set_position(l.episode);
-        let tag = match s {
-            Strategy::Exploitation => "exploit",
-            Strategy::RandomExploration => "random",
-            Strategy::EvoExploration => "evo",
-        };
-        let last = l.curve.last().map_or(f64::NAN, |c| c.eval_return);
-        pb.set_message(format!("{tag}, steps {}, eval {last:.1}", l.steps));
-        if limit.is_some_and(|lim| t0.elapsed().as_secs_f64() >= lim) {
-            stopped_by_clock = true;
-            return false;
-        }
-        true
-    })?;
+    checkpoint::train(
+        &mut learner,
+        &env,
+        Some(&ck),
+        cfg.checkpoint_every,
+        None,
+        |l, s| {
+            pb.set_position(l.episode);
+            let tag = match s {
+                Strategy::Exploitation => "exploit",
+                Strategy::RandomExploration => "random",
+                Strategy::EvoExploration => "evo",
+            };
+            let last = l.curve.last().map_or(f64::NAN, |c| c.eval_return);
+            pb.set_message(format!("{tag}, steps {}, eval {last:.1}", l.steps));
+            if limit.is_some_and(|lim| t0.elapsed().as_secs_f64() >= lim) {
+                stopped_by_clock = true;
+                return false;
+            }
+            true
+        },
+    )?;
     pb.finish_and_clear();
     write_outputs(&args.out, &learner)?;
     let finished_by = if stopped_by_clock {
@@ -460,11 +534,18 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
 fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
     let mut csv = String::from("episode,steps,eval_return,success_rate\n");
     for c in &l.curve {
-        csv.push_str(&format!("{},{},{},{}\n", c.episode, c.steps, c.eval_return, c.success_rate));
+        csv.push_str(&format!(
+            "{},{},{},{}\n",
+            c.episode, c.steps, c.eval_return, c.success_rate
+        ));
     }
     skeleton::atomic::write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
     let series = vec![Series {
-        points: l.curve.iter().map(|c| (c.steps as f64, c.eval_return)).collect(),
+        points: l
+            .curve
+            .iter()
+            .map(|c| (c.steps as f64, c.eval_return))
+            .collect(),
         color: PALETTE[0],
     }];
     write_png(&dir.join("curve.png"), &series).map_err(anyhow::Error::msg)?;
@@ -488,7 +569,9 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let l = checkpoint::load(&args.run_dir.join("checkpoint.bin"))?;
     let env = train_env(&cfg)?;
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
-    let goals: Vec<Vector3<f64>> = (0..args.targets).map(|_| env.sample_goal(&mut rng)).collect();
+    let goals: Vec<Vector3<f64>> = (0..args.targets)
+        .map(|_| env.sample_goal(&mut rng))
+        .collect();
     let s = evaluate_policy(&l.policy, &env, &goals, args.radius);
     let r = EvalReport {
         targets: s.episodes,
@@ -533,20 +616,30 @@ struct CompareReport {
 
 /// `choreo flight compare`: mean curves per method and steps to reach the base's final return.
 pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
-    let mut by_method: std::collections::BTreeMap<String, Vec<Vec<(f64, f64)>>> = Default::default();
+    let mut by_method: std::collections::BTreeMap<String, Vec<Vec<(f64, f64)>>> =
+        Default::default();
     for dir in &args.runs {
         let l = checkpoint::load(&dir.join("checkpoint.bin"))?;
         by_method
             .entry(l.method.name().to_string())
             .or_default()
-            .push(l.curve.iter().map(|c| (c.steps as f64, c.eval_return)).collect());
+            .push(
+                l.curve
+                    .iter()
+                    .map(|c| (c.steps as f64, c.eval_return))
+                    .collect(),
+            );
     }
     let mut methods = Vec::new();
     for (m, runs) in &by_method {
         let n = runs.iter().map(|r| r.len()).min().unwrap_or(0);
         let k = runs.len() as f64;
-        let steps: Vec<f64> = (0..n).map(|i| runs.iter().map(|r| r[i].0).sum::<f64>() / k).collect();
-        let mean: Vec<f64> = (0..n).map(|i| runs.iter().map(|r| r[i].1).sum::<f64>() / k).collect();
+        let steps: Vec<f64> = (0..n)
+            .map(|i| runs.iter().map(|r| r[i].0).sum::<f64>() / k)
+            .collect();
+        let mean: Vec<f64> = (0..n)
+            .map(|i| runs.iter().map(|r| r[i].1).sum::<f64>() / k)
+            .collect();
         methods.push(MethodCurve {
             method: m.clone(),
             seeds: runs.len(),
@@ -557,10 +650,18 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     }
     let mut reach = Vec::new();
     for (evo, base) in [("evo-cacla", "cacla"), ("evo-ddpg", "ddpg")] {
-        let (Some(e), Some(b)) = (methods.iter().find(|m| m.method == evo), methods.iter().find(|m| m.method == base)) else {
+        let (Some(e), Some(b)) = (
+            methods.iter().find(|m| m.method == evo),
+            methods.iter().find(|m| m.method == base),
+        ) else {
             continue;
         };
-        let hit = e.steps.iter().zip(&e.mean_return).find(|(_, r)| **r >= b.final_return).map(|(s, _)| *s);
+        let hit = e
+            .steps
+            .iter()
+            .zip(&e.mean_return)
+            .find(|(_, r)| **r >= b.final_return)
+            .map(|(s, _)| *s);
         let base_steps = b.steps.last().copied();
         let frac = match (hit, base_steps) {
             (Some(h), Some(bs)) if bs > 0.0 => Some(h / bs),
@@ -572,7 +673,12 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     let series: Vec<Series> = methods
         .iter()
         .map(|m| Series {
-            points: m.steps.iter().copied().zip(m.mean_return.iter().copied()).collect(),
+            points: m
+                .steps
+                .iter()
+                .copied()
+                .zip(m.mean_return.iter().copied())
+                .collect(),
             color: PALETTE[order.iter().position(|o| *o == m.method).unwrap_or(4)],
         })
         .collect();
@@ -585,7 +691,10 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         for m in &report.methods {
-            println!("{}: {} seeds, final mean return {:.2}", m.method, m.seeds, m.final_return);
+            println!(
+                "{}: {} seeds, final mean return {:.2}",
+                m.method, m.seeds, m.final_return
+            );
         }
         for (m, s, f) in &report.steps_to_base_final {
             println!("{m}: reaches the base's final return at {s:?} steps ({f:?} of the base's)");
@@ -618,8 +727,12 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
     let mut net = Mlp::new(&spec, &mut rng)?;
     let mut adam = Adam::new(net.n_params(), 1e-4);
     let b = args.batch;
-    let x: Vec<f32> = (0..b * 60).map(|i| ((i * 7919 % 1000) as f32 / 500.0) - 1.0).collect();
-    let t: Vec<f32> = (0..b * 34).map(|i| ((i * 104_729 % 1000) as f32 / 1000.0) - 0.5).collect();
+    let x: Vec<f32> = (0..b * 60)
+        .map(|i| ((i * 7919 % 1000) as f32 / 500.0) - 1.0)
+        .collect();
+    let t: Vec<f32> = (0..b * 34)
+        .map(|i| ((i * 104_729 % 1000) as f32 / 1000.0) - 0.5)
+        .collect();
     let (mut ws, mut d, mut g) = (Workspace::default(), Vec::new(), Vec::new());
     let mut step = |net: &mut Mlp| -> anyhow::Result<()> {
         net.forward(&x, b, &mut ws)?;
@@ -641,9 +754,11 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
     }
     times.sort_by(f64::total_cmp);
     let sec = times[times.len() / 2];
-    let flops = 2.0 * b as f64 * (2 * net.macs_per_sample() + net.backward_input_macs_per_sample()) as f64;
+    let flops =
+        2.0 * b as f64 * (2 * net.macs_per_sample() + net.backward_input_macs_per_sample()) as f64;
     #[cfg(target_arch = "x86_64")]
-    let simd = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    let simd =
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
     #[cfg(not(target_arch = "x86_64"))]
     let simd = false;
     let r = BenchMlpReport {

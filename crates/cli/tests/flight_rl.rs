@@ -12,7 +12,11 @@ fn creatures() -> PathBuf {
 
 fn ok(args: &[&str]) -> Value {
     let run = choreo(args);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     serde_json::from_slice(&run.stdout).unwrap()
 }
 
@@ -22,9 +26,26 @@ fn optimize_writes_both_trajectories_and_the_robustness_curve() {
     let creature = creatures().join("spore.json");
     let o = out.path().to_str().unwrap();
     let r = ok(&[
-        "flight", "optimize", "--creature", creature.to_str().unwrap(), "--keyframes", "flap",
-        "--robust", "2", "--generations", "2", "--popsize", "4", "--horizon", "3",
-        "--robustness-curve", "--trials", "2", "--out", o, "--json",
+        "flight",
+        "optimize",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--keyframes",
+        "flap",
+        "--robust",
+        "2",
+        "--generations",
+        "2",
+        "--popsize",
+        "4",
+        "--horizon",
+        "3",
+        "--robustness-curve",
+        "--trials",
+        "2",
+        "--out",
+        o,
+        "--json",
     ]);
     assert_eq!(r["creature"], "spore");
     // 2 generations × 4 samples × 2 neighbours + the nominal rollout.
@@ -37,10 +58,17 @@ fn optimize_writes_both_trajectories_and_the_robustness_curve() {
             assert!((0.0..=1.0).contains(&v));
         }
     }
-    for f in ["robust.json", "plain.json", "robust.tuples.bin", "robustness.png", "robustness.csv"] {
+    for f in [
+        "robust.json",
+        "plain.json",
+        "robust.tuples.bin",
+        "robustness.png",
+        "robustness.csv",
+    ] {
         assert!(out.path().join(f).is_file(), "{f}");
     }
-    let traj: Value = serde_json::from_slice(&std::fs::read(out.path().join("robust.json")).unwrap()).unwrap();
+    let traj: Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("robust.json")).unwrap()).unwrap();
     assert_eq!(traj["actions"].as_array().unwrap().len(), 3 * 18);
 }
 
@@ -50,8 +78,23 @@ fn train_resume_eval_compare_on_the_swimmer() {
     let run = out.path().join("run");
     let rs = run.to_str().unwrap();
     let base = [
-        "flight", "train", "--task", "swimmer", "--method", "evo-cacla", "--horizon", "6",
-        "--episodes", "4", "--eval-every", "2", "--seed", "3", "--out", rs, "--json",
+        "flight",
+        "train",
+        "--task",
+        "swimmer",
+        "--method",
+        "evo-cacla",
+        "--horizon",
+        "6",
+        "--episodes",
+        "4",
+        "--eval-every",
+        "2",
+        "--seed",
+        "3",
+        "--out",
+        rs,
+        "--json",
     ];
     let r = ok(&base);
     assert_eq!(r["episodes"], 4);
@@ -62,14 +105,27 @@ fn train_resume_eval_compare_on_the_swimmer() {
     resume.push("--resume");
     let r2 = ok(&resume);
     assert_eq!(r2["episodes"], 4);
-    for f in ["checkpoint.bin", "curve.csv", "curve.png", "policy.bin", "config.json"] {
+    for f in [
+        "checkpoint.bin",
+        "curve.csv",
+        "curve.png",
+        "policy.bin",
+        "config.json",
+    ] {
         assert!(run.join(f).is_file(), "{f}");
     }
     let e = ok(&["flight", "eval", rs, "--targets", "3", "--json"]);
     assert_eq!(e["targets"], 3);
     assert!(e["mean_return"].as_f64().unwrap().is_finite());
     let png = out.path().join("cmp.png");
-    let c = ok(&["flight", "compare", rs, "--out", png.to_str().unwrap(), "--json"]);
+    let c = ok(&[
+        "flight",
+        "compare",
+        rs,
+        "--out",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
     assert_eq!(c["methods"][0]["method"], "evo-cacla");
     assert_eq!(c["methods"][0]["mean_return"].as_array().unwrap().len(), 2);
     assert!(png.is_file());
@@ -77,7 +133,17 @@ fn train_resume_eval_compare_on_the_swimmer() {
 
 #[test]
 fn bench_mlp_reports_the_ten_thousand_parameter_net() {
-    let r = ok(&["bench", "mlp", "--batch", "4", "--iters", "5", "--repeats", "1", "--json"]);
+    let r = ok(&[
+        "bench",
+        "mlp",
+        "--batch",
+        "4",
+        "--iters",
+        "5",
+        "--repeats",
+        "1",
+        "--json",
+    ]);
     assert_eq!(r["params"], 10274);
     assert_eq!(r["batch"], 4);
     assert!(r["us_per_step"].as_f64().unwrap() > 0.0);

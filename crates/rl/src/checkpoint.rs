@@ -63,7 +63,12 @@ pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
         offset: MAGIC.len(),
         message: e.to_string(),
     })?;
-    for (name, m) in [("policy", &l.policy), ("q", &l.q), ("policy_target", &l.policy_target), ("q_target", &l.q_target)] {
+    for (name, m) in [
+        ("policy", &l.policy),
+        ("q", &l.q),
+        ("policy_target", &l.policy_target),
+        ("q_target", &l.q_target),
+    ] {
         m.validate().map_err(|message| CheckpointError::Decode {
             file: file.into(),
             offset: MAGIC.len(),
@@ -101,7 +106,7 @@ pub fn train(
         let s = l.iterate(env)?;
         if let Some(p) = path
             && every > 0
-            && l.episode % every == 0
+            && l.episode.is_multiple_of(every)
         {
             save(p, l)?;
         }
@@ -146,7 +151,11 @@ mod tests {
         let (env, mut a) = setup();
         train(&mut a, &env, None, 0, None, |_, _| true).unwrap();
         assert_eq!(a.episode, 12);
-        assert!(a.contributions[2] > 0, "no evolutionary episode: {:?}", a.contributions);
+        assert!(
+            a.contributions[2] > 0,
+            "no evolutionary episode: {:?}",
+            a.contributions
+        );
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("ck.bin");
         let (_, mut b) = setup();
@@ -166,6 +175,9 @@ mod tests {
         // Damaged files are reported, not loaded.
         let bytes = std::fs::read(&path).unwrap();
         assert!(decode(&bytes[..bytes.len() / 2], "half").is_err());
-        assert!(matches!(decode(b"nonsense", "x"), Err(CheckpointError::Header { .. })));
+        assert!(matches!(
+            decode(b"nonsense", "x"),
+            Err(CheckpointError::Header { .. })
+        ));
     }
 }

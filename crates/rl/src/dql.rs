@@ -241,7 +241,10 @@ fn rollout(
     let mut transitions = Vec::new();
     let mut ret = 0.0;
     if env.reset(goal).is_err() {
-        return Episode { transitions, ret: -1e6 };
+        return Episode {
+            transitions,
+            ret: -1e6,
+        };
     }
     let na = env.dims().action;
     let mut noise = noise;
@@ -293,7 +296,12 @@ fn rollout(
 
 impl Learner {
     /// A fresh learner with Xavier-initialised networks.
-    pub fn new(env: &Env, method: Method, opts: DqlOptions, seed: u64) -> Result<Learner, MlpError> {
+    pub fn new(
+        env: &Env,
+        method: Method,
+        opts: DqlOptions,
+        seed: u64,
+    ) -> Result<Learner, MlpError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (ps, qs) = network_specs(env, opts.hidden);
         let policy = Mlp::new(&ps, &mut rng)?;
@@ -392,7 +400,14 @@ impl Learner {
             }
             Strategy::RandomExploration => {
                 let sigma = self.opts.explore_sigma;
-                vec![rollout(&mut e, &self.policy, &mut ws, goal, None, Some((&mut rng, sigma)))]
+                vec![rollout(
+                    &mut e,
+                    &self.policy,
+                    &mut ws,
+                    goal,
+                    None,
+                    Some((&mut rng, sigma)),
+                )]
             }
             Strategy::EvoExploration => self.evo_exploration(env, goal, &mut rng),
         };
@@ -403,7 +418,10 @@ impl Learner {
         };
         self.contributions[k] += episodes.len() as u64;
         if strategy != Strategy::EvoExploration {
-            self.steps += episodes.iter().map(|e| e.transitions.len() as u64).sum::<u64>();
+            self.steps += episodes
+                .iter()
+                .map(|e| e.transitions.len() as u64)
+                .sum::<u64>();
         }
         for ep in &episodes {
             for t in &ep.transitions {
@@ -416,12 +434,14 @@ impl Learner {
             self.update(&mut rng)?;
         }
         self.episode += 1;
-        if self.episode % self.opts.target_every.max(1) == 0 {
-            self.policy_target.params.copy_from_slice(&self.policy.params);
+        if self.episode.is_multiple_of(self.opts.target_every.max(1)) {
+            self.policy_target
+                .params
+                .copy_from_slice(&self.policy.params);
             self.q_target.params.copy_from_slice(&self.q.params);
         }
         self.rng = RngState::of(&rng);
-        if self.opts.eval_every > 0 && self.episode % self.opts.eval_every == 0 {
+        if self.opts.eval_every > 0 && self.episode.is_multiple_of(self.opts.eval_every) {
             let s = self.evaluate(env, 2.0);
             self.curve.push(CurveRow {
                 episode: self.episode,
@@ -444,7 +464,12 @@ impl Learner {
 
     /// Alg. 6 lines 17–29: CMA-ES over per-step offsets around π, all intermediate
     /// trajectories kept, then `evo_keep` of them drawn by a Boltzmann distribution.
-    fn evo_exploration(&mut self, env: &Env, goal: Vector3<f64>, rng: &mut ChaCha8Rng) -> Vec<Episode> {
+    fn evo_exploration(
+        &mut self,
+        env: &Env,
+        goal: Vector3<f64>,
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Episode> {
         let na = env.dims().action;
         let dim = env.horizon * na;
         let copts = CmaOptions {
@@ -500,9 +525,19 @@ impl Learner {
         let mut ws = Workspace::default();
         // y = r + γ Q′(s′, π′(s′))
         let a2 = self.policy_target.forward(&b.s2, n, &mut ws)?.to_vec();
-        let q2 = self.q_target.forward(&concat(&b.s2, ns, &a2, na, n), n, &mut ws)?.to_vec();
+        let q2 = self
+            .q_target
+            .forward(&concat(&b.s2, ns, &a2, na, n), n, &mut ws)?
+            .to_vec();
         let y: Vec<f32> = (0..n)
-            .map(|i| b.r[i] + if b.done[i] { 0.0 } else { self.opts.gamma * q2[i] })
+            .map(|i| {
+                b.r[i]
+                    + if b.done[i] {
+                        0.0
+                    } else {
+                        self.opts.gamma * q2[i]
+                    }
+            })
             .collect();
         // Q on every tuple.
         let (mut d, mut g) = (Vec::new(), Vec::new());
@@ -513,13 +548,22 @@ impl Learner {
         let a_pi = self.policy.forward(&b.s, n, &mut ws)?.to_vec();
         if self.method.cacla() {
             // π towards a where the TD error y − Q(s, π(s)) is positive.
-            let qpi = self.q.forward(&concat(&b.s, ns, &a_pi, na, n), n, &mut ws)?.to_vec();
+            let qpi = self
+                .q
+                .forward(&concat(&b.s, ns, &a_pi, na, n), n, &mut ws)?
+                .to_vec();
             let keep: Vec<usize> = (0..n).filter(|&i| y[i] - qpi[i] > 0.0).collect();
             if keep.is_empty() {
                 return Ok(());
             }
-            let xs: Vec<f32> = keep.iter().flat_map(|&i| b.s[i * ns..(i + 1) * ns].iter().copied()).collect();
-            let ys: Vec<f32> = keep.iter().flat_map(|&i| b.a[i * na..(i + 1) * na].iter().copied()).collect();
+            let xs: Vec<f32> = keep
+                .iter()
+                .flat_map(|&i| b.s[i * ns..(i + 1) * ns].iter().copied())
+                .collect();
+            let ys: Vec<f32> = keep
+                .iter()
+                .flat_map(|&i| b.a[i * na..(i + 1) * na].iter().copied())
+                .collect();
             self.policy.forward(&xs, keep.len(), &mut ws)?;
             Mlp::mse_grad(&ws, &ys, &mut d)?;
             self.policy.backward(&mut ws, &d, &mut g, None)?;
@@ -544,10 +588,13 @@ impl Learner {
 
     /// Greedy rollouts on the fixed evaluation goals.
     pub fn evaluate(&self, env: &Env, success_radius: f64) -> EvalSummary {
-        let goals: Vec<Vector3<f64>> = self.eval_goals.iter().map(|g| Vector3::new(g[0], g[1], g[2])).collect();
+        let goals: Vec<Vector3<f64>> = self
+            .eval_goals
+            .iter()
+            .map(|g| Vector3::new(g[0], g[1], g[2]))
+            .collect();
         evaluate_policy(&self.policy, env, &goals, success_radius)
     }
-
 }
 
 /// Runs the greedy policy on each goal (in parallel).
@@ -596,13 +643,19 @@ fn concat(s: &[f32], ns: usize, a: &[f32], na: usize, n: usize) -> Vec<f32> {
 
 /// Draws `keep` trajectories without replacement with probability ∝ exp((R − R_max)/T),
 /// T the standard deviation of the returns.
-pub fn boltzmann_subsample<R: Rng>(mut all: Vec<Episode>, keep: usize, rng: &mut R) -> Vec<Episode> {
+pub fn boltzmann_subsample<R: Rng>(
+    mut all: Vec<Episode>,
+    keep: usize,
+    rng: &mut R,
+) -> Vec<Episode> {
     if all.len() <= keep {
         return all;
     }
     let n = all.len() as f64;
     let mean = all.iter().map(|e| e.ret).sum::<f64>() / n;
-    let sd = (all.iter().map(|e| (e.ret - mean).powi(2)).sum::<f64>() / n).sqrt().max(1e-9);
+    let sd = (all.iter().map(|e| (e.ret - mean).powi(2)).sum::<f64>() / n)
+        .sqrt()
+        .max(1e-9);
     let mut out = Vec::with_capacity(keep);
     while out.len() < keep && !all.is_empty() {
         let rmax = all.iter().map(|e| e.ret).fold(f64::NEG_INFINITY, f64::max);
@@ -648,17 +701,29 @@ mod tests {
 
     #[test]
     fn network_sizes_and_rng_state_round_trip() {
-        let model = flight_sim::Model::load(&skeleton::data::workspace_root().join("assets/creatures/dragon.json")).unwrap();
+        let model = flight_sim::Model::load(
+            &skeleton::data::workspace_root().join("assets/creatures/dragon.json"),
+        )
+        .unwrap();
         let kf = flight_sim::Keyframes::load(
-            &skeleton::data::workspace_root().join("assets/creatures/dragon.energetic.keyframes.json"),
+            &skeleton::data::workspace_root()
+                .join("assets/creatures/dragon.energetic.keyframes.json"),
             &model,
         )
         .unwrap();
         let env = Env::flight(model, &kf, 10);
         let l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 3).unwrap();
         // ≈ 10k parameters each (thesis §5.3.3).
-        assert!((8_000..13_000).contains(&l.policy.n_params()), "{}", l.policy.n_params());
-        assert!((8_000..13_000).contains(&l.q.n_params()), "{}", l.q.n_params());
+        assert!(
+            (8_000..13_000).contains(&l.policy.n_params()),
+            "{}",
+            l.policy.n_params()
+        );
+        assert!(
+            (8_000..13_000).contains(&l.q.n_params()),
+            "{}",
+            l.q.n_params()
+        );
         let mut r = ChaCha8Rng::seed_from_u64(9);
         let _: u64 = r.random();
         let st = RngState::of(&r);

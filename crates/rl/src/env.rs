@@ -119,7 +119,11 @@ pub fn actuated_pose(model: &Model, q: &[f64]) -> Vec<f64> {
 fn actuated_velocity(model: &Model, v: &[f64], out: &mut Vec<f32>) {
     for b in model.bodies.iter().filter(|b| b.joint.actuated) {
         let n = b.joint.kind.nv();
-        out.extend(v[b.v_index..b.v_index + n].iter().map(|x| (*x * 0.1) as f32));
+        out.extend(
+            v[b.v_index..b.v_index + n]
+                .iter()
+                .map(|x| (*x * 0.1) as f32),
+        );
     }
 }
 

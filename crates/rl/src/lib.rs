@@ -2,11 +2,11 @@
 //! memory, CACLA and DDPG updates and their evolutionary variants (Alg. 6–7), trajectory
 //! optimisation from keyframes under uncertainty, and checkpoints. Tracked by issue 10.
 
-pub mod env;
-pub mod mlp;
-pub mod reward;
 pub mod checkpoint;
 pub mod dql;
-pub mod replay;
-pub mod trajopt;
+pub mod env;
+pub mod mlp;
 pub mod plot;
+pub mod replay;
+pub mod reward;
+pub mod trajopt;

@@ -76,7 +76,6 @@ pub struct Workspace {
     batch: usize,
     delta: Vec<f32>,
     delta_prev: Vec<f32>,
-    wt: Vec<f32>,
 }
 
 impl Workspace {
@@ -270,7 +269,8 @@ impl Mlp {
             }
             let input = &ws.acts[s];
             for blk in &st.blocks {
-                let (gw, gb) = grads[blk.w_off..blk.b_off + blk.out_len].split_at_mut(blk.b_off - blk.w_off);
+                let (gw, gb) =
+                    grads[blk.w_off..blk.b_off + blk.out_len].split_at_mut(blk.b_off - blk.w_off);
                 // dW = Xᵀ dZ
                 gemm(
                     blk.in_len,
@@ -298,23 +298,15 @@ impl Mlp {
             ws.delta_prev.clear();
             ws.delta_prev.resize(batch * st.n_in, 0.0);
             for blk in &st.blocks {
-                // dX = dZ Wᵀ with Wᵀ as [out_len × in_len].
-                let w = &self.params[blk.w_off..blk.b_off];
-                ws.wt.resize(w.len(), 0.0);
-                for i in 0..blk.in_len {
-                    for o in 0..blk.out_len {
-                        ws.wt[o * blk.in_len + i] = w[i * blk.out_len + o];
-                    }
-                }
-                gemm(
+                // dX = dZ Wᵀ: dot products of dZ rows with W rows.
+                gemm_nt(
                     batch,
                     blk.in_len,
                     blk.out_len,
                     &ws.delta[blk.out_start..],
                     st.n_out,
-                    1,
-                    &ws.wt,
-                    blk.in_len,
+                    &self.params[blk.w_off..blk.b_off],
+                    blk.out_len,
                     &mut ws.delta_prev[blk.in_start..],
                     st.n_in,
                 );
@@ -368,7 +360,10 @@ impl Mlp {
             if let Some(p) = prev_out
                 && p != st.n_in
             {
-                return Err(format!("stages[{s}]: input {} ≠ previous output {p}", st.n_in));
+                return Err(format!(
+                    "stages[{s}]: input {} ≠ previous output {p}",
+                    st.n_in
+                ));
             }
             for (k, b) in st.blocks.iter().enumerate() {
                 let ok = b.in_start + b.in_len <= st.n_in
@@ -432,19 +427,43 @@ impl Adam {
         let (b1, b2) = (self.beta1, self.beta2);
         let c1 = 1.0 - b1.powi(self.t.min(i32::MAX as u64) as i32);
         let c2 = 1.0 - b2.powi(self.t.min(i32::MAX as u64) as i32);
-        let step = self.lr * c2.sqrt() / c1;
-        let eps = self.eps * c2.sqrt();
-        for (((p, g), m), v) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(&mut self.m)
-            .zip(&mut self.v)
+        let k = AdamStep {
+            b1,
+            b2,
+            step: self.lr * c2.sqrt() / c1,
+            eps: self.eps * c2.sqrt(),
+        };
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            *p -= step * *m / (v.sqrt() + eps);
+            // SAFETY: the features the function is compiled for were detected above.
+            unsafe { adam_avx2(&k, params, grads, &mut self.m, &mut self.v) };
+            return Ok(());
         }
+        adam_generic(&k, params, grads, &mut self.m, &mut self.v);
         Ok(())
+    }
+}
+
+struct AdamStep {
+    b1: f32,
+    b2: f32,
+    step: f32,
+    eps: f32,
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn adam_avx2(k: &AdamStep, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+    adam_generic(k, p, g, m, v);
+}
+
+#[inline(always)]
+fn adam_generic(k: &AdamStep, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+    for (((p, g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        *m = k.b1 * *m + (1.0 - k.b1) * g;
+        *v = k.b2 * *v + (1.0 - k.b2) * g * g;
+        *p -= k.step * *m / (v.sqrt() + k.eps);
     }
 }
 
@@ -452,8 +471,7 @@ impl Adam {
 /// written so that the loop vectorizes.
 pub fn tanh_in_place(x: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    {
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the features the function is compiled for were detected above.
         unsafe { tanh_avx2(x) };
         return;
@@ -509,8 +527,7 @@ pub fn gemm(
     c_s: usize,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    {
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the features the function is compiled for were detected above.
         unsafe { gemm_avx2(m, n, k, a, a_sm, a_sk, b, b_s, c, c_s) };
         return;
@@ -635,6 +652,146 @@ fn micro<const MR: usize, const NR: usize, const FMA: bool>(
     }
 }
 
+/// C[i, j] += Σ_p A[i·a_s + p] · B[j·b_s + p] (A·Bᵀ with both operands contiguous in p).
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_nt(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    a_s: usize,
+    b: &[f32],
+    b_s: usize,
+    c: &mut [f32],
+    c_s: usize,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the features the function is compiled for were detected above.
+        unsafe { gemm_nt_avx2(m, n, k, a, a_s, b, b_s, c, c_s) };
+        return;
+    }
+    gemm_nt_impl::<false>(m, n, k, a, a_s, b, b_s, c, c_s);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemm_nt_avx2(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    a_s: usize,
+    b: &[f32],
+    b_s: usize,
+    c: &mut [f32],
+    c_s: usize,
+) {
+    gemm_nt_impl::<true>(m, n, k, a, a_s, b, b_s, c, c_s);
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn gemm_nt_impl<const FMA: bool>(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    a_s: usize,
+    b: &[f32],
+    b_s: usize,
+    c: &mut [f32],
+    c_s: usize,
+) {
+    let mut i = 0;
+    while i + 4 <= m {
+        nt_cols::<4, FMA>(i, n, k, a, a_s, b, b_s, c, c_s);
+        i += 4;
+    }
+    while i < m {
+        nt_cols::<1, FMA>(i, n, k, a, a_s, b, b_s, c, c_s);
+        i += 1;
+    }
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn nt_cols<const MR: usize, const FMA: bool>(
+    i0: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    a_s: usize,
+    b: &[f32],
+    b_s: usize,
+    c: &mut [f32],
+    c_s: usize,
+) {
+    let mut j = 0;
+    while j + 2 <= n {
+        micro_nt::<MR, 2, FMA>(i0, j, k, a, a_s, b, b_s, c, c_s);
+        j += 2;
+    }
+    while j < n {
+        micro_nt::<MR, 1, FMA>(i0, j, k, a, a_s, b, b_s, c, c_s);
+        j += 1;
+    }
+}
+
+/// An MR × NR tile of dot products, 8 lanes per accumulator.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn micro_nt<const MR: usize, const NR: usize, const FMA: bool>(
+    i0: usize,
+    j0: usize,
+    k: usize,
+    a: &[f32],
+    a_s: usize,
+    b: &[f32],
+    b_s: usize,
+    c: &mut [f32],
+    c_s: usize,
+) {
+    let mut acc = [[[0.0f32; 8]; NR]; MR];
+    let kc = k / 8 * 8;
+    let mut p = 0;
+    while p < kc {
+        let mut bv = [[0.0f32; 8]; NR];
+        for (q, v) in bv.iter_mut().enumerate() {
+            let off = (j0 + q) * b_s + p;
+            v.copy_from_slice(&b[off..off + 8]);
+        }
+        for (r, accr) in acc.iter_mut().enumerate() {
+            let off = (i0 + r) * a_s + p;
+            let av: &[f32; 8] = match a[off..off + 8].try_into() {
+                Ok(v) => v,
+                Err(_) => return,
+            };
+            for (accq, bq) in accr.iter_mut().zip(&bv) {
+                for l in 0..8 {
+                    accq[l] = if FMA {
+                        av[l].mul_add(bq[l], accq[l])
+                    } else {
+                        av[l] * bq[l] + accq[l]
+                    };
+                }
+            }
+        }
+        p += 8;
+    }
+    for (r, accr) in acc.iter().enumerate() {
+        for (q, accq) in accr.iter().enumerate() {
+            let mut sum = ((accq[0] + accq[4]) + (accq[1] + accq[5]))
+                + ((accq[2] + accq[6]) + (accq[3] + accq[7]));
+            for t in kc..k {
+                sum += a[(i0 + r) * a_s + t] * b[(j0 + q) * b_s + t];
+            }
+            c[(i0 + r) * c_s + j0 + q] += sum;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -661,6 +818,23 @@ mod tests {
             for i in 0..m {
                 for j in 0..n {
                     let want: f32 = 0.5 + (0..k).map(|p| a[i * k + p] * b[p * n + j]).sum::<f32>();
+                    assert!((c[i * n + j] - want).abs() < 1e-4, "{m}x{n}x{k} at {i},{j}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gemm_nt_matches_naive_product() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for &(m, n, k) in &[(1, 1, 1), (5, 3, 17), (4, 64, 34), (9, 7, 64), (32, 60, 64)] {
+            let a: Vec<f32> = (0..m * k).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let b: Vec<f32> = (0..n * k).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let mut c = vec![0.25f32; m * n];
+            gemm_nt(m, n, k, &a, k, &b, k, &mut c, n);
+            for i in 0..m {
+                for j in 0..n {
+                    let want: f32 = 0.25 + (0..k).map(|p| a[i * k + p] * b[j * k + p]).sum::<f32>();
                     assert!((c[i * n + j] - want).abs() < 1e-4, "{m}x{n}x{k} at {i},{j}");
                 }
             }
@@ -714,8 +888,12 @@ mod tests {
         let n = two_branch();
         let batch = 6;
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let x: Vec<f32> = (0..batch * 8).map(|_| rng.random_range(-1.0..1.0)).collect();
-        let t: Vec<f32> = (0..batch * 3).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let x: Vec<f32> = (0..batch * 8)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let t: Vec<f32> = (0..batch * 3)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
         let mut ws = Workspace::default();
         n.forward(&x, batch, &mut ws).unwrap();
         let mut d = Vec::new();
@@ -735,7 +913,10 @@ mod tests {
             let err = (fd - g[i] as f64).abs() / (fd.abs() + g[i].abs() as f64 + 1e-3);
             worst = worst.max(err);
         }
-        assert!(worst < 2e-2, "worst relative parameter-gradient error {worst}");
+        assert!(
+            worst < 2e-2,
+            "worst relative parameter-gradient error {worst}"
+        );
         for i in 0..x.len() {
             let mut xp = x.clone();
             xp[i] += h;

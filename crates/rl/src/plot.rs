@@ -58,7 +58,12 @@ fn text(img: &mut RgbImage, s: &str, x: i64, y: i64, scale: i64) {
                     if bits & (4 >> col) != 0 {
                         for dy in 0..scale {
                             for dx in 0..scale {
-                                put(img, cx + col * scale + dx, y + row as i64 * scale + dy, [0, 0, 0]);
+                                put(
+                                    img,
+                                    cx + col * scale + dx,
+                                    y + row as i64 * scale + dy,
+                                    [0, 0, 0],
+                                );
                             }
                         }
                     }
@@ -102,8 +107,16 @@ fn label(v: f64) -> String {
 /// Renders series into an image (axes span the data, 5 ticks per axis).
 pub fn render(series: &[Series]) -> RgbImage {
     let mut img = RgbImage::from_pixel(W, H, Rgb([255, 255, 255]));
-    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let pts = series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| p.0.is_finite() && p.1.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in pts {
         x0 = x0.min(p.0);
         x1 = x1.max(p.0);
@@ -123,7 +136,12 @@ pub fn render(series: &[Series]) -> RgbImage {
     let (y0, y1) = (y0 - pad, y1 + pad);
     let pw = (W as i64 - L - R) as f64;
     let ph = (H as i64 - T - B) as f64;
-    let map = |x: f64, y: f64| (L as f64 + (x - x0) / (x1 - x0) * pw, T as f64 + (y1 - y) / (y1 - y0) * ph);
+    let map = |x: f64, y: f64| {
+        (
+            L as f64 + (x - x0) / (x1 - x0) * pw,
+            T as f64 + (y1 - y) / (y1 - y0) * ph,
+        )
+    };
     let grey = [200, 200, 200];
     for k in 0..=4 {
         let f = k as f64 / 4.0;
@@ -131,14 +149,38 @@ pub fn render(series: &[Series]) -> RgbImage {
         let (_, gy) = map(x0, y0 + f * (y1 - y0));
         line(&mut img, (gx, T as f64), (gx, T as f64 + ph), grey, 1);
         line(&mut img, (L as f64, gy), (L as f64 + pw, gy), grey, 1);
-        text(&mut img, &label(x0 + f * (x1 - x0)), gx as i64 - 10, H as i64 - B + 8, 2);
+        text(
+            &mut img,
+            &label(x0 + f * (x1 - x0)),
+            gx as i64 - 10,
+            H as i64 - B + 8,
+            2,
+        );
         text(&mut img, &label(y0 + f * (y1 - y0)), 4, gy as i64 - 5, 2);
     }
-    line(&mut img, (L as f64, T as f64 + ph), (L as f64 + pw, T as f64 + ph), [0, 0, 0], 1);
-    line(&mut img, (L as f64, T as f64), (L as f64, T as f64 + ph), [0, 0, 0], 1);
+    line(
+        &mut img,
+        (L as f64, T as f64 + ph),
+        (L as f64 + pw, T as f64 + ph),
+        [0, 0, 0],
+        1,
+    );
+    line(
+        &mut img,
+        (L as f64, T as f64),
+        (L as f64, T as f64 + ph),
+        [0, 0, 0],
+        1,
+    );
     for s in series {
         for w in s.points.windows(2) {
-            line(&mut img, map(w[0].0, w[0].1), map(w[1].0, w[1].1), s.color, 2);
+            line(
+                &mut img,
+                map(w[0].0, w[0].1),
+                map(w[1].0, w[1].1),
+                s.color,
+                2,
+            );
         }
         for p in &s.points {
             let (px, py) = map(p.0, p.1);
@@ -154,7 +196,8 @@ pub fn render(series: &[Series]) -> RgbImage {
 
 /// Renders and writes a PNG atomically.
 pub fn write_png(path: &Path, series: &[Series]) -> Result<(), String> {
-    skeleton::atomic::write_png_atomic(path, &render(series)).map_err(|e| format!("{}: {e}", path.display()))
+    skeleton::atomic::write_png_atomic(path, &render(series))
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 #[cfg(test)]

@@ -146,7 +146,10 @@ mod tests {
         assert_eq!(m.get(0), Some(t(2.0)));
         assert_eq!(m.get(2), Some(t(4.0)));
         assert_eq!(m.get(3), None);
-        assert!(!m.push(&Transition { s: vec![1.0], ..t(0.0) }));
+        assert!(!m.push(&Transition {
+            s: vec![1.0],
+            ..t(0.0)
+        }));
         let mut b = Batch::default();
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
         m.sample(50, &mut rng, &mut b);

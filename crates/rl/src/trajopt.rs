@@ -160,11 +160,15 @@ pub fn optimize(
         }
         let fitness: Vec<f64> = expected.iter().map(|r| -r).collect();
         es.tell(&fitness)?;
-        let (gbest_j, gbest) = expected
-            .iter()
-            .copied()
-            .enumerate()
-            .fold((0, f64::NEG_INFINITY), |acc, (j, r)| if r > acc.1 { (j, r) } else { acc });
+        let (gbest_j, gbest) =
+            expected
+                .iter()
+                .copied()
+                .enumerate()
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |acc, (j, r)| if r > acc.1 { (j, r) } else { acc },
+                );
         if best.as_ref().is_none_or(|(b, _)| gbest > *b) {
             best = Some((gbest, pop[gbest_j].clone()));
         }
@@ -231,14 +235,29 @@ pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
 
 /// Fraction of `trials` rollouts of `actions` with every per-step action perturbed by
 /// N(0, σ²) that do not fall (Fig. 5.16).
-pub fn survival_rate(env: &Env, goal: Vector3<f64>, actions: &[f32], sigma: f32, trials: usize, seed: u64) -> f64 {
+pub fn survival_rate(
+    env: &Env,
+    goal: Vector3<f64>,
+    actions: &[f32],
+    sigma: f32,
+    trials: usize,
+    seed: u64,
+) -> f64 {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let jobs: Vec<Vec<f32>> = (0..trials)
-        .map(|_| actions.iter().map(|a| a + sigma * normal(&mut rng)).collect())
+        .map(|_| {
+            actions
+                .iter()
+                .map(|a| a + sigma * normal(&mut rng))
+                .collect()
+        })
         .collect();
     let ok: usize = jobs
         .par_iter()
-        .map_init(|| env.clone(), |e, a| usize::from(!episode_reward(e, goal, a).1))
+        .map_init(
+            || env.clone(),
+            |e, a| usize::from(!episode_reward(e, goal, a).1),
+        )
         .sum();
     ok as f64 / trials.max(1) as f64
 }
@@ -253,7 +272,11 @@ mod tests {
         let mut env = Env::planar(TaskKind::Swimmer).unwrap();
         env.horizon = 20;
         // Two "keyframe" slots: the swimmer must discover an undulation over them.
-        env.base = vec![env.base[0].clone(), env.base[0].clone(), env.base[0].clone()];
+        env.base = vec![
+            env.base[0].clone(),
+            env.base[0].clone(),
+            env.base[0].clone(),
+        ];
         let goal = Vector3::zeros();
         let opts = TrajOptOptions {
             generations: 12,
@@ -263,7 +286,7 @@ mod tests {
             ..TrajOptOptions::default()
         };
         let r = optimize(&env, goal, &opts, |_| {}).unwrap();
-        let initial = episode_reward(&mut env.clone(), goal, &expand(&env, &vec![0.0; 6])).0;
+        let initial = episode_reward(&mut env.clone(), goal, &expand(&env, &[0.0; 6])).0;
         assert!(initial.abs() < 1e-6);
         assert!(r.reward > initial + 0.05, "{} vs {initial}", r.reward);
         assert_eq!(r.tuples.len(), 20);
