@@ -53,6 +53,14 @@ pub struct OptimizeArgs {
     /// Perturbed rollouts per perturbation size for the curve.
     #[arg(long, default_value_t = 40)]
     pub trials: usize,
+    /// A perturbed rollout succeeds when it does not fall and ends within this distance (m)
+    /// of the unperturbed trajectory's end.
+    #[arg(long, default_value_t = 3.0)]
+    pub radius: f64,
+    /// With --robustness-curve: reuse plain.json and robust.json already in --out instead of
+    /// optimizing again.
+    #[arg(long)]
+    pub reuse: bool,
     #[arg(long)]
     pub out: PathBuf,
     #[arg(long)]
@@ -237,6 +245,21 @@ fn optimize_once(
     Ok(r)
 }
 
+#[derive(Deserialize)]
+struct Saved {
+    actions: Vec<f32>,
+    reward: f64,
+    fell: bool,
+    simulations: u64,
+    root_path: Vec<[f64; 3]>,
+}
+
+fn load_actions(dir: &Path, name: &str) -> anyhow::Result<Saved> {
+    let p = dir.join(format!("{name}.json"));
+    let text = std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read", p.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a trajectory file", p.display()))
+}
+
 fn save_trajectory(dir: &Path, name: &str, r: &trajopt::TrajOptResult) -> anyhow::Result<()> {
     write_json(&dir.join(format!("{name}.json")), r)?;
     let tuples = postcard::to_allocvec(&r.tuples)?;
@@ -256,24 +279,43 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
     let env = flight_env(&args.creature, &args.keyframes, args.horizon)?;
     let goal = trajopt::straight_goal(&env, args.distance);
     let t0 = Instant::now();
-    let main = optimize_once(&env, goal, args, args.robust)?;
     let name = if args.robust > 0 { "robust" } else { "plain" };
-    save_trajectory(&args.out, name, &main)?;
+    let main = if args.reuse {
+        load_actions(&args.out, name)?
+    } else {
+        let r = optimize_once(&env, goal, args, args.robust)?;
+        save_trajectory(&args.out, name, &r)?;
+        Saved {
+            actions: r.actions,
+            reward: r.reward,
+            fell: r.fell,
+            simulations: r.simulations,
+            root_path: r.root_path,
+        }
+    };
     let mut robustness = None;
     if args.robustness_curve {
         let other_k = if args.robust > 0 { 0 } else { 10 };
-        let other = optimize_once(&env, goal, args, other_k)?;
-        save_trajectory(
-            &args.out,
-            if other_k > 0 { "robust" } else { "plain" },
-            &other,
-        )?;
+        let other_name = if other_k > 0 { "robust" } else { "plain" };
+        let other = if args.reuse {
+            load_actions(&args.out, other_name)?
+        } else {
+            let r = optimize_once(&env, goal, args, other_k)?;
+            save_trajectory(&args.out, other_name, &r)?;
+            Saved {
+                actions: r.actions,
+                reward: r.reward,
+                fell: r.fell,
+                simulations: r.simulations,
+                root_path: r.root_path,
+            }
+        };
         let (plain, robust) = if args.robust > 0 {
             (&other, &main)
         } else {
             (&main, &other)
         };
-        let sigmas = [0.0f32, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0];
+        let sigmas = [0.0f32, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5];
         let mut rows = Vec::new();
         let pb = bar(sigmas.len() as u64, "robustness");
         for (i, &s) in sigmas.iter().enumerate() {
@@ -286,6 +328,7 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                     &plain.actions,
                     s,
                     args.trials,
+                    args.radius,
                     seed,
                 ),
                 survival_robust: trajopt::survival_rate(
@@ -294,6 +337,7 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                     &robust.actions,
                     s,
                     args.trials,
+                    args.radius,
                     seed,
                 ),
             });

@@ -233,16 +233,24 @@ pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
     (tuples, path, total, false)
 }
 
-/// Fraction of `trials` rollouts of `actions` with every per-step action perturbed by
-/// N(0, σ²) that do not fall (Fig. 5.16).
+/// Fraction of `trials` rollouts of `actions`, every per-step action perturbed by N(0, σ²),
+/// that neither fall nor end farther than `radius` from the unperturbed end point: the
+/// deviation of the trajectory stays bounded (§5.3.2's secondary goal, Fig. 5.16).
 pub fn survival_rate(
     env: &Env,
     goal: Vector3<f64>,
     actions: &[f32],
     sigma: f32,
     trials: usize,
+    radius: f64,
     seed: u64,
 ) -> f64 {
+    let mut e = env.clone();
+    let (_, nominal_fell) = episode_reward(&mut e, goal, actions);
+    if nominal_fell {
+        return 0.0;
+    }
+    let nominal = root_position(&e.sim);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let jobs: Vec<Vec<f32>> = (0..trials)
         .map(|_| {
@@ -256,7 +264,10 @@ pub fn survival_rate(
         .par_iter()
         .map_init(
             || env.clone(),
-            |e, a| usize::from(!episode_reward(e, goal, a).1),
+            |e, a| {
+                let fell = episode_reward(e, goal, a).1;
+                usize::from(!fell && (root_position(&e.sim) - nominal).norm() <= radius)
+            },
         )
         .sum();
     ok as f64 / trials.max(1) as f64
@@ -295,5 +306,9 @@ mod tests {
         assert_eq!(r.tuples[0].s2, r.tuples[1].s);
         let sum: f64 = r.tuples.iter().map(|t| t.r as f64).sum();
         assert!((sum - r.reward).abs() < 1e-3 * r.reward.abs().max(1.0));
+        // Without perturbation every rollout ends where the nominal one does.
+        assert_eq!(survival_rate(&env, goal, &r.actions, 0.0, 3, 0.01, 1), 1.0);
+        // Huge noise scatters the end points beyond a centimetre.
+        assert!(survival_rate(&env, goal, &r.actions, 2.0, 3, 0.01, 1) < 1.0);
     }
 }
