@@ -256,7 +256,8 @@ struct Saved {
 
 fn load_actions(dir: &Path, name: &str) -> anyhow::Result<Saved> {
     let p = dir.join(format!("{name}.json"));
-    let text = std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read", p.display()))?;
+    let text =
+        std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read", p.display()))?;
     serde_json::from_str(&text).with_context(|| format!("{}: not a trajectory file", p.display()))
 }
 
