@@ -508,7 +508,20 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             l.pretrain(&scaled, 300)?;
             l.steps += r.simulations * env.horizon as u64;
         }
-        write_json(&args.out.join("config.json"), args)?;
+        // Absolute paths so that eval and resume work from any directory.
+        let mut saved = args.clone();
+        if let Some(c) = &args.creature {
+            saved.creature = Some(
+                std::fs::canonicalize(c)
+                    .with_context(|| format!("{}: cannot resolve", c.display()))?,
+            );
+            if let Some(k) = &args.keyframes
+                && PathBuf::from(k).is_file()
+            {
+                saved.keyframes = Some(std::fs::canonicalize(k)?.display().to_string());
+            }
+        }
+        write_json(&args.out.join("config.json"), &saved)?;
         checkpoint::save(&ck, &l)?;
         (args.clone(), l)
     };
