@@ -48,6 +48,10 @@ pub struct EnergyWeights {
     pub self_penetration: f64,
     /// Squared pixel distance of each hint point to its nearest body part.
     pub hint: f64,
+    /// Per actor, the shortfall of its shadow area below `min_presence` × target area / actors
+    /// (a fraction; not in the thesis: every actor who joins must help cast the shape, Strategy 5).
+    pub presence: f64,
+    pub min_presence: f64,
 }
 
 impl Default for EnergyWeights {
@@ -69,6 +73,8 @@ impl Default for EnergyWeights {
             prop_penetration: 20.0,
             self_penetration: 2.0,
             hint: 0.01,
+            presence: 1.0,
+            min_presence: 0.25,
         }
     }
 }
@@ -96,6 +102,7 @@ pub struct EnergyTerms {
     pub prop_penetration: f64,
     pub self_penetration: f64,
     pub hint: f64,
+    pub presence: f64,
     /// Not energies: the solution figures.
     pub iou: f64,
     pub min_com_margin: f64,
@@ -129,6 +136,7 @@ impl EnergyTerms {
                 w.self_penetration * self.self_penetration,
             ),
             ("hint", w.hint * self.hint),
+            ("presence", w.presence * self.presence),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_owned(), v))
@@ -361,6 +369,17 @@ impl Problem {
             })
             .map(|d| if d.is_finite() { d } else { 1e6 })
             .sum();
+        let share = w.min_presence * area / actors.len().max(1) as f64;
+        let presence = if share > 0.0 {
+            (0..actors.len())
+                .map(|a| {
+                    let own = raw.actor_area.get(a).copied().map_or(0.0, f64::from);
+                    (1.0 - own / share).max(0.0)
+                })
+                .sum()
+        } else {
+            0.0
+        };
         EnergyTerms {
             contour_position: shadow.contour_position / samples,
             contour_normal: shadow.contour_normal / samples,
@@ -375,6 +394,7 @@ impl Problem {
             prop_penetration: props,
             self_penetration: selfp,
             hint,
+            presence,
             iou: if union > 0.0 {
                 f64::from(raw.intersection_area) / union
             } else {
