@@ -8,6 +8,7 @@ mod flight;
 mod info;
 mod motion;
 mod motion_io;
+mod scene;
 mod shadow;
 mod shadow_export;
 mod shadow_morph;
@@ -45,6 +46,8 @@ enum Command {
     Flight(flight::FlightCommand),
     /// Labelled motion database, motion graph and connecting paths (thesis §4.2–4.3.1).
     Motion(motion::MotionArgs),
+    /// Candidate scenes from an event graph (thesis §4.3): generate, export, random graphs.
+    Scene(scene::SceneArgs),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -100,6 +103,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Shadow(ShadowCommand::Render(args)) => shadow::run_render(&args),
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
         Command::Motion(args) => motion::run(&args),
+        Command::Scene(args) => scene::run(&args),
         Command::Shadow(ShadowCommand::Morph(args)) => shadow_morph::run(&args),
         Command::Shadow(ShadowCommand::Export(args)) => shadow_export::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),

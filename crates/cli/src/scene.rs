@@ -1,0 +1,420 @@
+//! `choreo scene`: candidate scenes from an event graph (thesis §4.3): generate, export,
+//! random graphs. Each subcommand group lives in its own function; new groups (rank, plot,
+//! …) add a variant to [`SceneCommand`] and an arm to [`run`].
+
+use anyhow::{Context, bail};
+use motion_graph::event_graph::{EventEntry, EventGraphFile, load_event_graph};
+use motion_graph::generate::{GenerateOptions, Generator};
+use motion_graph::interaction::InteractionPair;
+use motion_graph::pipeline;
+use motion_graph::scene::SceneSet;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::json;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct SceneArgs {
+    #[command(subcommand)]
+    pub command: SceneCommand,
+}
+
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum SceneCommand {
+    /// Generate candidate scenes for an event graph from a built motion directory.
+    Generate(GenerateArgs),
+    /// Export one scene as one BVH per character or as an animated glTF scene.
+    Export(ExportArgs),
+    /// Write a random fight event graph.
+    Random(RandomArgs),
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct GenerateArgs {
+    /// Event graph (JSON).
+    #[arg(long)]
+    pub graph: PathBuf,
+    /// A directory written by `choreo motion build`.
+    #[arg(long)]
+    pub db: PathBuf,
+    #[arg(long, default_value_t = 1000)]
+    pub count: usize,
+    #[arg(long, default_value_t = 10_000)]
+    pub samples_per_cycle: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output directory (scenes.bin, summary.json).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print the figures as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, clap::ValueEnum, PartialEq, Eq)]
+pub enum ExportFormat {
+    Bvh,
+    Gltf,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ExportArgs {
+    /// A directory written by `choreo scene generate`.
+    #[arg(long)]
+    pub scenes: PathBuf,
+    /// The motion directory the scenes were generated from (default: recorded in the set).
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    #[arg(long)]
+    pub index: usize,
+    #[arg(long, value_enum)]
+    pub format: ExportFormat,
+    /// A directory for BVH (one file per character), a .glb file for glTF.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Output frame rate.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Skinned body (.gltf/.glb) for glTF; default the embedded body.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct RandomArgs {
+    #[arg(long, default_value_t = 20)]
+    pub actors: usize,
+    #[arg(long, default_value_t = 268)]
+    pub events: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn run(args: &SceneArgs) -> anyhow::Result<()> {
+    match &args.command {
+        SceneCommand::Generate(a) => generate(a),
+        SceneCommand::Export(a) => export(a),
+        SceneCommand::Random(a) => random(a),
+    }
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), in MiB.
+fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+const DB_LINK: &str = "db_dir.txt";
+
+fn load_pairs(db_dir: &Path) -> anyhow::Result<Vec<InteractionPair>> {
+    let p = db_dir.join(pipeline::PAIRS_FILE);
+    let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))
+}
+
+fn generate(a: &GenerateArgs) -> anyhow::Result<()> {
+    if a.count == 0 {
+        bail!("--count: expected at least 1 scene");
+    }
+    let t = Instant::now();
+    let (db, segments, graph, paths) = pipeline::load(&a.db)
+        .with_context(|| format!("loading the motion directory {}", a.db.display()))?;
+    let pairs = load_pairs(&a.db)?;
+    let t_load = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let verbs: BTreeSet<String> = segments
+        .iter()
+        .filter(|s| s.is_event())
+        .map(|s| s.verb.clone())
+        .collect();
+    let labels: BTreeSet<String> = segments
+        .iter()
+        .flat_map(|s| s.adverbs.iter().chain(&s.phrases).cloned())
+        .collect();
+    let event_graph = load_event_graph(&a.graph, &verbs, &labels)?;
+    let options = GenerateOptions {
+        count: a.count,
+        samples_per_cycle: a.samples_per_cycle,
+        seed: a.seed,
+        ..GenerateOptions::default()
+    };
+    let generator = Generator::new(
+        &db,
+        &segments,
+        &graph,
+        &paths,
+        &pairs,
+        &event_graph,
+        options,
+    )
+    .with_context(|| format!("event graph {}", a.graph.display()))?;
+    let t_prepare = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let bar = indicatif::ProgressBar::new(a.count as u64);
+    if a.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenes {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let set = generator
+        .generate(&|| bar.inc(1))
+        .with_context(|| format!("generating scenes for {}", a.graph.display()))?;
+    bar.finish_and_clear();
+    let t_generate = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    set.save(&a.out)?;
+    let db_abs = std::fs::canonicalize(&a.db).unwrap_or_else(|_| a.db.clone());
+    motion_io_write(&a.out.join(DB_LINK), db_abs.to_string_lossy().as_bytes())?;
+    let t_save = t.elapsed().as_secs_f64();
+    let n = set.scenes.len() as f64;
+    let h = 1.0 / db.fps;
+    let within = set
+        .scenes
+        .iter()
+        .filter(|s| s.residuals.within(0.05, h))
+        .count();
+    let mut contact: Vec<f64> = set
+        .scenes
+        .iter()
+        .flat_map(|s| s.residuals.contact.iter().copied())
+        .collect();
+    contact.sort_by(f64::total_cmp);
+    let median = |v: &[f64]| v.get(v.len() / 2).copied().unwrap_or(0.0);
+    let max_of = |f: &dyn Fn(&motion_graph::scene::CandidateScene) -> f64| {
+        set.scenes.iter().map(f).fold(0.0, f64::max)
+    };
+    let mut xi: Vec<f64> = set
+        .scenes
+        .iter()
+        .flat_map(|s| s.residuals.cycle_xi.iter().copied())
+        .collect();
+    xi.sort_by(f64::total_cmp);
+    let bytes = std::fs::metadata(a.out.join(motion_graph::scene::SCENES_FILE))
+        .map(|m| m.len())
+        .unwrap_or(0);
+    let report = json!({
+        "graph": event_graph.name,
+        "characters": event_graph.characters.len(),
+        "events": generator.preparation.events,
+        "edges": generator.preparation.edges,
+        "cycles": generator.preparation.cycles,
+        "cycle_walks": generator.preparation.cycle_descriptions,
+        "candidates_before_pruning": generator.preparation.candidates_before_pruning,
+        "candidates_after_pruning": generator.preparation.candidates_after_pruning,
+        "pruned_clips": generator.preparation.pruned,
+        "pseudo_idle_edges": generator.preparation.pseudo_idle_edges,
+        "scenes": set.scenes.len(),
+        "samples_per_cycle": a.samples_per_cycle,
+        "seed": a.seed,
+        "seconds": {
+            "load": t_load,
+            "prepare": t_prepare,
+            "generate": t_generate,
+            "save": t_save,
+        },
+        "peak_memory_mib": peak_memory_mib(),
+        "scenes_bin_bytes": bytes,
+        "residuals": {
+            "share_within_5cm_1frame": within as f64 / n,
+            "max_position_m": max_of(&|s| s.residuals.position),
+            "max_angle_rad": max_of(&|s| s.residuals.angle),
+            "max_time_s": max_of(&|s| s.residuals.time),
+            "median_cycle_xi": median(&xi),
+            "max_cycle_xi": xi.last().copied().unwrap_or(0.0),
+            "median_contact_m": median(&contact),
+            "mean_duration_s": set.scenes.iter().map(|s| s.duration).sum::<f64>() / n,
+        },
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "{}: {} events, {} edges, {} cycles; {} of {} candidates kept after pruning",
+            event_graph.name,
+            generator.preparation.events,
+            generator.preparation.edges,
+            generator.preparation.cycles,
+            generator.preparation.candidates_after_pruning,
+            generator.preparation.candidates_before_pruning
+        );
+        println!(
+            "{} scenes in {:.2} s ({:.1}% within 5 cm and one frame) → {}",
+            set.scenes.len(),
+            t_generate,
+            100.0 * within as f64 / n,
+            a.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn motion_io_write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    crate::motion_io::write_atomic(path, bytes)
+}
+
+fn export(a: &ExportArgs) -> anyhow::Result<()> {
+    let set = SceneSet::load(&a.scenes)?;
+    let db_dir = match &a.db {
+        Some(d) => d.clone(),
+        None => {
+            let p = a.scenes.join(DB_LINK);
+            PathBuf::from(
+                std::fs::read_to_string(&p)
+                    .with_context(|| format!("reading {} (or pass --db)", p.display()))?
+                    .trim(),
+            )
+        }
+    };
+    let db = motion_graph::db::MotionDb::load_cache(&db_dir)
+        .with_context(|| format!("loading the database in {}", db_dir.display()))?;
+    if db.checksum != set.info.db_checksum {
+        bail!(
+            "{}: the scenes were generated from another database (checksum {:#x}, this one {:#x})",
+            db_dir.display(),
+            set.info.db_checksum,
+            db.checksum
+        );
+    }
+    let Some(scene) = set.scenes.get(a.index) else {
+        bail!(
+            "--index {}: the set has {} scenes (0..{})",
+            a.index,
+            set.scenes.len(),
+            set.scenes.len().saturating_sub(1)
+        );
+    };
+    if !(a.fps.is_finite() && a.fps > 0.0) {
+        bail!("--fps: expected a positive frame rate, got {}", a.fps);
+    }
+    let motions = scene.motions(&db, a.fps)?;
+    match a.format {
+        ExportFormat::Bvh => {
+            std::fs::create_dir_all(&a.out)
+                .with_context(|| format!("creating {}", a.out.display()))?;
+            for (c, m) in scene.characters.iter().zip(&motions) {
+                let path = a.out.join(format!("{}.bvh", c.name));
+                skeleton::bvh::write_bvh_file(&path, m, &Default::default())?;
+                println!("wrote {} ({} frames)", path.display(), m.frame_count());
+            }
+        }
+        ExportFormat::Gltf => {
+            let body = crate::motion_io::load_body(a.body.as_deref())?;
+            let mut characters = Vec::with_capacity(motions.len());
+            for (c, m) in scene.characters.iter().zip(&motions) {
+                let canonical = skeleton::convention::to_canonical(m)
+                    .with_context(|| format!("{}: canonical skeleton", c.name))?;
+                let retargeted = skeleton::retarget::retarget(&canonical, &body.skeleton)
+                    .with_context(|| format!("{}: retargeting onto the body", c.name))?;
+                characters.push(skeleton::gltf_export::AnimatedCharacter {
+                    mesh: body.clone(),
+                    motion: retargeted,
+                    world_from_root: skeleton::RigidTransform::IDENTITY,
+                });
+            }
+            if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating {}", dir.display()))?;
+            }
+            skeleton::gltf_export::write_glb(&a.out, &characters)?;
+            println!(
+                "wrote {} ({} characters, {} frames)",
+                a.out.display(),
+                characters.len(),
+                motions.first().map_or(0, |m| m.frame_count())
+            );
+        }
+    }
+    Ok(())
+}
+
+/// A random fight: each event picks a random attacker and defender (a punch or kick with
+/// a block, duck or hit response), a few single-character events, appended to both
+/// characters' sequences.
+pub fn random_graph(actors: usize, events: usize, seed: u64) -> EventGraphFile {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let characters: Vec<String> = (0..actors).map(|k| format!("A{:02}", k + 1)).collect();
+    let mut evs = BTreeMap::new();
+    let mut sequences: BTreeMap<String, Vec<String>> =
+        characters.iter().map(|c| (c.clone(), Vec::new())).collect();
+    let width = events.to_string().len();
+    for k in 0..events {
+        let id = format!("e{:0width$}", k + 1);
+        let a = rng.random_range(0..actors);
+        let single = actors < 2 || rng.random_bool(0.08);
+        let entry = if single {
+            EventEntry {
+                verb: if rng.random_bool(0.5) { "walk" } else { "idle" }.into(),
+                active: vec![characters[a].clone()],
+                responsive: vec![],
+                response: None,
+                labels: vec![],
+            }
+        } else {
+            let mut r = rng.random_range(0..actors - 1);
+            if r >= a {
+                r += 1;
+            }
+            let verb = if rng.random_bool(0.8) { "punch" } else { "kick" };
+            let response = ["block", "duck", "get-hit"][rng.random_range(0..3)];
+            EventEntry {
+                verb: verb.into(),
+                active: vec![characters[a].clone()],
+                responsive: vec![characters[r].clone()],
+                response: (verb == "punch" && response != "get-hit").then(|| response.into()),
+                labels: vec![],
+            }
+        };
+        for p in entry.active.iter().chain(&entry.responsive) {
+            if let Some(s) = sequences.get_mut(p) {
+                s.push(id.clone());
+            }
+        }
+        evs.insert(id, entry);
+    }
+    EventGraphFile {
+        name: format!("random-{actors}x{events}-seed{seed}"),
+        characters,
+        events: evs,
+        sequences,
+    }
+}
+
+fn random(a: &RandomArgs) -> anyhow::Result<()> {
+    if a.actors == 0 || a.events == 0 {
+        bail!("--actors and --events: expected at least 1");
+    }
+    let g = random_graph(a.actors, a.events, a.seed);
+    let text = serde_json::to_string_pretty(&g)?;
+    motion_io_write(&a.out, text.as_bytes())?;
+    let index: BTreeMap<&str, usize> = g
+        .events
+        .keys()
+        .enumerate()
+        .map(|(i, k)| (k.as_str(), i))
+        .collect();
+    let mut edges = Vec::new();
+    for seq in g.sequences.values() {
+        for w in seq.windows(2) {
+            if let (Some(&x), Some(&y)) = (index.get(w[0].as_str()), index.get(w[1].as_str())) {
+                edges.push((x, y));
+            }
+        }
+    }
+    println!(
+        "wrote {}: {} actors, {} events, {} edges, {} cycles",
+        a.out.display(),
+        a.actors,
+        g.events.len(),
+        edges.len(),
+        motion_graph::cycles::cycle_rank(g.events.len(), &edges)
+    );
+    Ok(())
+}

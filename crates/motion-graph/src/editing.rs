@@ -1,0 +1,645 @@
+//! Multi-character Laplacian editing of root paths with time warping (thesis §4.3.6, after
+//! Kim et al. 2009; `ranking-features-editing.md` §3).
+//!
+//! Each character's root path is a ground frame per frame (position, facing). The shape of a
+//! path is kept through its local steps: the step from frame `i − 1` to `i` expressed in the
+//! heading frame of `i − 1`, and the heading change. (Fighters often stand still, where the
+//! tangent frames of a curve Laplacian vanish; heading frames do not, and a rotated step has
+//! its length, so no scale compensation is needed.) The edit minimises
+//! `Σ ‖p_i − p_{i−1} − R(θ_{i−1}) δ_i‖² + w_r Σ (θ_i − θ_{i−1} − ω_i)²` plus small anchors to the
+//! original and weighted soft handles, subject to the hard interaction constraints
+//! `H_b = H_a ∘ T` between characters (Eq. 4.6). All characters' unknowns form one sparse KKT
+//! system, re-linearised in `R(θ)` by Gauss–Newton steps and factorised by faer's sparse LU.
+//!
+//! Time warping solves the same kind of system in one dimension: frame intervals stay close
+//! to the originals, interacting frames get equal times (Eq. 4.7), and intervals whose rate
+//! leaves `[min_rate, max_rate]` are pinned by an active set so that time never reverses.
+
+use crate::ground::{Ground2, wrap_angle};
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+
+#[derive(Debug, thiserror::Error)]
+pub enum EditError {
+    #[error("constraint {index}: {what}")]
+    Constraint { index: usize, what: String },
+    #[error("the KKT system of the {what} could not be factorised: {message}")]
+    Solve { what: &'static str, message: String },
+}
+
+/// A reference to one frame of one character.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameRef {
+    pub character: usize,
+    pub frame: usize,
+}
+
+/// Hard relative constraint: `H_b = H_a ∘ a_from_b` (position and facing), and `t_b = t_a`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interaction {
+    pub a: FrameRef,
+    pub b: FrameRef,
+    pub a_from_b: Ground2,
+}
+
+/// Soft handle: pull a frame towards `target` with `weight`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Handle {
+    pub at: FrameRef,
+    pub target: Ground2,
+    pub weight: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct EditOptions {
+    /// Weight of heading-change differences (m² per rad²).
+    pub rotation_weight: f64,
+    /// Weight of the per-frame anchors to the original (fixes each path's rigid motion).
+    pub anchor_weight: f64,
+    pub max_iterations: usize,
+    /// Bounds of the time warp's rate (new / old frame interval).
+    pub min_rate: f64,
+    pub max_rate: f64,
+}
+
+impl Default for EditOptions {
+    fn default() -> Self {
+        Self {
+            rotation_weight: 0.05,
+            anchor_weight: 1e-4,
+            max_iterations: 8,
+            min_rate: 0.5,
+            max_rate: 2.0,
+        }
+    }
+}
+
+/// Result of the spatial edit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathEdit {
+    pub paths: Vec<Vec<Ground2>>,
+    /// Deformation energy of the result (shape terms only, m²).
+    pub energy: f64,
+    /// Largest position and facing error of the hard constraints (m, rad).
+    pub position_residual: f64,
+    pub angle_residual: f64,
+    pub max_displacement: f64,
+    pub iterations: usize,
+}
+
+/// Result of the time warp.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TimeWarp {
+    pub times: Vec<Vec<f64>>,
+    /// Σ (Δt' − Δt)² (s²).
+    pub energy: f64,
+    /// Largest synchronization error (s).
+    pub residual: f64,
+    /// Smallest and largest rate of the warped intervals.
+    pub rate: (f64, f64),
+    /// Whether the synchronization had to be relaxed to a soft constraint.
+    pub relaxed: bool,
+}
+
+fn unwrap_yaws(path: &[Ground2]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(path.len());
+    let mut prev: Option<(f64, f64)> = None;
+    for g in path {
+        let t = match prev {
+            None => g.yaw,
+            Some((raw, un)) => un + wrap_angle(g.yaw - raw),
+        };
+        out.push(t);
+        prev = Some((g.yaw, t));
+    }
+    out
+}
+
+/// `R(θ) v` on the ground (x, z) and its derivative in θ.
+fn rot(theta: f64, v: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    let (s, c) = theta.sin_cos();
+    let r = [v[0] * c + v[1] * s, -v[0] * s + v[1] * c];
+    (r, [r[1], -r[0]])
+}
+
+fn rot_inv(theta: f64, v: [f64; 2]) -> [f64; 2] {
+    rot(-theta, v).0
+}
+
+/// A sparse least-squares problem with linear equality constraints.
+struct Kkt {
+    n: usize,
+    h: Vec<Triplet<usize, usize, f64>>,
+    g: Vec<f64>,
+    c_rows: Vec<(Vec<(usize, f64)>, f64)>,
+}
+
+impl Kkt {
+    fn new(n: usize) -> Self {
+        Self {
+            n,
+            h: Vec::new(),
+            g: vec![0.0; n],
+            c_rows: Vec::new(),
+        }
+    }
+
+    /// Adds `w ‖Σ a_k x_k − b‖²`.
+    fn row(&mut self, entries: &[(usize, f64)], b: f64, w: f64) {
+        for &(i, a) in entries {
+            self.g[i] += w * a * b;
+            for &(j, c) in entries {
+                self.h.push(Triplet::new(i, j, w * a * c));
+            }
+        }
+    }
+
+    fn solve(&self, what: &'static str) -> Result<Vec<f64>, EditError> {
+        let m = self.c_rows.len();
+        let size = self.n + m;
+        let mut trips = self.h.clone();
+        for (r, (entries, _)) in self.c_rows.iter().enumerate() {
+            for &(i, a) in entries {
+                trips.push(Triplet::new(self.n + r, i, a));
+                trips.push(Triplet::new(i, self.n + r, a));
+            }
+        }
+        let err = |message: String| EditError::Solve { what, message };
+        let mat = SparseColMat::<usize, f64>::try_new_from_triplets(size, size, &trips)
+            .map_err(|e| err(format!("{e:?}")))?;
+        let lu = mat.sp_lu().map_err(|e| err(format!("{e:?}")))?;
+        let rhs = faer::Mat::<f64>::from_fn(size, 1, |i, _| {
+            if i < self.n {
+                self.g[i]
+            } else {
+                self.c_rows[i - self.n].1
+            }
+        });
+        let x = lu.solve(&rhs);
+        let out: Vec<f64> = (0..self.n).map(|i| x[(i, 0)]).collect();
+        if out.iter().any(|v| !v.is_finite()) {
+            return Err(err("singular system (non-finite solution)".into()));
+        }
+        Ok(out)
+    }
+}
+
+fn check_refs(paths_len: &[usize], interactions: &[Interaction]) -> Result<(), EditError> {
+    for (k, c) in interactions.iter().enumerate() {
+        for f in [c.a, c.b] {
+            let ok = paths_len
+                .get(f.character)
+                .is_some_and(|&n| f.frame < n);
+            if !ok {
+                return Err(EditError::Constraint {
+                    index: k,
+                    what: format!(
+                        "character {} frame {} does not exist",
+                        f.character, f.frame
+                    ),
+                });
+            }
+        }
+        if c.a.character == c.b.character {
+            return Err(EditError::Constraint {
+                index: k,
+                what: "both frames belong to one character".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Errors of the hard constraints for the given paths: (position m, facing rad).
+pub fn constraint_residuals(paths: &[Vec<Ground2>], interactions: &[Interaction]) -> (f64, f64) {
+    let mut pos: f64 = 0.0;
+    let mut ang: f64 = 0.0;
+    for c in interactions {
+        let (Some(ha), Some(hb)) = (
+            paths.get(c.a.character).and_then(|p| p.get(c.a.frame)),
+            paths.get(c.b.character).and_then(|p| p.get(c.b.frame)),
+        ) else {
+            continue;
+        };
+        let want = ha.compose(&c.a_from_b);
+        pos = pos.max(((want.x - hb.x).powi(2) + (want.z - hb.z).powi(2)).sqrt());
+        ang = ang.max(wrap_angle(want.yaw - hb.yaw).abs());
+    }
+    (pos, ang)
+}
+
+/// The spatial Laplacian edit of every character's root path at once.
+pub fn edit_paths(
+    paths: &[Vec<Ground2>],
+    interactions: &[Interaction],
+    handles: &[Handle],
+    opts: &EditOptions,
+) -> Result<PathEdit, EditError> {
+    let lens: Vec<usize> = paths.iter().map(Vec::len).collect();
+    check_refs(&lens, interactions)?;
+    let mut offset = Vec::with_capacity(paths.len());
+    let mut n = 0;
+    for &l in &lens {
+        offset.push(n);
+        n += 3 * l;
+    }
+    let col = |c: usize, i: usize, k: usize| offset[c] + 3 * i + k;
+    // Reference shape: local steps and heading changes.
+    let theta0: Vec<Vec<f64>> = paths.iter().map(|p| unwrap_yaws(p)).collect();
+    let steps: Vec<Vec<[f64; 2]>> = paths
+        .iter()
+        .zip(&theta0)
+        .map(|(p, th)| {
+            (1..p.len())
+                .map(|i| rot_inv(th[i - 1], [p[i].x - p[i - 1].x, p[i].z - p[i - 1].z]))
+                .collect()
+        })
+        .collect();
+    // Current estimate (x, z, θ per frame).
+    let mut x: Vec<f64> = vec![0.0; n];
+    for (c, p) in paths.iter().enumerate() {
+        for (i, g) in p.iter().enumerate() {
+            x[col(c, i, 0)] = g.x;
+            x[col(c, i, 1)] = g.z;
+            x[col(c, i, 2)] = theta0[c][i];
+        }
+    }
+    let mut iterations = 0;
+    let wr = opts.rotation_weight;
+    for _ in 0..opts.max_iterations.max(1) {
+        iterations += 1;
+        let mut kkt = Kkt::new(n);
+        for (c, p) in paths.iter().enumerate() {
+            for i in 1..p.len() {
+                let th = x[col(c, i - 1, 2)];
+                let (r, d) = rot(th, steps[c][i - 1]);
+                for k in 0..2 {
+                    // p_i − p_{i−1} − θ_{i−1} D δ = R δ − θ̄ D δ
+                    kkt.row(
+                        &[
+                            (col(c, i, k), 1.0),
+                            (col(c, i - 1, k), -1.0),
+                            (col(c, i - 1, 2), -d[k]),
+                        ],
+                        r[k] - th * d[k],
+                        1.0,
+                    );
+                }
+                let omega = theta0[c][i] - theta0[c][i - 1];
+                kkt.row(
+                    &[(col(c, i, 2), 1.0), (col(c, i - 1, 2), -1.0)],
+                    omega,
+                    wr,
+                );
+            }
+            for (i, g) in p.iter().enumerate() {
+                let w = opts.anchor_weight;
+                kkt.row(&[(col(c, i, 0), 1.0)], g.x, w);
+                kkt.row(&[(col(c, i, 1), 1.0)], g.z, w);
+                kkt.row(&[(col(c, i, 2), 1.0)], theta0[c][i], w * wr.max(1e-3));
+            }
+        }
+        for h in handles {
+            let (c, i) = (h.at.character, h.at.frame);
+            if c >= paths.len() || i >= lens[c] {
+                continue;
+            }
+            let th = x[col(c, i, 2)];
+            let target_th = th + wrap_angle(h.target.yaw - th);
+            kkt.row(&[(col(c, i, 0), 1.0)], h.target.x, h.weight);
+            kkt.row(&[(col(c, i, 1), 1.0)], h.target.z, h.weight);
+            kkt.row(&[(col(c, i, 2), 1.0)], target_th, h.weight);
+        }
+        for ic in interactions {
+            let (a, b) = (ic.a, ic.b);
+            let tha = x[col(a.character, a.frame, 2)];
+            let thb = x[col(b.character, b.frame, 2)];
+            // θ_b − θ_a = yaw + 2πm, the branch nearest the current estimate.
+            let want = ic.a_from_b.yaw + wrap_angle(thb - tha - ic.a_from_b.yaw);
+            kkt.c_rows.push((
+                vec![
+                    (col(b.character, b.frame, 2), 1.0),
+                    (col(a.character, a.frame, 2), -1.0),
+                ],
+                want,
+            ));
+            let (r, d) = rot(tha, [ic.a_from_b.x, ic.a_from_b.z]);
+            for k in 0..2 {
+                // p_b − p_a − θ_a D t = R t − θ̄_a D t
+                kkt.c_rows.push((
+                    vec![
+                        (col(b.character, b.frame, k), 1.0),
+                        (col(a.character, a.frame, k), -1.0),
+                        (col(a.character, a.frame, 2), -d[k]),
+                    ],
+                    r[k] - tha * d[k],
+                ));
+            }
+        }
+        let next = kkt.solve("spatial edit")?;
+        let change = next
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        x = next;
+        if change < 1e-12 {
+            break;
+        }
+    }
+    let mut out = Vec::with_capacity(paths.len());
+    let mut energy = 0.0;
+    let mut max_displacement: f64 = 0.0;
+    for (c, p) in paths.iter().enumerate() {
+        let q: Vec<Ground2> = (0..p.len())
+            .map(|i| Ground2::new(x[col(c, i, 0)], x[col(c, i, 1)], wrap_angle(x[col(c, i, 2)])))
+            .collect();
+        for i in 1..p.len() {
+            let (r, _) = rot(x[col(c, i - 1, 2)], steps[c][i - 1]);
+            let ex = x[col(c, i, 0)] - x[col(c, i - 1, 0)] - r[0];
+            let ez = x[col(c, i, 1)] - x[col(c, i - 1, 1)] - r[1];
+            let om = x[col(c, i, 2)] - x[col(c, i - 1, 2)] - (theta0[c][i] - theta0[c][i - 1]);
+            energy += ex * ex + ez * ez + wr * om * om;
+        }
+        for (a, b) in p.iter().zip(&q) {
+            max_displacement = max_displacement.max(((a.x - b.x).powi(2) + (a.z - b.z).powi(2)).sqrt());
+        }
+        out.push(q);
+    }
+    let (position_residual, angle_residual) = constraint_residuals(&out, interactions);
+    Ok(PathEdit {
+        paths: out,
+        energy,
+        position_residual,
+        angle_residual,
+        max_displacement,
+        iterations,
+    })
+}
+
+/// Largest synchronization error of `times` (s).
+pub fn sync_residual(times: &[Vec<f64>], interactions: &[Interaction]) -> f64 {
+    interactions
+        .iter()
+        .filter_map(|c| {
+            let ta = times.get(c.a.character)?.get(c.a.frame)?;
+            let tb = times.get(c.b.character)?.get(c.b.frame)?;
+            Some((ta - tb).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Time warp of every character's frame times at once (see the module text).
+pub fn time_warp(
+    times: &[Vec<f64>],
+    interactions: &[Interaction],
+    opts: &EditOptions,
+) -> Result<TimeWarp, EditError> {
+    let lens: Vec<usize> = times.iter().map(Vec::len).collect();
+    check_refs(&lens, interactions)?;
+    let mut offset = Vec::with_capacity(times.len());
+    let mut n = 0;
+    for &l in &lens {
+        offset.push(n);
+        n += l;
+    }
+    // Pinned intervals: (character, i) with the fixed interval length.
+    let mut pinned: Vec<(usize, usize, f64)> = Vec::new();
+    let mut relaxed = false;
+    let build = |pinned: &[(usize, usize, f64)], soft_sync: bool| {
+        let mut kkt = Kkt::new(n);
+        for (c, t) in times.iter().enumerate() {
+            for i in 1..t.len() {
+                if pinned.iter().any(|&(pc, pi, _)| pc == c && pi == i) {
+                    continue;
+                }
+                kkt.row(
+                    &[(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)],
+                    t[i] - t[i - 1],
+                    1.0,
+                );
+            }
+            for (i, &v) in t.iter().enumerate() {
+                kkt.row(&[(offset[c] + i, 1.0)], v, opts.anchor_weight);
+            }
+        }
+        for &(c, i, len) in pinned {
+            kkt.c_rows
+                .push((vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)], len));
+        }
+        for ic in interactions {
+            let entries = [
+                (offset[ic.a.character] + ic.a.frame, 1.0),
+                (offset[ic.b.character] + ic.b.frame, -1.0),
+            ];
+            if soft_sync {
+                kkt.row(&entries, 0.0, 1e4);
+            } else {
+                kkt.c_rows.push((entries.to_vec(), 0.0));
+            }
+        }
+        kkt
+    };
+    let mut solution = None;
+    for _ in 0..50 {
+        let kkt = build(&pinned, relaxed);
+        let x = match kkt.solve("time warp") {
+            Ok(x) => x,
+            Err(e) if !relaxed => {
+                let _ = e;
+                relaxed = true;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let mut violated = false;
+        for (c, t) in times.iter().enumerate() {
+            for i in 1..t.len() {
+                let old = t[i] - t[i - 1];
+                if old <= 0.0 {
+                    continue;
+                }
+                let new = x[offset[c] + i] - x[offset[c] + i - 1];
+                let rate = new / old;
+                let bound = if rate < opts.min_rate - 1e-9 {
+                    Some(opts.min_rate)
+                } else if rate > opts.max_rate + 1e-9 {
+                    Some(opts.max_rate)
+                } else {
+                    None
+                };
+                if let Some(b) = bound
+                    && !pinned.iter().any(|&(pc, pi, _)| pc == c && pi == i)
+                {
+                    pinned.push((c, i, b * old));
+                    violated = true;
+                }
+            }
+        }
+        solution = Some(x);
+        if !violated {
+            break;
+        }
+    }
+    let x = solution.unwrap_or_else(|| times.iter().flatten().copied().collect());
+    let mut out = Vec::with_capacity(times.len());
+    let mut energy = 0.0;
+    let mut rate = (f64::INFINITY, f64::NEG_INFINITY);
+    for (c, t) in times.iter().enumerate() {
+        let mut w: Vec<f64> = (0..t.len()).map(|i| x[offset[c] + i]).collect();
+        // Clamp any interval the active set could not pin (never reverse time).
+        for i in 1..w.len() {
+            let old = t[i] - t[i - 1];
+            let lo = w[i - 1] + opts.min_rate * old.max(0.0);
+            if w[i] < lo {
+                w[i] = lo;
+            }
+            let new = w[i] - w[i - 1];
+            energy += (new - old).powi(2);
+            if old > 0.0 {
+                rate.0 = rate.0.min(new / old);
+                rate.1 = rate.1.max(new / old);
+            }
+        }
+        out.push(w);
+    }
+    if rate.0 > rate.1 {
+        rate = (1.0, 1.0);
+    }
+    let residual = sync_residual(&out, interactions);
+    Ok(TimeWarp {
+        times: out,
+        energy,
+        residual,
+        rate,
+        relaxed,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A curving walk: 60 frames, 4 cm steps, turning 1° per frame.
+    fn walk(x0: f64, z0: f64, yaw0: f64, n: usize) -> Vec<Ground2> {
+        let mut g = Ground2::new(x0, z0, yaw0);
+        let mut out = vec![g];
+        for _ in 1..n {
+            g = g.compose(&Ground2::new(0.0, 0.04, 1f64.to_radians()));
+            out.push(g);
+        }
+        out
+    }
+
+    #[test]
+    fn unchanged_without_constraints() {
+        let paths = vec![walk(0.0, 0.0, 0.3, 60), walk(2.0, 1.0, -2.0, 40)];
+        let r = edit_paths(&paths, &[], &[], &EditOptions::default()).unwrap();
+        for (a, b) in paths.iter().flatten().zip(r.paths.iter().flatten()) {
+            assert!(a.difference(b, 1.0) < 1e-9, "{a:?} {b:?}");
+        }
+        assert!(r.energy < 1e-16);
+        let times = vec![
+            (0..60).map(|i| i as f64 / 30.0).collect::<Vec<_>>(),
+            (0..40).map(|i| 0.5 + i as f64 / 30.0).collect(),
+        ];
+        let w = time_warp(&times, &[], &EditOptions::default()).unwrap();
+        for (a, b) in times.iter().flatten().zip(w.times.iter().flatten()) {
+            assert!((a - b).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn meets_hard_constraints() {
+        let paths = vec![walk(0.0, 0.0, 0.3, 60), walk(2.0, 1.0, -2.0, 40)];
+        // B's frame 30 must stand 1 m in front of A's frame 45, facing it (yaw π), though it
+        // is about 1.5 m and 40° off; A's frame 10 must see B's frame 5 at (−1, 0.5).
+        let want = Ground2::new(0.0, 1.0, std::f64::consts::PI);
+        let cons = [
+            Interaction {
+                a: FrameRef {
+                    character: 0,
+                    frame: 45,
+                },
+                b: FrameRef {
+                    character: 1,
+                    frame: 30,
+                },
+                a_from_b: want,
+            },
+            Interaction {
+                a: FrameRef {
+                    character: 0,
+                    frame: 10,
+                },
+                b: FrameRef {
+                    character: 1,
+                    frame: 5,
+                },
+                a_from_b: Ground2::new(-1.0, 0.5, 0.2),
+            },
+        ];
+        let (p0, _) = constraint_residuals(&paths, &cons);
+        assert!(p0 > 0.5);
+        let r = edit_paths(&paths, &cons, &[], &EditOptions::default()).unwrap();
+        assert!(r.position_residual < 1e-6, "{}", r.position_residual);
+        assert!(r.angle_residual < 1e-6, "{}", r.angle_residual);
+        let b = r.paths[1][30];
+        let a = r.paths[0][45];
+        assert!(a.compose(&want).difference(&b, 1.0) < 1e-6);
+        assert!(r.energy > 0.0);
+        // Step lengths stay close to 4 cm (shape kept, deformation spread).
+        for p in &r.paths {
+            for w in p.windows(2) {
+                let d = ((w[1].x - w[0].x).powi(2) + (w[1].z - w[0].z).powi(2)).sqrt();
+                assert!((d - 0.04).abs() < 0.05, "{d}");
+            }
+        }
+    }
+
+    #[test]
+    fn time_warp_synchronizes_and_is_monotone() {
+        let h = 1.0 / 30.0;
+        let times = vec![
+            (0..90).map(|i| i as f64 * h).collect::<Vec<_>>(),
+            (0..90).map(|i| 0.4 + i as f64 * h).collect(),
+        ];
+        // A's frame 20 with B's frame 10 (0.07 s apart), A's 80 with B's 30 (1.07 s apart):
+        // B must run slower than A between them, beyond the 2× bound at first try.
+        let cons = [
+            Interaction {
+                a: FrameRef {
+                    character: 0,
+                    frame: 20,
+                },
+                b: FrameRef {
+                    character: 1,
+                    frame: 10,
+                },
+                a_from_b: Ground2::IDENTITY,
+            },
+            Interaction {
+                a: FrameRef {
+                    character: 0,
+                    frame: 80,
+                },
+                b: FrameRef {
+                    character: 1,
+                    frame: 30,
+                },
+                a_from_b: Ground2::IDENTITY,
+            },
+        ];
+        let opts = EditOptions::default();
+        let w = time_warp(&times, &cons, &opts).unwrap();
+        assert!(w.residual < 1e-6, "{}", w.residual);
+        for t in &w.times {
+            for p in t.windows(2) {
+                let rate = (p[1] - p[0]) / h;
+                assert!(rate > 0.0);
+                assert!(rate >= opts.min_rate - 1e-6 && rate <= opts.max_rate + 1e-6, "{rate}");
+            }
+        }
+        assert!(w.rate.1 > 1.5);
+    }
+}

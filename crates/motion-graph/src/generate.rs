@@ -1,0 +1,1169 @@
+//! Candidate scene generation from a motion cascade (thesis Algorithm 2): cycles in the order
+//! of §4.3.4, each sampled many times for the free elements (event clips or pairs,
+//! connecting paths, pseudo idle stretches) keeping the best ξ (Eq. 4.3); the rest picked
+//! at random among connected candidates; characters placed through their interactions;
+//! remaining mismatches removed by Laplacian editing and time warping (§4.3.6).
+//!
+//! Each scene has its own `ChaCha8Rng` seeded with `seed + index`, so a run is reproducible
+//! whatever the number of threads.
+
+use crate::cascade::{CascadeError, MotionCascade, NodeCandidate, clip_for, prune_around};
+use crate::cycles::{Cycle, Step, cycle_rank, cycle_xi, ordered_cycles};
+use crate::db::MotionDb;
+use crate::editing::{EditError, EditOptions, FrameRef, Interaction, edit_paths, time_warp};
+use crate::event_graph::EventGraph;
+use crate::graph::{FrameClass, MotionGraph, heading, step_delta};
+use crate::ground::Ground2;
+use crate::interaction::InteractionPair;
+use crate::labels::Segment;
+use crate::paths::PathTable;
+use crate::scene::{
+    CandidateScene, CharacterTrack, Energies, Piece, PieceKind, Residuals, SceneConstraint,
+    SceneSet, SceneSetInfo, placed_poses, sample_at,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, thiserror::Error)]
+pub enum GenerateError {
+    #[error(transparent)]
+    Cascade(#[from] CascadeError),
+    #[error("cycle {index} ({description}): {why}")]
+    Cycle {
+        index: usize,
+        description: String,
+        why: String,
+    },
+    #[error("scene {index}: {why}")]
+    Scene { index: usize, why: String },
+    #[error("scene {index}: {err}")]
+    Edit { index: usize, err: EditError },
+    #[error("the database has no idle filler stretch of at least {frames} frames")]
+    NoIdle { frames: usize },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenerateOptions {
+    pub count: usize,
+    pub samples_per_cycle: usize,
+    pub seed: u64,
+    /// A character edge gets a pseudo idle stretch when the event graph leaves it this much
+    /// more time than its clips and a typical connecting path take (s).
+    pub idle_gap: f64,
+    /// Duration range of pseudo idle events (s).
+    pub idle_seconds: (f64, f64),
+    #[serde(skip)]
+    pub edit: EditOptions,
+}
+
+impl Default for GenerateOptions {
+    fn default() -> Self {
+        Self {
+            count: 1000,
+            samples_per_cycle: 10_000,
+            seed: 1,
+            idle_gap: 1.0,
+            idle_seconds: (1.0, 3.0),
+            edit: EditOptions::default(),
+        }
+    }
+}
+
+/// A stretch of idle filler frames `[start, start + len)` within one trial.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct IdleRun {
+    pub start: usize,
+    pub len: usize,
+}
+
+/// A chosen pseudo idle stretch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct IdleChoice {
+    pub start: usize,
+    pub frames: usize,
+}
+
+/// The decisions of one scene.
+#[derive(Clone, Debug, Default)]
+pub struct Choices {
+    pub node: Vec<Option<NodeCandidate>>,
+    pub idle_node: Vec<Option<IdleChoice>>,
+    /// Index of the connecting path within its path-table entry.
+    pub edge_path: Vec<Option<u32>>,
+    pub edge_idle: Vec<Option<IdleChoice>>,
+    /// Whether the edge's choices are all made.
+    pub edge_done: Vec<bool>,
+}
+
+/// Figures of the preparation (cascade and cycles).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Preparation {
+    pub events: usize,
+    pub edges: usize,
+    pub cycles: usize,
+    pub cycle_descriptions: Vec<String>,
+    pub candidates_before_pruning: usize,
+    pub candidates_after_pruning: usize,
+    pub pruned: usize,
+    pub pseudo_idle_edges: usize,
+    pub idle_runs: usize,
+}
+
+/// Everything a scene is generated from.
+pub struct Generator<'a> {
+    pub db: &'a MotionDb,
+    pub segments: &'a [Segment],
+    pub paths: &'a PathTable,
+    pub pairs: &'a [InteractionPair],
+    pub graph: &'a EventGraph,
+    pub cascade: MotionCascade,
+    /// `(from, to)` node of each edge of `graph.edges()`, and its character.
+    pub edges: Vec<(usize, usize)>,
+    pub edge_character: Vec<usize>,
+    pub cycles: Vec<Cycle>,
+    /// Target pseudo idle length (s) of each edge, when it gets one.
+    pub edge_gap: Vec<Option<f64>>,
+    pub idle_runs: Vec<IdleRun>,
+    pub options: GenerateOptions,
+    pub preparation: Preparation,
+}
+
+/// Low-speed runs of idle filler frames (at least `min_len` frames) in the motion graph.
+pub fn idle_runs(db: &MotionDb, graph: &MotionGraph, min_len: usize) -> Vec<IdleRun> {
+    let mut out = Vec::new();
+    for (c, clip) in db.clips.iter().enumerate() {
+        let n = clip.frame_count();
+        let mut k = 0;
+        while k + 1 < n {
+            let ok = |k: usize| {
+                let f = db.global(c, k);
+                let speed = clip.heading[k].difference(&clip.heading[k + 1], 0.0) * db.fps;
+                graph.in_graph.get(f).copied().unwrap_or(false)
+                    && graph.class.get(f) == Some(&FrameClass::Idle)
+                    && speed < 0.8
+            };
+            if !ok(k) {
+                k += 1;
+                continue;
+            }
+            let s = k;
+            while k + 1 < n && ok(k) {
+                k += 1;
+            }
+            // Frames s..k are idle; keep one frame before the trial's end for the last step.
+            if k - s >= min_len {
+                out.push(IdleRun {
+                    start: db.global(c, s),
+                    len: k - s,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn rel(db: &MotionDb, a: usize, b: usize) -> Ground2 {
+    heading(db, a).relative(&heading(db, b))
+}
+
+impl<'a> Generator<'a> {
+    /// Builds and prunes the cascade, orders the cycles and marks the edges that need pseudo
+    /// idle stretches.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        db: &'a MotionDb,
+        segments: &'a [Segment],
+        motion_graph: &MotionGraph,
+        paths: &'a PathTable,
+        pairs: &'a [InteractionPair],
+        graph: &'a EventGraph,
+        options: GenerateOptions,
+    ) -> Result<Generator<'a>, GenerateError> {
+        let mut cascade = MotionCascade::build(graph, segments, paths, pairs)?;
+        let before: usize = cascade.candidates.iter().map(Vec::len).sum();
+        let pruned = cascade.prune(graph)?;
+        let after: usize = cascade.candidates.iter().map(Vec::len).sum();
+        let event_edges = graph.edges();
+        let edges: Vec<(usize, usize)> = event_edges.iter().map(|e| (e.from, e.to)).collect();
+        let edge_character = event_edges.iter().map(|e| e.character).collect();
+        let cycles = ordered_cycles(graph.events.len(), &edges);
+        debug_assert_eq!(cycles.len(), cycle_rank(graph.events.len(), &edges));
+        let idle = idle_runs(db, motion_graph, (0.5 * db.fps) as usize);
+        if idle.is_empty() {
+            return Err(GenerateError::NoIdle {
+                frames: (0.5 * db.fps) as usize,
+            });
+        }
+        let mut g = Generator {
+            db,
+            segments,
+            paths,
+            pairs,
+            graph,
+            cascade,
+            edges,
+            edge_character,
+            cycles,
+            edge_gap: Vec::new(),
+            idle_runs: idle,
+            options,
+            preparation: Preparation {
+                events: graph.events.len(),
+                edges: event_edges.len(),
+                cycles: 0,
+                cycle_descriptions: Vec::new(),
+                candidates_before_pruning: before,
+                candidates_after_pruning: after,
+                pruned,
+                pseudo_idle_edges: 0,
+                idle_runs: 0,
+            },
+        };
+        g.edge_gap = g.pseudo_idle_gaps();
+        g.preparation.cycles = g.cycles.len();
+        g.preparation.cycle_descriptions = (0..g.cycles.len()).map(|k| g.describe_cycle(k)).collect();
+        g.preparation.pseudo_idle_edges = g.edge_gap.iter().filter(|x| x.is_some()).count();
+        g.preparation.idle_runs = g.idle_runs.len();
+        Ok(g)
+    }
+
+    /// `e1 → e2 → e3 ← e4 …` with the character of each step.
+    pub fn describe_cycle(&self, k: usize) -> String {
+        let Some(c) = self.cycles.get(k) else {
+            return String::new();
+        };
+        let ev = |n: usize| self.graph.events.get(n).map_or("?", |e| e.id.as_str());
+        let who = |e: usize| {
+            self.edge_character
+                .get(e)
+                .and_then(|&c| self.graph.characters.get(c))
+                .map_or("?", String::as_str)
+        };
+        let mut s = ev(c.start).to_string();
+        let mut v = c.start;
+        let shared_back: Vec<Step> = c
+            .shared
+            .iter()
+            .rev()
+            .map(|s| Step {
+                edge: s.edge,
+                forward: !s.forward,
+            })
+            .collect();
+        for st in c.free.iter().chain(&shared_back) {
+            let (a, b) = self.edges[st.edge];
+            let w = if a == v { b } else { a };
+            let arrow = if st.forward { "→" } else { "←" };
+            s.push_str(&format!(" {arrow}[{}] {}", who(st.edge), ev(w)));
+            v = w;
+        }
+        s
+    }
+
+    fn frame_seconds(&self) -> f64 {
+        1.0 / self.db.fps
+    }
+
+    fn segment_of(&self, clip: u32) -> Option<&Segment> {
+        let s = *self.cascade.segment_of_clip.get(clip as usize)?;
+        self.segments.get(s)
+    }
+
+    /// `(first, key, last)` global frames of the clip `c` plays at node `n`.
+    fn clip_frames(&self, n: usize, clip: u32) -> Option<(usize, usize, usize)> {
+        let seg = self.segment_of(clip)?;
+        let first = self.db.global(seg.clip, seg.first);
+        let last = self.db.global(seg.clip, seg.last);
+        let two = self.graph.events.get(n)?.responsive.is_some();
+        let key = match seg.interaction {
+            Some(k) if two && k >= seg.first && k <= seg.last => self.db.global(seg.clip, k),
+            _ => first,
+        };
+        Some((first, key, last))
+    }
+
+    fn mean_clip_parts(&self, n: usize) -> (f64, f64) {
+        let list = &self.cascade.candidates[n];
+        if list.is_empty() {
+            return (0.0, 0.0);
+        }
+        let (mut pre, mut post, mut k) = (0.0f64, 0.0f64, 0.0f64);
+        for cand in list.iter().take(64) {
+            for c in self.graph.events[n].participants() {
+                if let Some(clip) = clip_for(self.graph, n, c, cand)
+                    && let Some((f, key, l)) = self.clip_frames(n, clip)
+                {
+                    pre += (key - f) as f64;
+                    post += (l - key) as f64;
+                    k += 1.0;
+                }
+            }
+        }
+        let h = self.frame_seconds();
+        (pre / k.max(1.0) * h, post / k.max(1.0) * h)
+    }
+
+    /// Longest-path time estimates of the events with typical durations; edges left with
+    /// more than `idle_gap` spare seconds get a pseudo idle stretch of that length.
+    fn pseudo_idle_gaps(&self) -> Vec<Option<f64>> {
+        let h = self.frame_seconds();
+        let mut steps = 0.0f64;
+        let mut count = 0.0f64;
+        for e in &self.paths.entries {
+            for p in e.paths.iter().take(4) {
+                steps += p.steps as f64;
+                count += 1.0;
+            }
+        }
+        let mean_path = steps / count.max(1.0) * h;
+        let parts: Vec<(f64, f64)> = (0..self.graph.events.len())
+            .map(|n| self.mean_clip_parts(n))
+            .collect();
+        let idle_mean = 0.5 * (self.options.idle_seconds.0 + self.options.idle_seconds.1);
+        let typical = |e: usize| {
+            let (i, j) = self.edges[e];
+            let (ii, jj) = (self.graph.events[i].is_idle(), self.graph.events[j].is_idle());
+            let post = if ii { idle_mean } else { parts[i].1 };
+            let mid = if ii || jj { h } else { mean_path };
+            let pre = if jj { 0.0 } else { parts[j].0 };
+            post + mid + pre
+        };
+        // Topological order (the validated graph has no directed cycle).
+        let n = self.graph.events.len();
+        let mut indeg = vec![0usize; n];
+        for &(_, b) in &self.edges {
+            indeg[b] += 1;
+        }
+        let mut order: Vec<usize> = (0..n).filter(|&v| indeg[v] == 0).collect();
+        let mut k = 0;
+        while k < order.len() {
+            let v = order[k];
+            k += 1;
+            for &(a, b) in &self.edges {
+                if a == v {
+                    indeg[b] -= 1;
+                    if indeg[b] == 0 {
+                        order.push(b);
+                    }
+                }
+            }
+        }
+        let mut est = vec![0.0f64; n];
+        for &v in &order {
+            for (e, &(a, b)) in self.edges.iter().enumerate() {
+                if a == v {
+                    est[b] = est[b].max(est[a] + typical(e));
+                }
+            }
+        }
+        (0..self.edges.len())
+            .map(|e| {
+                let (a, b) = self.edges[e];
+                if self.graph.events[a].is_idle() || self.graph.events[b].is_idle() {
+                    return None;
+                }
+                let gap = est[b] - est[a] - typical(e);
+                (gap > self.options.idle_gap).then_some(gap)
+            })
+            .collect()
+    }
+
+    fn sample_idle(&self, rng: &mut ChaCha8Rng, seconds: f64) -> IdleChoice {
+        let want = (seconds * self.db.fps).round().max(1.0) as usize;
+        // Prefer runs long enough; else the longest of a few draws.
+        let mut best: Option<IdleRun> = None;
+        for _ in 0..8 {
+            let r = self.idle_runs[rng.random_range(0..self.idle_runs.len())];
+            if r.len >= want {
+                best = Some(r);
+                break;
+            }
+            if best.is_none_or(|b| r.len > b.len) {
+                best = Some(r);
+            }
+        }
+        let r = best.unwrap_or(self.idle_runs[0]);
+        let frames = want.min(r.len).max(1);
+        let start = r.start + rng.random_range(0..=(r.len - frames));
+        IdleChoice { start, frames }
+    }
+
+    fn idle_transform(&self, c: &IdleChoice) -> Ground2 {
+        rel(self.db, c.start, c.start + c.frames)
+    }
+
+    /// Key-to-key transform in node frames and duration (s) of edge `e` under `ch`
+    /// (`None` when its choices are missing or not connected).
+    pub fn edge_transform(&self, e: usize, ch: &Choices) -> Option<(Ground2, f64)> {
+        let (i, j) = self.edges[e];
+        let c = self.edge_character[e];
+        let (ni, nj) = (&self.graph.events[i], &self.graph.events[j]);
+        let mut m = Ground2::IDENTITY;
+        let mut steps = 0usize;
+        // Out of node i.
+        let clip_i = if ni.is_idle() {
+            let idle = ch.idle_node[i]?;
+            m = m.compose(&self.idle_transform(&idle));
+            steps += idle.frames;
+            None
+        } else {
+            let cand = ch.node[i]?;
+            let clip = clip_for(self.graph, i, c, &cand)?;
+            let (_, key, last) = self.clip_frames(i, clip)?;
+            m = m.compose(&rel(self.db, key, last));
+            steps += last - key;
+            Some((clip, last))
+        };
+        // Between.
+        let clip_j = if nj.is_idle() {
+            None
+        } else {
+            let cand = ch.node[j]?;
+            Some(clip_for(self.graph, j, c, &cand)?)
+        };
+        match (clip_i, clip_j) {
+            (Some((a, _)), Some(b)) => {
+                let entry = *self.cascade.entry_index.get(&(a, b))?;
+                let path = self
+                    .paths
+                    .entries
+                    .get(entry as usize)?
+                    .paths
+                    .get(ch.edge_path[e]? as usize)?;
+                m = m.compose(&path.transform);
+                steps += path.steps as usize;
+                if self.edge_gap[e].is_some() {
+                    let idle = ch.edge_idle[e]?;
+                    m = m.compose(&self.idle_transform(&idle));
+                    steps += idle.frames;
+                }
+            }
+            (Some((_, last)), None) => {
+                m = m.compose(&step_delta(self.db, last));
+                steps += 1;
+            }
+            _ => {}
+        }
+        // Into node j.
+        if let Some(b) = clip_j {
+            let (first, key, _) = self.clip_frames(j, b)?;
+            m = m.compose(&rel(self.db, first, key));
+            steps += key - first;
+        }
+        // Node frames: the responsive character stands at N ∘ t_ar.
+        let offset = |n: usize, cand: Option<NodeCandidate>| -> Option<Ground2> {
+            let ev = &self.graph.events[n];
+            if ev.responsive == Some(c) {
+                let pair = self.pairs.get(cand?.pair? as usize)?;
+                Some(pair.t_ar)
+            } else {
+                Some(Ground2::IDENTITY)
+            }
+        };
+        let oi = offset(i, ch.node[i])?;
+        let oj = offset(j, ch.node[j])?;
+        let g = oi.compose(&m).compose(&oj.inverse());
+        Some((g, steps as f64 * self.frame_seconds()))
+    }
+
+    fn node_links(&self, n: usize, cand: &NodeCandidate, ch: &Choices, cycle_edges: &[usize]) -> bool {
+        // Every cycle edge at n whose other node is chosen must have a path.
+        for &e in cycle_edges {
+            let (a, b) = self.edges[e];
+            let c = self.edge_character[e];
+            let (other, forward) = if a == n { (b, true) } else if b == n { (a, false) } else { continue };
+            let Some(oc) = ch.node[other] else {
+                continue;
+            };
+            let (x, y) = if forward { (cand, &oc) } else { (&oc, cand) };
+            let (from, to) = if forward { (n, other) } else { (other, n) };
+            if let (Some(p), Some(q)) = (
+                clip_for(self.graph, from, c, x),
+                clip_for(self.graph, to, c, y),
+            ) && !self.cascade.connects(p, q)
+            {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Fills the undecided elements of `nodes` / `edges` at random (connected choices only);
+    /// `false` when some node found no connected candidate.
+    fn fill(
+        &self,
+        rng: &mut ChaCha8Rng,
+        ch: &mut Choices,
+        lists: &[Vec<NodeCandidate>],
+        nodes: &[usize],
+        edges: &[usize],
+    ) -> bool {
+        for &n in nodes {
+            if self.graph.events[n].is_idle() {
+                if ch.idle_node[n].is_none() {
+                    let (lo, hi) = self.options.idle_seconds;
+                    let s = rng.random_range(lo..=hi.max(lo));
+                    ch.idle_node[n] = Some(self.sample_idle(rng, s));
+                }
+                continue;
+            }
+            if ch.node[n].is_some() {
+                continue;
+            }
+            let list = &lists[n];
+            if list.is_empty() {
+                return false;
+            }
+            let mut found = None;
+            for _ in 0..64 {
+                let cand = list[rng.random_range(0..list.len())];
+                if self.node_links(n, &cand, ch, edges) {
+                    found = Some(cand);
+                    break;
+                }
+            }
+            if found.is_none() {
+                // Exhaustive scan from a random start before giving up.
+                let s = rng.random_range(0..list.len());
+                found = (0..list.len())
+                    .map(|k| list[(s + k) % list.len()])
+                    .find(|cand| self.node_links(n, cand, ch, edges));
+            }
+            match found {
+                Some(c) => ch.node[n] = Some(c),
+                None => return false,
+            }
+        }
+        for &e in edges {
+            if ch.edge_done[e] {
+                continue;
+            }
+            let (i, j) = self.edges[e];
+            let c = self.edge_character[e];
+            let clips = (
+                ch.node[i].and_then(|x| clip_for(self.graph, i, c, &x)),
+                ch.node[j].and_then(|y| clip_for(self.graph, j, c, &y)),
+            );
+            if let (Some(a), Some(b)) = clips {
+                let Some(&entry) = self.cascade.entry_index.get(&(a, b)) else {
+                    return false;
+                };
+                let count = self
+                    .paths
+                    .entries
+                    .get(entry as usize)
+                    .map_or(0, |x| x.paths.len());
+                if count == 0 {
+                    return false;
+                }
+                ch.edge_path[e] = Some(rng.random_range(0..count) as u32);
+                if let Some(gap) = self.edge_gap[e] {
+                    let s = rng.random_range(0.5 * gap..=1.5 * gap);
+                    ch.edge_idle[e] = Some(self.sample_idle(rng, s));
+                }
+            }
+        }
+        true
+    }
+
+    fn mark_done(&self, ch: &mut Choices, edges: &[usize]) {
+        for &e in edges {
+            ch.edge_done[e] = true;
+        }
+    }
+
+    /// The choices of scene `index`: each cycle in order sampled `samples_per_cycle` times,
+    /// the best ξ kept, then the remaining nodes and edges; returns them and each cycle's ξ.
+    pub fn choose(&self, index: usize, rng: &mut ChaCha8Rng) -> Result<(Choices, Vec<f64>), GenerateError> {
+        let n = self.graph.events.len();
+        let m = self.edges.len();
+        let mut ch = Choices {
+            node: vec![None; n],
+            idle_node: vec![None; n],
+            edge_path: vec![None; m],
+            edge_idle: vec![None; m],
+            edge_done: vec![false; m],
+        };
+        let mut lists = self.cascade.candidates.clone();
+        let mut xis = Vec::with_capacity(self.cycles.len());
+        for (k, cycle) in self.cycles.iter().enumerate() {
+            let edges: Vec<usize> = cycle.edges().collect();
+            let nodes = walk_nodes(cycle, &self.edges);
+            let mut best: Option<(f64, Choices)> = None;
+            for _ in 0..self.options.samples_per_cycle.max(1) {
+                let mut trial = ch.clone();
+                if !self.fill(rng, &mut trial, &lists, &nodes, &edges) {
+                    continue;
+                }
+                let mut ok = true;
+                let x = cycle_xi(cycle, |e| {
+                    self.edge_transform(e, &trial).unwrap_or_else(|| {
+                        ok = false;
+                        (Ground2::IDENTITY, 0.0)
+                    })
+                });
+                if ok && best.as_ref().is_none_or(|(b, _)| x < *b) {
+                    best = Some((x, trial));
+                }
+            }
+            let Some((x, chosen)) = best else {
+                return Err(GenerateError::Cycle {
+                    index: k,
+                    description: self.describe_cycle(k),
+                    why: format!(
+                        "no feasible choice of clips and connecting paths in {} samples",
+                        self.options.samples_per_cycle
+                    ),
+                });
+            };
+            ch = chosen;
+            self.mark_done(&mut ch, &edges);
+            xis.push(x);
+            // Fix the chosen candidates and prune their neighbourhood (Algorithm 2, line 5).
+            let mut changed = Vec::new();
+            for &v in &nodes {
+                if let Some(c) = ch.node[v]
+                    && lists[v].len() > 1
+                {
+                    lists[v] = vec![c];
+                    changed.push(v);
+                }
+            }
+            prune_around(&mut lists, self.graph, &self.cascade.entry_index, &changed).map_err(
+                |e| GenerateError::Scene {
+                    index,
+                    why: format!("after cycle {k}: {e}"),
+                },
+            )?;
+        }
+        // Everything outside the cycles, in event order.
+        let all_nodes: Vec<usize> = (0..n).collect();
+        let rest: Vec<usize> = (0..m).filter(|&e| !ch.edge_done[e]).collect();
+        for attempt in 0..16 {
+            let mut trial = ch.clone();
+            if self.fill(rng, &mut trial, &lists, &all_nodes, &rest) {
+                ch = trial;
+                break;
+            }
+            if attempt == 15 {
+                return Err(GenerateError::Scene {
+                    index,
+                    why: "no connected choice for the events outside the cycles".into(),
+                });
+            }
+        }
+        self.mark_done(&mut ch, &rest);
+        Ok((ch, xis))
+    }
+
+    /// One candidate scene.
+    pub fn scene(&self, index: usize) -> Result<CandidateScene, GenerateError> {
+        let seed = self.options.seed.wrapping_add(index as u64);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (ch, xis) = self.choose(index, &mut rng)?;
+        self.realize(index, seed, &ch, xis, &mut rng)
+    }
+
+    /// Node sequences and pieces of every character, with the node index of each event's
+    /// key frame.
+    fn tracks(&self, ch: &Choices) -> Option<Vec<(Vec<u32>, Vec<Piece>, Vec<(usize, usize)>)>> {
+        let mut out = Vec::with_capacity(self.graph.characters.len());
+        let edge_of = |c: usize, i: usize, j: usize| {
+            (0..self.edges.len())
+                .find(|&e| self.edge_character[e] == c && self.edges[e] == (i, j))
+        };
+        for (c, seq) in self.graph.sequences.iter().enumerate() {
+            let mut nodes: Vec<u32> = Vec::new();
+            let mut pieces = Vec::new();
+            let mut keys = Vec::new();
+            for (k, &n) in seq.iter().enumerate() {
+                let ev = &self.graph.events[n];
+                let start = nodes.len() as u32;
+                if ev.is_idle() {
+                    let idle = ch.idle_node[n]?;
+                    keys.push((n, nodes.len()));
+                    nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                    pieces.push(Piece {
+                        kind: PieceKind::Idle,
+                        start,
+                        len: idle.frames as u32,
+                    });
+                } else {
+                    let cand = ch.node[n]?;
+                    let clip = clip_for(self.graph, n, c, &cand)?;
+                    let (first, key, last) = self.clip_frames(n, clip)?;
+                    keys.push((n, nodes.len() + key - first));
+                    nodes.extend((first..=last).map(|f| f as u32));
+                    pieces.push(Piece {
+                        kind: PieceKind::EventClip {
+                            event: n,
+                            segment: self.segment_of(clip)?.name.clone(),
+                        },
+                        start,
+                        len: (last + 1 - first) as u32,
+                    });
+                }
+                let Some(&next) = seq.get(k + 1) else {
+                    continue;
+                };
+                if ev.is_idle() || self.graph.events[next].is_idle() {
+                    continue;
+                }
+                let e = edge_of(c, n, next)?;
+                let a = clip_for(self.graph, n, c, &ch.node[n]?)?;
+                let b = clip_for(self.graph, next, c, &ch.node[next]?)?;
+                let entry = *self.cascade.entry_index.get(&(a, b))?;
+                let pidx = ch.edge_path[e]?;
+                let path = self.paths.entries.get(entry as usize)?.paths.get(pidx as usize)?;
+                let (_, _, last) = self.clip_frames(n, a)?;
+                let pn = path.nodes(last);
+                let start = nodes.len() as u32;
+                if pn.len() > 2 {
+                    nodes.extend(pn[1..pn.len() - 1].iter().map(|&f| f as u32));
+                    pieces.push(Piece {
+                        kind: PieceKind::ConnectingPath {
+                            from: self.paths.events.get(a as usize)?.clone(),
+                            to: self.paths.events.get(b as usize)?.clone(),
+                            path: pidx,
+                        },
+                        start,
+                        len: (pn.len() - 2) as u32,
+                    });
+                }
+                if let Some(idle) = ch.edge_idle[e] {
+                    let start = nodes.len() as u32;
+                    nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                    pieces.push(Piece {
+                        kind: PieceKind::Idle,
+                        start,
+                        len: idle.frames as u32,
+                    });
+                }
+            }
+            out.push((nodes, pieces, keys));
+        }
+        Some(out)
+    }
+
+    fn realize(
+        &self,
+        index: usize,
+        seed: u64,
+        ch: &Choices,
+        xis: Vec<f64>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<CandidateScene, GenerateError> {
+        let fail = |why: &str| GenerateError::Scene {
+            index,
+            why: why.to_string(),
+        };
+        let mut tracks = self.tracks(ch).ok_or_else(|| fail("incomplete choices"))?;
+        let h = self.frame_seconds();
+        let nc = tracks.len();
+        // Interactions: (event, active, a key node, responsive, r key node, pair).
+        let mut inter = Vec::new();
+        for (n, ev) in self.graph.events.iter().enumerate() {
+            let Some(r) = ev.responsive else {
+                continue;
+            };
+            let key = |c: usize| {
+                tracks[c]
+                    .2
+                    .iter()
+                    .find(|(e, _)| *e == n)
+                    .map(|&(_, k)| k)
+            };
+            let pair = ch.node[n]
+                .and_then(|x| x.pair)
+                .and_then(|p| self.pairs.get(p as usize))
+                .ok_or_else(|| fail("interaction without a pair"))?;
+            let (Some(ka), Some(kr)) = (key(ev.active), key(r)) else {
+                return Err(fail("interaction frame missing"));
+            };
+            inter.push((n, ev.active, ka, r, kr, pair));
+        }
+        // Place characters along a spanning tree of their interactions.
+        let mut local: Vec<Vec<Ground2>> = tracks
+            .iter()
+            .map(|(nodes, _, _)| {
+                let v: Vec<usize> = nodes.iter().map(|&f| f as usize).collect();
+                crate::synth::headings(self.db, &v)
+            })
+            .collect();
+        let mut world_from_local: Vec<Option<Ground2>> = vec![None; nc];
+        let mut start_time: Vec<f64> = vec![0.0; nc];
+        let mut component = 0;
+        for root in 0..nc {
+            if world_from_local[root].is_some() || tracks[root].0.is_empty() {
+                continue;
+            }
+            let first = local[root].first().copied().unwrap_or_default();
+            world_from_local[root] =
+                Some(Ground2::new(4.0 * component as f64, 0.0, 0.0).compose(&first.inverse()));
+            component += 1;
+            let mut grew = true;
+            while grew {
+                grew = false;
+                for &(_, a, ka, r, kr, pair) in &inter {
+                    match (world_from_local[a], world_from_local[r]) {
+                        (Some(wa), None) => {
+                            world_from_local[r] = Some(
+                                wa.compose(&local[a][ka])
+                                    .compose(&pair.t_ar)
+                                    .compose(&local[r][kr].inverse()),
+                            );
+                            start_time[r] = start_time[a] + (ka as f64 - kr as f64) * h;
+                            grew = true;
+                        }
+                        (None, Some(wr)) => {
+                            world_from_local[a] = Some(
+                                wr.compose(&local[r][kr])
+                                    .compose(&pair.t_ra)
+                                    .compose(&local[a][ka].inverse()),
+                            );
+                            start_time[a] = start_time[r] + (kr as f64 - ka as f64) * h;
+                            grew = true;
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        let mut end_time: Vec<f64> = (0..nc)
+            .map(|c| start_time[c] + tracks[c].0.len().saturating_sub(1) as f64 * h)
+            .collect();
+        let busy: Vec<usize> = (0..nc).filter(|&c| !tracks[c].0.is_empty()).collect();
+        let t0 = busy.iter().map(|&c| start_time[c]).fold(f64::INFINITY, f64::min);
+        let t1 = busy.iter().map(|&c| end_time[c]).fold(f64::NEG_INFINITY, f64::max);
+        let (t0, t1) = if t0.is_finite() { (t0, t1) } else { (0.0, 4.0) };
+        // Pseudo idle nodes at the start and end, and for characters with nothing to do.
+        let centre = {
+            let mut s = (0.0, 0.0, 0.0);
+            for &c in &busy {
+                if let (Some(w), Some(l)) = (world_from_local[c], local[c].first()) {
+                    let g = w.compose(l);
+                    s = (s.0 + g.x, s.1 + g.z, s.2 + 1.0);
+                }
+            }
+            if s.2 > 0.0 { (s.0 / s.2, s.1 / s.2) } else { (0.0, 0.0) }
+        };
+        for c in 0..nc {
+            if tracks[c].0.is_empty() {
+                let idle = self.sample_idle(rng, t1 - t0);
+                let nodes: Vec<u32> = (idle.start..idle.start + idle.frames).map(|f| f as u32).collect();
+                tracks[c].1.push(Piece {
+                    kind: PieceKind::Idle,
+                    start: 0,
+                    len: idle.frames as u32,
+                });
+                tracks[c].0 = nodes;
+                let v: Vec<usize> = tracks[c].0.iter().map(|&f| f as usize).collect();
+                local[c] = crate::synth::headings(self.db, &v);
+                let ang = rng.random_range(0.0..std::f64::consts::TAU);
+                let (x, z) = (centre.0 + 2.5 * ang.sin(), centre.1 + 2.5 * ang.cos());
+                // Face the centre: forward (+Z) towards it.
+                let yaw = (centre.0 - x).atan2(centre.1 - z);
+                let first = local[c].first().copied().unwrap_or_default();
+                world_from_local[c] = Some(Ground2::new(x, z, yaw).compose(&first.inverse()));
+                start_time[c] = t0;
+                end_time[c] = t0 + (idle.frames.saturating_sub(1)) as f64 * h;
+                continue;
+            }
+            let lead = ((start_time[c] - t0) / h).round() as usize;
+            // A character whose last event is a fall stays down (holds its last pose).
+            let stays_down = self.graph.sequences[c]
+                .last()
+                .is_some_and(|&n| self.graph.events[n].verb == "fall-down");
+            let tail = if stays_down {
+                0
+            } else {
+                ((t1 - end_time[c]) / h).round() as usize
+            };
+            if lead > 0 {
+                let idle = self.sample_idle(rng, lead as f64 * h);
+                let w0 = world_from_local[c]
+                    .unwrap_or_default()
+                    .compose(&local[c][0]);
+                let d = idle.frames;
+                let (nodes, pieces, keys) = &mut tracks[c];
+                let mut pre: Vec<u32> = (idle.start..idle.start + d).map(|f| f as u32).collect();
+                pre.append(nodes);
+                *nodes = pre;
+                for p in pieces.iter_mut() {
+                    p.start += d as u32;
+                }
+                pieces.insert(
+                    0,
+                    Piece {
+                        kind: PieceKind::Idle,
+                        start: 0,
+                        len: d as u32,
+                    },
+                );
+                for k in keys.iter_mut() {
+                    k.1 += d;
+                }
+                for x in inter.iter_mut() {
+                    if x.1 == c {
+                        x.2 += d;
+                    }
+                    if x.3 == c {
+                        x.4 += d;
+                    }
+                }
+                let v: Vec<usize> = nodes.iter().map(|&f| f as usize).collect();
+                local[c] = crate::synth::headings(self.db, &v);
+                world_from_local[c] = Some(w0.compose(&local[c][d].inverse()));
+                start_time[c] -= d as f64 * h;
+            }
+            if tail > 0 {
+                let idle = self.sample_idle(rng, tail as f64 * h);
+                let (nodes, pieces, _) = &mut tracks[c];
+                pieces.push(Piece {
+                    kind: PieceKind::Idle,
+                    start: nodes.len() as u32,
+                    len: idle.frames as u32,
+                });
+                nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                let v: Vec<usize> = nodes.iter().map(|&f| f as usize).collect();
+                local[c] = crate::synth::headings(self.db, &v);
+            }
+        }
+        let original: Vec<Vec<Ground2>> = (0..nc)
+            .map(|c| {
+                let w = world_from_local[c].unwrap_or_default();
+                local[c].iter().map(|l| w.compose(l)).collect()
+            })
+            .collect();
+        let times: Vec<Vec<f64>> = (0..nc)
+            .map(|c| {
+                (0..tracks[c].0.len())
+                    .map(|k| start_time[c] + k as f64 * h)
+                    .collect()
+            })
+            .collect();
+        let interactions: Vec<Interaction> = inter
+            .iter()
+            .map(|&(_, a, ka, r, kr, pair)| Interaction {
+                a: FrameRef {
+                    character: a,
+                    frame: ka,
+                },
+                b: FrameRef {
+                    character: r,
+                    frame: kr,
+                },
+                a_from_b: pair.t_ar,
+            })
+            .collect();
+        let edit = edit_paths(&original, &interactions, &[], &self.options.edit)
+            .map_err(|err| GenerateError::Edit { index, err })?;
+        let warp = time_warp(&times, &interactions, &self.options.edit)
+            .map_err(|err| GenerateError::Edit { index, err })?;
+        let mut characters = Vec::with_capacity(nc);
+        for (c, (nodes, pieces, keys)) in tracks.into_iter().enumerate() {
+            characters.push(CharacterTrack {
+                name: self.graph.characters[c].clone(),
+                nodes,
+                pieces,
+                event_frames: keys.iter().map(|&(e, k)| (e as u32, k as u32)).collect(),
+                root_path: edit.paths[c].clone(),
+                original_path: original[c].clone(),
+                times: warp.times[c].clone(),
+            });
+        }
+        let constraints: Vec<SceneConstraint> = inter
+            .iter()
+            .map(|&(n, a, ka, r, kr, pair)| SceneConstraint {
+                event: n,
+                active: a,
+                responsive: r,
+                active_frame: ka as u32,
+                responsive_frame: kr as u32,
+                t_ar: pair.t_ar,
+                active_joint: pair.contact.active_joint.clone(),
+                responsive_joint: pair.contact.responsive_joint.clone(),
+            })
+            .collect();
+        let mut scene = CandidateScene {
+            index,
+            seed,
+            characters,
+            constraints,
+            energies: Energies {
+                spatial: edit.energy,
+                temporal: warp.energy,
+                max_displacement: edit.max_displacement,
+                warp_rate: warp.rate,
+            },
+            residuals: Residuals {
+                cycle_xi: xis,
+                position: edit.position_residual,
+                angle: edit.angle_residual,
+                time: warp.residual,
+                contact: Vec::new(),
+            },
+            duration: 0.0,
+        };
+        let (a, b) = scene.time_span();
+        scene.duration = b - a;
+        scene.residuals.contact = contact_distances(self.db, &scene)?;
+        Ok(scene)
+    }
+
+    /// `count` scenes in parallel; `progress` is called once per finished scene.
+    pub fn generate(&self, progress: &(dyn Fn() + Sync)) -> Result<SceneSet, GenerateError> {
+        let scenes: Result<Vec<CandidateScene>, GenerateError> = (0..self.options.count)
+            .into_par_iter()
+            .map(|i| {
+                let s = self.scene(i);
+                progress();
+                s
+            })
+            .collect();
+        Ok(SceneSet {
+            info: SceneSetInfo {
+                graph_name: self.graph.name.clone(),
+                characters: self.graph.characters.clone(),
+                events: self.graph.events.iter().map(|e| e.id.clone()).collect(),
+                db_checksum: self.db.checksum,
+                fps: self.db.fps,
+                seed: self.options.seed,
+                samples_per_cycle: self.options.samples_per_cycle,
+            },
+            scenes: scenes?,
+        })
+    }
+
+    /// Transform products and signed durations along both sides (`p`, `p'`) of each cycle,
+    /// measured on a scene's root paths (edited, or as placed before editing) and times: equal
+    /// sides when every interaction is met; before editing, their ξ is the sampled one.
+    pub fn cycle_sides(&self, scene: &CandidateScene, edited: bool) -> Vec<CycleSides> {
+        let frame_of = |c: usize, n: usize| -> Option<(Ground2, f64)> {
+            let t = scene.characters.get(c)?;
+            let k = t.event_frames.iter().find(|(e, _)| *e as usize == n)?.1 as usize;
+            let p = if edited { &t.root_path } else { &t.original_path };
+            let time = if edited {
+                *t.times.get(k)?
+            } else {
+                k as f64 / self.db.fps
+            };
+            Some((*p.get(k)?, time))
+        };
+        self.cycles
+            .iter()
+            .map(|cycle| {
+                let edge = |e: usize| -> (Ground2, f64) {
+                    let (i, j) = self.edges[e];
+                    let c = self.edge_character[e];
+                    let off = |n: usize| -> Ground2 {
+                        if self.graph.events[n].responsive == Some(c) {
+                            scene
+                                .constraints
+                                .iter()
+                                .find(|x| x.event == n)
+                                .map_or(Ground2::IDENTITY, |x| x.t_ar)
+                        } else {
+                            Ground2::IDENTITY
+                        }
+                    };
+                    match (frame_of(c, i), frame_of(c, j)) {
+                        (Some((a, ta)), Some((b, tb))) => (
+                            off(i).compose(&a.relative(&b)).compose(&off(j).inverse()),
+                            tb - ta,
+                        ),
+                        _ => (Ground2::IDENTITY, f64::NAN),
+                    }
+                };
+                let (l, lt) = crate::cycles::walk_product(&cycle.free, edge);
+                let (r, rt) = crate::cycles::walk_product(&cycle.shared, edge);
+                CycleSides {
+                    free: (l, lt),
+                    shared: (r, rt),
+                }
+            })
+            .collect()
+    }
+}
+
+/// Transform and duration along the free and the shared side of a cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CycleSides {
+    pub free: (Ground2, f64),
+    pub shared: (Ground2, f64),
+}
+
+impl CycleSides {
+    /// ξ between the sides (Eq. 4.3).
+    pub fn xi(&self) -> f64 {
+        crate::cycles::xi(&self.free.0, self.free.1, &self.shared.0, self.shared.1)
+    }
+
+    /// `p'⁻¹ p` (the identity when the cycle closes) and the time difference.
+    pub fn mismatch(&self) -> (Ground2, f64) {
+        (self.shared.0.relative(&self.free.0), self.free.1 - self.shared.1)
+    }
+}
+
+/// Nodes of a cycle in walk order (start, along `p` to end, back along `p'`).
+fn walk_nodes(cycle: &Cycle, edges: &[(usize, usize)]) -> Vec<usize> {
+    let mut out = vec![cycle.start];
+    let mut v = cycle.start;
+    for s in &cycle.free {
+        let (a, b) = edges[s.edge];
+        v = if a == v { b } else { a };
+        out.push(v);
+    }
+    let mut v = cycle.start;
+    let mut back = Vec::new();
+    for s in &cycle.shared {
+        let (a, b) = edges[s.edge];
+        v = if a == v { b } else { a };
+        back.push(v);
+    }
+    out.extend(back.into_iter().rev());
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|x| seen.insert(*x));
+    out
+}
+
+/// Effector-to-target distance of every constraint on the output poses (m).
+fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, GenerateError> {
+    let placed: Vec<Vec<skeleton::Pose>> = scene
+        .characters
+        .iter()
+        .map(|t| placed_poses(db, t, scene.index))
+        .collect::<Result<_, _>>()
+        .map_err(|e| GenerateError::Scene {
+            index: scene.index,
+            why: e.to_string(),
+        })?;
+    let mut out = Vec::with_capacity(scene.constraints.len());
+    for c in &scene.constraints {
+        let (Some(ta), Some(tr)) = (scene.characters.get(c.active), scene.characters.get(c.responsive))
+        else {
+            continue;
+        };
+        let (Some(&time), Some(pa), Some(pr)) = (
+            ta.times.get(c.active_frame as usize),
+            placed.get(c.active),
+            placed.get(c.responsive),
+        ) else {
+            continue;
+        };
+        let a = sample_at(pa, &ta.times, time);
+        let r = sample_at(pr, &tr.times, time);
+        let (Some(ja), Some(jr)) = (db.skeleton.find(&c.active_joint), db.skeleton.find(&c.responsive_joint))
+        else {
+            continue;
+        };
+        let xa = skeleton::joint_positions(&db.skeleton, &a);
+        let xr = skeleton::joint_positions(&db.skeleton, &r);
+        if let (Some(p), Some(q)) = (xa.get(ja), xr.get(jr)) {
+            out.push((*p - *q).length());
+        }
+    }
+    Ok(out)
+}

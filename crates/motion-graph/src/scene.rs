@@ -1,0 +1,396 @@
+//! Candidate scenes (thesis §4.3, Algorithm 2): per character the chosen event clips, connecting
+//! paths and pseudo idle stretches as a sequence of database frames, the root path after
+//! Laplacian editing and the warped frame times (§4.3.6), the interaction constraints, and the
+//! deformation energies and residuals the ranking reads (P_deform, P_residual).
+//!
+//! A [`SceneSet`] is stored as `scenes.bin` (magic, format version, checksum, postcard) plus a
+//! human-readable `summary.json`.
+
+use crate::db::{Fnv64, MotionDb};
+use crate::ground::Ground2;
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+use skeleton::{Motion, Pose};
+use std::path::{Path, PathBuf};
+
+/// Bumped whenever the stored layout changes.
+pub const SCENE_FORMAT_VERSION: u32 = 1;
+const SCENE_MAGIC: &[u8; 8] = b"CHSCENE\0";
+/// Binary file of a scene directory.
+pub const SCENES_FILE: &str = "scenes.bin";
+/// JSON summary of a scene directory.
+pub const SUMMARY_FILE: &str = "summary.json";
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("reading '{path}': {err}")]
+    Io { path: PathBuf, err: std::io::Error },
+    #[error("writing '{path}': {err}")]
+    Write { path: PathBuf, err: std::io::Error },
+    #[error("'{path}': {what}")]
+    Format { path: PathBuf, what: String },
+    #[error("scene {index}: {what}")]
+    Scene { index: usize, what: String },
+}
+
+/// What a span of a character's frames plays.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PieceKind {
+    /// The event clip (label segment name) chosen for event `event` of the graph.
+    EventClip { event: usize, segment: String },
+    /// A connecting path of the path table between two event clips (index into the entry).
+    ConnectingPath { from: String, to: String, path: u32 },
+    /// A pseudo idle node: filler frames of the database (§4.3.3).
+    Idle,
+}
+
+/// A span `[start, start + len)` of [`CharacterTrack::nodes`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Piece {
+    pub kind: PieceKind,
+    pub start: u32,
+    pub len: u32,
+}
+
+/// One character of a candidate scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CharacterTrack {
+    pub name: String,
+    /// Global database frames played in order.
+    pub nodes: Vec<u32>,
+    pub pieces: Vec<Piece>,
+    /// `(event, node)`: the node index of each of the character's events' key frame (the
+    /// interaction frame of two-character events, else the event's first frame).
+    pub event_frames: Vec<(u32, u32)>,
+    /// World root heading frame per node after spatial editing (x, z, yaw).
+    pub root_path: Vec<Ground2>,
+    /// Root heading frame per node before editing (rigidly placed sequence).
+    pub original_path: Vec<Ground2>,
+    /// Scene time of each node after time warping (s, nondecreasing).
+    pub times: Vec<f64>,
+}
+
+/// A hard interaction constraint between two characters (Eqs. 4.6–4.7).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneConstraint {
+    /// Event index in the graph.
+    pub event: usize,
+    pub active: usize,
+    pub responsive: usize,
+    /// Indices into each character's `nodes` of the synchronized interaction frames.
+    pub active_frame: u32,
+    pub responsive_frame: u32,
+    /// Responder's heading frame seen from the attacker's at those frames.
+    pub t_ar: Ground2,
+    pub active_joint: String,
+    pub responsive_joint: String,
+}
+
+/// Deformation energies of the Laplacian edit and the time warp.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Energies {
+    /// Σ of squared Laplacian (shape) residuals of the edited root paths (m²) plus the
+    /// weighted squared heading-change differences.
+    pub spatial: f64,
+    /// Σ of squared frame-interval changes of the time warp (s²).
+    pub temporal: f64,
+    /// Largest root displacement by the edit (m).
+    pub max_displacement: f64,
+    /// Range of the time-warp's local rates (min, max of new/old frame interval).
+    pub warp_rate: (f64, f64),
+}
+
+/// Residuals of a scene (before and after editing).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Residuals {
+    /// ξ (Eq. 4.3) of each cycle after sampling, before editing.
+    pub cycle_xi: Vec<f64>,
+    /// Largest relative-placement position error over interactions after editing (m).
+    pub position: f64,
+    /// Largest relative-heading error after editing (rad).
+    pub angle: f64,
+    /// Largest synchronization error after time warping (s).
+    pub time: f64,
+    /// Effector-to-target distance per interaction on the output motion (m).
+    pub contact: Vec<f64>,
+}
+
+impl Residuals {
+    /// Whether every interaction is within `metres` and `seconds`.
+    pub fn within(&self, metres: f64, seconds: f64) -> bool {
+        self.position < metres && self.time < seconds
+    }
+}
+
+/// One candidate scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CandidateScene {
+    pub index: usize,
+    /// The seed its ChaCha8Rng was seeded with (`seed + index`).
+    pub seed: u64,
+    pub characters: Vec<CharacterTrack>,
+    pub constraints: Vec<SceneConstraint>,
+    pub energies: Energies,
+    pub residuals: Residuals,
+    /// Scene length (s): from the earliest to the latest warped time.
+    pub duration: f64,
+}
+
+/// Header information shared by the scenes of a set.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneSetInfo {
+    pub graph_name: String,
+    pub characters: Vec<String>,
+    /// Event ids in graph order.
+    pub events: Vec<String>,
+    pub db_checksum: u64,
+    pub fps: f64,
+    pub seed: u64,
+    pub samples_per_cycle: usize,
+}
+
+/// Every candidate scene of one generation run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneSet {
+    pub info: SceneSetInfo,
+    pub scenes: Vec<CandidateScene>,
+}
+
+/// Summary line of one scene in `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneSummary {
+    pub index: usize,
+    pub duration: f64,
+    pub spatial_energy: f64,
+    pub temporal_energy: f64,
+    pub position_residual: f64,
+    pub time_residual: f64,
+    pub max_cycle_xi: f64,
+}
+
+impl SceneSet {
+    /// `MAGIC ‖ version ‖ FNV-64 of the payload ‖ postcard(self)`.
+    pub fn encode(&self, path: &Path) -> Result<Vec<u8>, SceneError> {
+        let payload = postcard::to_stdvec(self).map_err(|e| SceneError::Format {
+            path: path.to_path_buf(),
+            what: format!("encoding failed: {e}"),
+        })?;
+        let mut h = Fnv64::default();
+        h.update(&payload);
+        let mut bytes = Vec::with_capacity(payload.len() + 20);
+        bytes.extend_from_slice(SCENE_MAGIC);
+        bytes.extend_from_slice(&SCENE_FORMAT_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&h.finish().to_le_bytes());
+        bytes.extend_from_slice(&payload);
+        Ok(bytes)
+    }
+
+    pub fn decode(bytes: &[u8], path: &Path) -> Result<SceneSet, SceneError> {
+        let err = |what: String| SceneError::Format {
+            path: path.to_path_buf(),
+            what,
+        };
+        if bytes.get(..8) != Some(SCENE_MAGIC.as_slice()) {
+            return Err(err("not a choreo scene set (bad magic)".into()));
+        }
+        let version = bytes
+            .get(8..12)
+            .and_then(|b| b.try_into().ok())
+            .map(u32::from_le_bytes);
+        if version != Some(SCENE_FORMAT_VERSION) {
+            return Err(err(format!(
+                "format version {version:?}, expected {SCENE_FORMAT_VERSION}"
+            )));
+        }
+        let stored = bytes
+            .get(12..20)
+            .and_then(|b| b.try_into().ok())
+            .map(u64::from_le_bytes);
+        let payload = bytes.get(20..).unwrap_or(&[]);
+        let mut h = Fnv64::default();
+        h.update(payload);
+        if stored != Some(h.finish()) {
+            return Err(err("checksum mismatch: the file is damaged".into()));
+        }
+        postcard::from_bytes(payload).map_err(|e| err(format!("decoding payload at byte 20: {e}")))
+    }
+
+    pub fn summaries(&self) -> Vec<SceneSummary> {
+        self.scenes
+            .iter()
+            .map(|s| SceneSummary {
+                index: s.index,
+                duration: s.duration,
+                spatial_energy: s.energies.spatial,
+                temporal_energy: s.energies.temporal,
+                position_residual: s.residuals.position,
+                time_residual: s.residuals.time,
+                max_cycle_xi: s.residuals.cycle_xi.iter().copied().fold(0.0, f64::max),
+            })
+            .collect()
+    }
+
+    /// Writes `scenes.bin` and `summary.json` into `dir` atomically.
+    pub fn save(&self, dir: &Path) -> Result<(), SceneError> {
+        std::fs::create_dir_all(dir).map_err(|err| SceneError::Write {
+            path: dir.to_path_buf(),
+            err,
+        })?;
+        let bin = dir.join(SCENES_FILE);
+        let bytes = self.encode(&bin)?;
+        skeleton::atomic::write_atomic(&bin, &bytes).map_err(|err| SceneError::Write {
+            path: bin.clone(),
+            err,
+        })?;
+        let summary = serde_json::json!({
+            "format_version": SCENE_FORMAT_VERSION,
+            "info": self.info,
+            "scenes": self.summaries(),
+        });
+        let path = dir.join(SUMMARY_FILE);
+        let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+        skeleton::atomic::write_atomic(&path, text.as_bytes())
+            .map_err(|err| SceneError::Write { path, err })
+    }
+
+    /// Reads `scenes.bin` of a directory written by [`SceneSet::save`].
+    pub fn load(dir: &Path) -> Result<SceneSet, SceneError> {
+        let bin = dir.join(SCENES_FILE);
+        let bytes = std::fs::read(&bin).map_err(|err| SceneError::Io {
+            path: bin.clone(),
+            err,
+        })?;
+        SceneSet::decode(&bytes, &bin)
+    }
+}
+
+impl CandidateScene {
+    /// Scene time span `(start, end)` over all characters (s).
+    pub fn time_span(&self) -> (f64, f64) {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for c in &self.characters {
+            if let (Some(a), Some(b)) = (c.times.first(), c.times.last()) {
+                lo = lo.min(*a);
+                hi = hi.max(*b);
+            }
+        }
+        if lo > hi { (0.0, 0.0) } else { (lo, hi) }
+    }
+
+    /// Each character's motion on the database skeleton at `fps`, over the whole scene span:
+    /// the frames played with blended branches ([`crate::synth::assemble`]), moved onto the
+    /// edited root path and resampled at uniform times through the time warp (slerp of joint
+    /// rotations, lerp of the root). Before its first and after its last time a character
+    /// holds its first or last pose.
+    pub fn motions(&self, db: &MotionDb, fps: f64) -> Result<Vec<Motion>, SceneError> {
+        let (t0, t1) = self.time_span();
+        let frames = ((t1 - t0) * fps).floor() as usize + 1;
+        self.characters
+            .iter()
+            .map(|c| {
+                let placed = placed_poses(db, c, self.index)?;
+                let mut poses = Vec::with_capacity(frames);
+                for f in 0..frames {
+                    let t = t0 + f as f64 / fps;
+                    poses.push(sample_at(&placed, &c.times, t));
+                }
+                Ok(Motion {
+                    skeleton: db.skeleton.clone(),
+                    poses,
+                    frame_time: 1.0 / fps,
+                })
+            })
+            .collect()
+    }
+}
+
+/// The poses of a track's nodes moved from the original placement onto the edited root path.
+pub fn placed_poses(
+    db: &MotionDb,
+    track: &CharacterTrack,
+    index: usize,
+) -> Result<Vec<Pose>, SceneError> {
+    let nodes: Vec<usize> = track.nodes.iter().map(|&n| n as usize).collect();
+    if nodes.iter().any(|&n| n >= db.total_frames()) {
+        return Err(SceneError::Scene {
+            index,
+            what: format!("character {}: a frame is outside the database", track.name),
+        });
+    }
+    let n = nodes.len();
+    if track.root_path.len() != n || track.original_path.len() != n || track.times.len() != n {
+        return Err(SceneError::Scene {
+            index,
+            what: format!(
+                "character {}: {n} nodes but {} path and {} time entries",
+                track.name,
+                track.root_path.len(),
+                track.times.len()
+            ),
+        });
+    }
+    let local = crate::synth::assemble(db, &nodes, db_window(db));
+    let local_headings = crate::synth::headings(db, &nodes);
+    let offset = db.skeleton.joint(0).map_or(DVec3::ZERO, |j| j.offset);
+    let mut out = Vec::with_capacity(n);
+    for (k, pose) in local.poses.into_iter().enumerate() {
+        // world_from_assembled: the assembled heading frame goes to the edited one.
+        let (Some(lh), Some(edit)) = (local_headings.get(k), track.root_path.get(k)) else {
+            break;
+        };
+        let place = edit.compose(&lh.inverse());
+        let root = place.transform_point(pose.root_translation + offset) - offset;
+        let mut rotations = pose.rotations;
+        if let Some(r0) = rotations.first_mut() {
+            *r0 = (place.rotation() * *r0).normalize();
+        }
+        out.push(Pose {
+            root_translation: root,
+            rotations,
+            local_translations: None,
+        });
+    }
+    Ok(out)
+}
+
+fn db_window(db: &MotionDb) -> usize {
+    // The motion graph's default blend window (0.2 s).
+    ((0.2 * db.fps).round() as usize).max(1)
+}
+
+/// The pose at scene time `t` by interpolating between the nodes whose warped times bracket it.
+pub fn sample_at(poses: &[Pose], times: &[f64], t: f64) -> Pose {
+    let n = poses.len().min(times.len());
+    let Some(first) = poses.first() else {
+        return Pose {
+            root_translation: DVec3::ZERO,
+            rotations: Vec::new(),
+            local_translations: None,
+        };
+    };
+    if n < 2 || t <= times[0] {
+        return first.clone();
+    }
+    if t >= times[n - 1] {
+        return poses[n - 1].clone();
+    }
+    let k = times[..n].partition_point(|&x| x <= t).clamp(1, n - 1);
+    let (a, b) = (&poses[k - 1], &poses[k]);
+    let dt = times[k] - times[k - 1];
+    let s = if dt > 1e-12 {
+        ((t - times[k - 1]) / dt).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    Pose {
+        root_translation: a.root_translation.lerp(b.root_translation, s),
+        rotations: a
+            .rotations
+            .iter()
+            .zip(&b.rotations)
+            .map(|(x, y): (&DQuat, &DQuat)| x.slerp(*y, s))
+            .collect(),
+        local_translations: None,
+    }
+}
