@@ -9,7 +9,8 @@
 //! `Σ ‖p_i − p_{i−1} − R(θ_{i−1}) δ_i‖² + w_r Σ (θ_i − θ_{i−1} − ω_i)²` plus small anchors to the
 //! original and weighted soft handles, subject to the hard interaction constraints
 //! `H_b = H_a ∘ T` between characters (Eq. 4.6). All characters' unknowns form one sparse KKT
-//! system, re-linearised in `R(θ)` by Gauss–Newton steps and factorised by faer's sparse LU.
+//! system per stage (facings, then positions for the new facings: each stage is linear) and
+//! is factorised by faer's sparse LU.
 //!
 //! Time warping solves the same kind of system in one dimension: frame intervals stay close
 //! to the originals, interacting frames get equal times (Eq. 4.7), and intervals whose rate
@@ -56,7 +57,6 @@ pub struct EditOptions {
     pub rotation_weight: f64,
     /// Weight of the per-frame anchors to the original (fixes each path's rigid motion).
     pub anchor_weight: f64,
-    pub max_iterations: usize,
     /// Bounds of the time warp's rate (new / old frame interval).
     pub min_rate: f64,
     pub max_rate: f64,
@@ -67,7 +67,6 @@ impl Default for EditOptions {
         Self {
             rotation_weight: 0.05,
             anchor_weight: 1e-4,
-            max_iterations: 8,
             min_rate: 0.5,
             max_rate: 2.0,
         }
@@ -84,6 +83,7 @@ pub struct PathEdit {
     pub position_residual: f64,
     pub angle_residual: f64,
     pub max_displacement: f64,
+    /// Linear solves used.
     pub iterations: usize,
 }
 
@@ -126,35 +126,45 @@ fn rot_inv(theta: f64, v: [f64; 2]) -> [f64; 2] {
     rot(-theta, v).0
 }
 
-/// A sparse least-squares problem with linear equality constraints.
+/// A sparse least-squares problem with linear equality constraints and `cols` right-hand
+/// sides sharing the matrix.
 struct Kkt {
     n: usize,
+    cols: usize,
     h: Vec<Triplet<usize, usize, f64>>,
-    g: Vec<f64>,
-    c_rows: Vec<(Vec<(usize, f64)>, f64)>,
+    g: Vec<Vec<f64>>,
+    c_rows: Vec<(Vec<(usize, f64)>, Vec<f64>)>,
 }
 
 impl Kkt {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, cols: usize) -> Self {
         Self {
             n,
+            cols,
             h: Vec::new(),
-            g: vec![0.0; n],
+            g: vec![vec![0.0; n]; cols],
             c_rows: Vec::new(),
         }
     }
 
-    /// Adds `w ‖Σ a_k x_k − b‖²`.
-    fn row(&mut self, entries: &[(usize, f64)], b: f64, w: f64) {
+    /// Adds `w ‖Σ a_k x_k − b‖²` (one `b` per right-hand side).
+    fn row(&mut self, entries: &[(usize, f64)], b: &[f64], w: f64) {
         for &(i, a) in entries {
-            self.g[i] += w * a * b;
+            for (col, &bc) in b.iter().enumerate().take(self.cols) {
+                self.g[col][i] += w * a * bc;
+            }
             for &(j, c) in entries {
                 self.h.push(Triplet::new(i, j, w * a * c));
             }
         }
     }
 
-    fn solve(&self, what: &'static str) -> Result<Vec<f64>, EditError> {
+    /// Adds the hard constraint `Σ a_k x_k = d`.
+    fn constrain(&mut self, entries: Vec<(usize, f64)>, d: Vec<f64>) {
+        self.c_rows.push((entries, d));
+    }
+
+    fn solve(&self, what: &'static str) -> Result<Vec<Vec<f64>>, EditError> {
         let m = self.c_rows.len();
         let size = self.n + m;
         let mut trips = self.h.clone();
@@ -168,16 +178,18 @@ impl Kkt {
         let mat = SparseColMat::<usize, f64>::try_new_from_triplets(size, size, &trips)
             .map_err(|e| err(format!("{e:?}")))?;
         let lu = mat.sp_lu().map_err(|e| err(format!("{e:?}")))?;
-        let rhs = faer::Mat::<f64>::from_fn(size, 1, |i, _| {
+        let rhs = faer::Mat::<f64>::from_fn(size, self.cols, |i, c| {
             if i < self.n {
-                self.g[i]
+                self.g[c][i]
             } else {
-                self.c_rows[i - self.n].1
+                self.c_rows[i - self.n].1.get(c).copied().unwrap_or(0.0)
             }
         });
         let x = lu.solve(&rhs);
-        let out: Vec<f64> = (0..self.n).map(|i| x[(i, 0)]).collect();
-        if out.iter().any(|v| !v.is_finite()) {
+        let out: Vec<Vec<f64>> = (0..self.cols)
+            .map(|c| (0..self.n).map(|i| x[(i, c)]).collect())
+            .collect();
+        if out.iter().flatten().any(|v| !v.is_finite()) {
             return Err(err("singular system (non-finite solution)".into()));
         }
         Ok(out)
@@ -228,7 +240,10 @@ pub fn constraint_residuals(paths: &[Vec<Ground2>], interactions: &[Interaction]
     (pos, ang)
 }
 
-/// The spatial Laplacian edit of every character's root path at once.
+/// The spatial Laplacian edit of every character's root path at once, in two linear
+/// solves: the facings first (the facing constraints `θ_b − θ_a = yaw` are linear), then
+/// the positions with the steps rotated by the new facings (for fixed facings the relative
+/// position constraints `p_b = p_a + R(θ_a) t` are linear too, and x and z share one matrix).
 pub fn edit_paths(
     paths: &[Vec<Ground2>],
     interactions: &[Interaction],
@@ -241,9 +256,10 @@ pub fn edit_paths(
     let mut n = 0;
     for &l in &lens {
         offset.push(n);
-        n += 3 * l;
+        n += l;
     }
-    let col = |c: usize, i: usize, k: usize| offset[c] + 3 * i + k;
+    let col = |c: usize, i: usize| offset[c] + i;
+    let valid = |f: &FrameRef| f.character < lens.len() && f.frame < lens[f.character];
     // Reference shape: local steps and heading changes.
     let theta0: Vec<Vec<f64>> = paths.iter().map(|p| unwrap_yaws(p)).collect();
     let steps: Vec<Vec<[f64; 2]>> = paths
@@ -255,114 +271,82 @@ pub fn edit_paths(
                 .collect()
         })
         .collect();
-    // Current estimate (x, z, θ per frame).
-    let mut x: Vec<f64> = vec![0.0; n];
+    let wr = opts.rotation_weight.max(1e-9);
+    let w0 = opts.anchor_weight;
+    // 1. Facings.
+    let mut kkt = Kkt::new(n, 1);
+    for (c, th) in theta0.iter().enumerate() {
+        for i in 1..th.len() {
+            kkt.row(&[(col(c, i), 1.0), (col(c, i - 1), -1.0)], &[th[i] - th[i - 1]], 1.0);
+        }
+        for (i, &t) in th.iter().enumerate() {
+            kkt.row(&[(col(c, i), 1.0)], &[t], w0);
+        }
+    }
+    for h in handles.iter().filter(|h| valid(&h.at)) {
+        let t = theta0[h.at.character][h.at.frame];
+        kkt.row(
+            &[(col(h.at.character, h.at.frame), 1.0)],
+            &[t + wrap_angle(h.target.yaw - t)],
+            h.weight / wr,
+        );
+    }
+    for ic in interactions {
+        let (a, b) = (ic.a, ic.b);
+        let (tha, thb) = (theta0[a.character][a.frame], theta0[b.character][b.frame]);
+        // θ_b − θ_a = yaw + 2πm, the branch nearest the original.
+        let want = (thb - tha) - wrap_angle(thb - tha - ic.a_from_b.yaw);
+        kkt.constrain(
+            vec![(col(b.character, b.frame), 1.0), (col(a.character, a.frame), -1.0)],
+            vec![want],
+        );
+    }
+    let theta = kkt.solve("facing edit")?.into_iter().next().unwrap_or_default();
+    // 2. Positions.
+    let mut kkt = Kkt::new(n, 2);
     for (c, p) in paths.iter().enumerate() {
+        for i in 1..p.len() {
+            let (r, _) = rot(theta[col(c, i - 1)], steps[c][i - 1]);
+            kkt.row(&[(col(c, i), 1.0), (col(c, i - 1), -1.0)], &r, 1.0);
+        }
         for (i, g) in p.iter().enumerate() {
-            x[col(c, i, 0)] = g.x;
-            x[col(c, i, 1)] = g.z;
-            x[col(c, i, 2)] = theta0[c][i];
+            kkt.row(&[(col(c, i), 1.0)], &[g.x, g.z], w0);
         }
     }
-    let mut iterations = 0;
-    let wr = opts.rotation_weight;
-    for _ in 0..opts.max_iterations.max(1) {
-        iterations += 1;
-        let mut kkt = Kkt::new(n);
-        for (c, p) in paths.iter().enumerate() {
-            for i in 1..p.len() {
-                let th = x[col(c, i - 1, 2)];
-                let (r, d) = rot(th, steps[c][i - 1]);
-                for k in 0..2 {
-                    // p_i − p_{i−1} − θ_{i−1} D δ = R δ − θ̄ D δ
-                    kkt.row(
-                        &[
-                            (col(c, i, k), 1.0),
-                            (col(c, i - 1, k), -1.0),
-                            (col(c, i - 1, 2), -d[k]),
-                        ],
-                        r[k] - th * d[k],
-                        1.0,
-                    );
-                }
-                let omega = theta0[c][i] - theta0[c][i - 1];
-                kkt.row(
-                    &[(col(c, i, 2), 1.0), (col(c, i - 1, 2), -1.0)],
-                    omega,
-                    wr,
-                );
-            }
-            for (i, g) in p.iter().enumerate() {
-                let w = opts.anchor_weight;
-                kkt.row(&[(col(c, i, 0), 1.0)], g.x, w);
-                kkt.row(&[(col(c, i, 1), 1.0)], g.z, w);
-                kkt.row(&[(col(c, i, 2), 1.0)], theta0[c][i], w * wr.max(1e-3));
-            }
-        }
-        for h in handles {
-            let (c, i) = (h.at.character, h.at.frame);
-            if c >= paths.len() || i >= lens[c] {
-                continue;
-            }
-            let th = x[col(c, i, 2)];
-            let target_th = th + wrap_angle(h.target.yaw - th);
-            kkt.row(&[(col(c, i, 0), 1.0)], h.target.x, h.weight);
-            kkt.row(&[(col(c, i, 1), 1.0)], h.target.z, h.weight);
-            kkt.row(&[(col(c, i, 2), 1.0)], target_th, h.weight);
-        }
-        for ic in interactions {
-            let (a, b) = (ic.a, ic.b);
-            let tha = x[col(a.character, a.frame, 2)];
-            let thb = x[col(b.character, b.frame, 2)];
-            // θ_b − θ_a = yaw + 2πm, the branch nearest the current estimate.
-            let want = ic.a_from_b.yaw + wrap_angle(thb - tha - ic.a_from_b.yaw);
-            kkt.c_rows.push((
-                vec![
-                    (col(b.character, b.frame, 2), 1.0),
-                    (col(a.character, a.frame, 2), -1.0),
-                ],
-                want,
-            ));
-            let (r, d) = rot(tha, [ic.a_from_b.x, ic.a_from_b.z]);
-            for k in 0..2 {
-                // p_b − p_a − θ_a D t = R t − θ̄_a D t
-                kkt.c_rows.push((
-                    vec![
-                        (col(b.character, b.frame, k), 1.0),
-                        (col(a.character, a.frame, k), -1.0),
-                        (col(a.character, a.frame, 2), -d[k]),
-                    ],
-                    r[k] - tha * d[k],
-                ));
-            }
-        }
-        let next = kkt.solve("spatial edit")?;
-        let change = next
-            .iter()
-            .zip(&x)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        x = next;
-        if change < 1e-12 {
-            break;
-        }
+    for h in handles.iter().filter(|h| valid(&h.at)) {
+        kkt.row(
+            &[(col(h.at.character, h.at.frame), 1.0)],
+            &[h.target.x, h.target.z],
+            h.weight,
+        );
     }
+    for ic in interactions {
+        let (a, b) = (ic.a, ic.b);
+        let (r, _) = rot(theta[col(a.character, a.frame)], [ic.a_from_b.x, ic.a_from_b.z]);
+        kkt.constrain(
+            vec![(col(b.character, b.frame), 1.0), (col(a.character, a.frame), -1.0)],
+            r.to_vec(),
+        );
+    }
+    let xz = kkt.solve("position edit")?;
+    let (xs, zs) = (&xz[0], &xz[1]);
     let mut out = Vec::with_capacity(paths.len());
     let mut energy = 0.0;
     let mut max_displacement: f64 = 0.0;
     for (c, p) in paths.iter().enumerate() {
         let q: Vec<Ground2> = (0..p.len())
-            .map(|i| Ground2::new(x[col(c, i, 0)], x[col(c, i, 1)], wrap_angle(x[col(c, i, 2)])))
+            .map(|i| Ground2::new(xs[col(c, i)], zs[col(c, i)], wrap_angle(theta[col(c, i)])))
             .collect();
         for i in 1..p.len() {
-            let (r, _) = rot(x[col(c, i - 1, 2)], steps[c][i - 1]);
-            let ex = x[col(c, i, 0)] - x[col(c, i - 1, 0)] - r[0];
-            let ez = x[col(c, i, 1)] - x[col(c, i - 1, 1)] - r[1];
-            let om = x[col(c, i, 2)] - x[col(c, i - 1, 2)] - (theta0[c][i] - theta0[c][i - 1]);
+            let (r, _) = rot(theta[col(c, i - 1)], steps[c][i - 1]);
+            let ex = xs[col(c, i)] - xs[col(c, i - 1)] - r[0];
+            let ez = zs[col(c, i)] - zs[col(c, i - 1)] - r[1];
+            let om = theta[col(c, i)] - theta[col(c, i - 1)] - (theta0[c][i] - theta0[c][i - 1]);
             energy += ex * ex + ez * ez + wr * om * om;
         }
         for (a, b) in p.iter().zip(&q) {
-            max_displacement = max_displacement.max(((a.x - b.x).powi(2) + (a.z - b.z).powi(2)).sqrt());
+            max_displacement =
+                max_displacement.max(((a.x - b.x).powi(2) + (a.z - b.z).powi(2)).sqrt());
         }
         out.push(q);
     }
@@ -373,7 +357,7 @@ pub fn edit_paths(
         position_residual,
         angle_residual,
         max_displacement,
-        iterations,
+        iterations: 2,
     })
 }
 
@@ -407,7 +391,7 @@ pub fn time_warp(
     let mut pinned: Vec<(usize, usize, f64)> = Vec::new();
     let mut relaxed = false;
     let build = |pinned: &[(usize, usize, f64)], soft_sync: bool| {
-        let mut kkt = Kkt::new(n);
+        let mut kkt = Kkt::new(n, 1);
         for (c, t) in times.iter().enumerate() {
             for i in 1..t.len() {
                 if pinned.iter().any(|&(pc, pi, _)| pc == c && pi == i) {
@@ -415,17 +399,16 @@ pub fn time_warp(
                 }
                 kkt.row(
                     &[(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)],
-                    t[i] - t[i - 1],
+                    &[t[i] - t[i - 1]],
                     1.0,
                 );
             }
             for (i, &v) in t.iter().enumerate() {
-                kkt.row(&[(offset[c] + i, 1.0)], v, opts.anchor_weight);
+                kkt.row(&[(offset[c] + i, 1.0)], &[v], opts.anchor_weight);
             }
         }
         for &(c, i, len) in pinned {
-            kkt.c_rows
-                .push((vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)], len));
+            kkt.constrain(vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)], vec![len]);
         }
         for ic in interactions {
             let entries = [
@@ -433,9 +416,9 @@ pub fn time_warp(
                 (offset[ic.b.character] + ic.b.frame, -1.0),
             ];
             if soft_sync {
-                kkt.row(&entries, 0.0, 1e4);
+                kkt.row(&entries, &[0.0], 1e4);
             } else {
-                kkt.c_rows.push((entries.to_vec(), 0.0));
+                kkt.constrain(entries.to_vec(), vec![0.0]);
             }
         }
         kkt
@@ -444,7 +427,7 @@ pub fn time_warp(
     for _ in 0..50 {
         let kkt = build(&pinned, relaxed);
         let x = match kkt.solve("time warp") {
-            Ok(x) => x,
+            Ok(x) => x.into_iter().next().unwrap_or_default(),
             Err(e) if !relaxed => {
                 let _ = e;
                 relaxed = true;
