@@ -57,6 +57,9 @@ pub struct GenerateArgs {
 pub enum ExportFormat {
     Bvh,
     Gltf,
+    /// A PNG strip of skinned silhouettes (side view of the first interaction's line, and
+    /// from above) at the interaction frames, one colour per character.
+    Strip,
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -71,7 +74,7 @@ pub struct ExportArgs {
     pub index: usize,
     #[arg(long, value_enum)]
     pub format: ExportFormat,
-    /// A directory for BVH (one file per character), a .glb file for glTF.
+    /// A directory for BVH (one file per character), a .glb file for glTF, a .png for strip.
     #[arg(long)]
     pub out: PathBuf,
     /// Output frame rate.
@@ -161,8 +164,10 @@ fn generate(a: &GenerateArgs) -> anyhow::Result<()> {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenes {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} scenes {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let set = generator
         .generate(&|| bar.inc(1))
@@ -305,6 +310,44 @@ fn export(a: &ExportArgs) -> anyhow::Result<()> {
                 println!("wrote {} ({} frames)", path.display(), m.frame_count());
             }
         }
+        ExportFormat::Strip => {
+            let body = crate::motion_io::load_body(a.body.as_deref())?;
+            let mut retargeted = Vec::with_capacity(motions.len());
+            for (c, m) in scene.characters.iter().zip(&motions) {
+                let canonical = skeleton::convention::to_canonical(m)
+                    .with_context(|| format!("{}: canonical skeleton", c.name))?;
+                retargeted.push(
+                    skeleton::retarget::retarget(&canonical, &body.skeleton)
+                        .with_context(|| format!("{}: retargeting onto the body", c.name))?,
+                );
+            }
+            let (t0, _) = scene.time_span();
+            let mut frames: Vec<usize> = scene
+                .constraints
+                .iter()
+                .filter_map(|c| {
+                    let t = scene
+                        .characters
+                        .get(c.active)?
+                        .times
+                        .get(c.active_frame as usize)?;
+                    Some(((t - t0) * a.fps).round() as usize)
+                })
+                .collect();
+            if frames.is_empty() {
+                let n = motions.first().map_or(1, |m| m.frame_count());
+                frames = (0..6).map(|k| k * n.saturating_sub(1) / 5).collect();
+            }
+            frames.truncate(8);
+            let img = silhouette_strip(&body, &retargeted, &frames, scene)?;
+            crate::motion_io::write_atomic(&a.out, &png_bytes(&img)?)?;
+            println!(
+                "wrote {} ({} frames: {:?})",
+                a.out.display(),
+                frames.len(),
+                frames
+            );
+        }
         ExportFormat::Gltf => {
             let body = crate::motion_io::load_body(a.body.as_deref())?;
             let mut characters = Vec::with_capacity(motions.len());
@@ -335,6 +378,112 @@ fn export(a: &ExportArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+const COLOURS: [[u8; 3]; 8] = [
+    [214, 39, 40],
+    [31, 119, 180],
+    [44, 160, 44],
+    [255, 127, 14],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [23, 190, 207],
+];
+
+fn png_bytes(img: &image::RgbImage) -> anyhow::Result<Vec<u8>> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png)?;
+    Ok(out.into_inner())
+}
+
+/// Two rows of tiles (side view across the first interaction, view from above) at `frames`.
+fn silhouette_strip(
+    body: &skeleton::mesh::SkinnedMesh,
+    motions: &[skeleton::Motion],
+    frames: &[usize],
+    scene: &motion_graph::scene::CandidateScene,
+) -> anyhow::Result<image::RgbImage> {
+    use skeleton::silhouette::{Framing, View, render_silhouette};
+    const TILE: u32 = 320;
+    // Turn the world so the first interaction's line runs along +X.
+    let yaw = scene
+        .constraints
+        .first()
+        .and_then(|c| {
+            let a = scene
+                .characters
+                .get(c.active)?
+                .root_path
+                .get(c.active_frame as usize)?;
+            let r = scene
+                .characters
+                .get(c.responsive)?
+                .root_path
+                .get(c.responsive_frame as usize)?;
+            Some((r.z - a.z).atan2(r.x - a.x))
+        })
+        .unwrap_or(0.0);
+    let turn = glam::DQuat::from_rotation_y(-yaw);
+    let mut img = image::RgbImage::from_pixel(
+        TILE * frames.len() as u32,
+        2 * TILE,
+        image::Rgb([250, 250, 250]),
+    );
+    for (col, &f) in frames.iter().enumerate() {
+        let skinned: Vec<Vec<glam::Vec3>> = motions
+            .iter()
+            .map(|m| {
+                let pose = &m.poses[f.min(m.frame_count().saturating_sub(1))];
+                let world = skeleton::forward_kinematics(&m.skeleton, pose);
+                skeleton::skinning::skin(body, &world)
+                    .into_iter()
+                    .map(|p| (turn * p.as_dvec3()).as_vec3())
+                    .collect()
+            })
+            .collect();
+        for (row, view) in [View::Front, View::Top].into_iter().enumerate() {
+            let mut lo = glam::DVec2::splat(f64::INFINITY);
+            let mut hi = glam::DVec2::splat(f64::NEG_INFINITY);
+            for p in skinned.iter().flatten() {
+                let q = view.project(*p);
+                lo = lo.min(q);
+                hi = hi.max(q);
+            }
+            let framing = Framing::fit((lo, hi), TILE, 0.08);
+            for (c, pos) in skinned.iter().enumerate() {
+                let bm = render_silhouette(pos, &body.indices, view, TILE, framing);
+                let colour = COLOURS[c % COLOURS.len()];
+                for y in 0..TILE {
+                    for x in 0..TILE {
+                        if bm.get(x, y) {
+                            let px =
+                                img.get_pixel_mut(col as u32 * TILE + x, row as u32 * TILE + y);
+                            // Overlaps darken.
+                            if px.0 == [250, 250, 250] {
+                                px.0 = colour;
+                            } else {
+                                px.0 = [px.0[0] / 2, px.0[1] / 2, px.0[2] / 2];
+                            }
+                        }
+                    }
+                }
+            }
+            // Floor line in the side view: y = 0.
+            if row == 0 {
+                let y0 = framing.to_pixel(glam::DVec2::new(0.0, 0.0), TILE, TILE).y;
+                if (0.0..TILE as f64).contains(&y0) {
+                    for x in 0..TILE {
+                        img.put_pixel(col as u32 * TILE + x, y0 as u32, image::Rgb([90, 90, 90]));
+                    }
+                }
+            }
+        }
+        for y in 0..2 * TILE {
+            img.put_pixel(col as u32 * TILE, y, image::Rgb([180, 180, 180]));
+        }
+    }
+    Ok(img)
+}
+
 /// A random fight: each event picks a random attacker and defender (a punch or kick with
 /// a block, duck or hit response), a few single-character events, appended to both
 /// characters' sequences.
@@ -362,7 +511,11 @@ pub fn random_graph(actors: usize, events: usize, seed: u64) -> EventGraphFile {
             if r >= a {
                 r += 1;
             }
-            let verb = if rng.random_bool(0.8) { "punch" } else { "kick" };
+            let verb = if rng.random_bool(0.8) {
+                "punch"
+            } else {
+                "kick"
+            };
             let response = ["block", "duck", "get-hit"][rng.random_range(0..3)];
             EventEntry {
                 verb: verb.into(),

@@ -44,7 +44,12 @@ pub struct MotionCascade {
 
 /// The event clip of `character` in candidate `cand` of `node` (`None` for idle nodes or a
 /// non-participant).
-pub fn clip_for(graph: &EventGraph, node: usize, character: usize, cand: &NodeCandidate) -> Option<u32> {
+pub fn clip_for(
+    graph: &EventGraph,
+    node: usize,
+    character: usize,
+    cand: &NodeCandidate,
+) -> Option<u32> {
     let e = graph.events.get(node)?;
     if e.is_idle() {
         return None;
@@ -406,7 +411,11 @@ mod tests {
         // e1 = {(0,1)}: A 0→2 and B 1→3 need e2 = (2,3) — cycle-feasible only with (2,3).
         // e2 = {(2,3), (3,2)}; e3 = {10}: A from 2 → 10 keeps (2,3), kills (3,2)'s A link?
         // (3,2): A 3→11 only, so (3,2) needs 11 in e3.
-        let mut cands = vec![vec![c(0, 1), c(1, 0)], vec![c(2, 3), c(3, 2)], vec![c(10, 10)]];
+        let mut cands = vec![
+            vec![c(0, 1), c(1, 0)],
+            vec![c(2, 3), c(3, 2)],
+            vec![c(10, 10)],
+        ];
         let removed = prune_candidates(&mut cands, &graph, &entries).unwrap();
         assert_eq!(cands[2], vec![c(10, 10)]);
         assert_eq!(cands[1], vec![c(2, 3)]);

@@ -142,19 +142,18 @@ fn simple_paths(
         }
     };
     // Chains starting at branch nodes first, then closed loops of degree-two nodes.
-    for v in 0..nodes {
-        if degree(v) == 2 {
+    for (v, list) in inc.iter().enumerate() {
+        if list.len() == 2 {
             continue;
         }
-        for k in 0..inc[v].len() {
-            let e = inc[v][k];
+        for &e in list {
             if !used[e] {
                 out.push(walk_from(v, e, &mut used));
             }
         }
     }
-    for v in 0..nodes {
-        if let Some(&e) = inc[v].iter().find(|&&x| !used[x]) {
+    for (v, list) in inc.iter().enumerate() {
+        if let Some(&e) = list.iter().find(|&&x| !used[x]) {
             out.push(walk_from(v, e, &mut used));
         }
     }
@@ -308,7 +307,10 @@ mod tests {
         let (m, t) = walk_product(&steps, |_| (g, 2.5));
         assert!(m.difference(&Ground2::IDENTITY, 1.0) < 1e-12);
         assert!(t.abs() < 1e-12);
-        assert!((xi(&g, 1.0, &Ground2::IDENTITY, 0.0) - (5f64.sqrt() + 1.12 * 0.3 + 0.38)).abs() < 1e-12);
+        assert!(
+            (xi(&g, 1.0, &Ground2::IDENTITY, 0.0) - (5f64.sqrt() + 1.12 * 0.3 + 0.38)).abs()
+                < 1e-12
+        );
     }
 
     fn check_order(nodes: usize, edges: &[(usize, usize)]) -> Result<(), TestCaseError> {

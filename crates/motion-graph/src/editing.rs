@@ -126,6 +126,9 @@ fn rot_inv(theta: f64, v: [f64; 2]) -> [f64; 2] {
     rot(-theta, v).0
 }
 
+/// One hard constraint `Σ a_k x_k = d` (one `d` per right-hand side).
+type ConstraintRow = (Vec<(usize, f64)>, Vec<f64>);
+
 /// A sparse least-squares problem with linear equality constraints and `cols` right-hand
 /// sides sharing the matrix.
 struct Kkt {
@@ -133,7 +136,7 @@ struct Kkt {
     cols: usize,
     h: Vec<Triplet<usize, usize, f64>>,
     g: Vec<Vec<f64>>,
-    c_rows: Vec<(Vec<(usize, f64)>, Vec<f64>)>,
+    c_rows: Vec<ConstraintRow>,
 }
 
 impl Kkt {
@@ -199,16 +202,11 @@ impl Kkt {
 fn check_refs(paths_len: &[usize], interactions: &[Interaction]) -> Result<(), EditError> {
     for (k, c) in interactions.iter().enumerate() {
         for f in [c.a, c.b] {
-            let ok = paths_len
-                .get(f.character)
-                .is_some_and(|&n| f.frame < n);
+            let ok = paths_len.get(f.character).is_some_and(|&n| f.frame < n);
             if !ok {
                 return Err(EditError::Constraint {
                     index: k,
-                    what: format!(
-                        "character {} frame {} does not exist",
-                        f.character, f.frame
-                    ),
+                    what: format!("character {} frame {} does not exist", f.character, f.frame),
                 });
             }
         }
@@ -277,7 +275,11 @@ pub fn edit_paths(
     let mut kkt = Kkt::new(n, 1);
     for (c, th) in theta0.iter().enumerate() {
         for i in 1..th.len() {
-            kkt.row(&[(col(c, i), 1.0), (col(c, i - 1), -1.0)], &[th[i] - th[i - 1]], 1.0);
+            kkt.row(
+                &[(col(c, i), 1.0), (col(c, i - 1), -1.0)],
+                &[th[i] - th[i - 1]],
+                1.0,
+            );
         }
         for (i, &t) in th.iter().enumerate() {
             kkt.row(&[(col(c, i), 1.0)], &[t], w0);
@@ -297,11 +299,18 @@ pub fn edit_paths(
         // θ_b − θ_a = yaw + 2πm, the branch nearest the original.
         let want = (thb - tha) - wrap_angle(thb - tha - ic.a_from_b.yaw);
         kkt.constrain(
-            vec![(col(b.character, b.frame), 1.0), (col(a.character, a.frame), -1.0)],
+            vec![
+                (col(b.character, b.frame), 1.0),
+                (col(a.character, a.frame), -1.0),
+            ],
             vec![want],
         );
     }
-    let theta = kkt.solve("facing edit")?.into_iter().next().unwrap_or_default();
+    let theta = kkt
+        .solve("facing edit")?
+        .into_iter()
+        .next()
+        .unwrap_or_default();
     // 2. Positions.
     let mut kkt = Kkt::new(n, 2);
     for (c, p) in paths.iter().enumerate() {
@@ -322,9 +331,15 @@ pub fn edit_paths(
     }
     for ic in interactions {
         let (a, b) = (ic.a, ic.b);
-        let (r, _) = rot(theta[col(a.character, a.frame)], [ic.a_from_b.x, ic.a_from_b.z]);
+        let (r, _) = rot(
+            theta[col(a.character, a.frame)],
+            [ic.a_from_b.x, ic.a_from_b.z],
+        );
         kkt.constrain(
-            vec![(col(b.character, b.frame), 1.0), (col(a.character, a.frame), -1.0)],
+            vec![
+                (col(b.character, b.frame), 1.0),
+                (col(a.character, a.frame), -1.0),
+            ],
             r.to_vec(),
         );
     }
@@ -408,7 +423,10 @@ pub fn time_warp(
             }
         }
         for &(c, i, len) in pinned {
-            kkt.constrain(vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)], vec![len]);
+            kkt.constrain(
+                vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)],
+                vec![len],
+            );
         }
         for ic in interactions {
             let entries = [
@@ -620,7 +638,10 @@ mod tests {
             for p in t.windows(2) {
                 let rate = (p[1] - p[0]) / h;
                 assert!(rate > 0.0);
-                assert!(rate >= opts.min_rate - 1e-6 && rate <= opts.max_rate + 1e-6, "{rate}");
+                assert!(
+                    rate >= opts.min_rate - 1e-6 && rate <= opts.max_rate + 1e-6,
+                    "{rate}"
+                );
             }
         }
         assert!(w.rate.1 > 1.5);

@@ -364,7 +364,9 @@ pub fn validate(
             {
                 why.push(format!(
                     "{} does {} before {}",
-                    graph.characters[edge.character], names_of(&graph, w[0]), names_of(&graph, w[1])
+                    graph.characters[edge.character],
+                    names_of(&graph, w[0]),
+                    names_of(&graph, w[1])
                 ));
             }
         }
@@ -436,7 +438,10 @@ mod tests {
     }
 
     fn labels() -> BTreeSet<String> {
-        ["hard", "to-the-head"].iter().map(|s| s.to_string()).collect()
+        ["hard", "to-the-head"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
     }
 
     const ISSUE_EXAMPLE: &str = r#"{

@@ -223,7 +223,8 @@ impl<'a> Generator<'a> {
         };
         g.edge_gap = g.pseudo_idle_gaps();
         g.preparation.cycles = g.cycles.len();
-        g.preparation.cycle_descriptions = (0..g.cycles.len()).map(|k| g.describe_cycle(k)).collect();
+        g.preparation.cycle_descriptions =
+            (0..g.cycles.len()).map(|k| g.describe_cycle(k)).collect();
         g.preparation.pseudo_idle_edges = g.edge_gap.iter().filter(|x| x.is_some()).count();
         g.preparation.idle_runs = g.idle_runs.len();
         Ok(g)
@@ -324,7 +325,10 @@ impl<'a> Generator<'a> {
         let idle_mean = 0.5 * (self.options.idle_seconds.0 + self.options.idle_seconds.1);
         let typical = |e: usize| {
             let (i, j) = self.edges[e];
-            let (ii, jj) = (self.graph.events[i].is_idle(), self.graph.events[j].is_idle());
+            let (ii, jj) = (
+                self.graph.events[i].is_idle(),
+                self.graph.events[j].is_idle(),
+            );
             let post = if ii { idle_mean } else { parts[i].1 };
             let mid = if ii || jj { h } else { mean_path };
             let pre = if jj { 0.0 } else { parts[j].0 };
@@ -468,12 +472,24 @@ impl<'a> Generator<'a> {
         Some((g, steps as f64 * self.frame_seconds()))
     }
 
-    fn node_links(&self, n: usize, cand: &NodeCandidate, ch: &Choices, cycle_edges: &[usize]) -> bool {
+    fn node_links(
+        &self,
+        n: usize,
+        cand: &NodeCandidate,
+        ch: &Choices,
+        cycle_edges: &[usize],
+    ) -> bool {
         // Every cycle edge at n whose other node is chosen must have a path.
         for &e in cycle_edges {
             let (a, b) = self.edges[e];
             let c = self.edge_character[e];
-            let (other, forward) = if a == n { (b, true) } else if b == n { (a, false) } else { continue };
+            let (other, forward) = if a == n {
+                (b, true)
+            } else if b == n {
+                (a, false)
+            } else {
+                continue;
+            };
             let Some(oc) = ch.node[other] else {
                 continue;
             };
@@ -576,7 +592,11 @@ impl<'a> Generator<'a> {
 
     /// The choices of scene `index`: each cycle in order sampled `samples_per_cycle` times,
     /// the best ξ kept, then the remaining nodes and edges; returns them and each cycle's ξ.
-    pub fn choose(&self, index: usize, rng: &mut ChaCha8Rng) -> Result<(Choices, Vec<f64>), GenerateError> {
+    pub fn choose(
+        &self,
+        index: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<(Choices, Vec<f64>), GenerateError> {
         let n = self.graph.events.len();
         let m = self.edges.len();
         let mut ch = Choices {
@@ -668,11 +688,10 @@ impl<'a> Generator<'a> {
 
     /// Node sequences and pieces of every character, with the node index of each event's
     /// key frame.
-    fn tracks(&self, ch: &Choices) -> Option<Vec<(Vec<u32>, Vec<Piece>, Vec<(usize, usize)>)>> {
+    fn tracks(&self, ch: &Choices) -> Option<Vec<RawTrack>> {
         let mut out = Vec::with_capacity(self.graph.characters.len());
         let edge_of = |c: usize, i: usize, j: usize| {
-            (0..self.edges.len())
-                .find(|&e| self.edge_character[e] == c && self.edges[e] == (i, j))
+            (0..self.edges.len()).find(|&e| self.edge_character[e] == c && self.edges[e] == (i, j))
         };
         for (c, seq) in self.graph.sequences.iter().enumerate() {
             let mut nodes: Vec<u32> = Vec::new();
@@ -716,7 +735,12 @@ impl<'a> Generator<'a> {
                 let b = clip_for(self.graph, next, c, &ch.node[next]?)?;
                 let entry = *self.cascade.entry_index.get(&(a, b))?;
                 let pidx = ch.edge_path[e]?;
-                let path = self.paths.entries.get(entry as usize)?.paths.get(pidx as usize)?;
+                let path = self
+                    .paths
+                    .entries
+                    .get(entry as usize)?
+                    .paths
+                    .get(pidx as usize)?;
                 let (_, _, last) = self.clip_frames(n, a)?;
                 let pn = path.nodes(last);
                 let start = nodes.len() as u32;
@@ -768,13 +792,7 @@ impl<'a> Generator<'a> {
             let Some(r) = ev.responsive else {
                 continue;
             };
-            let key = |c: usize| {
-                tracks[c]
-                    .2
-                    .iter()
-                    .find(|(e, _)| *e == n)
-                    .map(|&(_, k)| k)
-            };
+            let key = |c: usize| tracks[c].2.iter().find(|(e, _)| *e == n).map(|&(_, k)| k);
             let pair = ch.node[n]
                 .and_then(|x| x.pair)
                 .and_then(|p| self.pairs.get(p as usize))
@@ -835,8 +853,14 @@ impl<'a> Generator<'a> {
             .map(|c| start_time[c] + tracks[c].0.len().saturating_sub(1) as f64 * h)
             .collect();
         let busy: Vec<usize> = (0..nc).filter(|&c| !tracks[c].0.is_empty()).collect();
-        let t0 = busy.iter().map(|&c| start_time[c]).fold(f64::INFINITY, f64::min);
-        let t1 = busy.iter().map(|&c| end_time[c]).fold(f64::NEG_INFINITY, f64::max);
+        let t0 = busy
+            .iter()
+            .map(|&c| start_time[c])
+            .fold(f64::INFINITY, f64::min);
+        let t1 = busy
+            .iter()
+            .map(|&c| end_time[c])
+            .fold(f64::NEG_INFINITY, f64::max);
         let (t0, t1) = if t0.is_finite() { (t0, t1) } else { (0.0, 4.0) };
         // Pseudo idle nodes at the start and end, and for characters with nothing to do.
         let centre = {
@@ -847,12 +871,18 @@ impl<'a> Generator<'a> {
                     s = (s.0 + g.x, s.1 + g.z, s.2 + 1.0);
                 }
             }
-            if s.2 > 0.0 { (s.0 / s.2, s.1 / s.2) } else { (0.0, 0.0) }
+            if s.2 > 0.0 {
+                (s.0 / s.2, s.1 / s.2)
+            } else {
+                (0.0, 0.0)
+            }
         };
         for c in 0..nc {
             if tracks[c].0.is_empty() {
                 let idle = self.sample_idle(rng, t1 - t0);
-                let nodes: Vec<u32> = (idle.start..idle.start + idle.frames).map(|f| f as u32).collect();
+                let nodes: Vec<u32> = (idle.start..idle.start + idle.frames)
+                    .map(|f| f as u32)
+                    .collect();
                 tracks[c].1.push(Piece {
                     kind: PieceKind::Idle,
                     start: 0,
@@ -1044,7 +1074,11 @@ impl<'a> Generator<'a> {
         let frame_of = |c: usize, n: usize| -> Option<(Ground2, f64)> {
             let t = scene.characters.get(c)?;
             let k = t.event_frames.iter().find(|(e, _)| *e as usize == n)?.1 as usize;
-            let p = if edited { &t.root_path } else { &t.original_path };
+            let p = if edited {
+                &t.root_path
+            } else {
+                &t.original_path
+            };
             let time = if edited {
                 *t.times.get(k)?
             } else {
@@ -1103,9 +1137,15 @@ impl CycleSides {
 
     /// `p'⁻¹ p` (the identity when the cycle closes) and the time difference.
     pub fn mismatch(&self) -> (Ground2, f64) {
-        (self.shared.0.relative(&self.free.0), self.free.1 - self.shared.1)
+        (
+            self.shared.0.relative(&self.free.0),
+            self.free.1 - self.shared.1,
+        )
     }
 }
+
+/// A character's frames, pieces and `(event, key node)` before placement.
+type RawTrack = (Vec<u32>, Vec<Piece>, Vec<(usize, usize)>);
 
 /// Nodes of a cycle in walk order (start, along `p` to end, back along `p'`).
 fn walk_nodes(cycle: &Cycle, edges: &[(usize, usize)]) -> Vec<usize> {
@@ -1142,8 +1182,10 @@ fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, 
         })?;
     let mut out = Vec::with_capacity(scene.constraints.len());
     for c in &scene.constraints {
-        let (Some(ta), Some(tr)) = (scene.characters.get(c.active), scene.characters.get(c.responsive))
-        else {
+        let (Some(ta), Some(tr)) = (
+            scene.characters.get(c.active),
+            scene.characters.get(c.responsive),
+        ) else {
             continue;
         };
         let (Some(&time), Some(pa), Some(pr)) = (
@@ -1155,8 +1197,10 @@ fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, 
         };
         let a = sample_at(pa, &ta.times, time);
         let r = sample_at(pr, &tr.times, time);
-        let (Some(ja), Some(jr)) = (db.skeleton.find(&c.active_joint), db.skeleton.find(&c.responsive_joint))
-        else {
+        let (Some(ja), Some(jr)) = (
+            db.skeleton.find(&c.active_joint),
+            db.skeleton.find(&c.responsive_joint),
+        ) else {
             continue;
         };
         let xa = skeleton::joint_positions(&db.skeleton, &a);

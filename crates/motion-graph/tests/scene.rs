@@ -110,7 +110,12 @@ const RELAY: &str = r#"{
 fn generalized_cycles_close_within_the_reported_residual() {
     let g = event_graph(RELAY).unwrap();
     let sg = generator(&g, 4, 7).unwrap();
-    assert_eq!(sg.cycles.len(), 2, "{:?}", sg.preparation.cycle_descriptions);
+    assert_eq!(
+        sg.cycles.len(),
+        2,
+        "{:?}",
+        sg.preparation.cycle_descriptions
+    );
     // One cycle uses a backward edge and changes character on the way.
     assert!(
         sg.cycles
@@ -126,7 +131,11 @@ fn generalized_cycles_close_within_the_reported_residual() {
         let before = sg.cycle_sides(scene, false);
         for (k, sides) in before.iter().enumerate() {
             let sampled = scene.residuals.cycle_xi[k];
-            assert!((sides.xi() - sampled).abs() < 1e-6, "cycle {k}: {} vs {sampled}", sides.xi());
+            assert!(
+                (sides.xi() - sampled).abs() < 1e-6,
+                "cycle {k}: {} vs {sampled}",
+                sides.xi()
+            );
         }
         // After editing, each cycle's product is the identity within the residuals.
         let after = sg.cycle_sides(scene, true);
@@ -171,7 +180,10 @@ fn same_seed_same_scenes_and_the_set_round_trips() {
     bytes[last] ^= 0x55;
     std::fs::write(&bin, &bytes).unwrap();
     let err = SceneSet::load(dir.path()).unwrap_err().to_string();
-    assert!(err.contains("scenes.bin") && err.contains("checksum"), "{err}");
+    assert!(
+        err.contains("scenes.bin") && err.contains("checksum"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -205,7 +217,10 @@ fn scene_motions_span_the_scene_and_put_the_fist_near_the_target() {
                 .filter(|p| p.t_ar == c.t_ar)
                 .map(|p| p.residual)
                 .fold(f64::INFINITY, f64::min);
-            assert!(*dist < pair_gap + 0.25, "contact {dist} m, pair gap {pair_gap} m");
+            assert!(
+                *dist < pair_gap + 0.25,
+                "contact {dist} m, pair gap {pair_gap} m"
+            );
         }
     }
 }
@@ -222,14 +237,22 @@ fn infeasible_graphs_name_the_event_or_cycle() {
     assert!(err.contains("event x2 (punch: B → C)"), "{err}");
     assert!(err.contains("with a 'fall-down' response"), "{err}");
     // Unknown verb: the message lists the verbs of the data.
-    let err = event_graph(&RELAY.replace("\"punch\", \"active\": [\"C\"]", "\"slap\", \"active\": [\"C\"]"))
-        .unwrap_err();
-    assert!(err.contains("event 'x3', field 'verb': unknown verb 'slap'"), "{err}");
-    assert!(err.contains("block, duck, fall-down, get-hit, get-up, idle, punch"), "{err}");
-    // A cycle that must run backwards in time.
-    let err = event_graph(
-        &RELAY.replace(r#""A": ["x1", "x3", "x4"]"#, r#""A": ["x3", "x1", "x4"]"#),
-    )
+    let err = event_graph(&RELAY.replace(
+        "\"punch\", \"active\": [\"C\"]",
+        "\"slap\", \"active\": [\"C\"]",
+    ))
     .unwrap_err();
+    assert!(
+        err.contains("event 'x3', field 'verb': unknown verb 'slap'"),
+        "{err}"
+    );
+    assert!(
+        err.contains("block, duck, fall-down, get-hit, get-up, idle, punch"),
+        "{err}"
+    );
+    // A cycle that must run backwards in time.
+    let err =
+        event_graph(&RELAY.replace(r#""A": ["x1", "x3", "x4"]"#, r#""A": ["x3", "x1", "x4"]"#))
+            .unwrap_err();
     assert!(err.contains("impossible cycle"), "{err}");
 }
