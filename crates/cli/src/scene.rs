@@ -484,9 +484,9 @@ fn silhouette_strip(
     Ok(img)
 }
 
-/// A random fight: each event picks a random attacker and defender (a punch or kick with
-/// a block, duck or hit response), a few single-character events, appended to both
-/// characters' sequences.
+/// A random fight: each event is, with chance 0.27, a punch or kick between a random attacker
+/// and defender (with a block, duck or any response), else a single fighter's walk, run, jump
+/// or idle; events are appended to their characters' sequences in order.
 pub fn random_graph(actors: usize, events: usize, seed: u64) -> EventGraphFile {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let characters: Vec<String> = (0..actors).map(|k| format!("A{:02}", k + 1)).collect();
@@ -497,10 +497,13 @@ pub fn random_graph(actors: usize, events: usize, seed: u64) -> EventGraphFile {
     for k in 0..events {
         let id = format!("e{:0width$}", k + 1);
         let a = rng.random_range(0..actors);
-        let single = actors < 2 || rng.random_bool(0.08);
+        // About a quarter of the events are exchanges between two fighters (as in the
+        // thesis' 268-event scene with 320 edges); the rest walks, runs, jumps and idles.
+        let single = actors < 2 || rng.random_bool(0.73);
         let entry = if single {
+            let verb = ["walk", "idle", "idle", "run", "jump"][rng.random_range(0..5)];
             EventEntry {
-                verb: if rng.random_bool(0.5) { "walk" } else { "idle" }.into(),
+                verb: verb.into(),
                 active: vec![characters[a].clone()],
                 responsive: vec![],
                 response: None,

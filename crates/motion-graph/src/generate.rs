@@ -611,21 +611,71 @@ impl<'a> Generator<'a> {
         for (k, cycle) in self.cycles.iter().enumerate() {
             let edges: Vec<usize> = cycle.edges().collect();
             let nodes = walk_nodes(cycle, &self.edges);
-            let mut best: Option<(f64, Choices)> = None;
+            // Only the undecided elements change between samples; the decided edges'
+            // transforms are computed once.
+            let free_nodes: Vec<usize> = nodes
+                .iter()
+                .copied()
+                .filter(|&v| ch.node[v].is_none() && ch.idle_node[v].is_none())
+                .collect();
+            let free_edges: Vec<usize> = edges
+                .iter()
+                .copied()
+                .filter(|&e| !ch.edge_done[e])
+                .collect();
+            let fixed: Vec<Option<(Ground2, f64)>> = (0..self.edges.len())
+                .map(|e| {
+                    if ch.edge_done[e] && edges.contains(&e) {
+                        self.edge_transform(e, &ch)
+                    } else {
+                        None
+                    }
+                })
+                .collect();
+            type Saved = (
+                Vec<(Option<NodeCandidate>, Option<IdleChoice>)>,
+                Vec<(Option<u32>, Option<IdleChoice>)>,
+            );
+            let save = |ch: &Choices| -> Saved {
+                (
+                    free_nodes
+                        .iter()
+                        .map(|&v| (ch.node[v], ch.idle_node[v]))
+                        .collect(),
+                    free_edges
+                        .iter()
+                        .map(|&e| (ch.edge_path[e], ch.edge_idle[e]))
+                        .collect(),
+                )
+            };
+            let restore = |ch: &mut Choices, saved: &Saved| {
+                for (&v, &(a, b)) in free_nodes.iter().zip(&saved.0) {
+                    ch.node[v] = a;
+                    ch.idle_node[v] = b;
+                }
+                for (&e, &(a, b)) in free_edges.iter().zip(&saved.1) {
+                    ch.edge_path[e] = a;
+                    ch.edge_idle[e] = b;
+                }
+            };
+            let blank = save(&ch);
+            let mut best: Option<(f64, Saved)> = None;
             for _ in 0..self.options.samples_per_cycle.max(1) {
-                let mut trial = ch.clone();
-                if !self.fill(rng, &mut trial, &lists, &nodes, &edges) {
+                restore(&mut ch, &blank);
+                if !self.fill(rng, &mut ch, &lists, &nodes, &edges) {
                     continue;
                 }
                 let mut ok = true;
                 let x = cycle_xi(cycle, |e| {
-                    self.edge_transform(e, &trial).unwrap_or_else(|| {
-                        ok = false;
-                        (Ground2::IDENTITY, 0.0)
-                    })
+                    fixed[e]
+                        .or_else(|| self.edge_transform(e, &ch))
+                        .unwrap_or_else(|| {
+                            ok = false;
+                            (Ground2::IDENTITY, 0.0)
+                        })
                 });
                 if ok && best.as_ref().is_none_or(|(b, _)| x < *b) {
-                    best = Some((x, trial));
+                    best = Some((x, save(&ch)));
                 }
             }
             let Some((x, chosen)) = best else {
@@ -638,7 +688,7 @@ impl<'a> Generator<'a> {
                     ),
                 });
             };
-            ch = chosen;
+            restore(&mut ch, &chosen);
             self.mark_done(&mut ch, &edges);
             xis.push(x);
             // Fix the chosen candidates and prune their neighbourhood (Algorithm 2, line 5).
