@@ -134,8 +134,16 @@ fn generate_export_and_random() {
         glb.to_str().unwrap(),
     ]);
     assert!(text.contains("3 characters"), "{text}");
-    let bytes = std::fs::read(&glb).unwrap();
-    assert_eq!(&bytes[..4], b"glTF");
+    let (doc, buffers, _) = gltf::import(&glb).unwrap();
+    assert_eq!(doc.skins().count(), 3);
+    assert_eq!(doc.meshes().count(), 3);
+    let anim = doc.animations().next().unwrap();
+    // Every channel's keyframes cover the scene's frames.
+    for ch in anim.channels() {
+        let reader = ch.reader(|b| Some(&buffers[b.index()]));
+        let times: Vec<f32> = reader.read_inputs().unwrap().collect();
+        assert_eq!(times.len(), (duration * 30.0).floor() as usize + 1);
+    }
     // Out of range index.
     let out = choreo(&[
         "scene",

@@ -11,6 +11,31 @@ use crate::labels::Segment;
 use crate::paths::PathTable;
 use std::collections::{BTreeMap, HashMap, HashSet};
 
+/// Multiply-rotate hasher for the `(from clip, to clip)` index (hashed millions of times per
+/// scene set; no untrusted keys).
+#[derive(Default, Clone, Copy)]
+pub struct PairHasher(u64);
+
+impl std::hash::Hasher for PairHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.write_u64(u64::from(v));
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(26) ^ v).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+}
+
+/// `(from clip, to clip)` → index into the path table's entries.
+pub type EntryIndex = HashMap<(u32, u32), u32, std::hash::BuildHasherDefault<PairHasher>>;
+
 #[derive(Debug, thiserror::Error)]
 pub enum CascadeError {
     #[error("event {event}: {why}")]
@@ -33,7 +58,7 @@ pub struct NodeCandidate {
 pub struct MotionCascade {
     pub candidates: Vec<Vec<NodeCandidate>>,
     /// `(from clip, to clip)` → index into `paths.entries`.
-    pub entry_index: HashMap<(u32, u32), u32>,
+    pub entry_index: EntryIndex,
     /// Event clip index by segment name.
     pub clip_of_segment: HashMap<String, u32>,
     /// Segment index (into the label segments) of each path-table event clip.
@@ -91,7 +116,7 @@ impl MotionCascade {
             .iter()
             .map(|n| seg_by_name.get(n.as_str()).copied().unwrap_or(usize::MAX))
             .collect();
-        let mut entry_index = HashMap::with_capacity(paths.entries.len());
+        let mut entry_index = EntryIndex::with_capacity_and_hasher(paths.entries.len(), Default::default());
         let mut has_out = vec![false; paths.events.len()];
         let mut has_in = vec![false; paths.events.len()];
         for (k, e) in paths.entries.iter().enumerate() {
@@ -245,7 +270,7 @@ fn grouped_edges(graph: &EventGraph) -> BTreeMap<(usize, usize), Vec<usize>> {
 pub fn prune_candidates(
     candidates: &mut [Vec<NodeCandidate>],
     graph: &EventGraph,
-    entries: &HashMap<(u32, u32), u32>,
+    entries: &EntryIndex,
 ) -> Result<usize, CascadeError> {
     let all: Vec<usize> = (0..graph.events.len()).collect();
     prune_around(candidates, graph, entries, &all)
@@ -256,7 +281,7 @@ pub fn prune_candidates(
 pub fn prune_around(
     candidates: &mut [Vec<NodeCandidate>],
     graph: &EventGraph,
-    entries: &HashMap<(u32, u32), u32>,
+    entries: &EntryIndex,
     changed: &[usize],
 ) -> Result<usize, CascadeError> {
     let groups: Vec<((usize, usize), Vec<usize>)> = grouped_edges(graph).into_iter().collect();
@@ -404,7 +429,7 @@ mod tests {
             pair: None,
         };
         // Clips: 0..=3 punches and responses, 10, 11 walks.
-        let mut entries = HashMap::new();
+        let mut entries = EntryIndex::default();
         for (a, b) in [(0, 2), (1, 3), (1, 2), (2, 10), (3, 11)] {
             entries.insert((a, b), 0u32);
         }

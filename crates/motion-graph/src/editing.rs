@@ -402,14 +402,15 @@ pub fn time_warp(
         offset.push(n);
         n += l;
     }
-    // Pinned intervals: (character, i) with the fixed interval length.
-    let mut pinned: Vec<(usize, usize, f64)> = Vec::new();
+    // Pinned intervals: per character and interval, the fixed length.
+    let mut pinned: Vec<Vec<Option<f64>>> = lens.iter().map(|&l| vec![None; l]).collect();
+    let mut pins: Vec<(usize, usize, f64)> = Vec::new();
     let mut relaxed = false;
-    let build = |pinned: &[(usize, usize, f64)], soft_sync: bool| {
+    let build = |pinned: &[Vec<Option<f64>>], pins: &[(usize, usize, f64)], soft_sync: bool| {
         let mut kkt = Kkt::new(n, 1);
         for (c, t) in times.iter().enumerate() {
             for i in 1..t.len() {
-                if pinned.iter().any(|&(pc, pi, _)| pc == c && pi == i) {
+                if pinned[c][i].is_some() {
                     continue;
                 }
                 kkt.row(
@@ -422,11 +423,8 @@ pub fn time_warp(
                 kkt.row(&[(offset[c] + i, 1.0)], &[v], opts.anchor_weight);
             }
         }
-        for &(c, i, len) in pinned {
-            kkt.constrain(
-                vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)],
-                vec![len],
-            );
+        for &(c, i, len) in pins {
+            kkt.constrain(vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)], vec![len]);
         }
         for ic in interactions {
             let entries = [
@@ -443,11 +441,11 @@ pub fn time_warp(
     };
     let mut solution = None;
     for _ in 0..50 {
-        let kkt = build(&pinned, relaxed);
+        let kkt = build(&pinned, &pins, relaxed);
         let x = match kkt.solve("time warp") {
             Ok(x) => x.into_iter().next().unwrap_or_default(),
-            Err(e) if !relaxed => {
-                let _ = e;
+            Err(_) if !relaxed => {
+                // The pinned intervals cannot meet every synchronization: keep them soft.
                 relaxed = true;
                 continue;
             }
@@ -457,11 +455,10 @@ pub fn time_warp(
         for (c, t) in times.iter().enumerate() {
             for i in 1..t.len() {
                 let old = t[i] - t[i - 1];
-                if old <= 0.0 {
+                if old <= 0.0 || pinned[c][i].is_some() {
                     continue;
                 }
-                let new = x[offset[c] + i] - x[offset[c] + i - 1];
-                let rate = new / old;
+                let rate = (x[offset[c] + i] - x[offset[c] + i - 1]) / old;
                 let bound = if rate < opts.min_rate - 1e-9 {
                     Some(opts.min_rate)
                 } else if rate > opts.max_rate + 1e-9 {
@@ -469,10 +466,9 @@ pub fn time_warp(
                 } else {
                     None
                 };
-                if let Some(b) = bound
-                    && !pinned.iter().any(|&(pc, pi, _)| pc == c && pi == i)
-                {
-                    pinned.push((c, i, b * old));
+                if let Some(b) = bound {
+                    pinned[c][i] = Some(b * old);
+                    pins.push((c, i, b * old));
                     violated = true;
                 }
             }

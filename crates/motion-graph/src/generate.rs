@@ -44,6 +44,9 @@ pub enum GenerateError {
     NoIdle { frames: usize },
 }
 
+/// Tries per scene before a dead end is reported.
+pub const SCENE_ATTEMPTS: usize = 32;
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GenerateOptions {
     pub count: usize,
@@ -732,8 +735,20 @@ impl<'a> Generator<'a> {
     pub fn scene(&self, index: usize) -> Result<CandidateScene, GenerateError> {
         let seed = self.options.seed.wrapping_add(index as u64);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let (ch, xis) = self.choose(index, &mut rng)?;
-        self.realize(index, seed, &ch, xis, &mut rng)
+        // A choice can leave a later event without candidates (a dead end found by the
+        // pruning after a cycle): start the scene again, further along the same stream.
+        let mut last = None;
+        for _ in 0..SCENE_ATTEMPTS {
+            match self.choose(index, &mut rng) {
+                Ok((ch, xis)) => return self.realize(index, seed, &ch, xis, &mut rng),
+                Err(e @ GenerateError::Scene { .. }) => last = Some(e),
+                Err(e) => return Err(e),
+            }
+        }
+        Err(last.unwrap_or(GenerateError::Scene {
+            index,
+            why: "no attempt".into(),
+        }))
     }
 
     /// Node sequences and pieces of every character, with the node index of each event's
