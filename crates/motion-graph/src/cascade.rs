@@ -116,7 +116,8 @@ impl MotionCascade {
             .iter()
             .map(|n| seg_by_name.get(n.as_str()).copied().unwrap_or(usize::MAX))
             .collect();
-        let mut entry_index = EntryIndex::with_capacity_and_hasher(paths.entries.len(), Default::default());
+        let mut entry_index =
+            EntryIndex::with_capacity_and_hasher(paths.entries.len(), Default::default());
         let mut has_out = vec![false; paths.events.len()];
         let mut has_in = vec![false; paths.events.len()];
         for (k, e) in paths.entries.iter().enumerate() {
@@ -213,12 +214,13 @@ impl MotionCascade {
                     )
                 } else {
                     format!(
-                        "none of the {verb_clips} '{}' clips carries {} and is connected",
+                        "none of the {verb_clips} '{}' clips {}has a connecting path in the \
+                         motion graph",
                         e.verb,
                         if e.labels.is_empty() {
-                            "no label".to_string()
+                            String::new()
                         } else {
-                            e.labels.join(", ")
+                            format!("carrying {} ", e.labels.join(", "))
                         }
                     )
                 };

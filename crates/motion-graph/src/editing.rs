@@ -424,7 +424,10 @@ pub fn time_warp(
             }
         }
         for &(c, i, len) in pins {
-            kkt.constrain(vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)], vec![len]);
+            kkt.constrain(
+                vec![(offset[c] + i, 1.0), (offset[c] + i - 1, -1.0)],
+                vec![len],
+            );
         }
         for ic in interactions {
             let entries = [
