@@ -25,7 +25,7 @@ const DUEL: &str = r#"{
   "events": {
     "x1": {"verb": "punch", "active": ["Kim"], "responsive": ["Lee"]},
     "x2": {"verb": "punch", "active": ["Lee"], "responsive": ["Kim"]},
-    "x3": {"verb": "punch", "active": ["Kim"], "responsive": ["Lee"], "response": "block"}
+    "x3": {"verb": "punch", "active": ["Kim"], "responsive": ["Lee"], "response": "duck"}
   },
   "sequences": {"Kim": ["x1", "x2", "x3"], "Lee": ["x1", "x2", "x3"], "Max": []}
 }"#;
