@@ -8,6 +8,7 @@ mod flight;
 mod info;
 mod motion;
 mod motion_io;
+mod rank;
 mod shadow;
 mod shadow_export;
 mod shadow_morph;
@@ -45,6 +46,9 @@ enum Command {
     Flight(flight::FlightCommand),
     /// Labelled motion database, motion graph and connecting paths (thesis §4.2–4.3.1).
     Motion(motion::MotionArgs),
+    /// PageRank / DivRank over any graph and the event-clip affinity matrix (thesis §4.4).
+    #[command(subcommand)]
+    Rank(rank::RankCommand),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -100,6 +104,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Shadow(ShadowCommand::Render(args)) => shadow::run_render(&args),
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
         Command::Motion(args) => motion::run(&args),
+        Command::Rank(cmd) => rank::run(&cmd),
         Command::Shadow(ShadowCommand::Morph(args)) => shadow_morph::run(&args),
         Command::Shadow(ShadowCommand::Export(args)) => shadow_export::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),

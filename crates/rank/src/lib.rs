@@ -22,6 +22,7 @@ pub mod pagerank;
 pub mod partner;
 pub mod plausibility;
 pub mod plot;
+pub mod ranking;
 pub mod replace;
 pub mod similarity;
 
