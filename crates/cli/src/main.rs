@@ -9,6 +9,7 @@ mod info;
 mod motion;
 mod motion_io;
 mod rank;
+mod scene;
 mod shadow;
 mod shadow_export;
 mod shadow_morph;
@@ -49,6 +50,8 @@ enum Command {
     /// PageRank / DivRank over any graph and the event-clip affinity matrix (thesis §4.4).
     #[command(subcommand)]
     Rank(rank::RankCommand),
+    /// Candidate scenes from an event graph (thesis §4.3): generate, export, random graphs.
+    Scene(scene::SceneArgs),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -105,6 +108,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
         Command::Motion(args) => motion::run(&args),
         Command::Rank(cmd) => rank::run(&cmd),
+        Command::Scene(args) => scene::run(&args),
         Command::Shadow(ShadowCommand::Morph(args)) => shadow_morph::run(&args),
         Command::Shadow(ShadowCommand::Export(args)) => shadow_export::run(&args),
         Command::Bench(BenchCommand::Cma(args)) => bench_cma::run(&args),
