@@ -10,6 +10,7 @@ mod motion;
 mod motion_io;
 mod rank;
 mod scene;
+mod scene_rank;
 mod shadow;
 mod shadow_export;
 mod shadow_morph;

@@ -29,6 +29,16 @@ pub enum SceneCommand {
     Export(ExportArgs),
     /// Write a random fight event graph.
     Random(RandomArgs),
+    /// Rank the candidate scenes (quality, VisualRank or DivRank) with coverage figures.
+    Rank(crate::scene_rank::RankArgs),
+    /// MDS scatter PNG of the set with each method's top k marked, and the coverage table.
+    Plot(crate::scene_rank::PlotArgs),
+    /// Action replacement at one event by dynamic programming (Eqs. 4.11–4.13).
+    Replace(crate::scene_rank::ReplaceArgs),
+    /// Partner changing: new crossing pairs for one event's interaction.
+    Partner(crate::scene_rank::PartnerArgs),
+    /// Add a position/facing constraint and re-solve the Laplacian edit.
+    Constrain(crate::scene_rank::ConstrainArgs),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -99,6 +109,11 @@ pub fn run(args: &SceneArgs) -> anyhow::Result<()> {
         SceneCommand::Generate(a) => generate(a),
         SceneCommand::Export(a) => export(a),
         SceneCommand::Random(a) => random(a),
+        SceneCommand::Rank(a) => crate::scene_rank::run_rank(a),
+        SceneCommand::Plot(a) => crate::scene_rank::run_plot(a),
+        SceneCommand::Replace(a) => crate::scene_rank::run_replace(a),
+        SceneCommand::Partner(a) => crate::scene_rank::run_partner(a),
+        SceneCommand::Constrain(a) => crate::scene_rank::run_constrain(a),
     }
 }
 

@@ -132,8 +132,14 @@ pub fn scene_distance(
         });
     }
     let mut events = 0.0;
+    let mut nodes = 0usize;
     for (i, (a, b)) in s.events.iter().zip(&t.events).enumerate() {
-        if a.len() != b.len() || a.is_empty() {
+        if a.is_empty() && b.is_empty() {
+            // A pseudo idle node: no event clip on either side.
+            continue;
+        }
+        nodes += 1;
+        if a.len() != b.len() {
             return Err(RankError::Invalid {
                 what: format!("event node {i}"),
                 why: format!("{} vs {} characters", a.len(), b.len()),
@@ -145,7 +151,7 @@ pub fn scene_distance(
         }
         events += sum / a.len() as f64;
     }
-    let nodes = s.events.len().max(1) as f64;
+    let nodes = nodes.max(1) as f64;
     let paths: f64 = s
         .paths
         .iter()
@@ -246,6 +252,13 @@ mod tests {
         assert!((m[1] - want).abs() < 1e-12 && m[2].abs() < 1e-12 && m[4] == 0.0);
         let s = similarity_matrix(&m, 3, 0.5);
         assert!((s[1] - 1.0 / (want + 0.5)).abs() < 1e-12 && s[0] == 0.0 && s[2] == 2.0);
+        // Pseudo idle nodes (no clip in either scene) are skipped, not counted.
+        let with_idle = |s: &SceneDescriptor| SceneDescriptor {
+            events: vec![s.events[0].clone(), vec![], s.events[1].clone()],
+            paths: s.paths.clone(),
+        };
+        let idle = scene_distance(&with_idle(&a), &with_idle(&b), &clips, &w).unwrap();
+        assert!((idle - want).abs() < 1e-12);
         let bad = SceneDescriptor {
             events: vec![vec![7]],
             paths: vec![],

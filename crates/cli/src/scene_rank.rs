@@ -1,0 +1,925 @@
+//! `choreo scene rank | plot | replace | partner | constrain`: ranking and refining candidate
+//! scenes (thesis §4.4–4.5) with the `rank` library. This file turns a scene set into the plain
+//! inputs the library takes: per scene the event clips (rows of the affinity matrix), the
+//! connecting spans between a character's events (ground transform and duration) and the
+//! plausibility measurements.
+
+use anyhow::{Context, bail};
+use motion_graph::db::MotionDb;
+use motion_graph::interaction::InteractionPair;
+use motion_graph::labels::Segment;
+use motion_graph::paths::PathTable;
+use motion_graph::pipeline;
+use motion_graph::scene::{CandidateScene, PieceKind, SceneSet};
+use motion_graph::Ground2;
+use rank::affinity::Affinity;
+use rank::coverage::{Coverage, k_medoids, coverage};
+use rank::graph::DenseGraph;
+use rank::plausibility::{PlausibilityTerms, PlausibilityWeights, SceneMeasures, plausibility};
+use rank::ranking::{Method, RankOptions, Ranking, rank_scenes};
+use rank::similarity::{ClipDistances, Placement, SceneDescriptor, SimilarityWeights};
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Where `choreo scene generate` records the motion directory.
+const DB_LINK: &str = "db_dir.txt";
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SceneMethod {
+    Quality,
+    Visualrank,
+    Divrank,
+    DivrankCumulative,
+}
+
+impl SceneMethod {
+    fn method(self) -> Method {
+        match self {
+            SceneMethod::Quality => Method::Quality,
+            SceneMethod::Visualrank => Method::Visualrank,
+            SceneMethod::Divrank => Method::Divrank,
+            SceneMethod::DivrankCumulative => Method::DivrankCumulative,
+        }
+    }
+}
+
+/// Inputs shared by the ranking commands.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SetArgs {
+    /// A directory written by `choreo scene generate`.
+    #[arg(long)]
+    pub scenes: PathBuf,
+    /// The motion directory (default: the one recorded in the scene directory).
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    /// Plausibility weights (JSON object: deform_spatial, deform_temporal, residual_spatial,
+    /// residual_temporal, collision, diversity, preference).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Eq. 4.9's path weight w_p.
+    #[arg(long, default_value_t = 1.0)]
+    pub w_p: f64,
+    /// Eq. 4.9's event-set weight w_s.
+    #[arg(long, default_value_t = 1.0)]
+    pub w_s: f64,
+    /// DivRank's α.
+    #[arg(long, default_value_t = 0.25)]
+    pub alpha: f64,
+    /// PageRank's d / DivRank's λ.
+    #[arg(long, default_value_t = 0.85)]
+    pub damping: f64,
+    /// k-medoids clusters for the coverage figures.
+    #[arg(long, default_value_t = 10)]
+    pub clusters: usize,
+    /// Seed of the k-medoids restarts.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct RankArgs {
+    #[command(flatten)]
+    pub set: SetArgs,
+    #[arg(long, value_enum, default_value = "divrank")]
+    pub method: SceneMethod,
+    #[arg(long, default_value_t = 10)]
+    pub top: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct PlotArgs {
+    #[command(flatten)]
+    pub set: SetArgs,
+    /// PNG: MDS scatter with the top k of quality, VisualRank and DivRank, one panel each.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 10)]
+    pub top: usize,
+    /// SMACOF iterations after the classical MDS start (0: classical only).
+    #[arg(long, default_value_t = 100)]
+    pub smacof: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReplaceArgs {
+    #[command(flatten)]
+    pub set: SetArgs,
+    #[arg(long)]
+    pub index: usize,
+    /// Event id of the graph.
+    #[arg(long)]
+    pub event: String,
+    /// How many alternatives to list.
+    #[arg(long, default_value_t = 5)]
+    pub list: usize,
+    /// Also run the O(N^p) brute force on the best alternative and compare.
+    #[arg(long)]
+    pub check: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct PartnerArgs {
+    #[command(flatten)]
+    pub set: SetArgs,
+    #[arg(long)]
+    pub index: usize,
+    #[arg(long)]
+    pub event: String,
+    /// Largest relative-position difference of corresponding interactions (m).
+    #[arg(long, default_value_t = 0.3)]
+    pub translation: f64,
+    /// Largest relative-facing difference (rad).
+    #[arg(long, default_value_t = 0.5)]
+    pub angle: f64,
+    /// Largest contact-distance difference (m).
+    #[arg(long, default_value_t = 0.1)]
+    pub distance: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ConstrainArgs {
+    #[command(flatten)]
+    pub set: SetArgs,
+    #[arg(long)]
+    pub index: usize,
+    /// Character name.
+    #[arg(long)]
+    pub character: String,
+    /// Scene time (s).
+    #[arg(long)]
+    pub time: f64,
+    /// Ground position `X,Z` (m).
+    #[arg(long)]
+    pub position: String,
+    /// Facing (degrees about +Y); default: keep the current facing.
+    #[arg(long)]
+    pub facing: Option<f64>,
+    /// Handle weight relative to the Laplacian shape terms.
+    #[arg(long, default_value_t = 100.0)]
+    pub weight: f64,
+    /// Write the set with the edited scene to this directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A loaded scene set with its motion directory and affinity matrix.
+struct Ctx {
+    set: SceneSet,
+    db: MotionDb,
+    db_dir: PathBuf,
+    segments: Vec<Segment>,
+    paths: PathTable,
+    affinity: Affinity,
+    load_seconds: f64,
+}
+
+fn load(a: &SetArgs) -> anyhow::Result<Ctx> {
+    let t = Instant::now();
+    let set = SceneSet::load(&a.scenes)
+        .with_context(|| format!("loading scenes from '{}'", a.scenes.display()))?;
+    if set.scenes.is_empty() {
+        bail!("'{}': the set has no scenes", a.scenes.display());
+    }
+    let db_dir = match &a.db {
+        Some(d) => d.clone(),
+        None => {
+            let p = a.scenes.join(DB_LINK);
+            PathBuf::from(
+                std::fs::read_to_string(&p)
+                    .with_context(|| format!("reading '{}' (or pass --db)", p.display()))?
+                    .trim(),
+            )
+        }
+    };
+    let (db, segments, _graph, paths) = pipeline::load(&db_dir)
+        .with_context(|| format!("loading the motion directory '{}'", db_dir.display()))?;
+    if db.checksum != set.info.db_checksum {
+        bail!(
+            "'{}': the scenes were generated from another database (checksum {:#x}, this one {:#x})",
+            db_dir.display(),
+            set.info.db_checksum,
+            db.checksum
+        );
+    }
+    let events = rank::affinity::event_clips(&segments);
+    let (affinity, _) = rank::affinity::load_or_build(&db, &events, &db_dir)?;
+    Ok(Ctx {
+        set,
+        db,
+        db_dir,
+        segments,
+        paths,
+        affinity,
+        load_seconds: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// One event-clip piece of a character: (event, segment name, first node, last node).
+fn event_pieces(scene: &CandidateScene, c: usize) -> Vec<(usize, String, usize, usize)> {
+    let mut v: Vec<_> = scene
+        .characters
+        .get(c)
+        .map(|ch| {
+            ch.pieces
+                .iter()
+                .filter_map(|p| match &p.kind {
+                    PieceKind::EventClip { event, segment } if p.len > 0 => Some((
+                        *event,
+                        segment.clone(),
+                        p.start as usize,
+                        (p.start + p.len - 1) as usize,
+                    )),
+                    _ => None,
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort_by_key(|x| x.2);
+    v
+}
+
+/// The plain Eq. 4.9 inputs of one scene.
+fn descriptor(ctx: &Ctx, scene: &CandidateScene) -> anyhow::Result<SceneDescriptor> {
+    let n_events = ctx.set.info.events.len();
+    let mut events: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n_events];
+    let mut paths = Vec::new();
+    let fps = ctx.db.fps;
+    for (c, ch) in scene.characters.iter().enumerate() {
+        let pieces = event_pieces(scene, c);
+        for (e, seg, _, _) in &pieces {
+            let id = ctx.affinity.index(seg).with_context(|| {
+                format!("scene {}: event clip '{seg}' is not in the affinity matrix", scene.index)
+            })?;
+            if let Some(slot) = events.get_mut(*e) {
+                slot.push((c, id));
+            }
+        }
+        for w in pieces.windows(2) {
+            let (end, start) = (w[0].3, w[1].2);
+            let (Some(a), Some(b)) = (ch.original_path.get(end), ch.original_path.get(start)) else {
+                bail!("scene {}: character {} has fewer path frames than pieces", scene.index, ch.name);
+            };
+            paths.push(Placement {
+                transform: a.relative(b),
+                time: start.saturating_sub(end) as f64 / fps,
+            });
+        }
+    }
+    Ok(SceneDescriptor {
+        events: events
+            .into_iter()
+            .map(|mut v| {
+                v.sort();
+                v.into_iter().map(|(_, id)| id).collect()
+            })
+            .collect(),
+        paths,
+    })
+}
+
+/// Body-sphere collision (P_col) sampled at 10 frames per second.
+fn collision(ctx: &Ctx, scene: &CandidateScene) -> anyhow::Result<f64> {
+    let fps = 10.0;
+    let motions = scene.motions(&ctx.db, fps)?;
+    let names: Vec<String> = ctx.db.skeleton.joints().iter().map(|j| j.name.clone()).collect();
+    let frames = motions.iter().map(|m| m.poses.len()).min().unwrap_or(0);
+    let mut per_frame = Vec::with_capacity(frames);
+    for f in 0..frames {
+        let chars = motions
+            .iter()
+            .map(|m| {
+                let world = skeleton::forward_kinematics(&m.skeleton, &m.poses[f]);
+                let pos: Vec<glam::DVec3> = world.iter().map(|t| t.translation).collect();
+                rank::plausibility::body_spheres(&names, &pos)
+            })
+            .collect();
+        per_frame.push(chars);
+    }
+    Ok(rank::plausibility::collision_penalty(&per_frame, 1.0 / fps))
+}
+
+fn measures(ctx: &Ctx, scene: &CandidateScene, d: &SceneDescriptor) -> anyhow::Result<SceneMeasures> {
+    Ok(SceneMeasures {
+        deform_spatial: scene.energies.spatial,
+        deform_temporal: scene.energies.temporal,
+        residual_spatial: scene.residuals.position + scene.residuals.angle,
+        residual_temporal: scene.residuals.time,
+        collision: collision(ctx, scene)?,
+        clips: d.events.iter().flatten().copied().collect(),
+    })
+}
+
+/// Everything the ranking needs, computed once per invocation.
+struct Prepared {
+    measures: Vec<SceneMeasures>,
+    distances: Vec<f64>,
+    graph: DenseGraph,
+    clusters: rank::coverage::Medoids,
+    seconds: BTreeMap<&'static str, f64>,
+}
+
+fn prepare(ctx: &Ctx, a: &SetArgs, quiet: bool) -> anyhow::Result<Prepared> {
+    let mut seconds = BTreeMap::new();
+    seconds.insert("load", ctx.load_seconds);
+    let t = Instant::now();
+    let n = ctx.set.scenes.len();
+    let bar = indicatif::ProgressBar::new(n as u64);
+    if quiet {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let mut descriptors = Vec::with_capacity(n);
+    let mut measures_v = Vec::with_capacity(n);
+    for s in &ctx.set.scenes {
+        let d = descriptor(ctx, s)?;
+        measures_v.push(measures(ctx, s, &d)?);
+        descriptors.push(d);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    seconds.insert("scene_inputs", t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let w = SimilarityWeights {
+        w_p: a.w_p,
+        w_s: a.w_s,
+        ..Default::default()
+    };
+    let clips = ClipDistances {
+        n: ctx.affinity.len(),
+        d: &ctx.affinity.d,
+    };
+    let distances = rank::similarity::distance_matrix(&descriptors, &clips, &w)?;
+    let sim = rank::similarity::similarity_matrix(&distances, n, w.epsilon);
+    let graph = DenseGraph::from_similarity(n, &sim, "scene similarity")?;
+    seconds.insert("distances", t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let clusters = k_medoids(&distances, n, a.clusters, 8, a.seed)?;
+    seconds.insert("clusters", t.elapsed().as_secs_f64());
+    Ok(Prepared {
+        measures: measures_v,
+        distances,
+        graph,
+        clusters,
+        seconds,
+    })
+}
+
+fn weights(a: &SetArgs) -> anyhow::Result<PlausibilityWeights> {
+    match &a.weights {
+        None => Ok(PlausibilityWeights::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("reading weights '{}'", p.display()))?;
+            Ok(PlausibilityWeights::from_json(&text, p)?)
+        }
+    }
+}
+
+/// Re-rankable step: penalties from the weights, then the ranking itself.
+fn rank_with(
+    p: &Prepared,
+    w: &PlausibilityWeights,
+    method: Method,
+    a: &SetArgs,
+) -> anyhow::Result<(Vec<PlausibilityTerms>, Ranking)> {
+    let prefs = BTreeMap::new();
+    let terms: Vec<PlausibilityTerms> = p.measures.iter().map(|m| plausibility(m, w, &prefs)).collect();
+    let penalties: Vec<f64> = terms.iter().map(|t| t.total).collect();
+    let o = RankOptions {
+        method,
+        damping: a.damping,
+        alpha: a.alpha,
+        ..Default::default()
+    };
+    Ok((terms, rank_scenes(&penalties, &p.graph, &o)?))
+}
+
+pub fn run_rank(a: &RankArgs) -> anyhow::Result<()> {
+    let ctx = load(&a.set)?;
+    let p = prepare(&ctx, &a.set, a.json)?;
+    let w = weights(&a.set)?;
+    let t = Instant::now();
+    let (terms, r) = rank_with(&p, &w, a.method.method(), &a.set)?;
+    let rank_seconds = t.elapsed().as_secs_f64();
+    let n = ctx.set.scenes.len();
+    let top: Vec<usize> = r.order.iter().take(a.top).copied().collect();
+    let cov = coverage(&p.distances, n, &top, &p.clusters)?;
+    let mut seconds = p.seconds.clone();
+    seconds.insert("rank", rank_seconds);
+    if a.json {
+        let rows: Vec<_> = top
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| {
+                json!({
+                    "rank": k + 1,
+                    "index": ctx.set.scenes[i].index,
+                    "score": r.scores[i],
+                    "plausibility": terms[i],
+                    "collision_m_s": p.measures[i].collision,
+                })
+            })
+            .collect();
+        let out = json!({
+            "method": r.method.name(),
+            "scenes": n,
+            "top": rows,
+            "ranked": top.iter().map(|&i| ctx.set.scenes[i].index).collect::<Vec<_>>(),
+            "coverage": cov,
+            "weights": w,
+            "seconds": seconds,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("{} of {n} scenes by {} ({rank_seconds:.4} s to rank):", top.len(), r.method.name());
+        for (k, &i) in top.iter().enumerate() {
+            println!(
+                "{:>3}. scene {:>5}  score {:.5}  P {:.3}",
+                k + 1,
+                ctx.set.scenes[i].index,
+                r.scores[i],
+                terms[i].total
+            );
+        }
+        print_coverage(r.method.name(), &cov);
+    }
+    Ok(())
+}
+
+fn print_coverage(name: &str, c: &Coverage) {
+    println!(
+        "{name}: {} of {} clusters hit, mean pairwise distance {:.4}, mean distance to nearest selected {:.4}",
+        c.clusters_hit, c.clusters, c.mean_pairwise_distance, c.mean_distance_to_nearest_selected
+    );
+}
+
+pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
+    let ctx = load(&a.set)?;
+    let p = prepare(&ctx, &a.set, a.json)?;
+    let w = weights(&a.set)?;
+    let n = ctx.set.scenes.len();
+    let t = Instant::now();
+    let start = rank::mds::classical_mds(&p.distances, n, 2)?;
+    let (points, stress) = if a.smacof > 0 {
+        rank::mds::smacof(&p.distances, n, 2, Some(start.points.clone()), a.smacof, 1e-6)?
+    } else {
+        let s = rank::mds::stress(&p.distances, n, &start.points);
+        (start.points.clone(), s)
+    };
+    let mds_seconds = t.elapsed().as_secs_f64();
+    let pts: Vec<[f64; 2]> = points
+        .iter()
+        .map(|q| [q.first().copied().unwrap_or(0.0), q.get(1).copied().unwrap_or(0.0)])
+        .collect();
+    let mut rows = Vec::new();
+    let mut tops: Vec<(Method, Vec<usize>)> = Vec::new();
+    for m in [Method::Quality, Method::Visualrank, Method::Divrank] {
+        let (_, r) = rank_with(&p, &w, m, &a.set)?;
+        let top: Vec<usize> = r.order.iter().take(a.top).copied().collect();
+        let cov = coverage(&p.distances, n, &top, &p.clusters)?;
+        rows.push(json!({"method": m.name(), "coverage": cov,
+            "top": top.iter().map(|&i| ctx.set.scenes[i].index).collect::<Vec<_>>()}));
+        if !a.json {
+            print_coverage(m.name(), &cov);
+        }
+        tops.push((m, top));
+    }
+    let panels: Vec<(&str, &[usize])> = tops.iter().map(|(m, t)| (m.name(), t.as_slice())).collect();
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating '{}'", dir.display()))?;
+    }
+    rank::plot::write_scatter(&a.out, &pts, &panels)?;
+    let total: f64 = (0..n * n).map(|k| p.distances[k].powi(2)).sum::<f64>() / 2.0;
+    let out = json!({
+        "scenes": n,
+        "graph": ctx.set.info.graph_name,
+        "png": a.out,
+        "panels": ["quality", "visualrank", "divrank"],
+        "methods": rows,
+        "mds": {
+            "classical_top_eigenvalues": start.eigenvalues,
+            "smacof_iterations": a.smacof,
+            "stress": stress,
+            "normalised_stress": (stress / total.max(1e-300)).sqrt(),
+            "seconds": mds_seconds,
+        },
+        "seconds": p.seconds,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("wrote {} (panels: quality, visualrank, divrank; top {} red)", a.out.display(), a.top);
+    }
+    Ok(())
+}
+
+fn event_index(ctx: &Ctx, event: &str) -> anyhow::Result<usize> {
+    ctx.set.info.events.iter().position(|e| e == event).with_context(|| {
+        format!(
+            "--event {event}: the graph's events are {}",
+            ctx.set.info.events.join(", ")
+        )
+    })
+}
+
+fn scene_at(ctx: &Ctx, index: usize) -> anyhow::Result<&CandidateScene> {
+    ctx.set.scenes.get(index).with_context(|| {
+        format!(
+            "--index {index}: the set has {} scenes (0..{})",
+            ctx.set.scenes.len(),
+            ctx.set.scenes.len().saturating_sub(1)
+        )
+    })
+}
+
+pub fn run_constrain(a: &ConstrainArgs) -> anyhow::Result<()> {
+    use motion_graph::editing::{EditOptions, FrameRef, Handle, Interaction, edit_paths};
+    let ctx = load(&a.set)?;
+    let scene = scene_at(&ctx, a.index)?;
+    let c = scene
+        .characters
+        .iter()
+        .position(|ch| ch.name == a.character)
+        .with_context(|| {
+            let names: Vec<&str> = scene.characters.iter().map(|c| c.name.as_str()).collect();
+            format!("--character {}: the scene's characters are {}", a.character, names.join(", "))
+        })?;
+    let xz: Vec<f64> = a
+        .position
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--position '{}': expected X,Z in metres", a.position))?;
+    let &[x, z] = xz.as_slice() else {
+        bail!("--position '{}': expected two numbers X,Z", a.position);
+    };
+    let ch = &scene.characters[c];
+    let frame = ch
+        .times
+        .iter()
+        .enumerate()
+        .min_by(|p, q| (p.1 - a.time).abs().total_cmp(&(q.1 - a.time).abs()))
+        .map(|(i, _)| i)
+        .with_context(|| format!("character {} has no frames", ch.name))?;
+    let before = *ch
+        .root_path
+        .get(frame)
+        .with_context(|| format!("character {}: root path shorter than its times", ch.name))?;
+    let yaw = a.facing.map_or(before.yaw, f64::to_radians);
+    let paths: Vec<Vec<Ground2>> = scene.characters.iter().map(|c| c.root_path.clone()).collect();
+    let interactions: Vec<Interaction> = scene
+        .constraints
+        .iter()
+        .map(|k| Interaction {
+            a: FrameRef { character: k.active, frame: k.active_frame as usize },
+            b: FrameRef { character: k.responsive, frame: k.responsive_frame as usize },
+            a_from_b: k.t_ar,
+        })
+        .collect();
+    let handle = Handle {
+        at: FrameRef { character: c, frame },
+        target: Ground2::new(x, z, yaw),
+        weight: a.weight,
+    };
+    let t = Instant::now();
+    let edit = edit_paths(&paths, &interactions, &[handle], &EditOptions::default())?;
+    let seconds = t.elapsed().as_secs_f64();
+    let after = *edit
+        .paths
+        .get(c)
+        .and_then(|p| p.get(frame))
+        .context("the edit returned fewer frames")?;
+    let out = json!({
+        "scene": scene.index,
+        "character": ch.name,
+        "frame": frame,
+        "time": ch.times[frame],
+        "target": {"x": x, "z": z, "facing_deg": yaw.to_degrees()},
+        "before": {"x": before.x, "z": before.z, "facing_deg": before.yaw.to_degrees()},
+        "after": {"x": after.x, "z": after.z, "facing_deg": after.yaw.to_degrees()},
+        "distance_to_target_m": ((after.x - x).powi(2) + (after.z - z).powi(2)).sqrt(),
+        "interaction_position_residual_m": edit.position_residual,
+        "interaction_angle_residual_rad": edit.angle_residual,
+        "deformation_energy": edit.energy,
+        "max_displacement_m": edit.max_displacement,
+        "seconds": seconds,
+    });
+    if let Some(dir) = &a.out {
+        let mut set = ctx.set.clone();
+        for (track, p) in set.scenes[a.index].characters.iter_mut().zip(&edit.paths) {
+            track.root_path.clone_from(p);
+        }
+        set.scenes[a.index].energies.spatial = edit.energy;
+        set.save(dir)?;
+        let db = std::fs::canonicalize(&ctx.db_dir).unwrap_or_else(|_| ctx.db_dir.clone());
+        skeleton::atomic::write_atomic(&dir.join(DB_LINK), db.to_string_lossy().as_bytes())
+            .with_context(|| format!("writing '{}'", dir.join(DB_LINK).display()))?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{} at {:.2} s: ({:.3}, {:.3}) → ({:.3}, {:.3}), target ({x:.3}, {z:.3}); interactions kept within {:.4} m",
+            ch.name, ch.times[frame], before.x, before.z, after.x, after.z, edit.position_residual
+        );
+    }
+    Ok(())
+}
+
+pub fn run_partner(a: &PartnerArgs) -> anyhow::Result<()> {
+    let ctx = load(&a.set)?;
+    let scene = scene_at(&ctx, a.index)?;
+    let e = event_index(&ctx, &a.event)?;
+    let played: Vec<(usize, String)> = (0..scene.characters.len())
+        .flat_map(|c| {
+            event_pieces(scene, c)
+                .into_iter()
+                .filter(move |p| p.0 == e)
+                .map(move |p| (c, p.1))
+        })
+        .collect();
+    let k = scene
+        .constraints
+        .iter()
+        .find(|k| k.event == e)
+        .with_context(|| format!("--event {}: not a two-character event in scene {}", a.event, a.index))?;
+    let name = |c: usize| played.iter().find(|p| p.0 == c).map(|p| p.1.clone());
+    let (Some(active), Some(responsive)) = (name(k.active), name(k.responsive)) else {
+        bail!("--event {}: scene {} plays no event clips there", a.event, a.index);
+    };
+    let pairs_path = ctx.db_dir.join(pipeline::PAIRS_FILE);
+    let text = std::fs::read_to_string(&pairs_path)
+        .with_context(|| format!("reading '{}'", pairs_path.display()))?;
+    let pairs: Vec<InteractionPair> = serde_json::from_str(&text)
+        .with_context(|| format!("parsing '{}'", pairs_path.display()))?;
+    let th = rank::partner::PartnerThresholds {
+        translation: a.translation,
+        angle: a.angle,
+        distance: a.distance,
+    };
+    let verb = |n: &str| ctx.segments.iter().find(|s| s.name == n).map(|s| s.verb.clone());
+    let (va, vr) = (verb(&active), verb(&responsive));
+    // Pairs of the same verbs as this event's pair can swap partners with it.
+    let same: Vec<InteractionPair> = pairs
+        .iter()
+        .filter(|p| verb(&p.active) == va && verb(&p.responsive) == vr)
+        .cloned()
+        .collect();
+    let crossings: Vec<_> = rank::partner::partner_changes(&same, &th)
+        .into_iter()
+        .filter(|c| c.active == active || c.responsive == responsive)
+        .collect();
+    if a.json {
+        let out = json!({
+            "scene": scene.index,
+            "event": a.event,
+            "active": active,
+            "responsive": responsive,
+            "pairs_with_same_verbs": same.len(),
+            "crossings": crossings,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "event {} of scene {}: {active} × {responsive}; {} new crossing pairs among {} pairs of the same verbs",
+            a.event,
+            scene.index,
+            crossings.len(),
+            same.len()
+        );
+        for c in &crossings {
+            println!("  {} × {}  mismatch {:.3}", c.active, c.responsive, c.mismatch);
+        }
+    }
+    Ok(())
+}
+
+fn heading(ctx: &Ctx, seg: &Segment, frame: usize) -> anyhow::Result<Ground2> {
+    ctx.db
+        .clips
+        .get(seg.clip)
+        .and_then(|c| c.heading.get(frame))
+        .copied()
+        .with_context(|| format!("segment '{}': frame {frame} is outside its clip", seg.name))
+}
+
+fn segment<'a>(ctx: &'a Ctx, name: &str) -> anyhow::Result<&'a Segment> {
+    ctx.segments
+        .iter()
+        .find(|s| s.name == name)
+        .with_context(|| format!("event clip '{name}' is not in the labels"))
+}
+
+/// Candidate placements of one slot of Eq. 4.11: the ends of every connecting path from
+/// `from` to `to`, seen from a fixed placement (`anchor`, forwards for incoming paths,
+/// backwards for outgoing ones).
+fn path_ends(
+    ctx: &Ctx,
+    from: &str,
+    to: &str,
+    anchor: Placement,
+    incoming: bool,
+) -> Vec<Placement> {
+    let idx = |n: &str| ctx.paths.events.iter().position(|e| e == n);
+    let (Some(f), Some(t)) = (idx(from), idx(to)) else {
+        return Vec::new();
+    };
+    let Some(entry) = ctx.paths.get(f, t) else {
+        return Vec::new();
+    };
+    entry
+        .paths
+        .iter()
+        .map(|p| {
+            let d = p.duration(ctx.paths.fps);
+            if incoming {
+                Placement { transform: anchor.transform.compose(&p.transform), time: anchor.time + d }
+            } else {
+                Placement {
+                    transform: anchor.transform.compose(&p.transform.inverse()),
+                    time: anchor.time - d,
+                }
+            }
+        })
+        .collect()
+}
+
+/// One slot's candidates: paths from the previous / to the next event clip of character `c`,
+/// or, at the start or end of its sequence, the current clip's own placement.
+fn slot(
+    ctx: &Ctx,
+    scene: &CandidateScene,
+    c: usize,
+    e: usize,
+    new_clip: &str,
+    incoming: bool,
+) -> anyhow::Result<Vec<Placement>> {
+    let pieces = event_pieces(scene, c);
+    let k = pieces
+        .iter()
+        .position(|p| p.0 == e)
+        .with_context(|| format!("character {c} plays no clip at event {e}"))?;
+    let fps = ctx.db.fps;
+    let ch = scene
+        .characters
+        .get(c)
+        .with_context(|| format!("scene {}: no character {c}", scene.index))?;
+    let at = |node: usize| -> anyhow::Result<Placement> {
+        Ok(Placement {
+            transform: *ch.original_path.get(node).context("path shorter than its pieces")?,
+            time: node as f64 / fps,
+        })
+    };
+    let neighbour = if incoming { k.checked_sub(1) } else { Some(k + 1) };
+    match neighbour.and_then(|j| pieces.get(j)) {
+        Some(n) if incoming => Ok(path_ends(ctx, &n.1, new_clip, at(n.3)?, true)),
+        Some(n) => Ok(path_ends(ctx, new_clip, &n.1, at(n.2)?, false)),
+        None => Ok(vec![at(if incoming { pieces[k].2 } else { pieces[k].3 })?]),
+    }
+}
+
+pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
+    use rank::replace::{brute_force, dynamic_program, econnect_costs};
+    let ctx = load(&a.set)?;
+    let scene = scene_at(&ctx, a.index)?;
+    let e = event_index(&ctx, &a.event)?;
+    let fps = ctx.db.fps;
+    let xi = rank::similarity::Xi::default();
+    let played: Vec<(usize, String)> = (0..scene.characters.len())
+        .flat_map(|c| {
+            event_pieces(scene, c)
+                .into_iter()
+                .filter(move |p| p.0 == e)
+                .map(move |p| (c, p.1))
+        })
+        .collect();
+    if played.is_empty() {
+        bail!("--event {}: scene {} plays no event clip there (a pseudo idle node?)", a.event, a.index);
+    }
+    // Alternatives: (active, responsive) interaction pairs of the same verbs, or clips of the
+    // same verb for a one-character event.
+    let constraint = scene.constraints.iter().find(|k| k.event == e);
+    let mut results = Vec::new();
+    let t_all = Instant::now();
+    let mut sizes = Vec::new();
+    if let Some(k) = constraint {
+        let name = |c: usize| played.iter().find(|p| p.0 == c).map(|p| p.1.clone());
+        let (Some(cur_a), Some(cur_r)) = (name(k.active), name(k.responsive)) else {
+            bail!("--event {}: scene {} lacks one of the pair's clips", a.event, a.index);
+        };
+        let (sa, sr) = (segment(&ctx, &cur_a)?, segment(&ctx, &cur_r)?);
+        let pairs_path = ctx.db_dir.join(pipeline::PAIRS_FILE);
+        let text = std::fs::read_to_string(&pairs_path)
+            .with_context(|| format!("reading '{}'", pairs_path.display()))?;
+        let pairs: Vec<InteractionPair> = serde_json::from_str(&text)
+            .with_context(|| format!("parsing '{}'", pairs_path.display()))?;
+        for p in &pairs {
+            let (Ok(pa), Ok(pr)) = (segment(&ctx, &p.active), segment(&ctx, &p.responsive)) else {
+                continue;
+            };
+            if pa.verb != sa.verb || pr.verb != sr.verb {
+                continue;
+            }
+            let rel = |s: &Segment, f0: usize, f1: usize| -> anyhow::Result<Ground2> {
+                Ok(heading(&ctx, s, f0)?.relative(&heading(&ctx, s, f1)?))
+            };
+            let (af, ac, al) = (pa.first, p.contact.active_frame, pa.last);
+            let (rf, rc, rl) = (pr.first, p.contact.responsive_frame, pr.last);
+            let t_ar_start = rel(pa, af, ac)?.compose(&p.t_ar).compose(&rel(pr, rf, rc)?.inverse());
+            let t_end = rel(pr, rc, rl)?.inverse().compose(&p.t_ar.inverse()).compose(&rel(pa, ac, al)?);
+            let s = |x: usize, y: usize| (x as f64 - y as f64) / fps;
+            let targets = [
+                Placement { transform: t_ar_start, time: s(ac, af) - s(rc, rf) },
+                Placement { transform: rel(pr, rf, rl)?, time: s(rl, rf) },
+                Placement { transform: t_end, time: s(al, ac) - s(rl, rc) },
+                Placement { transform: rel(pa, af, al)?.inverse(), time: -s(al, af) },
+            ];
+            let ends = vec![
+                slot(&ctx, scene, k.active, e, &p.active, true)?,
+                slot(&ctx, scene, k.responsive, e, &p.responsive, true)?,
+                slot(&ctx, scene, k.responsive, e, &p.responsive, false)?,
+                slot(&ctx, scene, k.active, e, &p.active, false)?,
+            ];
+            if ends.iter().any(Vec::is_empty) {
+                continue;
+            }
+            sizes.push(ends.iter().map(Vec::len).collect::<Vec<_>>());
+            let costs = econnect_costs(&ends, &targets, &xi)?;
+            let t = Instant::now();
+            let best = dynamic_program(&costs);
+            results.push((vec![p.active.clone(), p.responsive.clone()], best, t.elapsed().as_secs_f64(), costs));
+        }
+    } else {
+        let (c, cur) = &played[0];
+        let sc = segment(&ctx, cur)?;
+        for s in ctx.segments.iter().filter(|s| s.verb == sc.verb && s.is_event()) {
+            let t_a = heading(&ctx, s, s.first)?.relative(&heading(&ctx, s, s.last)?);
+            let d = (s.last - s.first) as f64 / fps;
+            let targets = [
+                Placement { transform: t_a, time: d },
+                Placement { transform: t_a.inverse(), time: -d },
+            ];
+            let ends = vec![slot(&ctx, scene, *c, e, &s.name, true)?, slot(&ctx, scene, *c, e, &s.name, false)?];
+            if ends.iter().any(Vec::is_empty) {
+                continue;
+            }
+            sizes.push(ends.iter().map(Vec::len).collect::<Vec<_>>());
+            let costs = econnect_costs(&ends, &targets, &xi)?;
+            let t = Instant::now();
+            let best = dynamic_program(&costs);
+            results.push((vec![s.name.clone()], best, t.elapsed().as_secs_f64(), costs));
+        }
+    }
+    let all_seconds = t_all.elapsed().as_secs_f64();
+    if results.is_empty() {
+        bail!("--event {}: no alternative clips with connecting paths to the neighbouring events", a.event);
+    }
+    results.sort_by(|x, y| x.1.error.total_cmp(&y.1.error));
+    let current: Vec<String> = played.iter().map(|p| p.1.clone()).collect();
+    let check = if a.check {
+        let (_, best, dp_s, costs) = &results[0];
+        let t = Instant::now();
+        let bf = brute_force(costs);
+        let bf_s = t.elapsed().as_secs_f64();
+        Some(json!({"dp_error": best.error, "brute_force_error": bf.error, "dp_seconds": dp_s,
+                    "brute_force_seconds": bf_s, "equal": (best.error - bf.error).abs() < 1e-9}))
+    } else {
+        None
+    };
+    let rows: Vec<_> = results
+        .iter()
+        .take(a.list)
+        .map(|(clips, best, s, _)| json!({"clips": clips, "e_connect": best.error, "paths": best.paths,
+            "is_current": *clips == current, "dp_seconds": s}))
+        .collect();
+    let out = json!({
+        "scene": scene.index,
+        "event": a.event,
+        "current": current,
+        "alternatives": results.len(),
+        "candidate_paths_per_edge_max": sizes.iter().flatten().max(),
+        "best": rows,
+        "seconds": all_seconds,
+        "check": check,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("event {} of scene {} (now {}): {} alternatives in {all_seconds:.3} s", a.event, scene.index, current.join(" × "), results.len());
+        for (clips, best, _, _) in results.iter().take(a.list) {
+            println!("  {:<40} E_connect {:.4}  paths {:?}", clips.join(" × "), best.error, best.paths);
+        }
+    }
+    Ok(())
+}
