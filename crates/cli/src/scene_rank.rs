@@ -886,7 +886,15 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
         bail!("--event {}: no alternative clips with connecting paths to the neighbouring events", a.event);
     }
     results.sort_by(|x, y| x.1.error.total_cmp(&y.1.error));
-    let current: Vec<String> = played.iter().map(|p| p.1.clone()).collect();
+    // The clips now played, in the order alternatives list them (active, responsive).
+    let mut order: Vec<usize> = played.iter().map(|p| p.0).collect();
+    if let Some(k) = constraint {
+        order = vec![k.active, k.responsive];
+    }
+    let current: Vec<String> = order
+        .iter()
+        .filter_map(|c| played.iter().find(|p| p.0 == *c).map(|p| p.1.clone()))
+        .collect();
     let check = if a.check {
         let (_, best, dp_s, costs) = &results[0];
         let t = Instant::now();

@@ -1,0 +1,130 @@
+//! `choreo scene rank / plot / replace / partner / constrain` on scenes generated from a few
+//! CMU trials.
+
+mod common;
+use common::{choreo, ok, ok_json};
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const TRIALS: [&str; 3] = ["cmu/13_17", "cmu/135_05", "other/Boxing_Toes"];
+
+const DUEL: &str = r#"{
+  "name": "duel",
+  "characters": ["Kim", "Lee"],
+  "events": {
+    "x1": {"verb": "punch", "active": ["Kim"], "responsive": ["Lee"]},
+    "x2": {"verb": "punch", "active": ["Lee"], "responsive": ["Kim"]},
+    "x3": {"verb": "punch", "active": ["Kim"], "responsive": ["Lee"], "response": "block"}
+  },
+  "sequences": {"Kim": ["x1", "x2", "x3"], "Lee": ["x1", "x2", "x3"]}
+}"#;
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Builds a small motion directory and 16 scenes; returns the scene directory.
+fn scenes(dir: &Path) -> PathBuf {
+    let shipped = common::repo().join("assets/labels/cmu_fight.json");
+    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(shipped).unwrap()).unwrap();
+    v["clips"]
+        .as_array_mut()
+        .unwrap()
+        .retain(|c| TRIALS.contains(&c["trial"].as_str().unwrap()));
+    let labels = dir.join("labels.json");
+    std::fs::write(&labels, serde_json::to_string(&v).unwrap()).unwrap();
+    let db = dir.join("db");
+    let data = common::assets();
+    ok(&[
+        "motion", "build", "--data", s(&data), "--only", &TRIALS.join(","), "--labels",
+        s(&labels), "--max-branches", "4", "--out", s(&db),
+    ]);
+    let graph = dir.join("duel.json");
+    std::fs::write(&graph, DUEL).unwrap();
+    let out = dir.join("scenes");
+    ok(&[
+        "scene", "generate", "--graph", s(&graph), "--db", s(&db), "--count", "16",
+        "--samples-per-cycle", "300", "--seed", "3", "--out", s(&out), "--json",
+    ]);
+    out
+}
+
+fn totals(v: &Value) -> Vec<f64> {
+    v["top"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["plausibility"]["total"].as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn rank_plot_replace_partner_constrain() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenes(dir.path());
+    let rank = |extra: &[&str]| {
+        let mut a = vec!["scene", "rank", "--scenes", s(&sc), "--json"];
+        a.extend_from_slice(extra);
+        ok_json(&a)
+    };
+    // Quality only: ascending penalty, the whole set when --top is large.
+    let q = rank(&["--method", "quality", "--top", "16"]);
+    let t = totals(&q);
+    assert_eq!(t.len(), 16);
+    assert!(t.windows(2).all(|w| w[0] <= w[1]), "{t:?}");
+    // Re-ranking with other weights: collision and diversity ignored.
+    let w = dir.path().join("w.json");
+    std::fs::write(&w, r#"{"collision": 0, "diversity": 0}"#).unwrap();
+    let q0 = rank(&["--method", "quality", "--top", "16", "--weights", s(&w)]);
+    for r in q0["top"].as_array().unwrap() {
+        let p = &r["plausibility"];
+        assert_eq!(p["collision"].as_f64().unwrap(), 0.0);
+        let sum = p["deform"].as_f64().unwrap() + p["residual"].as_f64().unwrap();
+        assert!((p["total"].as_f64().unwrap() - sum).abs() < 1e-12);
+    }
+    // DivRank and VisualRank: top k distinct scenes, scores non-increasing, coverage counted.
+    for m in ["divrank", "visualrank", "divrank-cumulative"] {
+        let v = rank(&["--method", m, "--top", "5", "--clusters", "4"]);
+        let ids: Vec<u64> = v["ranked"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap()).collect();
+        let mut d = ids.clone();
+        d.sort();
+        d.dedup();
+        assert_eq!(d.len(), 5, "{m}: {ids:?}");
+        let sc: Vec<f64> = v["top"].as_array().unwrap().iter().map(|r| r["score"].as_f64().unwrap()).collect();
+        assert!(sc.windows(2).all(|w| w[0] >= w[1]), "{m}: {sc:?}");
+        let hit = v["coverage"]["clusters_hit"].as_u64().unwrap();
+        assert!((1..=4).contains(&hit));
+    }
+    // A bad weights file names itself and the line.
+    std::fs::write(&w, "{\n  \"colision\": 1\n}").unwrap();
+    let out = choreo(&["scene", "rank", "--scenes", s(&sc), "--weights", s(&w)]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("w.json") && err.contains("line 2"), "{err}");
+
+    // The MDS picture: three panels.
+    let png = dir.path().join("mds.png");
+    let v = ok_json(&["scene", "plot", "--scenes", s(&sc), "--out", s(&png), "--top", "5", "--clusters", "4", "--json"]);
+    assert_eq!(v["methods"].as_array().unwrap().len(), 3);
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (3 * 360, 360));
+
+    // Action replacement: the DP agrees with brute force; alternatives sorted by E_connect.
+    let v = ok_json(&["scene", "replace", "--scenes", s(&sc), "--index", "0", "--event", "x2", "--check", "--json"]);
+    assert_eq!(v["check"]["equal"], true, "{v}");
+    let e: Vec<f64> = v["best"].as_array().unwrap().iter().map(|r| r["e_connect"].as_f64().unwrap()).collect();
+    assert!(!e.is_empty() && e.windows(2).all(|w| w[0] <= w[1]), "{e:?}");
+    let out = choreo(&["scene", "replace", "--scenes", s(&sc), "--index", "0", "--event", "nope"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("x1, x2, x3"));
+
+    // Partner changing lists crossings for the event's pair (possibly none), as JSON.
+    let v = ok_json(&["scene", "partner", "--scenes", s(&sc), "--index", "0", "--event", "x1", "--json"]);
+    assert!(v["crossings"].is_array() && v["pairs_with_same_verbs"].as_u64().unwrap() >= 1);
+
+    // A drag handle: Kim moves towards the target, interactions stay satisfied.
+    let v = ok_json(&["scene", "constrain", "--scenes", s(&sc), "--index", "0", "--character", "Kim", "--time", "1.0", "--position", "0.5,0.5", "--json"]);
+    let before = ((v["before"]["x"].as_f64().unwrap() - 0.5).powi(2) + (v["before"]["z"].as_f64().unwrap() - 0.5).powi(2)).sqrt();
+    let after = v["distance_to_target_m"].as_f64().unwrap();
+    assert!(after < before || before < 1e-6, "{before} → {after}");
+    assert!(v["interaction_position_residual_m"].as_f64().unwrap() < 0.05, "{v}");
+}
