@@ -170,7 +170,11 @@ fn run_affinity(a: &AffinityArgs) -> anyhow::Result<()> {
             aff.frames,
             aff.feature_seconds,
             aff.dtw_seconds,
-            if status == CacheStatus::Loaded { " (loaded from cache)" } else { "" }
+            if status == CacheStatus::Loaded {
+                " (loaded from cache)"
+            } else {
+                ""
+            }
         );
     }
     Ok(())

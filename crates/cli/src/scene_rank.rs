@@ -5,15 +5,15 @@
 //! plausibility measurements.
 
 use anyhow::{Context, bail};
+use motion_graph::Ground2;
 use motion_graph::db::MotionDb;
 use motion_graph::interaction::InteractionPair;
 use motion_graph::labels::Segment;
 use motion_graph::paths::PathTable;
 use motion_graph::pipeline;
 use motion_graph::scene::{CandidateScene, PieceKind, SceneSet};
-use motion_graph::Ground2;
 use rank::affinity::Affinity;
-use rank::coverage::{Coverage, k_medoids, coverage};
+use rank::coverage::{Coverage, coverage, k_medoids};
 use rank::graph::DenseGraph;
 use rank::plausibility::{PlausibilityTerms, PlausibilityWeights, SceneMeasures, plausibility};
 use rank::ranking::{Method, RankOptions, Ranking, rank_scenes};
@@ -70,6 +70,9 @@ pub struct SetArgs {
     /// PageRank's d / DivRank's λ.
     #[arg(long, default_value_t = 0.85)]
     pub damping: f64,
+    /// Keep each scene's k most similar scenes in the ranking graph (0: the dense graph).
+    #[arg(long, default_value_t = 0)]
+    pub neighbours: usize,
     /// k-medoids clusters for the coverage figures.
     #[arg(long, default_value_t = 10)]
     pub clusters: usize,
@@ -260,7 +263,10 @@ fn descriptor(ctx: &Ctx, scene: &CandidateScene) -> anyhow::Result<SceneDescript
         let pieces = event_pieces(scene, c);
         for (e, seg, _, _) in &pieces {
             let id = ctx.affinity.index(seg).with_context(|| {
-                format!("scene {}: event clip '{seg}' is not in the affinity matrix", scene.index)
+                format!(
+                    "scene {}: event clip '{seg}' is not in the affinity matrix",
+                    scene.index
+                )
             })?;
             if let Some(slot) = events.get_mut(*e) {
                 slot.push((c, id));
@@ -268,8 +274,13 @@ fn descriptor(ctx: &Ctx, scene: &CandidateScene) -> anyhow::Result<SceneDescript
         }
         for w in pieces.windows(2) {
             let (end, start) = (w[0].3, w[1].2);
-            let (Some(a), Some(b)) = (ch.original_path.get(end), ch.original_path.get(start)) else {
-                bail!("scene {}: character {} has fewer path frames than pieces", scene.index, ch.name);
+            let (Some(a), Some(b)) = (ch.original_path.get(end), ch.original_path.get(start))
+            else {
+                bail!(
+                    "scene {}: character {} has fewer path frames than pieces",
+                    scene.index,
+                    ch.name
+                );
             };
             paths.push(Placement {
                 transform: a.relative(b),
@@ -293,7 +304,13 @@ fn descriptor(ctx: &Ctx, scene: &CandidateScene) -> anyhow::Result<SceneDescript
 fn collision(ctx: &Ctx, scene: &CandidateScene) -> anyhow::Result<f64> {
     let fps = 10.0;
     let motions = scene.motions(&ctx.db, fps)?;
-    let names: Vec<String> = ctx.db.skeleton.joints().iter().map(|j| j.name.clone()).collect();
+    let names: Vec<String> = ctx
+        .db
+        .skeleton
+        .joints()
+        .iter()
+        .map(|j| j.name.clone())
+        .collect();
     let frames = motions.iter().map(|m| m.poses.len()).min().unwrap_or(0);
     let mut per_frame = Vec::with_capacity(frames);
     for f in 0..frames {
@@ -310,7 +327,11 @@ fn collision(ctx: &Ctx, scene: &CandidateScene) -> anyhow::Result<f64> {
     Ok(rank::plausibility::collision_penalty(&per_frame, 1.0 / fps))
 }
 
-fn measures(ctx: &Ctx, scene: &CandidateScene, d: &SceneDescriptor) -> anyhow::Result<SceneMeasures> {
+fn measures(
+    ctx: &Ctx,
+    scene: &CandidateScene,
+    d: &SceneDescriptor,
+) -> anyhow::Result<SceneMeasures> {
     Ok(SceneMeasures {
         deform_spatial: scene.energies.spatial,
         deform_temporal: scene.energies.temporal,
@@ -361,7 +382,8 @@ fn prepare(ctx: &Ctx, a: &SetArgs, quiet: bool) -> anyhow::Result<Prepared> {
     };
     let distances = rank::similarity::distance_matrix(&descriptors, &clips, &w)?;
     let sim = rank::similarity::similarity_matrix(&distances, n, w.epsilon);
-    let graph = DenseGraph::from_similarity(n, &sim, "scene similarity")?;
+    let graph =
+        DenseGraph::from_similarity(n, &sim, "scene similarity")?.nearest_neighbours(a.neighbours);
     seconds.insert("distances", t.elapsed().as_secs_f64());
     let t = Instant::now();
     let clusters = k_medoids(&distances, n, a.clusters, 8, a.seed)?;
@@ -394,7 +416,11 @@ fn rank_with(
     a: &SetArgs,
 ) -> anyhow::Result<(Vec<PlausibilityTerms>, Ranking)> {
     let prefs = BTreeMap::new();
-    let terms: Vec<PlausibilityTerms> = p.measures.iter().map(|m| plausibility(m, w, &prefs)).collect();
+    let terms: Vec<PlausibilityTerms> = p
+        .measures
+        .iter()
+        .map(|m| plausibility(m, w, &prefs))
+        .collect();
     let penalties: Vec<f64> = terms.iter().map(|t| t.total).collect();
     let o = RankOptions {
         method,
@@ -442,7 +468,11 @@ pub fn run_rank(a: &RankArgs) -> anyhow::Result<()> {
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!("{} of {n} scenes by {} ({rank_seconds:.4} s to rank):", top.len(), r.method.name());
+        println!(
+            "{} of {n} scenes by {} ({rank_seconds:.4} s to rank):",
+            top.len(),
+            r.method.name()
+        );
         for (k, &i) in top.iter().enumerate() {
             println!(
                 "{:>3}. scene {:>5}  score {:.5}  P {:.3}",
@@ -472,7 +502,14 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
     let t = Instant::now();
     let start = rank::mds::classical_mds(&p.distances, n, 2)?;
     let (points, stress) = if a.smacof > 0 {
-        rank::mds::smacof(&p.distances, n, 2, Some(start.points.clone()), a.smacof, 1e-6)?
+        rank::mds::smacof(
+            &p.distances,
+            n,
+            2,
+            Some(start.points.clone()),
+            a.smacof,
+            1e-6,
+        )?
     } else {
         let s = rank::mds::stress(&p.distances, n, &start.points);
         (start.points.clone(), s)
@@ -480,7 +517,12 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
     let mds_seconds = t.elapsed().as_secs_f64();
     let pts: Vec<[f64; 2]> = points
         .iter()
-        .map(|q| [q.first().copied().unwrap_or(0.0), q.get(1).copied().unwrap_or(0.0)])
+        .map(|q| {
+            [
+                q.first().copied().unwrap_or(0.0),
+                q.get(1).copied().unwrap_or(0.0),
+            ]
+        })
         .collect();
     let mut rows = Vec::new();
     let mut tops: Vec<(Method, Vec<usize>)> = Vec::new();
@@ -495,7 +537,8 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
         }
         tops.push((m, top));
     }
-    let panels: Vec<(&str, &[usize])> = tops.iter().map(|(m, t)| (m.name(), t.as_slice())).collect();
+    let panels: Vec<(&str, &[usize])> =
+        tops.iter().map(|(m, t)| (m.name(), t.as_slice())).collect();
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating '{}'", dir.display()))?;
     }
@@ -519,18 +562,27 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!("wrote {} (panels: quality, visualrank, divrank; top {} red)", a.out.display(), a.top);
+        println!(
+            "wrote {} (panels: quality, visualrank, divrank; top {} red)",
+            a.out.display(),
+            a.top
+        );
     }
     Ok(())
 }
 
 fn event_index(ctx: &Ctx, event: &str) -> anyhow::Result<usize> {
-    ctx.set.info.events.iter().position(|e| e == event).with_context(|| {
-        format!(
-            "--event {event}: the graph's events are {}",
-            ctx.set.info.events.join(", ")
-        )
-    })
+    ctx.set
+        .info
+        .events
+        .iter()
+        .position(|e| e == event)
+        .with_context(|| {
+            format!(
+                "--event {event}: the graph's events are {}",
+                ctx.set.info.events.join(", ")
+            )
+        })
 }
 
 fn scene_at(ctx: &Ctx, index: usize) -> anyhow::Result<&CandidateScene> {
@@ -553,7 +605,11 @@ pub fn run_constrain(a: &ConstrainArgs) -> anyhow::Result<()> {
         .position(|ch| ch.name == a.character)
         .with_context(|| {
             let names: Vec<&str> = scene.characters.iter().map(|c| c.name.as_str()).collect();
-            format!("--character {}: the scene's characters are {}", a.character, names.join(", "))
+            format!(
+                "--character {}: the scene's characters are {}",
+                a.character,
+                names.join(", ")
+            )
         })?;
     let xz: Vec<f64> = a
         .position
@@ -577,18 +633,31 @@ pub fn run_constrain(a: &ConstrainArgs) -> anyhow::Result<()> {
         .get(frame)
         .with_context(|| format!("character {}: root path shorter than its times", ch.name))?;
     let yaw = a.facing.map_or(before.yaw, f64::to_radians);
-    let paths: Vec<Vec<Ground2>> = scene.characters.iter().map(|c| c.root_path.clone()).collect();
+    let paths: Vec<Vec<Ground2>> = scene
+        .characters
+        .iter()
+        .map(|c| c.root_path.clone())
+        .collect();
     let interactions: Vec<Interaction> = scene
         .constraints
         .iter()
         .map(|k| Interaction {
-            a: FrameRef { character: k.active, frame: k.active_frame as usize },
-            b: FrameRef { character: k.responsive, frame: k.responsive_frame as usize },
+            a: FrameRef {
+                character: k.active,
+                frame: k.active_frame as usize,
+            },
+            b: FrameRef {
+                character: k.responsive,
+                frame: k.responsive_frame as usize,
+            },
             a_from_b: k.t_ar,
         })
         .collect();
     let handle = Handle {
-        at: FrameRef { character: c, frame },
+        at: FrameRef {
+            character: c,
+            frame,
+        },
         target: Ground2::new(x, z, yaw),
         weight: a.weight,
     };
@@ -653,10 +722,19 @@ pub fn run_partner(a: &PartnerArgs) -> anyhow::Result<()> {
         .constraints
         .iter()
         .find(|k| k.event == e)
-        .with_context(|| format!("--event {}: not a two-character event in scene {}", a.event, a.index))?;
+        .with_context(|| {
+            format!(
+                "--event {}: not a two-character event in scene {}",
+                a.event, a.index
+            )
+        })?;
     let name = |c: usize| played.iter().find(|p| p.0 == c).map(|p| p.1.clone());
     let (Some(active), Some(responsive)) = (name(k.active), name(k.responsive)) else {
-        bail!("--event {}: scene {} plays no event clips there", a.event, a.index);
+        bail!(
+            "--event {}: scene {} plays no event clips there",
+            a.event,
+            a.index
+        );
     };
     let pairs_path = ctx.db_dir.join(pipeline::PAIRS_FILE);
     let text = std::fs::read_to_string(&pairs_path)
@@ -668,7 +746,12 @@ pub fn run_partner(a: &PartnerArgs) -> anyhow::Result<()> {
         angle: a.angle,
         distance: a.distance,
     };
-    let verb = |n: &str| ctx.segments.iter().find(|s| s.name == n).map(|s| s.verb.clone());
+    let verb = |n: &str| {
+        ctx.segments
+            .iter()
+            .find(|s| s.name == n)
+            .map(|s| s.verb.clone())
+    };
     let (va, vr) = (verb(&active), verb(&responsive));
     // Pairs of the same verbs as this event's pair can swap partners with it.
     let same: Vec<InteractionPair> = pairs
@@ -699,7 +782,10 @@ pub fn run_partner(a: &PartnerArgs) -> anyhow::Result<()> {
             same.len()
         );
         for c in &crossings {
-            println!("  {} × {}  mismatch {:.3}", c.active, c.responsive, c.mismatch);
+            println!(
+                "  {} × {}  mismatch {:.3}",
+                c.active, c.responsive, c.mismatch
+            );
         }
     }
     Ok(())
@@ -724,13 +810,7 @@ fn segment<'a>(ctx: &'a Ctx, name: &str) -> anyhow::Result<&'a Segment> {
 /// Candidate placements of one slot of Eq. 4.11: the ends of every connecting path from
 /// `from` to `to`, seen from a fixed placement (`anchor`, forwards for incoming paths,
 /// backwards for outgoing ones).
-fn path_ends(
-    ctx: &Ctx,
-    from: &str,
-    to: &str,
-    anchor: Placement,
-    incoming: bool,
-) -> Vec<Placement> {
+fn path_ends(ctx: &Ctx, from: &str, to: &str, anchor: Placement, incoming: bool) -> Vec<Placement> {
     let idx = |n: &str| ctx.paths.events.iter().position(|e| e == n);
     let (Some(f), Some(t)) = (idx(from), idx(to)) else {
         return Vec::new();
@@ -744,7 +824,10 @@ fn path_ends(
         .map(|p| {
             let d = p.duration(ctx.paths.fps);
             if incoming {
-                Placement { transform: anchor.transform.compose(&p.transform), time: anchor.time + d }
+                Placement {
+                    transform: anchor.transform.compose(&p.transform),
+                    time: anchor.time + d,
+                }
             } else {
                 Placement {
                     transform: anchor.transform.compose(&p.transform.inverse()),
@@ -777,11 +860,18 @@ fn slot(
         .with_context(|| format!("scene {}: no character {c}", scene.index))?;
     let at = |node: usize| -> anyhow::Result<Placement> {
         Ok(Placement {
-            transform: *ch.original_path.get(node).context("path shorter than its pieces")?,
+            transform: *ch
+                .original_path
+                .get(node)
+                .context("path shorter than its pieces")?,
             time: node as f64 / fps,
         })
     };
-    let neighbour = if incoming { k.checked_sub(1) } else { Some(k + 1) };
+    let neighbour = if incoming {
+        k.checked_sub(1)
+    } else {
+        Some(k + 1)
+    };
     match neighbour.and_then(|j| pieces.get(j)) {
         Some(n) if incoming => Ok(path_ends(ctx, &n.1, new_clip, at(n.3)?, true)),
         Some(n) => Ok(path_ends(ctx, new_clip, &n.1, at(n.2)?, false)),
@@ -805,7 +895,11 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
         })
         .collect();
     if played.is_empty() {
-        bail!("--event {}: scene {} plays no event clip there (a pseudo idle node?)", a.event, a.index);
+        bail!(
+            "--event {}: scene {} plays no event clip there (a pseudo idle node?)",
+            a.event,
+            a.index
+        );
     }
     // Alternatives: (active, responsive) interaction pairs of the same verbs, or clips of the
     // same verb for a one-character event.
@@ -816,7 +910,11 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
     if let Some(k) = constraint {
         let name = |c: usize| played.iter().find(|p| p.0 == c).map(|p| p.1.clone());
         let (Some(cur_a), Some(cur_r)) = (name(k.active), name(k.responsive)) else {
-            bail!("--event {}: scene {} lacks one of the pair's clips", a.event, a.index);
+            bail!(
+                "--event {}: scene {} lacks one of the pair's clips",
+                a.event,
+                a.index
+            );
         };
         let (sa, sr) = (segment(&ctx, &cur_a)?, segment(&ctx, &cur_r)?);
         let pairs_path = ctx.db_dir.join(pipeline::PAIRS_FILE);
@@ -836,14 +934,31 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
             };
             let (af, ac, al) = (pa.first, p.contact.active_frame, pa.last);
             let (rf, rc, rl) = (pr.first, p.contact.responsive_frame, pr.last);
-            let t_ar_start = rel(pa, af, ac)?.compose(&p.t_ar).compose(&rel(pr, rf, rc)?.inverse());
-            let t_end = rel(pr, rc, rl)?.inverse().compose(&p.t_ar.inverse()).compose(&rel(pa, ac, al)?);
+            let t_ar_start = rel(pa, af, ac)?
+                .compose(&p.t_ar)
+                .compose(&rel(pr, rf, rc)?.inverse());
+            let t_end = rel(pr, rc, rl)?
+                .inverse()
+                .compose(&p.t_ar.inverse())
+                .compose(&rel(pa, ac, al)?);
             let s = |x: usize, y: usize| (x as f64 - y as f64) / fps;
             let targets = [
-                Placement { transform: t_ar_start, time: s(ac, af) - s(rc, rf) },
-                Placement { transform: rel(pr, rf, rl)?, time: s(rl, rf) },
-                Placement { transform: t_end, time: s(al, ac) - s(rl, rc) },
-                Placement { transform: rel(pa, af, al)?.inverse(), time: -s(al, af) },
+                Placement {
+                    transform: t_ar_start,
+                    time: s(ac, af) - s(rc, rf),
+                },
+                Placement {
+                    transform: rel(pr, rf, rl)?,
+                    time: s(rl, rf),
+                },
+                Placement {
+                    transform: t_end,
+                    time: s(al, ac) - s(rl, rc),
+                },
+                Placement {
+                    transform: rel(pa, af, al)?.inverse(),
+                    time: -s(al, af),
+                },
             ];
             let ends = vec![
                 slot(&ctx, scene, k.active, e, &p.active, true)?,
@@ -858,19 +973,37 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
             let costs = econnect_costs(&ends, &targets, &xi)?;
             let t = Instant::now();
             let best = dynamic_program(&costs);
-            results.push((vec![p.active.clone(), p.responsive.clone()], best, t.elapsed().as_secs_f64(), costs));
+            results.push((
+                vec![p.active.clone(), p.responsive.clone()],
+                best,
+                t.elapsed().as_secs_f64(),
+                costs,
+            ));
         }
     } else {
         let (c, cur) = &played[0];
         let sc = segment(&ctx, cur)?;
-        for s in ctx.segments.iter().filter(|s| s.verb == sc.verb && s.is_event()) {
+        for s in ctx
+            .segments
+            .iter()
+            .filter(|s| s.verb == sc.verb && s.is_event())
+        {
             let t_a = heading(&ctx, s, s.first)?.relative(&heading(&ctx, s, s.last)?);
             let d = (s.last - s.first) as f64 / fps;
             let targets = [
-                Placement { transform: t_a, time: d },
-                Placement { transform: t_a.inverse(), time: -d },
+                Placement {
+                    transform: t_a,
+                    time: d,
+                },
+                Placement {
+                    transform: t_a.inverse(),
+                    time: -d,
+                },
             ];
-            let ends = vec![slot(&ctx, scene, *c, e, &s.name, true)?, slot(&ctx, scene, *c, e, &s.name, false)?];
+            let ends = vec![
+                slot(&ctx, scene, *c, e, &s.name, true)?,
+                slot(&ctx, scene, *c, e, &s.name, false)?,
+            ];
             if ends.iter().any(Vec::is_empty) {
                 continue;
             }
@@ -883,7 +1016,10 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
     }
     let all_seconds = t_all.elapsed().as_secs_f64();
     if results.is_empty() {
-        bail!("--event {}: no alternative clips with connecting paths to the neighbouring events", a.event);
+        bail!(
+            "--event {}: no alternative clips with connecting paths to the neighbouring events",
+            a.event
+        );
     }
     results.sort_by(|x, y| x.1.error.total_cmp(&y.1.error));
     // The clips now played, in the order alternatives list them (active, responsive).
@@ -900,16 +1036,20 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
         let t = Instant::now();
         let bf = brute_force(costs);
         let bf_s = t.elapsed().as_secs_f64();
-        Some(json!({"dp_error": best.error, "brute_force_error": bf.error, "dp_seconds": dp_s,
-                    "brute_force_seconds": bf_s, "equal": (best.error - bf.error).abs() < 1e-9}))
+        Some(
+            json!({"dp_error": best.error, "brute_force_error": bf.error, "dp_seconds": dp_s,
+                    "brute_force_seconds": bf_s, "equal": (best.error - bf.error).abs() < 1e-9}),
+        )
     } else {
         None
     };
     let rows: Vec<_> = results
         .iter()
         .take(a.list)
-        .map(|(clips, best, s, _)| json!({"clips": clips, "e_connect": best.error, "paths": best.paths,
-            "is_current": *clips == current, "dp_seconds": s}))
+        .map(|(clips, best, s, _)| {
+            json!({"clips": clips, "e_connect": best.error, "paths": best.paths,
+            "is_current": *clips == current, "dp_seconds": s})
+        })
         .collect();
     let out = json!({
         "scene": scene.index,
@@ -924,9 +1064,20 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!("event {} of scene {} (now {}): {} alternatives in {all_seconds:.3} s", a.event, scene.index, current.join(" × "), results.len());
+        println!(
+            "event {} of scene {} (now {}): {} alternatives in {all_seconds:.3} s",
+            a.event,
+            scene.index,
+            current.join(" × "),
+            results.len()
+        );
         for (clips, best, _, _) in results.iter().take(a.list) {
-            println!("  {:<40} E_connect {:.4}  paths {:?}", clips.join(" × "), best.error, best.paths);
+            println!(
+                "  {:<40} E_connect {:.4}  paths {:?}",
+                clips.join(" × "),
+                best.error,
+                best.paths
+            );
         }
     }
     Ok(())

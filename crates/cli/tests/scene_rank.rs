@@ -37,15 +37,38 @@ fn scenes(dir: &Path) -> PathBuf {
     let db = dir.join("db");
     let data = common::assets();
     ok(&[
-        "motion", "build", "--data", s(&data), "--only", &TRIALS.join(","), "--labels",
-        s(&labels), "--max-branches", "4", "--out", s(&db),
+        "motion",
+        "build",
+        "--data",
+        s(&data),
+        "--only",
+        &TRIALS.join(","),
+        "--labels",
+        s(&labels),
+        "--max-branches",
+        "4",
+        "--out",
+        s(&db),
     ]);
     let graph = dir.join("duel.json");
     std::fs::write(&graph, DUEL).unwrap();
     let out = dir.join("scenes");
     ok(&[
-        "scene", "generate", "--graph", s(&graph), "--db", s(&db), "--count", "16",
-        "--samples-per-cycle", "300", "--seed", "3", "--out", s(&out), "--json",
+        "scene",
+        "generate",
+        "--graph",
+        s(&graph),
+        "--db",
+        s(&db),
+        "--count",
+        "16",
+        "--samples-per-cycle",
+        "300",
+        "--seed",
+        "3",
+        "--out",
+        s(&out),
+        "--json",
     ]);
     out
 }
@@ -86,12 +109,22 @@ fn rank_plot_replace_partner_constrain() {
     // DivRank and VisualRank: top k distinct scenes, scores non-increasing, coverage counted.
     for m in ["divrank", "visualrank", "divrank-cumulative"] {
         let v = rank(&["--method", m, "--top", "5", "--clusters", "4"]);
-        let ids: Vec<u64> = v["ranked"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap()).collect();
+        let ids: Vec<u64> = v["ranked"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .collect();
         let mut d = ids.clone();
         d.sort();
         d.dedup();
         assert_eq!(d.len(), 5, "{m}: {ids:?}");
-        let sc: Vec<f64> = v["top"].as_array().unwrap().iter().map(|r| r["score"].as_f64().unwrap()).collect();
+        let sc: Vec<f64> = v["top"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["score"].as_f64().unwrap())
+            .collect();
         assert!(sc.windows(2).all(|w| w[0] >= w[1]), "{m}: {sc:?}");
         let hit = v["coverage"]["clusters_hit"].as_u64().unwrap();
         assert!((1..=4).contains(&hit));
@@ -100,31 +133,100 @@ fn rank_plot_replace_partner_constrain() {
     std::fs::write(&w, "{\n  \"colision\": 1\n}").unwrap();
     let out = choreo(&["scene", "rank", "--scenes", s(&sc), "--weights", s(&w)]);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("w.json") && err.contains("line 2"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("w.json") && err.contains("line 2"),
+        "{err}"
+    );
 
     // The MDS picture: three panels.
     let png = dir.path().join("mds.png");
-    let v = ok_json(&["scene", "plot", "--scenes", s(&sc), "--out", s(&png), "--top", "5", "--clusters", "4", "--json"]);
+    let v = ok_json(&[
+        "scene",
+        "plot",
+        "--scenes",
+        s(&sc),
+        "--out",
+        s(&png),
+        "--top",
+        "5",
+        "--clusters",
+        "4",
+        "--json",
+    ]);
     assert_eq!(v["methods"].as_array().unwrap().len(), 3);
     let img = image::open(&png).unwrap();
     assert_eq!((img.width(), img.height()), (3 * 360, 360));
 
     // Action replacement: the DP agrees with brute force; alternatives sorted by E_connect.
-    let v = ok_json(&["scene", "replace", "--scenes", s(&sc), "--index", "0", "--event", "x2", "--check", "--json"]);
+    let v = ok_json(&[
+        "scene",
+        "replace",
+        "--scenes",
+        s(&sc),
+        "--index",
+        "0",
+        "--event",
+        "x2",
+        "--check",
+        "--json",
+    ]);
     assert_eq!(v["check"]["equal"], true, "{v}");
-    let e: Vec<f64> = v["best"].as_array().unwrap().iter().map(|r| r["e_connect"].as_f64().unwrap()).collect();
+    let e: Vec<f64> = v["best"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["e_connect"].as_f64().unwrap())
+        .collect();
     assert!(!e.is_empty() && e.windows(2).all(|w| w[0] <= w[1]), "{e:?}");
-    let out = choreo(&["scene", "replace", "--scenes", s(&sc), "--index", "0", "--event", "nope"]);
+    let out = choreo(&[
+        "scene",
+        "replace",
+        "--scenes",
+        s(&sc),
+        "--index",
+        "0",
+        "--event",
+        "nope",
+    ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("x1, x2, x3"));
 
     // Partner changing lists crossings for the event's pair (possibly none), as JSON.
-    let v = ok_json(&["scene", "partner", "--scenes", s(&sc), "--index", "0", "--event", "x1", "--json"]);
+    let v = ok_json(&[
+        "scene",
+        "partner",
+        "--scenes",
+        s(&sc),
+        "--index",
+        "0",
+        "--event",
+        "x1",
+        "--json",
+    ]);
     assert!(v["crossings"].is_array() && v["pairs_with_same_verbs"].as_u64().unwrap() >= 1);
 
     // A drag handle: Kim moves towards the target, interactions stay satisfied.
-    let v = ok_json(&["scene", "constrain", "--scenes", s(&sc), "--index", "0", "--character", "Kim", "--time", "1.0", "--position", "0.5,0.5", "--json"]);
-    let before = ((v["before"]["x"].as_f64().unwrap() - 0.5).powi(2) + (v["before"]["z"].as_f64().unwrap() - 0.5).powi(2)).sqrt();
+    let v = ok_json(&[
+        "scene",
+        "constrain",
+        "--scenes",
+        s(&sc),
+        "--index",
+        "0",
+        "--character",
+        "Kim",
+        "--time",
+        "1.0",
+        "--position",
+        "0.5,0.5",
+        "--json",
+    ]);
+    let before = ((v["before"]["x"].as_f64().unwrap() - 0.5).powi(2)
+        + (v["before"]["z"].as_f64().unwrap() - 0.5).powi(2))
+    .sqrt();
     let after = v["distance_to_target_m"].as_f64().unwrap();
     assert!(after < before || before < 1e-6, "{before} → {after}");
-    assert!(v["interaction_position_residual_m"].as_f64().unwrap() < 0.05, "{v}");
+    assert!(
+        v["interaction_position_residual_m"].as_f64().unwrap() < 0.05,
+        "{v}"
+    );
 }

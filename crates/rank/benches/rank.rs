@@ -109,6 +109,17 @@ fn rerank(c: &mut Criterion) {
             black_box(top_k(&pagerank(&g, Some(&p), &opts).unwrap(), 10))
         })
     });
+    let knn = g.nearest_neighbours(30);
+    group.bench_function("divrank_knn30", |b| {
+        b.iter(|| {
+            let p = prior(&w);
+            let opts = DivRankOptions {
+                tol: 1e-9,
+                ..Default::default()
+            };
+            black_box(top_k(&divrank(&knn, Some(&p), &opts).unwrap(), 10))
+        })
+    });
     group.bench_function("divrank", |b| {
         b.iter(|| {
             let p = prior(&w);

@@ -8,7 +8,7 @@
 //! D_T(u) = Σ_v p0(u,v)·N_T(v), and p_{T+1}(v) = Σ_u p_T(u)·p_T(u,v). Pointwise DivRank uses
 //! N_T = p_T; cumulative DivRank uses the visit count N_T = Σ_{t≤T} p_t.
 
-use crate::graph::DenseGraph;
+use crate::graph::{DenseGraph, SparseRows};
 use crate::pagerank::normalised_prior;
 use crate::{RankError, Result};
 
@@ -58,21 +58,26 @@ pub fn divrank(g: &DenseGraph, prior: Option<&[f64]>, opts: &DivRankOptions) -> 
         }
     }
     let prior = normalised_prior(n, prior)?;
-    // Organic transition matrix p0, row-major.
-    let mut p0 = vec![0.0; n * n];
-    for u in 0..n {
-        let deg: f64 = (0..n).filter(|&v| v != u).map(|v| g.weight(u, v)).sum();
-        let row = &mut p0[u * n..(u + 1) * n];
-        if deg > 0.0 {
-            for (v, r) in row.iter_mut().enumerate() {
-                if v != u {
-                    *r = opts.alpha * g.weight(u, v) / deg;
-                }
-            }
-            row[u] = 1.0 - opts.alpha;
-        } else {
-            row[u] = 1.0;
+    // Organic transition matrix p0 over the non-zero edges plus the self-link.
+    let rows = SparseRows::from_dense(g);
+    let mut p0: Vec<f64> = Vec::with_capacity(rows.vals.len());
+    let mut stay = vec![0.0; n];
+    for (u, s) in stay.iter_mut().enumerate() {
+        let (cols, vals) = rows.row(u);
+        let deg: f64 = cols
+            .iter()
+            .zip(vals)
+            .filter(|(v, _)| **v != u)
+            .map(|(_, w)| w)
+            .sum();
+        for (v, w) in cols.iter().zip(vals) {
+            p0.push(if deg > 0.0 && *v != u {
+                opts.alpha * w / deg
+            } else {
+                0.0
+            });
         }
+        *s = if deg > 0.0 { 1.0 - opts.alpha } else { 1.0 };
     }
     let mut p = vec![1.0 / n as f64; n];
     let mut visits = p.clone();
@@ -88,16 +93,20 @@ pub fn divrank(g: &DenseGraph, prior: Option<&[f64]>, opts: &DivRankOptions) -> 
             *nv = (1.0 - opts.damping) * pv * mass;
         }
         for u in 0..n {
-            let row = &p0[u * n..(u + 1) * n];
-            let d: f64 = row.iter().zip(reinf).map(|(a, b)| a * b).sum();
+            let (a, b) = (rows.start[u], rows.start[u + 1]);
+            let cols = &rows.cols[a..b];
+            let w = &p0[a..b];
+            let d: f64 =
+                stay[u] * reinf[u] + cols.iter().zip(w).map(|(v, x)| x * reinf[*v]).sum::<f64>();
             if d <= 0.0 {
                 // Nothing reachable has been visited: the walk stays put.
                 next[u] += opts.damping * p[u];
                 continue;
             }
             let f = opts.damping * p[u] / d;
-            for ((nv, a), b) in next.iter_mut().zip(row).zip(reinf) {
-                *nv += f * a * b;
+            next[u] += f * stay[u] * reinf[u];
+            for (v, x) in cols.iter().zip(w) {
+                next[*v] += f * x * reinf[*v];
             }
         }
         let err: f64 = p.iter().zip(&next).map(|(a, b)| (a - b).abs()).sum();

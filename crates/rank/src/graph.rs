@@ -67,6 +67,70 @@ impl DenseGraph {
     }
 }
 
+/// Compressed sparse rows of a graph's non-zero edges (`u → cols[k]` with weight `vals[k]` for
+/// `k` in `start[u]..start[u+1]`); the iterations of PageRank and DivRank run over these.
+#[derive(Clone, Debug)]
+pub struct SparseRows {
+    pub start: Vec<usize>,
+    pub cols: Vec<usize>,
+    pub vals: Vec<f64>,
+}
+
+impl SparseRows {
+    pub fn from_dense(g: &DenseGraph) -> Self {
+        let mut start = Vec::with_capacity(g.n + 1);
+        let mut cols = Vec::new();
+        let mut vals = Vec::new();
+        start.push(0);
+        for u in 0..g.n {
+            for (v, &w) in g.row(u).iter().enumerate() {
+                if w > 0.0 {
+                    cols.push(v);
+                    vals.push(w);
+                }
+            }
+            start.push(cols.len());
+        }
+        Self { start, cols, vals }
+    }
+
+    /// (targets, weights) of `u`'s out-edges.
+    pub fn row(&self, u: usize) -> (&[usize], &[f64]) {
+        let (a, b) = (self.start[u], self.start[u + 1]);
+        (&self.cols[a..b], &self.vals[a..b])
+    }
+}
+
+impl DenseGraph {
+    /// Keeps each node's `k` heaviest edges, symmetrised (an edge stays if either end keeps
+    /// it). `k = 0` or `k ≥ n − 1` keeps every edge.
+    pub fn nearest_neighbours(&self, k: usize) -> DenseGraph {
+        let n = self.n;
+        if k == 0 || k + 1 >= n {
+            return self.clone();
+        }
+        let mut keep = vec![false; n * n];
+        for u in 0..n {
+            let mut idx: Vec<usize> = (0..n)
+                .filter(|&v| v != u && self.weight(u, v) > 0.0)
+                .collect();
+            idx.sort_by(|&a, &b| {
+                self.weight(u, b)
+                    .total_cmp(&self.weight(u, a))
+                    .then(a.cmp(&b))
+            });
+            for &v in idx.iter().take(k) {
+                keep[u * n + v] = true;
+                keep[v * n + u] = true;
+            }
+        }
+        let w = (0..n * n)
+            .map(|i| if keep[i] { self.w[i] } else { 0.0 })
+            .collect();
+        DenseGraph { n, w }
+    }
+}
+
 /// A graph read from edge rows, with its node names in first-seen order.
 #[derive(Clone, Debug)]
 pub struct NamedGraph {
@@ -183,6 +247,21 @@ mod tests {
         assert!(e.to_string().contains("e.csv': line 3"), "{e}");
         let e = parse_edges("a,b\nc\n", p, false, false).unwrap_err();
         assert!(e.to_string().contains("line 2"), "{e}");
+    }
+
+    #[test]
+    fn sparse_rows_and_neighbours() {
+        // Path a-b-c plus a weak a-c edge.
+        let w = vec![0.0, 3.0, 1.0, 3.0, 0.0, 2.0, 1.0, 2.0, 0.0];
+        let g = DenseGraph::new(3, w, "t").unwrap();
+        let s = SparseRows::from_dense(&g);
+        assert_eq!(s.row(0), (&[1usize, 2][..], &[3.0, 1.0][..]));
+        let k1 = g.nearest_neighbours(1);
+        // a keeps b, b keeps a, c keeps b: a-c goes.
+        assert_eq!(k1.weight(0, 2), 0.0);
+        assert_eq!(k1.weight(2, 1), 2.0);
+        assert_eq!(k1.weight(1, 2), 2.0);
+        assert_eq!(g.nearest_neighbours(0), g);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! to the prior otherwise. VisualRank is PageRank on the similarity graph,
 //! `VR = d·S*·VR + (1 − d)·p` with S* the column-normalised similarity matrix.
 
-use crate::graph::DenseGraph;
+use crate::graph::{DenseGraph, SparseRows};
 use crate::{RankError, Result};
 
 /// Iteration settings.
@@ -70,7 +70,8 @@ pub fn pagerank(g: &DenseGraph, prior: Option<&[f64]>, opts: &PageRankOptions) -
         });
     }
     let p = normalised_prior(n, prior)?;
-    let deg: Vec<f64> = (0..n).map(|u| g.out_degree(u)).collect();
+    let rows = SparseRows::from_dense(g);
+    let deg: Vec<f64> = (0..n).map(|u| rows.row(u).1.iter().sum()).collect();
     let mut x = p.clone();
     let mut next = vec![0.0; n];
     for _ in 0..opts.max_iter {
@@ -81,8 +82,9 @@ pub fn pagerank(g: &DenseGraph, prior: Option<&[f64]>, opts: &PageRankOptions) -
         for u in 0..n {
             if deg[u] > 0.0 {
                 let f = opts.damping * x[u] / deg[u];
-                for (nv, w) in next.iter_mut().zip(g.row(u)) {
-                    *nv += f * w;
+                let (cols, vals) = rows.row(u);
+                for (v, w) in cols.iter().zip(vals) {
+                    next[*v] += f * w;
                 }
             }
         }

@@ -132,7 +132,10 @@ mod tests {
         let pts: Vec<[f64; 2]> = (0..n)
             .map(|i| {
                 let c = (i / per) as f64 * std::f64::consts::TAU / k as f64;
-                [5.0 * c.cos() + rng.random::<f64>() - 0.5, 5.0 * c.sin() + rng.random::<f64>() - 0.5]
+                [
+                    5.0 * c.cos() + rng.random::<f64>() - 0.5,
+                    5.0 * c.sin() + rng.random::<f64>() - 0.5,
+                ]
             })
             .collect();
         let d: Vec<f64> = (0..n * n)
@@ -153,12 +156,34 @@ mod tests {
             };
             let r = rank_scenes(&penalties, &g, &o).unwrap();
             assert_eq!(r.order.len(), n);
-            coverage(&d, n, &r.order[..10], &clusters).unwrap().clusters_hit
+            coverage(&d, n, &r.order[..10], &clusters)
+                .unwrap()
+                .clusters_hit
         };
-        let (q, v, dv) = (hit(Method::Quality), hit(Method::Visualrank), hit(Method::Divrank));
-        assert!(dv >= 2 * q && dv > v, "quality {q}, visualrank {v}, divrank {dv}");
-        let quality = rank_scenes(&penalties, &g, &RankOptions { method: Method::Quality, ..Default::default() }).unwrap();
-        let best = penalties.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
+        let (q, v, dv) = (
+            hit(Method::Quality),
+            hit(Method::Visualrank),
+            hit(Method::Divrank),
+        );
+        assert!(
+            dv >= 2 * q && dv > v,
+            "quality {q}, visualrank {v}, divrank {dv}"
+        );
+        let quality = rank_scenes(
+            &penalties,
+            &g,
+            &RankOptions {
+                method: Method::Quality,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let best = penalties
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap()
+            .0;
         assert_eq!(quality.order[0], best);
     }
 }
