@@ -71,7 +71,9 @@ pub struct SetArgs {
     #[arg(long, default_value_t = 0.85)]
     pub damping: f64,
     /// Keep each scene's k most similar scenes in the ranking graph (0: the dense graph).
-    #[arg(long, default_value_t = 0)]
+    /// The thesis does not say how dense its graph is; 30 neighbours keeps DivRank's walk
+    /// local and re-ranking fast.
+    #[arg(long, default_value_t = 30)]
     pub neighbours: usize,
     /// k-medoids clusters for the coverage figures.
     #[arg(long, default_value_t = 10)]
