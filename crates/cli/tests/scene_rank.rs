@@ -11,13 +11,13 @@ const TRIALS: [&str; 3] = ["cmu/13_17", "cmu/135_05", "other/Boxing_Toes"];
 
 const DUEL: &str = r#"{
   "name": "duel",
-  "characters": ["Kim", "Lee"],
+  "characters": ["Kim", "Lee", "Max"],
   "events": {
     "x1": {"verb": "punch", "active": ["Kim"], "responsive": ["Lee"]},
     "x2": {"verb": "punch", "active": ["Lee"], "responsive": ["Kim"]},
-    "x3": {"verb": "punch", "active": ["Kim"], "responsive": ["Lee"], "response": "block"}
+    "x3": {"verb": "punch", "active": ["Kim"], "responsive": ["Lee"]}
   },
-  "sequences": {"Kim": ["x1", "x2", "x3"], "Lee": ["x1", "x2", "x3"]}
+  "sequences": {"Kim": ["x1", "x2", "x3"], "Lee": ["x1", "x2", "x3"], "Max": []}
 }"#;
 
 fn s(p: &Path) -> &str {
