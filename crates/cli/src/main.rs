@@ -9,7 +9,9 @@ mod flight_rl;
 mod info;
 mod motion;
 mod motion_io;
+mod rank;
 mod scene;
+mod scene_rank;
 mod shadow;
 mod shadow_animate;
 mod shadow_export;
@@ -48,6 +50,9 @@ enum Command {
     Flight(flight::FlightCommand),
     /// Labelled motion database, motion graph and connecting paths (thesis §4.2–4.3.1).
     Motion(motion::MotionArgs),
+    /// PageRank / DivRank over any graph and the event-clip affinity matrix (thesis §4.4).
+    #[command(subcommand)]
+    Rank(rank::RankCommand),
     /// Candidate scenes from an event graph (thesis §4.3): generate, export, random graphs.
     Scene(scene::SceneArgs),
     /// Benchmarks with machine-readable output (see BENCHMARKS.md).
@@ -110,6 +115,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Shadow(ShadowCommand::Solve(args)) => shadow_solve::run(&args),
         Command::Shadow(ShadowCommand::Animate(args)) => shadow_animate::run(&args),
         Command::Motion(args) => motion::run(&args),
+        Command::Rank(cmd) => rank::run(&cmd),
         Command::Scene(args) => scene::run(&args),
         Command::Shadow(ShadowCommand::Morph(args)) => shadow_morph::run(&args),
         Command::Shadow(ShadowCommand::Export(args)) => shadow_export::run(&args),
