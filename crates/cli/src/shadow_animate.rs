@@ -13,7 +13,9 @@ use shadow_theatre::export::{export_bvh, export_gltf, write_solution_json};
 use shadow_theatre::morph::TargetSequence;
 
 use crate::shadow::shadow_image;
-use crate::shadow_solve::{SearchArgs, Setup, placement_json, search_progress, shadow_solution};
+use crate::shadow_solve::{
+    SearchArgs, Setup, placement_json, search_progress, shadow_solution, write_summary,
+};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct ShadowAnimateArgs {
@@ -170,14 +172,8 @@ pub fn run(args: &ShadowAnimateArgs) -> Result<()> {
         "seconds": seconds,
         "per_frame": per_frame,
     });
-    crate::motion_io::write_atomic(
-        &args.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        println!(
+    write_summary(&args.out, &summary, args.json, || {
+        format!(
             "{}: {} actors, {} frames, IoU mean {:.3} (min {:.3}), {:.2} rad/s mean joint speed, feet drift ≤ {:.3} m, {:.0} s → {}",
             dir.display(),
             anim.actors,
@@ -188,7 +184,6 @@ pub fn run(args: &ShadowAnimateArgs) -> Result<()> {
             anim.max_contact_drift(&contacts),
             seconds,
             args.out.display()
-        );
-    }
-    Ok(())
+        )
+    })
 }

@@ -236,14 +236,8 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
     let solution_file = shadow_solution(&stage, eval, &problem.weights);
     // `choreo shadow export --solution DIR` reads this.
     write_solution_json(&args.out.join("solution.json"), &solution_file)?;
-    crate::motion_io::write_atomic(
-        &args.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        println!(
+    write_summary(&args.out, &summary, args.json, || {
+        format!(
             "{}: {} actors, IoU {:.3}, contour RMS {:.2} px, min COM margin {:.3} m, {} evaluations in {:.1} s → {}",
             args.target.display(),
             solution.actors,
@@ -253,9 +247,8 @@ pub fn run(args: &ShadowSolveArgs) -> Result<()> {
             solution.evaluations,
             solution.seconds,
             args.out.display()
-        );
-    }
-    Ok(())
+        )
+    })
 }
 
 /// One solved frame in the export format (`choreo shadow export` reads it).
@@ -290,4 +283,21 @@ pub fn placement_json(
         "height_m": args.target_height,
         "center_x_m": args.target_x,
     })
+}
+
+/// Writes `summary.json` into `out` (atomically) and prints it, or the one-line `line()`.
+pub fn write_summary(
+    out: &std::path::Path,
+    summary: &serde_json::Value,
+    json: bool,
+    line: impl FnOnce() -> String,
+) -> Result<()> {
+    let text = serde_json::to_string_pretty(summary)?;
+    crate::motion_io::write_atomic(&out.join("summary.json"), text.as_bytes())?;
+    if json {
+        println!("{text}");
+    } else {
+        println!("{}", line());
+    }
+    Ok(())
 }
