@@ -240,7 +240,7 @@ pub fn animate(
         let (x, _, evaluations) = optimize_from(
             &pi,
             backend,
-            &x0.clone(),
+            &x0,
             actors,
             opts.frame_sigma,
             opts.frame_generations,
