@@ -111,7 +111,25 @@ struct Search<'a> {
     extra: Option<ExtraEnergy<'a>>,
 }
 
-impl Search<'_> {
+impl<'a> Search<'a> {
+    fn new(
+        problem: &'a Problem,
+        backend: &'a mut dyn ShadowBackend,
+        progress: &'a mut dyn FnMut(&Progress<'_>),
+        budget: Option<f64>,
+        extra: Option<ExtraEnergy<'a>>,
+    ) -> Self {
+        Self {
+            problem,
+            backend,
+            progress,
+            start: Instant::now(),
+            budget,
+            evaluations: 0,
+            extra,
+        }
+    }
+
     fn out_of_time(&self) -> bool {
         self.budget
             .is_some_and(|b| self.start.elapsed().as_secs_f64() > b)
@@ -533,15 +551,7 @@ pub fn reduced_cma(
     seed: u64,
 ) -> Result<(Vec<f64>, f64), SolveError> {
     let mut quiet = |_: &Progress<'_>| {};
-    let mut search = Search {
-        problem,
-        backend,
-        progress: &mut quiet,
-        start: Instant::now(),
-        budget: None,
-        evaluations: 0,
-        extra: None,
-    };
+    let mut search = Search::new(problem, backend, &mut quiet, None, None);
     let mut free = vec![false; x0.len()];
     for &c in coords {
         if let Some(f) = free.get_mut(c) {
@@ -571,15 +581,7 @@ pub fn optimize_from(
     extra: ExtraEnergy<'_>,
     progress: &mut dyn FnMut(&Progress<'_>),
 ) -> Result<(Vec<f64>, f64, u64), SolveError> {
-    let mut search = Search {
-        problem,
-        backend,
-        progress,
-        start: Instant::now(),
-        budget: None,
-        evaluations: 0,
-        extra: Some(extra),
-    };
+    let mut search = Search::new(problem, backend, progress, None, Some(extra));
     let free = vec![true; x0.len()];
     let run = Run {
         sigma,
@@ -602,15 +604,7 @@ pub fn add_actor(
     seed: u64,
 ) -> Result<Vec<f64>, SolveError> {
     let mut quiet = |_: &Progress<'_>| {};
-    let mut search = Search {
-        problem,
-        backend,
-        progress: &mut quiet,
-        start: Instant::now(),
-        budget: None,
-        evaluations: 0,
-        extra: None,
-    };
+    let mut search = Search::new(problem, backend, &mut quiet, None, None);
     search.add_actor(x, eval, actors, generations, seed)
 }
 
@@ -625,15 +619,7 @@ pub fn solve(
         Some(n) => n.clamp(1, opts.max_actors.max(1)),
         None => strategy5_actor_count(problem, backend, opts.max_actors)?,
     };
-    let mut search = Search {
-        problem,
-        backend,
-        progress,
-        start: Instant::now(),
-        budget: opts.time_budget,
-        evaluations: 0,
-        extra: None,
-    };
+    let mut search = Search::new(problem, backend, progress, opts.time_budget, None);
     let full = EvalRequest {
         parts: true,
         mismatch: true,
