@@ -107,7 +107,6 @@ pub fn run(args: &ShadowAnimateArgs) -> Result<()> {
 
     std::fs::create_dir_all(args.out.join("frames"))
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let targets = shadow_theatre::animate::placed_targets(&sequence, &placement, [w, h]);
     let mut solutions = Vec::with_capacity(anim.frames.len());
     let mut tiles = Vec::with_capacity(anim.frames.len());
     let mut captions = Vec::with_capacity(anim.frames.len());
@@ -119,7 +118,10 @@ pub fn run(args: &ShadowAnimateArgs) -> Result<()> {
         )?;
         solutions.push(solution);
         let image = shadow_image(&f.evaluation.raw, w, h);
-        tiles.push(shadow_raster::shadow_overlay(&image, targets.get(f.index)));
+        tiles.push(shadow_raster::shadow_overlay(
+            &image,
+            anim.targets.get(f.index),
+        ));
         captions.push(format!("F{} IOU {:.2}", f.index, f.evaluation.terms.iou));
     }
     let sheet = shadow_raster::contact_sheet(&tiles, args.columns.max(1), &captions);

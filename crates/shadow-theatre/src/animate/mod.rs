@@ -68,6 +68,8 @@ pub struct Animation {
     pub actors: usize,
     pub principal: Solution,
     pub frames: Vec<AnimatedFrame>,
+    /// Every frame's placed target, by frame index.
+    pub targets: Vec<Target>,
     /// Seconds between frames.
     pub frame_time: f64,
 }
@@ -284,6 +286,7 @@ pub fn animate(
         actors,
         principal,
         frames: solved.into_iter().flatten().collect(),
+        targets,
         frame_time: 1.0 / sequence.fps.max(1e-9),
     })
 }
