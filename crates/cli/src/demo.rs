@@ -94,6 +94,7 @@ fn shadow_triangle(args: &DemoArgs) -> Result<()> {
             generations: 250,
             time_budget: Some(args.shadow_seconds),
             no_refine: false,
+            no_cast: false,
             backend: "cpu".to_owned(),
             body: None,
             lod: shadow_raster::lod::DEFAULT_LOD_TRIANGLES,

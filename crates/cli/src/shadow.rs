@@ -232,7 +232,7 @@ pub fn run_render(args: &ShadowRenderArgs) -> Result<()> {
         parts: true,
         mismatch: false,
         images: true,
-        part_ids: false,
+        ..EvalRequest::default()
     };
     let raw = backend
         .evaluate(&scene, &batch, &cost_target, &request)?

@@ -54,6 +54,9 @@ pub struct SearchArgs {
     /// Skip the refinements of §3.3.2 (occluded chains, mismatch parts, added actors).
     #[arg(long)]
     pub no_refine: bool,
+    /// Start from a row of rest poses (Fig. 3.5a) instead of a cast of library poses.
+    #[arg(long)]
+    pub no_cast: bool,
     /// gpu | cpu.
     #[arg(long, default_value = "cpu")]
     pub backend: String,
@@ -119,6 +122,11 @@ impl SearchArgs {
             generations: self.generations,
             time_budget: self.time_budget,
             refine: !self.no_refine,
+            casting: if self.no_cast {
+                None
+            } else {
+                SolveOptions::default().casting
+            },
             ..SolveOptions::default()
         };
         Ok(Setup {

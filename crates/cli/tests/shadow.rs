@@ -144,6 +144,7 @@ fn solve_writes_a_solution_that_export_reads() {
             "--generations",
             "3",
             "--no-refine",
+            "--no-cast",
             "--lod",
             "1000",
             "--seed",
@@ -157,7 +158,8 @@ fn solve_writes_a_solution_that_export_reads() {
     assert_eq!(summary["actors"].as_u64(), Some(2));
     let iou = summary["iou"].as_f64().unwrap();
     assert!(iou > 0.05 && iou < 1.0, "{iou}");
-    assert_eq!(summary["evaluations"].as_u64(), Some(3 * 40 + 1));
+    // Three generations, the elitist start and the final full evaluation.
+    assert_eq!(summary["evaluations"].as_u64(), Some(3 * 40 + 2));
     for f in [
         "overlay.png",
         "mismatch.png",

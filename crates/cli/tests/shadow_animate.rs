@@ -32,6 +32,7 @@ fn animate_writes_every_frame_an_animated_scene_and_bvh() {
         "3",
         "--frame-generations",
         "2",
+        "--no-cast",
         "--lod",
         "800",
         "--representative",

@@ -186,14 +186,18 @@ fn evaluate_candidate(
     }
 
     let mut raw = reduce(batch.actors, target, parts && request.parts, s);
-    extract_cracks(w, h, &s.mask, s.bbox, &mut s.cracks);
-    build_grid(w, h, s);
-    build_row_sums(w, s);
-    raw.samples = target
-        .samples
-        .iter()
-        .map(|&[x, y]| match_sample(x, y, w, h, spans, s))
-        .collect();
+    if !request.shadows_only || request.mismatch {
+        extract_cracks(w, h, &s.mask, s.bbox, &mut s.cracks);
+        build_grid(w, h, s);
+        build_row_sums(w, s);
+    }
+    if !request.shadows_only {
+        raw.samples = target
+            .samples
+            .iter()
+            .map(|&[x, y]| match_sample(x, y, w, h, spans, s))
+            .collect();
+    }
     if request.mismatch {
         raw.mismatch = mismatch_map(w, target, s);
     }

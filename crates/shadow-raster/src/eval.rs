@@ -32,6 +32,8 @@ pub struct EvalRequest {
     pub images: bool,
     /// Return the body-part id image (lowest global part covering each pixel).
     pub part_ids: bool,
+    /// Only the shadows and their areas: no contour matches (`samples` comes back empty).
+    pub shadows_only: bool,
 }
 
 impl EvalRequest {
@@ -41,6 +43,7 @@ impl EvalRequest {
         mismatch: true,
         images: false,
         part_ids: false,
+        shadows_only: false,
     };
 
     /// Whether the raster must track body parts per pixel.

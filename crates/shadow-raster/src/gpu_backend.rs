@@ -296,7 +296,11 @@ impl ShadowBackend for GpuBackend {
         let rig = &scene.rig;
         let stride = C_PARTS + actors * MAX_PARTS;
         let crack_cap = 2 * (w as usize + 1) * (h as usize + 1);
-        let samples = target.samples.len();
+        let samples = if request.shadows_only {
+            0
+        } else {
+            target.samples.len()
+        };
         let image_words = 3 * candidates * pixels;
         let out_words = candidates * samples * SAMPLE_WORDS
             + if request.mismatch {

@@ -159,6 +159,7 @@ const IMAGES: EvalRequest = EvalRequest {
     mismatch: false,
     images: true,
     part_ids: true,
+    shadows_only: false,
 };
 
 #[test]
@@ -421,6 +422,7 @@ fn mismatch_map_classifies_and_names_the_nearest_part() {
         mismatch: true,
         images: true,
         part_ids: true,
+        shadows_only: false,
     };
     let raw = eval_both(
         &stage,
@@ -508,6 +510,7 @@ fn gpu_and_cpu_agree_on_random_poses_of_one_to_six_actors() {
         mismatch: true,
         images: true,
         part_ids: true,
+        shadows_only: false,
     };
     for actors in 1..=6 {
         let mut batch = PoseBatch::new(&scene.rig, actors).unwrap();
@@ -528,6 +531,29 @@ fn gpu_and_cpu_agree_on_random_poses_of_one_to_six_actors() {
                 x.union_area > 1000,
                 "{actors} actors, candidate {k}: {}",
                 x.union_area
+            );
+        }
+        // Shadows only: the same images and areas, no contour matches, on both backends.
+        let quick = EvalRequest {
+            shadows_only: true,
+            ..request
+        };
+        let c = cpu.evaluate(&scene, &batch, &target, &quick).unwrap();
+        let d = gpu.evaluate(&scene, &batch, &target, &quick).unwrap();
+        for (k, ((full, x), y)) in a.iter().zip(&c).zip(&d).enumerate() {
+            assert_eq!(
+                x, y,
+                "{actors} actors, candidate {k}: shadows-only results differ"
+            );
+            assert!(x.samples.is_empty() && !full.samples.is_empty());
+            assert_eq!(
+                (&x.image, x.union_area, x.intersection_area, &x.actor_area),
+                (
+                    &full.image,
+                    full.union_area,
+                    full.intersection_area,
+                    &full.actor_area
+                )
             );
         }
     }

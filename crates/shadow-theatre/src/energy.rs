@@ -148,6 +148,29 @@ impl EnergyTerms {
     }
 }
 
+/// The terms of Eqs. 3.5–3.6 that depend on one actor alone (unweighted).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ActorTerms {
+    /// Shortfalls below the minimum support area (m²) and COM margin (m).
+    pub support_area: f64,
+    pub com_margin: f64,
+    /// The COM margin itself (m).
+    pub com_margin_m: f64,
+    pub self_penetration: f64,
+    pub visibility: f64,
+    pub prop_penetration: f64,
+}
+
+impl ActorTerms {
+    pub fn weighted(&self, w: &EnergyWeights) -> f64 {
+        w.visibility * self.visibility
+            + w.support_area * self.support_area
+            + w.com_margin * self.com_margin
+            + w.prop_penetration * self.prop_penetration
+            + w.self_penetration * self.self_penetration
+    }
+}
+
 /// One evaluated candidate.
 #[derive(Clone, Debug)]
 pub struct Evaluation {
@@ -313,6 +336,46 @@ impl Problem {
             .collect())
     }
 
+    /// The unweighted terms of one actor alone (`world` = its body spheres).
+    pub fn actor_terms(&self, a: &PlacedActor, world: &[Sphere]) -> ActorTerms {
+        let w = &self.weights;
+        let b = balance(&self.space, &self.spheres, a, world);
+        let half = w.view_half_angle_degrees.to_radians();
+        let visibility = a
+            .world_from_joint
+            .get(self.space.head)
+            .and_then(|h| {
+                visibility(
+                    h.translation,
+                    h.rotation * self.space.head_forward,
+                    half,
+                    self.stage.screen.center.as_dvec3(),
+                    self.stage.screen.normal.as_dvec3(),
+                )
+            })
+            .unwrap_or(1e6);
+        ActorTerms {
+            support_area: (w.min_support_area - b.support_area).max(0.0),
+            com_margin: (w.min_com_margin - b.com_margin).max(0.0),
+            com_margin_m: b.com_margin,
+            self_penetration: (b.self_penetration - self.rest_self_penetration).max(0.0),
+            visibility,
+            prop_penetration: self
+                .stage
+                .props
+                .iter()
+                .map(|p| {
+                    box_penetration(
+                        world,
+                        p.center.as_dvec3(),
+                        p.half_extents.as_dvec3(),
+                        f64::from(p.yaw_degrees),
+                    )
+                })
+                .sum(),
+        }
+    }
+
     fn terms(&self, actors: &[PlacedActor], raw: &RawEval) -> EnergyTerms {
         let shadow = ShadowTerms::new(raw, &self.target);
         let samples = self.target.samples.len().max(1) as f64;
@@ -326,33 +389,14 @@ impl Problem {
             .collect();
         let (mut support, mut margin, mut selfp, mut vis, mut props) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let mut min_margin = f64::INFINITY;
-        let half = w.view_half_angle_degrees.to_radians();
         for (a, world) in actors.iter().zip(&worlds) {
-            let b = balance(&self.space, &self.spheres, a, world);
-            support += (w.min_support_area - b.support_area).max(0.0);
-            margin += (w.min_com_margin - b.com_margin).max(0.0);
-            min_margin = min_margin.min(b.com_margin);
-            selfp += (b.self_penetration - self.rest_self_penetration).max(0.0);
-            let head = a.world_from_joint.get(self.space.head);
-            vis += head
-                .and_then(|h| {
-                    visibility(
-                        h.translation,
-                        h.rotation * self.space.head_forward,
-                        half,
-                        self.stage.screen.center.as_dvec3(),
-                        self.stage.screen.normal.as_dvec3(),
-                    )
-                })
-                .unwrap_or(1e6);
-            for p in &self.stage.props {
-                props += box_penetration(
-                    world,
-                    p.center.as_dvec3(),
-                    p.half_extents.as_dvec3(),
-                    f64::from(p.yaw_degrees),
-                );
-            }
+            let t = self.actor_terms(a, world);
+            support += t.support_area;
+            margin += t.com_margin;
+            min_margin = min_margin.min(t.com_margin_m);
+            selfp += t.self_penetration;
+            vis += t.visibility;
+            props += t.prop_penetration;
         }
         let hint = self
             .hints

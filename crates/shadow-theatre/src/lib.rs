@@ -8,6 +8,7 @@
 
 pub mod actor;
 pub mod animate;
+pub mod casting;
 pub mod energy;
 pub mod export;
 pub mod morph;

@@ -11,6 +11,7 @@ use shadow_raster::scene::{MAX_PARTS, PoseBatch};
 use skeleton::ForwardKinematics;
 
 use crate::actor::{PlacedActor, ROOT_DIMS};
+use crate::casting::{CastingOptions, StampSet, cast, newcomer};
 use crate::energy::{EnergyError, Evaluation, Problem};
 
 /// Population size of the thesis.
@@ -32,6 +33,9 @@ pub struct SolveOptions {
     pub refine: bool,
     /// Stop refining (and adding actors) once the IoU reaches this.
     pub iou_goal: f64,
+    /// Start each trial from a cast of library poses ([`crate::casting`]) instead of a row of
+    /// rest poses; `None` = the row (Fig. 3.5a).
+    pub casting: Option<CastingOptions>,
 }
 
 impl Default for SolveOptions {
@@ -46,6 +50,7 @@ impl Default for SolveOptions {
             time_budget: None,
             refine: true,
             iou_goal: 0.92,
+            casting: Some(CastingOptions::default()),
         }
     }
 }
@@ -190,13 +195,10 @@ impl<'a> Search<'a> {
         };
         let mut es = Cma::new(x0, sigma, &opts)?;
         let request = EvalRequest::default();
-        let mut best = (x0.to_vec(), f64::INFINITY, 0.0);
-        if self.extra.is_some() {
-            // Elitist start for warm-started frames: the carried poses are kept unless beaten.
-            let e = self.evaluate_one(x0, actors, &request)?;
-            let f = e.energy + self.extra.map_or(0.0, |g| g(&e.actors));
-            best = (x0.to_vec(), f, e.terms.iou);
-        }
+        // Elitist: the start is kept unless a sample beats it.
+        let e = self.evaluate_one(x0, actors, &request)?;
+        let f = e.energy + self.extra.map_or(0.0, |g| g(&e.actors));
+        let mut best = (x0.to_vec(), f, e.terms.iou);
         for generation in 0..generations {
             if self.out_of_time() {
                 break;
@@ -231,8 +233,9 @@ impl<'a> Search<'a> {
         Ok((best.0, best.1))
     }
 
-    /// The third refinement: a new actor in rest pose where the target is most uncovered,
-    /// placed by CMA-ES over its own coordinates with the cast held.
+    /// The third refinement: a new actor where the target is most uncovered — the best
+    /// library stamp when there are `stamps`, else a rest pose under the missing area's
+    /// centroid — placed by CMA-ES over its own coordinates with the cast held.
     fn add_actor(
         &mut self,
         x: &[f64],
@@ -240,22 +243,87 @@ impl<'a> Search<'a> {
         actors: usize,
         generations: u64,
         seed: u64,
+        stamps: Option<(&StampSet, &CastingOptions)>,
     ) -> Result<Vec<f64>, SolveError> {
         let problem = self.problem;
         let z = x.get(1).copied().unwrap_or(1.5);
         let dims = problem.space.dims();
         let mut grown = x.to_vec();
-        grown.extend(new_actor_params(problem, eval, z));
+        let cast = stamps.and_then(|(set, opts)| newcomer(problem, set, eval, opts));
+        let sigma = if cast.is_some() { 0.5 } else { 1.0 };
+        grown.extend(cast.unwrap_or_else(|| new_actor_params(problem, eval, z)));
         let mut free = vec![false; grown.len()];
         for f in free.iter_mut().skip(actors * dims) {
             *f = true;
         }
         let run = Run {
-            sigma: 1.0,
+            sigma,
             generations,
             seed,
         };
         Ok(self.cma("new actor", &grown, &free, actors + 1, run)?.0)
+    }
+
+    /// Block coordinate descent from a cast: CMA-ES over one actor's coordinates at a time with
+    /// the others held (`sweeps` passes), then one run over all at a small step.
+    fn block_sweeps(
+        &mut self,
+        x0: &[f64],
+        actors: usize,
+        generations: u64,
+        sweeps: usize,
+        seed: u64,
+    ) -> Result<(Vec<f64>, f64), SolveError> {
+        let dims = self.problem.space.dims();
+        let (mut x, mut e) = (x0.to_vec(), f64::INFINITY);
+        let per_block = (generations / actors.max(1) as u64).max(25);
+        for sweep in 0..sweeps {
+            for a in 0..actors {
+                if self.out_of_time() {
+                    return Ok((x, e));
+                }
+                let free: Vec<bool> = (0..x.len()).map(|k| k / dims == a).collect();
+                let run = Run {
+                    sigma: 0.5,
+                    generations: per_block,
+                    seed: seed.wrapping_add((sweep * actors + a) as u64 * 7717),
+                };
+                (x, e) = self.cma("actor", &x, &free, actors, run)?;
+            }
+        }
+        let run = Run {
+            sigma: 0.25,
+            generations: generations / 2,
+            seed: seed.wrapping_add(99_991),
+        };
+        let free = vec![true; x.len()];
+        self.cma("cma", &x, &free, actors, run)
+    }
+
+    /// The actor count whose best cast scores the lowest energy, from Strategy 5's `start` up
+    /// to two more (within `max`); each count's cast is recorded as a step.
+    fn cast_count(
+        &mut self,
+        set: &StampSet,
+        opts: &CastingOptions,
+        start: usize,
+        max: usize,
+        request: &EvalRequest,
+        steps: &mut Vec<Step>,
+    ) -> Result<usize, SolveError> {
+        let mut best = (start, f64::INFINITY);
+        for n in start..=(start + 2).min(max.max(start)) {
+            let c = cast(self.problem, set, n, 0, opts);
+            if c.entries.len() != n {
+                break;
+            }
+            let e = self.evaluate_one(&c.params, n, request)?;
+            steps.push(step("casting", n, &e, self.evaluations));
+            if e.energy < best.1 {
+                best = (n, e.energy);
+            }
+        }
+        Ok(best.0)
     }
 
     /// Drops actors whose shadow misses the screen entirely (they add nothing to the shape);
@@ -318,6 +386,12 @@ impl<'a> Search<'a> {
             })
             .collect()
     }
+}
+
+/// Screen x (m) of the left and right edges of the target's foreground.
+pub fn target_box(p: &Problem) -> (f64, f64) {
+    let e = TargetExtent::of(p);
+    (e.left_m, e.left_m + e.width_m)
 }
 
 /// The target's foreground box on the screen, metres.
@@ -605,7 +679,7 @@ pub fn add_actor(
 ) -> Result<Vec<f64>, SolveError> {
     let mut quiet = |_: &Progress<'_>| {};
     let mut search = Search::new(problem, backend, &mut quiet, None, None);
-    search.add_actor(x, eval, actors, generations, seed)
+    search.add_actor(x, eval, actors, generations, seed, None)
 }
 
 /// The full search: trials, refinements, added actors.
@@ -624,16 +698,39 @@ pub fn solve(
         parts: true,
         mismatch: true,
         images: true,
-        part_ids: false,
+        ..EvalRequest::default()
     };
     let mut steps = Vec::new();
     let mut best: Option<(Vec<f64>, f64)> = None;
     // The best result over the actor counts tried (by IoU: energies of different counts differ).
     let mut kept: Option<(Vec<f64>, Evaluation, usize)> = None;
+    let stamps = match &opts.casting {
+        Some(c) => {
+            (search.progress)(&Progress {
+                phase: "casting",
+                generation: 0,
+                best_energy: f64::INFINITY,
+                best_iou: 0.0,
+                evaluations: search.evaluations,
+            });
+            let library = crate::casting::library::canonical_poses();
+            let deadline = opts
+                .time_budget
+                .map(|b| search.start + std::time::Duration::from_secs_f64(b * c.budget_share));
+            let set = StampSet::render(problem, search.backend, &library, c, deadline)?;
+            search.evaluations += set.evaluations;
+            if opts.actors.is_none() {
+                actors = search.cast_count(&set, c, actors, opts.max_actors, &full, &mut steps)?;
+            }
+            Some((set, c))
+        }
+        None => None,
+    };
     let mut x0 = search.initial(actors);
-    // Step size of the full runs: wide for the first count, narrower once an actor was added
-    // to a solved cast (its new actor is placed by a reduced run first).
+    // Step size of the full runs: wide from the row of rest poses, narrower from a cast or once
+    // an actor was added to a solved cast (its new actor is placed by a reduced run first).
     let mut sigma = 1.0;
+    let mut first = true;
     loop {
         let free = vec![true; x0.len()];
         for trial in 0..opts.trials.max(1) {
@@ -641,16 +738,38 @@ pub fn solve(
                 .seed
                 .wrapping_mul(1000)
                 .wrapping_add(trial as u64 + 100 * actors as u64);
-            let run = Run {
-                sigma,
-                generations: opts.generations,
-                seed,
+            // The first count's trials start from casts (a different first actor each) and
+            // descend actor by actor.
+            let (start, trial_sigma) = match &stamps {
+                Some((set, c)) if first => {
+                    let cast = cast(problem, set, actors, trial, c);
+                    if cast.entries.len() == actors {
+                        if trial > 0 {
+                            let e = search.evaluate_one(&cast.params, actors, &full)?;
+                            steps.push(step("casting", actors, &e, search.evaluations));
+                        }
+                        (cast.params, 0.5)
+                    } else {
+                        (x0.clone(), sigma)
+                    }
+                }
+                _ => (x0.clone(), sigma),
             };
-            let (x, e) = search.cma("cma", &x0, &free, actors, run)?;
+            let (x, e) = if trial_sigma < sigma {
+                search.block_sweeps(&start, actors, opts.generations, 2, seed)?
+            } else {
+                let run = Run {
+                    sigma: trial_sigma,
+                    generations: opts.generations,
+                    seed,
+                };
+                search.cma("cma", &start, &free, actors, run)?
+            };
             if best.as_ref().is_none_or(|b| e < b.1) && x.len() == actors * problem.space.dims() {
                 best = Some((x, e));
             }
         }
+        first = false;
         let Some((mut x, mut e)) = best
             .clone()
             .filter(|b| b.0.len() == actors * problem.space.dims())
@@ -718,7 +837,8 @@ pub fn solve(
         }
         // Last resort: one more actor where the shadow is missing most, then search again.
         let seed = opts.seed.wrapping_add(104_729 * (actors as u64 + 1));
-        x0 = search.add_actor(&x, &eval, actors, opts.refine_generations, seed)?;
+        let with = stamps.as_ref().map(|(set, c)| (set, *c));
+        x0 = search.add_actor(&x, &eval, actors, opts.refine_generations, seed, with)?;
         actors += 1;
         sigma = 0.5;
         best = None;

@@ -33,6 +33,7 @@ const ALL: EvalRequest = EvalRequest {
     mismatch: true,
     images: true,
     part_ids: false,
+    shadows_only: false,
 };
 
 #[test]

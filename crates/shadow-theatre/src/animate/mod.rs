@@ -177,7 +177,7 @@ pub fn animate(
         parts: true,
         mismatch: false,
         images: true,
-        part_ids: false,
+        ..EvalRequest::default()
     };
     let principal_frame = AnimatedFrame {
         index: r,

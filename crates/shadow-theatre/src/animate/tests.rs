@@ -106,6 +106,7 @@ fn animation_carries_the_actor_with_a_moving_target_and_keeps_its_feet() {
             trials: 1,
             generations: 12,
             refine: false,
+            casting: None,
             ..SolveOptions::default()
         },
         frame_generations: 6,

@@ -1,0 +1,134 @@
+use shadow_raster::cpu::CpuBackend;
+use shadow_raster::eval::EvalRequest;
+use shadow_raster::stage::Stage;
+use shadow_raster::target::{Mask, Target, TargetOptions};
+use skeleton::ForwardKinematics;
+use skeleton::mesh::SkinnedMesh;
+
+use super::library::canonical_poses;
+use super::*;
+use crate::energy::{EnergyWeights, Problem};
+
+fn body() -> (SkinnedMesh, SkinnedMesh) {
+    let path = skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb.glb");
+    let body = skeleton::mesh::load_gltf(&path).unwrap();
+    let lod = shadow_raster::decimate(&body, 1500).unwrap();
+    (body, lod)
+}
+
+fn problem(target: Mask, body: &SkinnedMesh, lod: &SkinnedMesh) -> Problem {
+    let mut stage = Stage::default();
+    stage.screen.resolution = [96, 96];
+    let t = Target::from_mask(target, &TargetOptions::default());
+    Problem::new(&stage, body, lod, &t, EnergyWeights::default(), &[]).unwrap()
+}
+
+const QUICK: CastingOptions = CastingOptions {
+    depths: 2,
+    screen_spacing: 0.4,
+    margin: 0.3,
+    max_solo_energy: 0.25,
+    max_penetration: 0.01,
+    sweeps: 4,
+    distinct_iou: 0.85,
+    budget_share: 1.0,
+};
+
+const IMAGES: EvalRequest = EvalRequest {
+    parts: false,
+    mismatch: false,
+    images: true,
+    part_ids: false,
+    shadows_only: false,
+};
+
+#[test]
+fn a_cast_of_stamps_recovers_a_shadow_made_of_stamps_exactly_as_rendered() {
+    let (body, lod) = body();
+    let mut cpu = CpuBackend::new();
+    let library: Vec<_> = canonical_poses().into_iter().step_by(9).collect();
+    let blank = problem(Mask::new(96, 96), &body, &lod);
+    let set = StampSet::render(&blank, &mut cpu, &library, &QUICK, None).unwrap();
+    assert!(set.entries.len() > 50, "{} stamps", set.entries.len());
+    // The target: the shadow of two stamps far apart.
+    let (a, b) = (
+        set.entries.first().unwrap(),
+        set.entries
+            .iter()
+            .rev()
+            .find(|e| (e.x - set.entries[0].x).abs() > 1.2)
+            .unwrap(),
+    );
+    let mut x = set.poses[a.pose].params(a.x, a.z);
+    x.extend(set.poses[b.pose].params(b.x, b.z));
+    let shadow = blank
+        .evaluate(&mut cpu, &[&x], 2, &IMAGES)
+        .unwrap()
+        .remove(0);
+    let target = Mask::from_fn(96, 96, |i, j| shadow.raw.image[j * 96 + i] != 0);
+    // Stamps do not depend on the target: the blank stage's set serves.
+    let p = problem(target, &body, &lod);
+    let c = cast(&p, &set, 2, 0, &QUICK);
+    assert_eq!(c.entries.len(), 2);
+    // The stamp union is the rendered union, pixel for pixel.
+    let e = p
+        .evaluate(&mut cpu, &[&c.params], 2, &IMAGES)
+        .unwrap()
+        .remove(0);
+    assert!(
+        (c.iou - e.terms.iou).abs() < 1e-12,
+        "{} vs {}",
+        c.iou,
+        e.terms.iou
+    );
+    assert!(c.iou > 0.97, "cast IoU {}", c.iou);
+    // A row of rest poses (Fig. 3.5a) is far from it.
+    let (lo, hi) = crate::solver::target_box(&p);
+    let row: Vec<f64> = [lo * 0.5, hi * 0.5]
+        .iter()
+        .flat_map(|&sx| p.space.rest_params(sx, a.z, std::f64::consts::PI))
+        .collect();
+    let r = p.evaluate(&mut cpu, &[&row], 2, &IMAGES).unwrap().remove(0);
+    assert!(
+        r.terms.iou + 0.2 < c.iou,
+        "row {} cast {}",
+        r.terms.iou,
+        c.iou
+    );
+}
+
+#[test]
+fn steadying_puts_a_leg_lift_over_its_standing_foot() {
+    let (body, lod) = body();
+    let p = problem(Mask::new(96, 96), &body, &lod);
+    let mut fk = ForwardKinematics::default();
+    let solo = |pose: &LibraryPose, fk: &mut ForwardKinematics| {
+        let a = p.space.place(&pose.params(0.0, 2.0), fk);
+        let world = p.spheres.world(&a.world_from_joint);
+        p.actor_terms(&a, &world)
+    };
+    let lift = canonical_poses()
+        .into_iter()
+        .find(|q| q.name == "front Lout Rout Lkick")
+        .unwrap();
+    let before = solo(&lift, &mut fk);
+    assert!(before.com_margin > 0.0, "unsteady at first: {before:?}");
+    let steadied = steady(&p, &lift, 2.0, &mut fk);
+    let after = solo(&steadied, &mut fk);
+    assert!(
+        after.com_margin_m >= p.weights.min_com_margin - 1e-3,
+        "{after:?}"
+    );
+    assert!(after.weighted(&p.weights) < 0.25 * before.weighted(&p.weights));
+    // Only the hips and lower back moved.
+    let moved: Vec<&str> = crate::actor::FREE_JOINTS
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| {
+            (0..3).any(|i| (steadied.joints[3 * k + i] - lift.joints[3 * k + i]).abs() > 1e-12)
+        })
+        .map(|(_, n)| *n)
+        .collect();
+    assert!(!moved.is_empty());
+    assert!(moved.iter().all(|n| STEADYING.contains(n)), "{moved:?}");
+}
