@@ -114,6 +114,8 @@ struct Search<'a> {
     budget: Option<f64>,
     evaluations: u64,
     extra: Option<ExtraEnergy<'a>>,
+    /// End of the current trial's share of the budget.
+    trial_end: Option<Instant>,
 }
 
 impl<'a> Search<'a> {
@@ -132,12 +134,28 @@ impl<'a> Search<'a> {
             budget,
             evaluations: 0,
             extra,
+            trial_end: None,
         }
     }
 
     fn out_of_time(&self) -> bool {
         self.budget
             .is_some_and(|b| self.start.elapsed().as_secs_f64() > b)
+            || self.trial_end.is_some_and(|t| Instant::now() > t)
+    }
+
+    /// Ends the coming trial after `slot` seconds (with the overall budget still in force).
+    fn start_trial(&mut self, slot: Option<f64>) {
+        self.trial_end = slot.map(|s| Instant::now() + std::time::Duration::from_secs_f64(s));
+    }
+
+    /// Each of `trials` trials' equal part of 80 % of the budget left (the rest is the
+    /// refinements').
+    fn trial_slot(&self, trials: usize) -> Option<f64> {
+        self.budget.map(|b| {
+            let left = (b - self.start.elapsed().as_secs_f64()).max(0.0);
+            0.8 * left / trials.max(1) as f64
+        })
     }
 
     fn evaluate_one(
@@ -733,7 +751,9 @@ pub fn solve(
     let mut first = true;
     loop {
         let free = vec![true; x0.len()];
+        let slot = search.trial_slot(opts.trials);
         for trial in 0..opts.trials.max(1) {
+            search.start_trial(slot);
             let seed = opts
                 .seed
                 .wrapping_mul(1000)
@@ -765,10 +785,20 @@ pub fn solve(
                 };
                 search.cma("cma", &start, &free, actors, run)?
             };
+            if opts.trials > 1 && x.len() == actors * problem.space.dims() {
+                let ev = search.evaluate_one(&x, actors, &full)?;
+                steps.push(step(
+                    &format!("trial {}", trial + 1),
+                    actors,
+                    &ev,
+                    search.evaluations,
+                ));
+            }
             if best.as_ref().is_none_or(|b| e < b.1) && x.len() == actors * problem.space.dims() {
                 best = Some((x, e));
             }
         }
+        search.trial_end = None;
         first = false;
         let Some((mut x, mut e)) = best
             .clone()

@@ -124,6 +124,9 @@ impl StampSet {
         let mut kept = Vec::new();
         let mut props = BitImage::new(w, h);
         for chunk in all.chunks(BATCH) {
+            if late() && !poses.is_empty() {
+                break;
+            }
             let xs: Vec<Vec<f64>> = chunk.iter().map(|p| p.params(0.0, mid)).collect();
             let refs: Vec<&[f64]> = xs.iter().map(Vec::as_slice).collect();
             let evals = problem.evaluate(backend, &refs, 1, &request)?;
