@@ -8,12 +8,12 @@
 //! whatever the number of threads.
 
 use crate::cascade::{CascadeError, MotionCascade, NodeCandidate, clip_for, prune_around};
-use crate::cycles::{Cycle, Step, cycle_rank, cycle_xi, ordered_cycles};
+use crate::cycles::{Cycle, Step, W_ANGLE, W_TIME, cycle_rank, ordered_cycles};
 use crate::db::MotionDb;
 use crate::editing::{EditError, EditOptions, FrameRef, Interaction, edit_paths, time_warp};
 use crate::event_graph::EventGraph;
 use crate::graph::{FrameClass, MotionGraph, heading, step_delta};
-use crate::ground::Ground2;
+use crate::ground::{Ground2, Planar};
 use crate::interaction::InteractionPair;
 use crate::labels::Segment;
 use crate::paths::PathTable;
@@ -81,6 +81,58 @@ pub struct IdleRun {
     pub len: usize,
 }
 
+/// Transforms and signed frame counts along the free and the shared side of a cycle.
+type Sides = (Planar, i64, Planar, i64);
+
+/// A pseudo idle stretch of a cycle whose length may absorb a timing difference.
+#[derive(Clone, Copy, Debug)]
+struct Wait {
+    /// The idle node, or `None` for the pseudo idle stretch of `edge`.
+    node: Option<usize>,
+    edge: usize,
+    /// +1 when its frames add to `free − shared`, −1 when they subtract.
+    sign: i64,
+    min: usize,
+}
+
+/// A node and the clips of its chosen neighbours ([`Generator::link_key`]).
+type LinkKey = [u32; 5];
+/// The connected candidates of a node for each [`LinkKey`], kept while one cycle is sampled
+/// (the candidate lists do not change meanwhile).
+type Feasible =
+    std::collections::HashMap<LinkKey, Vec<NodeCandidate>, std::hash::BuildHasherDefault<KeyHasher>>;
+
+/// A word-at-a-time multiplicative hash (the keys are small and not adversarial).
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for w in bytes.chunks(4) {
+            let mut b = [0u8; 4];
+            b[..w.len()].copy_from_slice(w);
+            self.write_u32(u32::from_le_bytes(b));
+        }
+    }
+
+    fn write_u32(&mut self, x: u32) {
+        self.write_u64(u64::from(x));
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        // A multiply-rotate mix per word.
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7cc1_b727_220a_95);
+    }
+
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+}
+
 /// A chosen pseudo idle stretch.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct IdleChoice {
@@ -95,6 +147,9 @@ pub struct Choices {
     pub idle_node: Vec<Option<IdleChoice>>,
     /// Index of the connecting path within its path-table entry.
     pub edge_path: Vec<Option<u32>>,
+    /// The chosen path as an index over all path-table paths (`u32::MAX` when unknown): a
+    /// cache of `edge_path` that spares the sampler the entry look-up.
+    pub edge_flat: Vec<u32>,
     pub edge_idle: Vec<Option<IdleChoice>>,
     /// Whether the edge's choices are all made.
     pub edge_done: Vec<bool>,
@@ -131,6 +186,50 @@ pub struct Generator<'a> {
     pub idle_runs: Vec<IdleRun>,
     pub options: GenerateOptions,
     pub preparation: Preparation,
+    /// Precomputed transforms the cycle sampler composes (no trigonometry per sample).
+    tables: SampleTables,
+}
+
+/// Where an edge's end node takes its clip and frame offset for the edge's character.
+#[derive(Clone, Copy, Debug, Default)]
+struct EdgeEnd {
+    idle: bool,
+    /// Slot of the character's clip in the node candidate (0 active, 1 responsive).
+    slot: usize,
+    /// Two-character node: the key frame is the interaction frame.
+    two: bool,
+    /// The character is the node's responder (its frame is `N ∘ t_ar`).
+    responsive: bool,
+}
+
+/// An event clip's frames and its key-relative transforms.
+#[derive(Clone, Copy, Debug)]
+struct ClipPart {
+    first: usize,
+    key: usize,
+    last: usize,
+    /// first → key and key → last.
+    pre: Planar,
+    post: Planar,
+}
+
+/// Immutable tables shared by all scenes (and rayon workers) of a generator.
+#[derive(Clone, Debug, Default)]
+struct SampleTables {
+    /// Heading frame of every global frame and its inverse.
+    heads: Vec<Planar>,
+    heads_inv: Vec<Planar>,
+    /// Heading change of the step after each global frame ([`step_delta`]).
+    step: Vec<Planar>,
+    /// Per path-table event clip: as a one-character and as a two-character node.
+    clip_parts: Vec<[Option<ClipPart>; 2]>,
+    /// First index into `path_tf` of each path-table entry, and its path count.
+    path_base: Vec<(u32, u32)>,
+    path_tf: Vec<Planar>,
+    path_steps: Vec<u32>,
+    /// `t_ar` of every interaction pair and its inverse.
+    pair_tar: Vec<(Planar, Planar)>,
+    edge_ends: Vec<(EdgeEnd, EdgeEnd)>,
 }
 
 /// Low-speed runs of idle filler frames (at least `min_len` frames) in the motion graph.
@@ -212,6 +311,7 @@ impl<'a> Generator<'a> {
             edge_gap: Vec::new(),
             idle_runs: idle,
             options,
+            tables: SampleTables::default(),
             preparation: Preparation {
                 events: graph.events.len(),
                 edges: event_edges.len(),
@@ -224,6 +324,7 @@ impl<'a> Generator<'a> {
                 idle_runs: 0,
             },
         };
+        g.tables = g.build_tables();
         g.edge_gap = g.pseudo_idle_gaps();
         g.preparation.cycles = g.cycles.len();
         g.preparation.cycle_descriptions =
@@ -231,6 +332,163 @@ impl<'a> Generator<'a> {
         g.preparation.pseudo_idle_edges = g.edge_gap.iter().filter(|x| x.is_some()).count();
         g.preparation.idle_runs = g.idle_runs.len();
         Ok(g)
+    }
+
+    fn build_tables(&self) -> SampleTables {
+        let frames = self.db.total_frames();
+        let heads: Vec<Planar> = (0..frames)
+            .map(|f| Planar::from_ground(&heading(self.db, f)))
+            .collect();
+        let heads_inv = heads.iter().map(Planar::inverse).collect();
+        let step = (0..frames)
+            .map(|f| Planar::from_ground(&step_delta(self.db, f)))
+            .collect();
+        let part = |seg: &Segment, two: bool| -> Option<ClipPart> {
+            let first = self.db.global(seg.clip, seg.first);
+            let last = self.db.global(seg.clip, seg.last);
+            let key = match seg.interaction {
+                Some(k) if two && k >= seg.first && k <= seg.last => self.db.global(seg.clip, k),
+                _ => first,
+            };
+            let rel = |a: usize, b: usize| {
+                Planar::from_ground(&rel(self.db, a, b))
+            };
+            Some(ClipPart {
+                first,
+                key,
+                last,
+                pre: rel(first, key),
+                post: rel(key, last),
+            })
+        };
+        let clip_parts = (0..self.paths.events.len())
+            .map(|clip| {
+                let seg = self.segment_of(clip as u32);
+                [
+                    seg.and_then(|s| part(s, false)),
+                    seg.and_then(|s| part(s, true)),
+                ]
+            })
+            .collect();
+        let mut path_base = Vec::with_capacity(self.paths.entries.len());
+        let mut path_tf = Vec::new();
+        let mut path_steps = Vec::new();
+        for e in &self.paths.entries {
+            path_base.push((path_tf.len() as u32, e.paths.len() as u32));
+            for p in &e.paths {
+                path_tf.push(Planar::from_ground(&p.transform));
+                path_steps.push(p.steps);
+            }
+        }
+        let pair_tar = self
+            .pairs
+            .iter()
+            .map(|p| {
+                let t = Planar::from_ground(&p.t_ar);
+                (t, t.inverse())
+            })
+            .collect();
+        let end = |n: usize, c: usize| -> EdgeEnd {
+            let ev = &self.graph.events[n];
+            EdgeEnd {
+                idle: ev.is_idle(),
+                slot: usize::from(ev.active != c),
+                two: ev.responsive.is_some(),
+                responsive: ev.responsive == Some(c),
+            }
+        };
+        let edge_ends = self
+            .edges
+            .iter()
+            .zip(&self.edge_character)
+            .map(|(&(i, j), &c)| (end(i, c), end(j, c)))
+            .collect();
+        SampleTables {
+            heads,
+            heads_inv,
+            step,
+            clip_parts,
+            path_base,
+            path_tf,
+            path_steps,
+            pair_tar,
+            edge_ends,
+        }
+    }
+
+    fn idle_planar(&self, c: &IdleChoice) -> Option<Planar> {
+        let t = &self.tables;
+        Some(t.heads_inv.get(c.start)?.compose(t.heads.get(c.start + c.frames)?))
+    }
+
+    /// [`Generator::edge_transform`] from the precomputed tables, with the duration in frames.
+    fn edge_planar(&self, e: usize, ch: &Choices) -> Option<(Planar, usize)> {
+        let t = &self.tables;
+        let (i, j) = self.edges[e];
+        let (ei, ej) = t.edge_ends[e];
+        let mut m;
+        let mut steps = 0usize;
+        let mut oi = Planar::IDENTITY;
+        let mut oj_inv = Planar::IDENTITY;
+        let clip_i = if ei.idle {
+            let idle = ch.idle_node[i]?;
+            m = self.idle_planar(&idle)?;
+            steps += idle.frames;
+            None
+        } else {
+            let cand = ch.node[i]?;
+            let clip = cand.clips[ei.slot];
+            let part = t.clip_parts.get(clip as usize)?[usize::from(ei.two)]?;
+            m = part.post;
+            steps += part.last - part.key;
+            if ei.responsive {
+                oi = t.pair_tar.get(cand.pair? as usize)?.0;
+            }
+            Some((clip, part.last))
+        };
+        let clip_j = if ej.idle {
+            None
+        } else {
+            let cand = ch.node[j]?;
+            if ej.responsive {
+                oj_inv = t.pair_tar.get(cand.pair? as usize)?.1;
+            }
+            Some(cand.clips[ej.slot])
+        };
+        match (clip_i, clip_j) {
+            (Some((a, _)), Some(b)) => {
+                let k = ch.edge_path[e]?;
+                let k = match ch.edge_flat.get(e) {
+                    Some(&f) if f != u32::MAX => f as usize,
+                    _ => {
+                        let entry = *self.cascade.entry_index.get(&(a, b))?;
+                        let (base, count) = *t.path_base.get(entry as usize)?;
+                        if k >= count {
+                            return None;
+                        }
+                        (base + k) as usize
+                    }
+                };
+                m = m.compose(t.path_tf.get(k)?);
+                steps += t.path_steps[k] as usize;
+                if self.edge_gap[e].is_some() {
+                    let idle = ch.edge_idle[e]?;
+                    m = m.compose(&self.idle_planar(&idle)?);
+                    steps += idle.frames;
+                }
+            }
+            (Some((_, last)), None) => {
+                m = m.compose(t.step.get(last)?);
+                steps += 1;
+            }
+            _ => {}
+        }
+        if let Some(b) = clip_j {
+            let part = t.clip_parts.get(b as usize)?[usize::from(ej.two)]?;
+            m = m.compose(&part.pre);
+            steps += part.key - part.first;
+        }
+        Some((oi.compose(&m).compose(&oj_inv), steps))
     }
 
     /// `e1 → e2 → e3 ← e4 …` with the character of each step.
@@ -379,6 +637,18 @@ impl<'a> Generator<'a> {
 
     fn sample_idle(&self, rng: &mut ChaCha8Rng, seconds: f64) -> IdleChoice {
         let want = (seconds * self.db.fps).round().max(1.0) as usize;
+        self.sample_idle_frames(rng, want)
+    }
+
+    /// An idle stretch of `want` frames (shorter when no run drawn is long enough; none at
+    /// all for 0).
+    fn sample_idle_frames(&self, rng: &mut ChaCha8Rng, want: usize) -> IdleChoice {
+        if want == 0 {
+            return IdleChoice {
+                start: self.idle_runs.first().map_or(0, |r| r.start),
+                frames: 0,
+            };
+        }
         // Prefer runs long enough; else the longest of a few draws.
         let mut best: Option<IdleRun> = None;
         for _ in 0..8 {
@@ -509,6 +779,33 @@ impl<'a> Generator<'a> {
         true
     }
 
+    /// What [`Generator::node_links`] depends on at node `n`: for each edge of `edges` at `n`,
+    /// the clip its character plays at the other end when that is chosen (`None` for more
+    /// than four such edges).
+    fn link_key(&self, n: usize, ch: &Choices, edges: &[usize]) -> Option<LinkKey> {
+        let mut key = [u32::MAX; 5];
+        key[0] = n as u32;
+        let mut k = 1;
+        for &e in edges {
+            let (a, b) = self.edges[e];
+            let other = if a == n {
+                b
+            } else if b == n {
+                a
+            } else {
+                continue;
+            };
+            let slot = key.get_mut(k)?;
+            k += 1;
+            if let Some(oc) = ch.node[other]
+                && let Some(clip) = clip_for(self.graph, other, self.edge_character[e], &oc)
+            {
+                *slot = clip;
+            }
+        }
+        Some(key)
+    }
+
     /// Fills the undecided elements of `nodes` / `edges` at random (connected choices only);
     /// `false` when some node found no connected candidate.
     fn fill(
@@ -518,6 +815,7 @@ impl<'a> Generator<'a> {
         lists: &[Vec<NodeCandidate>],
         nodes: &[usize],
         edges: &[usize],
+        mut cache: Option<&mut Feasible>,
     ) -> bool {
         for &n in nodes {
             if self.graph.events[n].is_idle() {
@@ -531,29 +829,27 @@ impl<'a> Generator<'a> {
             if ch.node[n].is_some() {
                 continue;
             }
-            let list = &lists[n];
+            // Uniform among the candidates connected to the neighbours chosen so far.
+            let key = self.link_key(n, ch, edges);
+            let feasible = |ch: &Choices| -> Vec<NodeCandidate> {
+                lists[n]
+                    .iter()
+                    .copied()
+                    .filter(|cand| self.node_links(n, cand, ch, edges))
+                    .collect()
+            };
+            let owned;
+            let list: &[NodeCandidate] = match (cache.as_deref_mut(), key) {
+                (Some(cache), Some(key)) => cache.entry(key).or_insert_with(|| feasible(ch)),
+                _ => {
+                    owned = feasible(ch);
+                    &owned
+                }
+            };
             if list.is_empty() {
                 return false;
             }
-            let mut found = None;
-            for _ in 0..64 {
-                let cand = list[rng.random_range(0..list.len())];
-                if self.node_links(n, &cand, ch, edges) {
-                    found = Some(cand);
-                    break;
-                }
-            }
-            if found.is_none() {
-                // Exhaustive scan from a random start before giving up.
-                let s = rng.random_range(0..list.len());
-                found = (0..list.len())
-                    .map(|k| list[(s + k) % list.len()])
-                    .find(|cand| self.node_links(n, cand, ch, edges));
-            }
-            match found {
-                Some(c) => ch.node[n] = Some(c),
-                None => return false,
-            }
+            ch.node[n] = Some(list[rng.random_range(0..list.len())]);
         }
         for &e in edges {
             if ch.edge_done[e] {
@@ -569,15 +865,18 @@ impl<'a> Generator<'a> {
                 let Some(&entry) = self.cascade.entry_index.get(&(a, b)) else {
                     return false;
                 };
-                let count = self
-                    .paths
-                    .entries
+                let (base, count) = self
+                    .tables
+                    .path_base
                     .get(entry as usize)
-                    .map_or(0, |x| x.paths.len());
+                    .copied()
+                    .unwrap_or((0, 0));
                 if count == 0 {
                     return false;
                 }
-                ch.edge_path[e] = Some(rng.random_range(0..count) as u32);
+                let k = rng.random_range(0..count);
+                ch.edge_path[e] = Some(k);
+                ch.edge_flat[e] = base + k;
                 if let Some(gap) = self.edge_gap[e] {
                     let s = rng.random_range(0.5 * gap..=1.5 * gap);
                     ch.edge_idle[e] = Some(self.sample_idle(rng, s));
@@ -585,6 +884,106 @@ impl<'a> Generator<'a> {
             }
         }
         true
+    }
+
+    /// Products and signed frame counts along both sides of `cycle` for planar edge
+    /// transforms (`None` when an edge is not connected).
+    fn sampled_sides<F>(&self, cycle: &Cycle, mut edge: F) -> Option<Sides>
+    where
+        F: FnMut(usize) -> Option<(Planar, usize)>,
+    {
+        let mut side = |steps: &[Step]| -> Option<(Planar, i64)> {
+            let mut m = Planar::IDENTITY;
+            let mut t = 0i64;
+            for st in steps {
+                let (g, d) = edge(st.edge)?;
+                if st.forward {
+                    m = m.compose(&g);
+                    t += d as i64;
+                } else {
+                    m = m.compose(&g.inverse());
+                    t -= d as i64;
+                }
+            }
+            Some((m, t))
+        };
+        let (l, lt) = side(&cycle.free)?;
+        let (r, rt) = side(&cycle.shared)?;
+        Some((l, lt, r, rt))
+    }
+
+    /// ξ without the angle term (a lower bound of [`Generator::sides_xi`]).
+    fn sides_xi_lower(&self, (l, lt, r, rt): &Sides) -> f64 {
+        let dv = ((l.x - r.x).powi(2) + (l.z - r.z).powi(2)).sqrt();
+        dv + W_TIME * (lt - rt).abs() as f64 * self.frame_seconds()
+    }
+
+    /// ξ (Eq. 4.3) between the sides.
+    fn sides_xi(&self, (l, lt, r, rt): &Sides) -> f64 {
+        let dv = ((l.x - r.x).powi(2) + (l.z - r.z).powi(2)).sqrt();
+        dv + W_ANGLE * l.angle_to(r) + W_TIME * (lt - rt).abs() as f64 * self.frame_seconds()
+    }
+
+    /// The undecided pseudo idle stretches of a cycle whose length can absorb waiting time
+    /// (§4.3.3): idle nodes (their frames count on their outgoing edge) and pseudo idle edges,
+    /// each with its sign in `free − shared` duration.
+    fn waits(&self, cycle: &Cycle, free_nodes: &[usize], free_edges: &[usize]) -> Vec<Wait> {
+        let mut out = Vec::new();
+        let sides = [(&cycle.free, 1i64), (&cycle.shared, -1i64)];
+        for (steps, side) in sides {
+            for st in steps {
+                let sign = if st.forward { side } else { -side };
+                let (i, _) = self.edges[st.edge];
+                if self.graph.events[i].is_idle() && free_nodes.contains(&i) {
+                    out.push(Wait {
+                        node: Some(i),
+                        edge: st.edge,
+                        sign,
+                        min: self.idle_min_frames(),
+                    });
+                }
+                if self.edge_gap[st.edge].is_some() && free_edges.contains(&st.edge) {
+                    out.push(Wait {
+                        node: None,
+                        edge: st.edge,
+                        sign,
+                        min: 0,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    fn idle_min_frames(&self) -> usize {
+        ((0.5 * self.options.idle_seconds.0 * self.db.fps).round() as usize).max(1)
+    }
+
+    /// Lengthens or shortens the waits so that the free side's duration minus the shared
+    /// side's changes by `need` frames (as far as the idle runs allow); the changed stretches
+    /// are drawn again at their new length.
+    fn absorb(&self, rng: &mut ChaCha8Rng, ch: &mut Choices, waits: &[Wait], mut need: i64) {
+        let longest = self.idle_runs.iter().map(|r| r.len).max().unwrap_or(0) as i64;
+        for w in waits {
+            if need == 0 {
+                break;
+            }
+            let slot = match w.node {
+                Some(n) => &mut ch.idle_node[n],
+                None => &mut ch.edge_idle[w.edge],
+            };
+            let Some(cur) = *slot else {
+                continue;
+            };
+            let d = cur.frames as i64;
+            let want = (d + need * w.sign).clamp(w.min as i64, longest.max(w.min as i64));
+            if want == d {
+                continue;
+            }
+            let got = self.sample_idle_frames(rng, want as usize);
+            need -= (got.frames as i64 - d) * w.sign;
+            *slot = Some(got);
+        }
     }
 
     fn mark_done(&self, ch: &mut Choices, edges: &[usize]) {
@@ -606,6 +1005,7 @@ impl<'a> Generator<'a> {
             node: vec![None; n],
             idle_node: vec![None; n],
             edge_path: vec![None; m],
+            edge_flat: vec![u32::MAX; m],
             edge_idle: vec![None; m],
             edge_done: vec![false; m],
         };
@@ -626,10 +1026,10 @@ impl<'a> Generator<'a> {
                 .copied()
                 .filter(|&e| !ch.edge_done[e])
                 .collect();
-            let fixed: Vec<Option<(Ground2, f64)>> = (0..self.edges.len())
+            let fixed: Vec<Option<(Planar, usize)>> = (0..self.edges.len())
                 .map(|e| {
                     if ch.edge_done[e] && edges.contains(&e) {
-                        self.edge_transform(e, &ch)
+                        self.edge_planar(e, &ch)
                     } else {
                         None
                     }
@@ -637,7 +1037,7 @@ impl<'a> Generator<'a> {
                 .collect();
             type Saved = (
                 Vec<(Option<NodeCandidate>, Option<IdleChoice>)>,
-                Vec<(Option<u32>, Option<IdleChoice>)>,
+                Vec<(Option<u32>, Option<IdleChoice>, u32)>,
             );
             let save = |ch: &Choices| -> Saved {
                 (
@@ -647,7 +1047,7 @@ impl<'a> Generator<'a> {
                         .collect(),
                     free_edges
                         .iter()
-                        .map(|&e| (ch.edge_path[e], ch.edge_idle[e]))
+                        .map(|&e| (ch.edge_path[e], ch.edge_idle[e], ch.edge_flat[e]))
                         .collect(),
                 )
             };
@@ -656,28 +1056,45 @@ impl<'a> Generator<'a> {
                     ch.node[v] = a;
                     ch.idle_node[v] = b;
                 }
-                for (&e, &(a, b)) in free_edges.iter().zip(&saved.1) {
+                for (&e, &(a, b, f)) in free_edges.iter().zip(&saved.1) {
                     ch.edge_path[e] = a;
                     ch.edge_idle[e] = b;
+                    ch.edge_flat[e] = f;
                 }
             };
             let blank = save(&ch);
+            let waits = self.waits(cycle, &free_nodes, &free_edges);
+            let mut feasible = Feasible::default();
             let mut best: Option<(f64, Saved)> = None;
             for _ in 0..self.options.samples_per_cycle.max(1) {
                 restore(&mut ch, &blank);
-                if !self.fill(rng, &mut ch, &lists, &nodes, &edges) {
+                if !self.fill(rng, &mut ch, &lists, &nodes, &edges, Some(&mut feasible)) {
                     continue;
                 }
-                let mut ok = true;
-                let x = cycle_xi(cycle, |e| {
-                    fixed[e]
-                        .or_else(|| self.edge_transform(e, &ch))
-                        .unwrap_or_else(|| {
-                            ok = false;
-                            (Ground2::IDENTITY, 0.0)
-                        })
-                });
-                if ok && best.as_ref().is_none_or(|(b, _)| x < *b) {
+                let Some(mut sides) =
+                    self.sampled_sides(cycle, |e| fixed[e].or_else(|| self.edge_planar(e, &ch)))
+                else {
+                    continue;
+                };
+                if !waits.is_empty() && sides.1 != sides.3 {
+                    self.absorb(rng, &mut ch, &waits, sides.3 - sides.1);
+                    match self.sampled_sides(cycle, |e| {
+                        fixed[e].or_else(|| self.edge_planar(e, &ch))
+                    }) {
+                        Some(s) => sides = s,
+                        None => continue,
+                    }
+                }
+                // ξ without its angle term bounds it from below: skip the atan2 when the
+                // sample cannot win.
+                if best
+                    .as_ref()
+                    .is_some_and(|(b, _)| self.sides_xi_lower(&sides) >= *b)
+                {
+                    continue;
+                }
+                let x = self.sides_xi(&sides);
+                if best.as_ref().is_none_or(|(b, _)| x < *b) {
                     best = Some((x, save(&ch)));
                 }
             }
@@ -692,6 +1109,13 @@ impl<'a> Generator<'a> {
                 });
             };
             restore(&mut ch, &chosen);
+            if std::env::var("CHOREO_DEBUG_CYCLES").is_ok() {
+                let sides = self.sampled_sides(cycle, |e| fixed[e].or_else(|| self.edge_planar(e, &ch)));
+                if let Some(sd) = sides {
+                    let fr: Vec<usize> = waits.iter().filter_map(|w| match w.node { Some(n) => ch.idle_node[n].map(|c| c.frames), None => ch.edge_idle[w.edge].map(|c| c.frames)}).collect();
+                    eprintln!("DBG scene {index} cycle {k} xi {x:.3} dt_frames {} waits {:?} signs {:?} free_len {} shared_len {}", sd.1 - sd.3, fr, waits.iter().map(|w| w.sign).collect::<Vec<_>>(), cycle.free.len(), cycle.shared.len());
+                }
+            }
             self.mark_done(&mut ch, &edges);
             xis.push(x);
             // Fix the chosen candidates and prune their neighbourhood (Algorithm 2, line 5).
@@ -716,7 +1140,7 @@ impl<'a> Generator<'a> {
         let rest: Vec<usize> = (0..m).filter(|&e| !ch.edge_done[e]).collect();
         for attempt in 0..16 {
             let mut trial = ch.clone();
-            if self.fill(rng, &mut trial, &lists, &all_nodes, &rest) {
+            if self.fill(rng, &mut trial, &lists, &all_nodes, &rest, None) {
                 ch = trial;
                 break;
             }
@@ -821,7 +1245,9 @@ impl<'a> Generator<'a> {
                         len: (pn.len() - 2) as u32,
                     });
                 }
-                if let Some(idle) = ch.edge_idle[e] {
+                if let Some(idle) = ch.edge_idle[e]
+                    && idle.frames > 0
+                {
                     let start = nodes.len() as u32;
                     nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
                     pieces.push(Piece {

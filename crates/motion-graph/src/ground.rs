@@ -67,6 +67,63 @@ impl Ground2 {
     }
 }
 
+/// A [`Ground2`] with its rotation kept as `(cos yaw, sin yaw)`: composing needs no
+/// trigonometry, which the cycle sampler's inner loop relies on (Eq. 4.3 over many samples).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Planar {
+    pub x: f64,
+    pub z: f64,
+    pub c: f64,
+    pub s: f64,
+}
+
+impl Planar {
+    pub const IDENTITY: Planar = Planar {
+        x: 0.0,
+        z: 0.0,
+        c: 1.0,
+        s: 0.0,
+    };
+
+    pub fn from_ground(g: &Ground2) -> Planar {
+        let (s, c) = g.yaw.sin_cos();
+        Planar { x: g.x, z: g.z, c, s }
+    }
+
+    pub fn to_ground(&self) -> Ground2 {
+        Ground2::new(self.x, self.z, self.s.atan2(self.c))
+    }
+
+    /// `self ∘ other` (same convention as [`Ground2::compose`]).
+    #[inline]
+    pub fn compose(&self, o: &Planar) -> Planar {
+        Planar {
+            x: self.x + self.c * o.x + self.s * o.z,
+            z: self.z - self.s * o.x + self.c * o.z,
+            c: self.c * o.c - self.s * o.s,
+            s: self.s * o.c + self.c * o.s,
+        }
+    }
+
+    #[inline]
+    pub fn inverse(&self) -> Planar {
+        Planar {
+            x: -self.x * self.c + self.z * self.s,
+            z: -self.x * self.s - self.z * self.c,
+            c: self.c,
+            s: -self.s,
+        }
+    }
+
+    /// |yaw(self) − yaw(other)| wrapped to [0, π].
+    #[inline]
+    pub fn angle_to(&self, o: &Planar) -> f64 {
+        (self.s * o.c - self.c * o.s)
+            .atan2(self.c * o.c + self.s * o.s)
+            .abs()
+    }
+}
+
 /// The angle in (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     let two_pi = std::f64::consts::TAU;
@@ -101,5 +158,18 @@ mod tests {
         assert!((lhs - rhs).length() < 1e-12);
         let root = Ground2::from_root(DVec3::new(1.0, 0.9, 2.0), DQuat::from_rotation_y(0.5));
         assert!((root.yaw - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn planar_matches_ground2() {
+        let a = Ground2::new(1.5, -0.3, 2.0);
+        let b = Ground2::new(-0.7, 4.0, -2.9);
+        let (pa, pb) = (Planar::from_ground(&a), Planar::from_ground(&b));
+        let ab = pa.compose(&pb).to_ground();
+        assert!(ab.difference(&a.compose(&b), 1.0) < 1e-12);
+        let inv = pa.inverse().to_ground();
+        assert!(inv.difference(&a.inverse(), 1.0) < 1e-12);
+        let d = pa.angle_to(&pb);
+        assert!((d - wrap_angle(a.yaw - b.yaw).abs()).abs() < 1e-12);
     }
 }

@@ -4,7 +4,12 @@
 //! deformation energies and residuals the ranking reads (P_deform, P_residual).
 //!
 //! A [`SceneSet`] is stored as `scenes.bin` (magic, format version, checksum, postcard) plus a
-//! human-readable `summary.json`.
+//! human-readable `summary.json`. In the file, each track's frames are runs of consecutive
+//! database frames, and its root paths and times are quantized on fixed grids
+//! ([`PATH_QUANTUM`], [`ANGLE_QUANTUM`], [`TIME_QUANTUM`]) and stored as zigzag-varint
+//! differences; the edited path is stored as its displacement from the original one. Decoding
+//! reproduces every value to within half a quantum (the grids are absolute, so errors do not
+//! accumulate along a track).
 
 use crate::db::{Fnv64, MotionDb};
 use crate::ground::Ground2;
@@ -14,7 +19,13 @@ use skeleton::{Motion, Pose};
 use std::path::{Path, PathBuf};
 
 /// Bumped whenever the stored layout changes.
-pub const SCENE_FORMAT_VERSION: u32 = 1;
+pub const SCENE_FORMAT_VERSION: u32 = 2;
+/// Grid of stored root positions (m).
+pub const PATH_QUANTUM: f64 = 1e-5;
+/// Grid of stored headings (rad).
+pub const ANGLE_QUANTUM: f64 = 1e-6;
+/// Grid of stored frame times (s).
+pub const TIME_QUANTUM: f64 = 1e-6;
 const SCENE_MAGIC: &[u8; 8] = b"CHSCENE\0";
 /// Binary file of a scene directory.
 pub const SCENES_FILE: &str = "scenes.bin";
@@ -169,9 +180,10 @@ pub struct SceneSummary {
 }
 
 impl SceneSet {
-    /// `MAGIC ‖ version ‖ FNV-64 of the payload ‖ postcard(self)`.
+    /// `MAGIC ‖ version ‖ FNV-64 of the payload ‖ postcard(compact form)`.
     pub fn encode(&self, path: &Path) -> Result<Vec<u8>, SceneError> {
-        let payload = postcard::to_stdvec(self).map_err(|e| SceneError::Format {
+        let stored = StoredSet::from_set(self);
+        let payload = postcard::to_stdvec(&stored).map_err(|e| SceneError::Format {
             path: path.to_path_buf(),
             what: format!("encoding failed: {e}"),
         })?;
@@ -212,7 +224,9 @@ impl SceneSet {
         if stored != Some(h.finish()) {
             return Err(err("checksum mismatch: the file is damaged".into()));
         }
-        postcard::from_bytes(payload).map_err(|e| err(format!("decoding payload at byte 20: {e}")))
+        let set: StoredSet = postcard::from_bytes(payload)
+            .map_err(|e| err(format!("decoding payload at byte 20: {e}")))?;
+        set.into_set().map_err(err)
     }
 
     pub fn summaries(&self) -> Vec<SceneSummary> {
@@ -261,6 +275,194 @@ impl SceneSet {
             err,
         })?;
         SceneSet::decode(&bytes, &bin)
+    }
+}
+
+/// Zigzag-varint differences of `values` on the grid `quantum` (absolute rounding).
+fn quantize(values: impl Iterator<Item = f64>, quantum: f64) -> Vec<i64> {
+    let mut prev = 0i64;
+    values
+        .map(|v| {
+            let q = (v / quantum).round() as i64;
+            let d = q - prev;
+            prev = q;
+            d
+        })
+        .collect()
+}
+
+fn dequantize(diffs: &[i64], quantum: f64) -> Vec<f64> {
+    let mut acc = 0i64;
+    diffs
+        .iter()
+        .map(|&d| {
+            acc += d;
+            acc as f64 * quantum
+        })
+        .collect()
+}
+
+/// A track as stored: frame runs and quantized paths and times.
+#[derive(Serialize, Deserialize)]
+struct StoredTrack {
+    name: String,
+    /// `(first frame, count)` of each run of consecutive database frames.
+    runs: Vec<(u32, u32)>,
+    pieces: Vec<Piece>,
+    event_frames: Vec<(u32, u32)>,
+    /// Original path: x, z (m) and yaw (rad) differences on their grids.
+    original: [Vec<i64>; 3],
+    /// Displacement of the edited path from the original one.
+    displacement: [Vec<i64>; 3],
+    times: Vec<i64>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct StoredScene {
+    index: usize,
+    seed: u64,
+    characters: Vec<StoredTrack>,
+    constraints: Vec<SceneConstraint>,
+    energies: Energies,
+    residuals: Residuals,
+    duration: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct StoredSet {
+    info: SceneSetInfo,
+    scenes: Vec<StoredScene>,
+}
+
+impl StoredTrack {
+    fn from_track(t: &CharacterTrack) -> StoredTrack {
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        for &f in &t.nodes {
+            match runs.last_mut() {
+                Some((s, n)) if s.wrapping_add(*n) == f => *n += 1,
+                _ => runs.push((f, 1)),
+            }
+        }
+        let o = &t.original_path;
+        let disp = |k: usize| -> Vec<i64> {
+            let d = t.root_path.iter().zip(o).map(|(r, o)| match k {
+                0 => r.x - o.x,
+                1 => r.z - o.z,
+                _ => crate::ground::wrap_angle(r.yaw - o.yaw),
+            });
+            quantize(d, if k == 2 { ANGLE_QUANTUM } else { PATH_QUANTUM })
+        };
+        StoredTrack {
+            name: t.name.clone(),
+            runs,
+            pieces: t.pieces.clone(),
+            event_frames: t.event_frames.clone(),
+            original: [
+                quantize(o.iter().map(|g| g.x), PATH_QUANTUM),
+                quantize(o.iter().map(|g| g.z), PATH_QUANTUM),
+                quantize(o.iter().map(|g| g.yaw), ANGLE_QUANTUM),
+            ],
+            displacement: [disp(0), disp(1), disp(2)],
+            times: quantize(t.times.iter().copied(), TIME_QUANTUM),
+        }
+    }
+
+    fn into_track(self) -> Result<CharacterTrack, String> {
+        let mut nodes = Vec::new();
+        for (s, n) in &self.runs {
+            nodes.extend((0..*n).map(|k| s.wrapping_add(k)));
+        }
+        let n = nodes.len();
+        let lens = [
+            self.original.iter().map(Vec::len).collect::<Vec<_>>(),
+            self.displacement.iter().map(Vec::len).collect(),
+            vec![self.times.len()],
+        ];
+        if lens.iter().flatten().any(|&l| l != n) {
+            return Err(format!(
+                "character {}: {n} frames but path/time lengths {lens:?}",
+                self.name
+            ));
+        }
+        let [ox, oz, oy] = &self.original;
+        let [dx, dz, dy] = &self.displacement;
+        let path = |x: &[i64], z: &[i64], y: &[i64]| -> Vec<Ground2> {
+            let (x, z, y) = (
+                dequantize(x, PATH_QUANTUM),
+                dequantize(z, PATH_QUANTUM),
+                dequantize(y, ANGLE_QUANTUM),
+            );
+            (0..x.len())
+                .map(|k| Ground2::new(x[k], z[k], y[k]))
+                .collect()
+        };
+        let original_path: Vec<Ground2> = path(ox, oz, oy)
+            .into_iter()
+            .map(|g| Ground2::new(g.x, g.z, crate::ground::wrap_angle(g.yaw)))
+            .collect();
+        let root_path = path(dx, dz, dy)
+            .iter()
+            .zip(&original_path)
+            .map(|(d, o)| {
+                Ground2::new(o.x + d.x, o.z + d.z, crate::ground::wrap_angle(o.yaw + d.yaw))
+            })
+            .collect();
+        Ok(CharacterTrack {
+            name: self.name,
+            nodes,
+            pieces: self.pieces,
+            event_frames: self.event_frames,
+            root_path,
+            original_path,
+            times: dequantize(&self.times, TIME_QUANTUM),
+        })
+    }
+}
+
+impl StoredSet {
+    fn from_set(set: &SceneSet) -> StoredSet {
+        StoredSet {
+            info: set.info.clone(),
+            scenes: set
+                .scenes
+                .iter()
+                .map(|s| StoredScene {
+                    index: s.index,
+                    seed: s.seed,
+                    characters: s.characters.iter().map(StoredTrack::from_track).collect(),
+                    constraints: s.constraints.clone(),
+                    energies: s.energies.clone(),
+                    residuals: s.residuals.clone(),
+                    duration: s.duration,
+                })
+                .collect(),
+        }
+    }
+
+    fn into_set(self) -> Result<SceneSet, String> {
+        let mut scenes = Vec::with_capacity(self.scenes.len());
+        for s in self.scenes {
+            let index = s.index;
+            let characters = s
+                .characters
+                .into_iter()
+                .map(StoredTrack::into_track)
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| format!("scenes[{index}]: {e}"))?;
+            scenes.push(CandidateScene {
+                index,
+                seed: s.seed,
+                characters,
+                constraints: s.constraints,
+                energies: s.energies,
+                residuals: s.residuals,
+                duration: s.duration,
+            });
+        }
+        Ok(SceneSet {
+            info: self.info,
+            scenes,
+        })
     }
 }
 

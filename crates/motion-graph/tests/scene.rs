@@ -172,7 +172,33 @@ fn same_seed_same_scenes_and_the_set_round_trips() {
     let dir = tempfile::tempdir().unwrap();
     a.save(dir.path()).unwrap();
     let back = SceneSet::load(dir.path()).unwrap();
-    assert_eq!(back, a);
+    // Frames, pieces and figures come back exactly; paths and times within half a grid step.
+    assert_eq!(back.info, a.info);
+    assert_eq!(back.scenes.len(), a.scenes.len());
+    use motion_graph::scene::{ANGLE_QUANTUM, PATH_QUANTUM, TIME_QUANTUM};
+    for (x, y) in back.scenes.iter().zip(&a.scenes) {
+        assert_eq!(x.constraints, y.constraints);
+        assert_eq!(x.energies, y.energies);
+        assert_eq!(x.residuals, y.residuals);
+        for (p, q) in x.characters.iter().zip(&y.characters) {
+            assert_eq!((&p.name, &p.nodes, &p.pieces), (&q.name, &q.nodes, &q.pieces));
+            assert_eq!(p.event_frames, q.event_frames);
+            let close = |u: &[motion_graph::Ground2], v: &[motion_graph::Ground2], k: f64| {
+                assert_eq!(u.len(), v.len());
+                for (g, h) in u.iter().zip(v) {
+                    assert!((g.x - h.x).abs() <= k * PATH_QUANTUM, "{g:?} {h:?}");
+                    assert!((g.z - h.z).abs() <= k * PATH_QUANTUM, "{g:?} {h:?}");
+                    let dy = motion_graph::ground::wrap_angle(g.yaw - h.yaw).abs();
+                    assert!(dy <= k * ANGLE_QUANTUM, "{g:?} {h:?}");
+                }
+            };
+            close(&p.original_path, &q.original_path, 0.5 + 1e-6);
+            close(&p.root_path, &q.root_path, 1.0 + 1e-6);
+            for (s, t) in p.times.iter().zip(&q.times) {
+                assert!((s - t).abs() <= 0.5 * TIME_QUANTUM + 1e-12);
+            }
+        }
+    }
     // A damaged file is refused with its name.
     let bin = dir.path().join(motion_graph::scene::SCENES_FILE);
     let mut bytes = std::fs::read(&bin).unwrap();
