@@ -57,6 +57,11 @@ pub struct GenerateOptions {
     pub idle_gap: f64,
     /// Duration range of pseudo idle events (s).
     pub idle_seconds: (f64, f64),
+    /// Quantile of the clip and path durations the schedule plans with: high enough that
+    /// most choices fit, so that waits, not overruns, absorb the differences.
+    pub schedule_quantile: f64,
+    /// Longest wait (s) a pseudo idle stretch may take (it loops its idle run).
+    pub max_wait_seconds: f64,
     #[serde(skip)]
     pub edit: EditOptions,
 }
@@ -69,6 +74,8 @@ impl Default for GenerateOptions {
             seed: 1,
             idle_gap: 1.0,
             idle_seconds: (1.0, 3.0),
+            schedule_quantile: 0.9,
+            max_wait_seconds: 60.0,
             edit: EditOptions::default(),
         }
     }
@@ -92,6 +99,8 @@ struct Wait {
     edge: usize,
     /// +1 when its frames add to `free − shared`, −1 when they subtract.
     sign: i64,
+    /// Planned duration of its edge (frames, from the schedule).
+    target: i64,
     min: usize,
 }
 
@@ -133,11 +142,24 @@ impl std::hash::Hasher for KeyHasher {
     }
 }
 
-/// A chosen pseudo idle stretch.
+/// A chosen pseudo idle stretch: `frames` frames from `start` within the idle run
+/// `[run_start, run_start + run_len)`, looping back to the run's start when longer (a long
+/// wait idles on; the loop point is blended like any branch).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct IdleChoice {
     pub start: usize,
     pub frames: usize,
+    pub run_start: usize,
+    pub run_len: usize,
+}
+
+impl IdleChoice {
+    /// The global frames played.
+    pub fn nodes(&self) -> impl Iterator<Item = usize> + '_ {
+        let o = self.start.saturating_sub(self.run_start);
+        let len = self.run_len.max(1);
+        (0..self.frames).map(move |k| self.run_start + (o + k) % len)
+    }
 }
 
 /// The decisions of one scene.
@@ -181,8 +203,13 @@ pub struct Generator<'a> {
     pub edges: Vec<(usize, usize)>,
     pub edge_character: Vec<usize>,
     pub cycles: Vec<Cycle>,
-    /// Target pseudo idle length (s) of each edge, when it gets one.
+    /// Spare time (s) of each edge between two clip events, where a pseudo idle stretch may
+    /// absorb waiting: drawn around this length when above `idle_gap`, else none unless a
+    /// cycle needs it.
     pub edge_gap: Vec<Option<f64>>,
+    /// Planned time (s) of each event: longest paths with typical durations. Waits in a
+    /// cycle aim its sides at this schedule before closing the cycle.
+    pub schedule: Vec<f64>,
     pub idle_runs: Vec<IdleRun>,
     pub options: GenerateOptions,
     pub preparation: Preparation,
@@ -266,6 +293,16 @@ pub fn idle_runs(db: &MotionDb, graph: &MotionGraph, min_len: usize) -> Vec<Idle
     out
 }
 
+/// The `q` quantile of `v` (frames; 0 when empty).
+fn quantile(v: &mut [usize], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let k = ((v.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize;
+    let (_, x, _) = v.select_nth_unstable(k);
+    *x as f64
+}
+
 fn rel(db: &MotionDb, a: usize, b: usize) -> Ground2 {
     heading(db, a).relative(&heading(db, b))
 }
@@ -309,6 +346,7 @@ impl<'a> Generator<'a> {
             edge_character,
             cycles,
             edge_gap: Vec::new(),
+            schedule: Vec::new(),
             idle_runs: idle,
             options,
             tables: SampleTables::default(),
@@ -325,11 +363,12 @@ impl<'a> Generator<'a> {
             },
         };
         g.tables = g.build_tables();
-        g.edge_gap = g.pseudo_idle_gaps();
+        (g.edge_gap, g.schedule) = g.pseudo_idle_gaps();
         g.preparation.cycles = g.cycles.len();
         g.preparation.cycle_descriptions =
             (0..g.cycles.len()).map(|k| g.describe_cycle(k)).collect();
-        g.preparation.pseudo_idle_edges = g.edge_gap.iter().filter(|x| x.is_some()).count();
+        let spare = g.options.idle_gap;
+        g.preparation.pseudo_idle_edges = g.edge_gap.iter().flatten().filter(|&&x| x > spare).count();
         g.preparation.idle_runs = g.idle_runs.len();
         Ok(g)
     }
@@ -416,9 +455,25 @@ impl<'a> Generator<'a> {
         }
     }
 
+    /// Heading change over an idle stretch, to where the frame after it goes (laps of a
+    /// looping stretch included).
     fn idle_planar(&self, c: &IdleChoice) -> Option<Planar> {
         let t = &self.tables;
-        Some(t.heads_inv.get(c.start)?.compose(t.heads.get(c.start + c.frames)?))
+        let rel = |a: usize, b: usize| -> Option<Planar> {
+            Some(t.heads_inv.get(a)?.compose(t.heads.get(b)?))
+        };
+        let o = c.start.checked_sub(c.run_start)?;
+        let len = c.run_len;
+        if o + c.frames <= len {
+            return rel(c.start, c.start + c.frames);
+        }
+        let mut m = rel(c.start, c.run_start + len)?;
+        let lap = rel(c.run_start, c.run_start + len)?;
+        let rest = c.frames - (len - o);
+        for _ in 0..rest / len {
+            m = m.compose(&lap);
+        }
+        Some(m.compose(&rel(c.run_start, c.run_start + rest % len)?))
     }
 
     /// [`Generator::edge_transform`] from the precomputed tables, with the duration in frames.
@@ -546,42 +601,41 @@ impl<'a> Generator<'a> {
         Some((first, key, last))
     }
 
-    fn mean_clip_parts(&self, n: usize) -> (f64, f64) {
+    fn typical_clip_parts(&self, n: usize) -> (f64, f64) {
         let list = &self.cascade.candidates[n];
         if list.is_empty() {
             return (0.0, 0.0);
         }
-        let (mut pre, mut post, mut k) = (0.0f64, 0.0f64, 0.0f64);
-        for cand in list.iter().take(64) {
+        let (mut pre, mut post) = (Vec::new(), Vec::new());
+        for cand in list {
             for c in self.graph.events[n].participants() {
                 if let Some(clip) = clip_for(self.graph, n, c, cand)
                     && let Some((f, key, l)) = self.clip_frames(n, clip)
                 {
-                    pre += (key - f) as f64;
-                    post += (l - key) as f64;
-                    k += 1.0;
+                    pre.push(key - f);
+                    post.push(l - key);
                 }
             }
         }
         let h = self.frame_seconds();
-        (pre / k.max(1.0) * h, post / k.max(1.0) * h)
+        let q = self.options.schedule_quantile;
+        (quantile(&mut pre, q) * h, quantile(&mut post, q) * h)
     }
 
-    /// Longest-path time estimates of the events with typical durations; edges left with
-    /// more than `idle_gap` spare seconds get a pseudo idle stretch of that length.
-    fn pseudo_idle_gaps(&self) -> Vec<Option<f64>> {
+    /// Longest-path time estimates of the events with typical durations (the schedule, s)
+    /// and the spare time of every edge between two clip events, where a pseudo idle
+    /// stretch may go (edges with more than `idle_gap` spare seconds always get one).
+    fn pseudo_idle_gaps(&self) -> (Vec<Option<f64>>, Vec<f64>) {
         let h = self.frame_seconds();
-        let mut steps = 0.0f64;
-        let mut count = 0.0f64;
-        for e in &self.paths.entries {
-            for p in e.paths.iter().take(4) {
-                steps += p.steps as f64;
-                count += 1.0;
-            }
-        }
-        let mean_path = steps / count.max(1.0) * h;
+        let mut steps: Vec<usize> = self
+            .paths
+            .entries
+            .iter()
+            .flat_map(|e| e.paths.iter().map(|p| p.steps as usize))
+            .collect();
+        let typical_path = quantile(&mut steps, self.options.schedule_quantile) * h;
         let parts: Vec<(f64, f64)> = (0..self.graph.events.len())
-            .map(|n| self.mean_clip_parts(n))
+            .map(|n| self.typical_clip_parts(n))
             .collect();
         let idle_mean = 0.5 * (self.options.idle_seconds.0 + self.options.idle_seconds.1);
         let typical = |e: usize| {
@@ -591,7 +645,7 @@ impl<'a> Generator<'a> {
                 self.graph.events[j].is_idle(),
             );
             let post = if ii { idle_mean } else { parts[i].1 };
-            let mid = if ii || jj { h } else { mean_path };
+            let mid = if ii || jj { h } else { typical_path };
             let pre = if jj { 0.0 } else { parts[j].0 };
             post + mid + pre
         };
@@ -623,16 +677,16 @@ impl<'a> Generator<'a> {
                 }
             }
         }
-        (0..self.edges.len())
+        let gaps = (0..self.edges.len())
             .map(|e| {
                 let (a, b) = self.edges[e];
                 if self.graph.events[a].is_idle() || self.graph.events[b].is_idle() {
                     return None;
                 }
-                let gap = est[b] - est[a] - typical(e);
-                (gap > self.options.idle_gap).then_some(gap)
+                Some((est[b] - est[a] - typical(e)).max(0.0))
             })
-            .collect()
+            .collect();
+        (gaps, est)
     }
 
     fn sample_idle(&self, rng: &mut ChaCha8Rng, seconds: f64) -> IdleChoice {
@@ -644,9 +698,12 @@ impl<'a> Generator<'a> {
     /// all for 0).
     fn sample_idle_frames(&self, rng: &mut ChaCha8Rng, want: usize) -> IdleChoice {
         if want == 0 {
+            let r = self.idle_runs.first().copied().unwrap_or(IdleRun { start: 0, len: 1 });
             return IdleChoice {
-                start: self.idle_runs.first().map_or(0, |r| r.start),
+                start: r.start,
                 frames: 0,
+                run_start: r.start,
+                run_len: r.len,
             };
         }
         // Prefer runs long enough; else the longest of a few draws.
@@ -662,13 +719,18 @@ impl<'a> Generator<'a> {
             }
         }
         let r = best.unwrap_or(self.idle_runs[0]);
-        let frames = want.min(r.len).max(1);
-        let start = r.start + rng.random_range(0..=(r.len - frames));
-        IdleChoice { start, frames }
+        let start = r.start + rng.random_range(0..=(r.len - want.min(r.len)));
+        IdleChoice {
+            start,
+            frames: want,
+            run_start: r.start,
+            run_len: r.len,
+        }
     }
 
     fn idle_transform(&self, c: &IdleChoice) -> Ground2 {
-        rel(self.db, c.start, c.start + c.frames)
+        self.idle_planar(c)
+            .map_or(Ground2::IDENTITY, |p| p.to_ground())
     }
 
     /// Key-to-key transform in node frames and duration (s) of edge `e` under `ch`
@@ -878,8 +940,12 @@ impl<'a> Generator<'a> {
                 ch.edge_path[e] = Some(k);
                 ch.edge_flat[e] = base + k;
                 if let Some(gap) = self.edge_gap[e] {
-                    let s = rng.random_range(0.5 * gap..=1.5 * gap);
-                    ch.edge_idle[e] = Some(self.sample_idle(rng, s));
+                    ch.edge_idle[e] = Some(if gap > self.options.idle_gap {
+                        let s = rng.random_range(0.5 * gap..=1.5 * gap);
+                        self.sample_idle(rng, s)
+                    } else {
+                        self.sample_idle_frames(rng, 0)
+                    });
                 }
             }
         }
@@ -929,6 +995,11 @@ impl<'a> Generator<'a> {
     /// each with its sign in `free − shared` duration.
     fn waits(&self, cycle: &Cycle, free_nodes: &[usize], free_edges: &[usize]) -> Vec<Wait> {
         let mut out = Vec::new();
+        let planned = |e: usize| {
+            let (i, j) = self.edges[e];
+            let t = |n: usize| self.schedule.get(n).copied().unwrap_or(0.0);
+            ((t(j) - t(i)) * self.db.fps).round() as i64
+        };
         let sides = [(&cycle.free, 1i64), (&cycle.shared, -1i64)];
         for (steps, side) in sides {
             for st in steps {
@@ -939,6 +1010,7 @@ impl<'a> Generator<'a> {
                         node: Some(i),
                         edge: st.edge,
                         sign,
+                        target: planned(st.edge),
                         min: self.idle_min_frames(),
                     });
                 }
@@ -947,6 +1019,7 @@ impl<'a> Generator<'a> {
                         node: None,
                         edge: st.edge,
                         sign,
+                        target: planned(st.edge),
                         min: 0,
                     });
                 }
@@ -959,30 +1032,58 @@ impl<'a> Generator<'a> {
         ((0.5 * self.options.idle_seconds.0 * self.db.fps).round() as usize).max(1)
     }
 
-    /// Lengthens or shortens the waits so that the free side's duration minus the shared
-    /// side's changes by `need` frames (as far as the idle runs allow); the changed stretches
-    /// are drawn again at their new length.
-    fn absorb(&self, rng: &mut ChaCha8Rng, ch: &mut Choices, waits: &[Wait], mut need: i64) {
-        let longest = self.idle_runs.iter().map(|r| r.len).max().unwrap_or(0) as i64;
+    /// The wait's stretch drawn again at `want` frames (clamped to what the idle runs allow;
+    /// a stretch on an edge is either none or at least [`Generator::idle_min_frames`] long);
+    /// returns the change in frames.
+    fn set_wait(&self, rng: &mut ChaCha8Rng, ch: &mut Choices, w: &Wait, want: i64) -> i64 {
+        let slot = match w.node {
+            Some(n) => &mut ch.idle_node[n],
+            None => &mut ch.edge_idle[w.edge],
+        };
+        let Some(cur) = *slot else {
+            return 0;
+        };
+        let d = cur.frames as i64;
+        let longest = (self.options.max_wait_seconds * self.db.fps).round() as i64;
+        let shortest = self.idle_min_frames() as i64;
+        let mut want = want.clamp(w.min as i64, longest.max(w.min as i64));
+        if want > 0 && want < shortest {
+            want = if 2 * want < shortest { 0 } else { shortest };
+        }
+        if want == d {
+            return 0;
+        }
+        let got = self.sample_idle_frames(rng, want as usize);
+        *slot = Some(got);
+        got.frames as i64 - d
+    }
+
+    fn wait_frames(ch: &Choices, w: &Wait) -> i64 {
+        match w.node {
+            Some(n) => ch.idle_node[n],
+            None => ch.edge_idle[w.edge],
+        }
+        .map_or(0, |c| c.frames as i64)
+    }
+
+    /// Waits of a sample (§4.3.3): each sets its edge to the schedule's duration, then they
+    /// close the cycle in time (free minus shared duration `lt − rt` to zero, as far as they
+    /// can).
+    fn schedule_waits(&self, rng: &mut ChaCha8Rng, ch: &mut Choices, waits: &[Wait], lt_rt: i64) {
+        let mut diff = lt_rt;
         for w in waits {
-            if need == 0 {
+            let Some((_, steps)) = self.edge_planar(w.edge, ch) else {
+                continue;
+            };
+            let fixed = steps as i64 - Self::wait_frames(ch, w);
+            diff += w.sign * self.set_wait(rng, ch, w, w.target - fixed);
+        }
+        for w in waits {
+            if diff == 0 {
                 break;
             }
-            let slot = match w.node {
-                Some(n) => &mut ch.idle_node[n],
-                None => &mut ch.edge_idle[w.edge],
-            };
-            let Some(cur) = *slot else {
-                continue;
-            };
-            let d = cur.frames as i64;
-            let want = (d + need * w.sign).clamp(w.min as i64, longest.max(w.min as i64));
-            if want == d {
-                continue;
-            }
-            let got = self.sample_idle_frames(rng, want as usize);
-            need -= (got.frames as i64 - d) * w.sign;
-            *slot = Some(got);
+            let cur = Self::wait_frames(ch, w);
+            diff += w.sign * self.set_wait(rng, ch, w, cur - diff * w.sign);
         }
     }
 
@@ -1076,8 +1177,8 @@ impl<'a> Generator<'a> {
                 else {
                     continue;
                 };
-                if !waits.is_empty() && sides.1 != sides.3 {
-                    self.absorb(rng, &mut ch, &waits, sides.3 - sides.1);
+                if !waits.is_empty() {
+                    self.schedule_waits(rng, &mut ch, &waits, sides.1 - sides.3);
                     match self.sampled_sides(cycle, |e| {
                         fixed[e].or_else(|| self.edge_planar(e, &ch))
                     }) {
@@ -1109,13 +1210,6 @@ impl<'a> Generator<'a> {
                 });
             };
             restore(&mut ch, &chosen);
-            if std::env::var("CHOREO_DEBUG_CYCLES").is_ok() {
-                let sides = self.sampled_sides(cycle, |e| fixed[e].or_else(|| self.edge_planar(e, &ch)));
-                if let Some(sd) = sides {
-                    let fr: Vec<usize> = waits.iter().filter_map(|w| match w.node { Some(n) => ch.idle_node[n].map(|c| c.frames), None => ch.edge_idle[w.edge].map(|c| c.frames)}).collect();
-                    eprintln!("DBG scene {index} cycle {k} xi {x:.3} dt_frames {} waits {:?} signs {:?} free_len {} shared_len {}", sd.1 - sd.3, fr, waits.iter().map(|w| w.sign).collect::<Vec<_>>(), cycle.free.len(), cycle.shared.len());
-                }
-            }
             self.mark_done(&mut ch, &edges);
             xis.push(x);
             // Fix the chosen candidates and prune their neighbourhood (Algorithm 2, line 5).
@@ -1192,7 +1286,7 @@ impl<'a> Generator<'a> {
                 if ev.is_idle() {
                     let idle = ch.idle_node[n]?;
                     keys.push((n, nodes.len()));
-                    nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                    nodes.extend(idle.nodes().map(|f| f as u32));
                     pieces.push(Piece {
                         kind: PieceKind::Idle,
                         start,
@@ -1249,7 +1343,7 @@ impl<'a> Generator<'a> {
                     && idle.frames > 0
                 {
                     let start = nodes.len() as u32;
-                    nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                    nodes.extend(idle.nodes().map(|f| f as u32));
                     pieces.push(Piece {
                         kind: PieceKind::Idle,
                         start,
@@ -1371,7 +1465,8 @@ impl<'a> Generator<'a> {
         for c in 0..nc {
             if tracks[c].0.is_empty() {
                 let idle = self.sample_idle(rng, t1 - t0);
-                let nodes: Vec<u32> = (idle.start..idle.start + idle.frames)
+                let nodes: Vec<u32> = idle
+                    .nodes()
                     .map(|f| f as u32)
                     .collect();
                 tracks[c].1.push(Piece {
@@ -1409,7 +1504,7 @@ impl<'a> Generator<'a> {
                     .compose(&local[c][0]);
                 let d = idle.frames;
                 let (nodes, pieces, keys) = &mut tracks[c];
-                let mut pre: Vec<u32> = (idle.start..idle.start + d).map(|f| f as u32).collect();
+                let mut pre: Vec<u32> = idle.nodes().map(|f| f as u32).collect();
                 pre.append(nodes);
                 *nodes = pre;
                 for p in pieces.iter_mut() {
@@ -1447,7 +1542,7 @@ impl<'a> Generator<'a> {
                     start: nodes.len() as u32,
                     len: idle.frames as u32,
                 });
-                nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                nodes.extend(idle.nodes().map(|f| f as u32));
                 let v: Vec<usize> = nodes.iter().map(|&f| f as usize).collect();
                 local[c] = crate::synth::headings(self.db, &v);
             }
