@@ -108,8 +108,11 @@ struct Wait {
 type LinkKey = [u32; 5];
 /// The connected candidates of a node for each [`LinkKey`], kept while one cycle is sampled
 /// (the candidate lists do not change meanwhile).
-type Feasible =
-    std::collections::HashMap<LinkKey, Vec<NodeCandidate>, std::hash::BuildHasherDefault<KeyHasher>>;
+type Feasible = std::collections::HashMap<
+    LinkKey,
+    Vec<NodeCandidate>,
+    std::hash::BuildHasherDefault<KeyHasher>,
+>;
 
 /// A word-at-a-time multiplicative hash (the keys are small and not adversarial).
 #[derive(Default)]
@@ -368,7 +371,8 @@ impl<'a> Generator<'a> {
         g.preparation.cycle_descriptions =
             (0..g.cycles.len()).map(|k| g.describe_cycle(k)).collect();
         let spare = g.options.idle_gap;
-        g.preparation.pseudo_idle_edges = g.edge_gap.iter().flatten().filter(|&&x| x > spare).count();
+        g.preparation.pseudo_idle_edges =
+            g.edge_gap.iter().flatten().filter(|&&x| x > spare).count();
         g.preparation.idle_runs = g.idle_runs.len();
         Ok(g)
     }
@@ -389,9 +393,7 @@ impl<'a> Generator<'a> {
                 Some(k) if two && k >= seg.first && k <= seg.last => self.db.global(seg.clip, k),
                 _ => first,
             };
-            let rel = |a: usize, b: usize| {
-                Planar::from_ground(&rel(self.db, a, b))
-            };
+            let rel = |a: usize, b: usize| Planar::from_ground(&rel(self.db, a, b));
             Some(ClipPart {
                 first,
                 key,
@@ -698,7 +700,11 @@ impl<'a> Generator<'a> {
     /// all for 0).
     fn sample_idle_frames(&self, rng: &mut ChaCha8Rng, want: usize) -> IdleChoice {
         if want == 0 {
-            let r = self.idle_runs.first().copied().unwrap_or(IdleRun { start: 0, len: 1 });
+            let r = self
+                .idle_runs
+                .first()
+                .copied()
+                .unwrap_or(IdleRun { start: 0, len: 1 });
             return IdleChoice {
                 start: r.start,
                 frames: 0,
@@ -869,7 +875,9 @@ impl<'a> Generator<'a> {
     }
 
     /// Fills the undecided elements of `nodes` / `edges` at random (connected choices only);
-    /// `false` when some node found no connected candidate.
+    /// `false` when some node found no connected candidate. With `waits_later` the cycle's
+    /// waits get placeholder stretches that [`Generator::schedule_waits`] sets.
+    #[allow(clippy::too_many_arguments)]
     fn fill(
         &self,
         rng: &mut ChaCha8Rng,
@@ -878,10 +886,14 @@ impl<'a> Generator<'a> {
         nodes: &[usize],
         edges: &[usize],
         mut cache: Option<&mut Feasible>,
+        waits_later: bool,
     ) -> bool {
         for &n in nodes {
             if self.graph.events[n].is_idle() {
-                if ch.idle_node[n].is_none() {
+                if ch.idle_node[n].is_none() && waits_later {
+                    // A wait of the cycle: its length is set by the schedule.
+                    ch.idle_node[n] = Some(self.sample_idle_frames(rng, 0));
+                } else if ch.idle_node[n].is_none() {
                     let (lo, hi) = self.options.idle_seconds;
                     let s = rng.random_range(lo..=hi.max(lo));
                     ch.idle_node[n] = Some(self.sample_idle(rng, s));
@@ -940,7 +952,7 @@ impl<'a> Generator<'a> {
                 ch.edge_path[e] = Some(k);
                 ch.edge_flat[e] = base + k;
                 if let Some(gap) = self.edge_gap[e] {
-                    ch.edge_idle[e] = Some(if gap > self.options.idle_gap {
+                    ch.edge_idle[e] = Some(if gap > self.options.idle_gap && !waits_later {
                         let s = rng.random_range(0.5 * gap..=1.5 * gap);
                         self.sample_idle(rng, s)
                     } else {
@@ -1069,14 +1081,32 @@ impl<'a> Generator<'a> {
     /// Waits of a sample (§4.3.3): each sets its edge to the schedule's duration, then they
     /// close the cycle in time (free minus shared duration `lt − rt` to zero, as far as they
     /// can).
-    fn schedule_waits(&self, rng: &mut ChaCha8Rng, ch: &mut Choices, waits: &[Wait], lt_rt: i64) {
-        let mut diff = lt_rt;
-        for w in waits {
-            let Some((_, steps)) = self.edge_planar(w.edge, ch) else {
-                continue;
-            };
-            let fixed = steps as i64 - Self::wait_frames(ch, w);
-            diff += w.sign * self.set_wait(rng, ch, w, w.target - fixed);
+    fn schedule_waits(
+        &self,
+        rng: &mut ChaCha8Rng,
+        ch: &mut Choices,
+        waits: &[Wait],
+        cycle: &Cycle,
+        fixed: &[Option<(Planar, usize)>],
+    ) -> bool {
+        // Free minus shared duration, each wait set to its schedule on the way (an edge
+        // carries at most one wait, in walk order).
+        let mut diff = 0i64;
+        for (steps, side) in [(&cycle.free, 1i64), (&cycle.shared, -1i64)] {
+            for st in steps {
+                let Some(d) = fixed[st.edge]
+                    .map(|x| x.1)
+                    .or_else(|| self.edge_steps(st.edge, ch))
+                else {
+                    return false;
+                };
+                let d = d as i64;
+                diff += if st.forward { side } else { -side } * d;
+                if let Some(w) = waits.iter().find(|w| w.edge == st.edge) {
+                    let rest = d - Self::wait_frames(ch, w);
+                    diff += w.sign * self.set_wait(rng, ch, w, w.target - rest);
+                }
+            }
         }
         for w in waits {
             if diff == 0 {
@@ -1085,6 +1115,56 @@ impl<'a> Generator<'a> {
             let cur = Self::wait_frames(ch, w);
             diff += w.sign * self.set_wait(rng, ch, w, cur - diff * w.sign);
         }
+        true
+    }
+
+    /// The duration (frames) of [`Generator::edge_planar`] alone.
+    fn edge_steps(&self, e: usize, ch: &Choices) -> Option<usize> {
+        let t = &self.tables;
+        let (i, j) = self.edges[e];
+        let (ei, ej) = t.edge_ends[e];
+        let mut steps;
+        let clip_i = if ei.idle {
+            steps = ch.idle_node[i]?.frames;
+            None
+        } else {
+            let clip = ch.node[i]?.clips[ei.slot];
+            let part = t.clip_parts.get(clip as usize)?[usize::from(ei.two)]?;
+            steps = part.last - part.key;
+            Some(clip)
+        };
+        let clip_j = if ej.idle {
+            None
+        } else {
+            Some(ch.node[j]?.clips[ej.slot])
+        };
+        match (clip_i, clip_j) {
+            (Some(a), Some(b)) => {
+                let k = ch.edge_path[e]?;
+                let k = match ch.edge_flat.get(e) {
+                    Some(&f) if f != u32::MAX => f as usize,
+                    _ => {
+                        let entry = *self.cascade.entry_index.get(&(a, b))?;
+                        let (base, count) = *t.path_base.get(entry as usize)?;
+                        if k >= count {
+                            return None;
+                        }
+                        (base + k) as usize
+                    }
+                };
+                steps += *t.path_steps.get(k)? as usize;
+                if self.edge_gap[e].is_some() {
+                    steps += ch.edge_idle[e]?.frames;
+                }
+            }
+            (Some(_), None) => steps += 1,
+            _ => {}
+        }
+        if let Some(b) = clip_j {
+            let part = t.clip_parts.get(b as usize)?[usize::from(ej.two)]?;
+            steps += part.key - part.first;
+        }
+        Some(steps)
     }
 
     fn mark_done(&self, ch: &mut Choices, edges: &[usize]) {
@@ -1169,23 +1249,26 @@ impl<'a> Generator<'a> {
             let mut best: Option<(f64, Saved)> = None;
             for _ in 0..self.options.samples_per_cycle.max(1) {
                 restore(&mut ch, &blank);
-                if !self.fill(rng, &mut ch, &lists, &nodes, &edges, Some(&mut feasible)) {
+                let lazy = !waits.is_empty();
+                if !self.fill(
+                    rng,
+                    &mut ch,
+                    &lists,
+                    &nodes,
+                    &edges,
+                    Some(&mut feasible),
+                    lazy,
+                ) {
                     continue;
                 }
-                let Some(mut sides) =
+                if !waits.is_empty() && !self.schedule_waits(rng, &mut ch, &waits, cycle, &fixed) {
+                    continue;
+                }
+                let Some(sides) =
                     self.sampled_sides(cycle, |e| fixed[e].or_else(|| self.edge_planar(e, &ch)))
                 else {
                     continue;
                 };
-                if !waits.is_empty() {
-                    self.schedule_waits(rng, &mut ch, &waits, sides.1 - sides.3);
-                    match self.sampled_sides(cycle, |e| {
-                        fixed[e].or_else(|| self.edge_planar(e, &ch))
-                    }) {
-                        Some(s) => sides = s,
-                        None => continue,
-                    }
-                }
                 // ξ without its angle term bounds it from below: skip the atan2 when the
                 // sample cannot win.
                 if best
@@ -1234,7 +1317,7 @@ impl<'a> Generator<'a> {
         let rest: Vec<usize> = (0..m).filter(|&e| !ch.edge_done[e]).collect();
         for attempt in 0..16 {
             let mut trial = ch.clone();
-            if self.fill(rng, &mut trial, &lists, &all_nodes, &rest, None) {
+            if self.fill(rng, &mut trial, &lists, &all_nodes, &rest, None, false) {
                 ch = trial;
                 break;
             }
@@ -1465,10 +1548,7 @@ impl<'a> Generator<'a> {
         for c in 0..nc {
             if tracks[c].0.is_empty() {
                 let idle = self.sample_idle(rng, t1 - t0);
-                let nodes: Vec<u32> = idle
-                    .nodes()
-                    .map(|f| f as u32)
-                    .collect();
+                let nodes: Vec<u32> = idle.nodes().map(|f| f as u32).collect();
                 tracks[c].1.push(Piece {
                     kind: PieceKind::Idle,
                     start: 0,
@@ -1796,4 +1876,35 @@ fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, 
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_idle_stretch_loops_its_run() {
+        let c = IdleChoice {
+            start: 12,
+            frames: 7,
+            run_start: 10,
+            run_len: 4,
+        };
+        // Frames 12, 13, then back to the run's start 10..13, then 10 again.
+        let v: Vec<usize> = c.nodes().collect();
+        assert_eq!(v, vec![12, 13, 10, 11, 12, 13, 10]);
+        let short = IdleChoice { frames: 2, ..c };
+        assert_eq!(short.nodes().collect::<Vec<_>>(), vec![12, 13]);
+        let none = IdleChoice { frames: 0, ..c };
+        assert_eq!(none.nodes().count(), 0);
+    }
+
+    #[test]
+    fn quantile_picks_the_ranked_value() {
+        let mut v = vec![5, 1, 9, 3, 7];
+        assert_eq!(quantile(&mut v, 0.0), 1.0);
+        assert_eq!(quantile(&mut v, 0.5), 5.0);
+        assert_eq!(quantile(&mut v, 0.9), 9.0);
+        assert_eq!(quantile(&mut [], 0.9), 0.0);
+    }
 }

@@ -87,7 +87,12 @@ impl Planar {
 
     pub fn from_ground(g: &Ground2) -> Planar {
         let (s, c) = g.yaw.sin_cos();
-        Planar { x: g.x, z: g.z, c, s }
+        Planar {
+            x: g.x,
+            z: g.z,
+            c,
+            s,
+        }
     }
 
     pub fn to_ground(&self) -> Ground2 {

@@ -404,7 +404,11 @@ impl StoredTrack {
             .iter()
             .zip(&original_path)
             .map(|(d, o)| {
-                Ground2::new(o.x + d.x, o.z + d.z, crate::ground::wrap_angle(o.yaw + d.yaw))
+                Ground2::new(
+                    o.x + d.x,
+                    o.z + d.z,
+                    crate::ground::wrap_angle(o.yaw + d.yaw),
+                )
             })
             .collect();
         Ok(CharacterTrack {

@@ -181,7 +181,10 @@ fn same_seed_same_scenes_and_the_set_round_trips() {
         assert_eq!(x.energies, y.energies);
         assert_eq!(x.residuals, y.residuals);
         for (p, q) in x.characters.iter().zip(&y.characters) {
-            assert_eq!((&p.name, &p.nodes, &p.pieces), (&q.name, &q.nodes, &q.pieces));
+            assert_eq!(
+                (&p.name, &p.nodes, &p.pieces),
+                (&q.name, &q.nodes, &q.pieces)
+            );
             assert_eq!(p.event_frames, q.event_frames);
             let close = |u: &[motion_graph::Ground2], v: &[motion_graph::Ground2], k: f64| {
                 assert_eq!(u.len(), v.len());
