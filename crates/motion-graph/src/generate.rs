@@ -137,7 +137,7 @@ impl std::hash::Hasher for KeyHasher {
 
     fn write_u64(&mut self, x: u64) {
         // A multiply-rotate mix per word.
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7cc1_b727_220a_95);
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
     }
 
     fn write_usize(&mut self, x: usize) {
