@@ -7,7 +7,7 @@
 //! human-readable `summary.json`. In the file, each track's frames are runs of consecutive
 //! database frames, and its root paths and times are quantized on fixed grids
 //! ([`PATH_QUANTUM`], [`ANGLE_QUANTUM`], [`TIME_QUANTUM`]) and stored as zigzag-varint
-//! differences; the edited path is stored as its displacement from the original one. Decoding
+//! second differences; the edited path is stored as its displacement from the original one. Decoding
 //! reproduces every value to within half a quantum (the grids are absolute, so errors do not
 //! accumulate along a track).
 
@@ -19,7 +19,7 @@ use skeleton::{Motion, Pose};
 use std::path::{Path, PathBuf};
 
 /// Bumped whenever the stored layout changes.
-pub const SCENE_FORMAT_VERSION: u32 = 2;
+pub const SCENE_FORMAT_VERSION: u32 = 3;
 /// Grid of stored root positions (m).
 pub const PATH_QUANTUM: f64 = 1e-5;
 /// Grid of stored headings (rad).
@@ -182,7 +182,10 @@ pub struct SceneSummary {
 impl SceneSet {
     /// `MAGIC ‖ version ‖ FNV-64 of the payload ‖ postcard(compact form)`.
     pub fn encode(&self, path: &Path) -> Result<Vec<u8>, SceneError> {
-        let stored = StoredSet::from_set(self);
+        let stored = StoredSet::from_set(self).map_err(|what| SceneError::Format {
+            path: path.to_path_buf(),
+            what: format!("encoding failed: {what}"),
+        })?;
         let payload = postcard::to_stdvec(&stored).map_err(|e| SceneError::Format {
             path: path.to_path_buf(),
             what: format!("encoding failed: {e}"),
@@ -278,24 +281,28 @@ impl SceneSet {
     }
 }
 
-/// Zigzag-varint differences of `values` on the grid `quantum` (absolute rounding).
+/// Second differences of `values` on the grid `quantum` (absolute rounding): small
+/// numbers for smooth tracks, which postcard's zigzag varints store in a byte or two.
 fn quantize(values: impl Iterator<Item = f64>, quantum: f64) -> Vec<i64> {
-    let mut prev = 0i64;
+    let (mut prev, mut prev_d) = (0i64, 0i64);
     values
         .map(|v| {
             let q = (v / quantum).round() as i64;
             let d = q - prev;
             prev = q;
-            d
+            let dd = d - prev_d;
+            prev_d = d;
+            dd
         })
         .collect()
 }
 
-fn dequantize(diffs: &[i64], quantum: f64) -> Vec<f64> {
-    let mut acc = 0i64;
-    diffs
+fn dequantize(second: &[i64], quantum: f64) -> Vec<f64> {
+    let (mut acc, mut d) = (0i64, 0i64);
+    second
         .iter()
-        .map(|&d| {
+        .map(|&dd| {
+            d += dd;
             acc += d;
             acc as f64 * quantum
         })
@@ -331,7 +338,8 @@ struct StoredScene {
 #[derive(Serialize, Deserialize)]
 struct StoredSet {
     info: SceneSetInfo,
-    scenes: Vec<StoredScene>,
+    /// postcard bytes of each [`StoredScene`].
+    scenes: Vec<Vec<u8>>,
 }
 
 impl StoredTrack {
@@ -424,13 +432,15 @@ impl StoredTrack {
 }
 
 impl StoredSet {
-    fn from_set(set: &SceneSet) -> StoredSet {
-        StoredSet {
-            info: set.info.clone(),
-            scenes: set
-                .scenes
-                .iter()
-                .map(|s| StoredScene {
+    /// Each scene postcard-encoded on its own (in parallel): only the compact bytes of the
+    /// whole set are ever held at once.
+    fn from_set(set: &SceneSet) -> Result<StoredSet, String> {
+        use rayon::prelude::*;
+        let scenes = set
+            .scenes
+            .par_iter()
+            .map(|s| {
+                let stored = StoredScene {
                     index: s.index,
                     seed: s.seed,
                     characters: s.characters.iter().map(StoredTrack::from_track).collect(),
@@ -438,31 +448,43 @@ impl StoredSet {
                     energies: s.energies.clone(),
                     residuals: s.residuals.clone(),
                     duration: s.duration,
-                })
-                .collect(),
-        }
+                };
+                postcard::to_stdvec(&stored).map_err(|e| format!("scene {}: {e}", s.index))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(StoredSet {
+            info: set.info.clone(),
+            scenes,
+        })
     }
 
     fn into_set(self) -> Result<SceneSet, String> {
-        let mut scenes = Vec::with_capacity(self.scenes.len());
-        for s in self.scenes {
-            let index = s.index;
-            let characters = s
-                .characters
-                .into_iter()
-                .map(StoredTrack::into_track)
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(|e| format!("scenes[{index}]: {e}"))?;
-            scenes.push(CandidateScene {
-                index,
-                seed: s.seed,
-                characters,
-                constraints: s.constraints,
-                energies: s.energies,
-                residuals: s.residuals,
-                duration: s.duration,
-            });
-        }
+        use rayon::prelude::*;
+        let scenes = self
+            .scenes
+            .par_iter()
+            .enumerate()
+            .map(|(k, bytes)| {
+                let s: StoredScene = postcard::from_bytes(bytes)
+                    .map_err(|e| format!("scenes[{k}]: decoding failed: {e}"))?;
+                let index = s.index;
+                let characters = s
+                    .characters
+                    .into_iter()
+                    .map(StoredTrack::into_track)
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|e| format!("scenes[{k}] (scene {index}): {e}"))?;
+                Ok(CandidateScene {
+                    index,
+                    seed: s.seed,
+                    characters,
+                    constraints: s.constraints,
+                    energies: s.energies,
+                    residuals: s.residuals,
+                    duration: s.duration,
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()?;
         Ok(SceneSet {
             info: self.info,
             scenes,
