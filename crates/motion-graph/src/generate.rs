@@ -8,12 +8,12 @@
 //! whatever the number of threads.
 
 use crate::cascade::{CascadeError, MotionCascade, NodeCandidate, clip_for, prune_around};
-use crate::cycles::{Cycle, Step, cycle_rank, cycle_xi, ordered_cycles};
+use crate::cycles::{Cycle, Step, W_ANGLE, W_TIME, cycle_rank, ordered_cycles};
 use crate::db::MotionDb;
 use crate::editing::{EditError, EditOptions, FrameRef, Interaction, edit_paths, time_warp};
 use crate::event_graph::EventGraph;
 use crate::graph::{FrameClass, MotionGraph, heading, step_delta};
-use crate::ground::Ground2;
+use crate::ground::{Ground2, Planar};
 use crate::interaction::InteractionPair;
 use crate::labels::Segment;
 use crate::paths::PathTable;
@@ -57,6 +57,11 @@ pub struct GenerateOptions {
     pub idle_gap: f64,
     /// Duration range of pseudo idle events (s).
     pub idle_seconds: (f64, f64),
+    /// Quantile of the clip and path durations the schedule plans with: high enough that
+    /// most choices fit, so that waits, not overruns, absorb the differences.
+    pub schedule_quantile: f64,
+    /// Longest wait (s) a pseudo idle stretch may take (it loops its idle run).
+    pub max_wait_seconds: f64,
     #[serde(skip)]
     pub edit: EditOptions,
 }
@@ -69,6 +74,8 @@ impl Default for GenerateOptions {
             seed: 1,
             idle_gap: 1.0,
             idle_seconds: (1.0, 3.0),
+            schedule_quantile: 0.9,
+            max_wait_seconds: 60.0,
             edit: EditOptions::default(),
         }
     }
@@ -81,11 +88,81 @@ pub struct IdleRun {
     pub len: usize,
 }
 
-/// A chosen pseudo idle stretch.
+/// Transforms and signed frame counts along the free and the shared side of a cycle.
+type Sides = (Planar, i64, Planar, i64);
+
+/// A pseudo idle stretch of a cycle whose length may absorb a timing difference.
+#[derive(Clone, Copy, Debug)]
+struct Wait {
+    /// The idle node, or `None` for the pseudo idle stretch of `edge`.
+    node: Option<usize>,
+    edge: usize,
+    /// +1 when its frames add to `free − shared`, −1 when they subtract.
+    sign: i64,
+    /// Planned duration of its edge (frames, from the schedule).
+    target: i64,
+    min: usize,
+}
+
+/// A node and the clips of its chosen neighbours ([`Generator::link_key`]).
+type LinkKey = [u32; 5];
+/// The connected candidates of a node for each [`LinkKey`], kept while one cycle is sampled
+/// (the candidate lists do not change meanwhile).
+type Feasible = std::collections::HashMap<
+    LinkKey,
+    Vec<NodeCandidate>,
+    std::hash::BuildHasherDefault<KeyHasher>,
+>;
+
+/// A word-at-a-time multiplicative hash (the keys are small and not adversarial).
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for w in bytes.chunks(4) {
+            let mut b = [0u8; 4];
+            b[..w.len()].copy_from_slice(w);
+            self.write_u32(u32::from_le_bytes(b));
+        }
+    }
+
+    fn write_u32(&mut self, x: u32) {
+        self.write_u64(u64::from(x));
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        // A multiply-rotate mix per word.
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+}
+
+/// A chosen pseudo idle stretch: `frames` frames from `start` within the idle run
+/// `[run_start, run_start + run_len)`, looping back to the run's start when longer (a long
+/// wait idles on; the loop point is blended like any branch).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct IdleChoice {
     pub start: usize,
     pub frames: usize,
+    pub run_start: usize,
+    pub run_len: usize,
+}
+
+impl IdleChoice {
+    /// The global frames played.
+    pub fn nodes(&self) -> impl Iterator<Item = usize> + '_ {
+        let o = self.start.saturating_sub(self.run_start);
+        let len = self.run_len.max(1);
+        (0..self.frames).map(move |k| self.run_start + (o + k) % len)
+    }
 }
 
 /// The decisions of one scene.
@@ -95,6 +172,9 @@ pub struct Choices {
     pub idle_node: Vec<Option<IdleChoice>>,
     /// Index of the connecting path within its path-table entry.
     pub edge_path: Vec<Option<u32>>,
+    /// The chosen path as an index over all path-table paths (`u32::MAX` when unknown): a
+    /// cache of `edge_path` that spares the sampler the entry look-up.
+    pub edge_flat: Vec<u32>,
     pub edge_idle: Vec<Option<IdleChoice>>,
     /// Whether the edge's choices are all made.
     pub edge_done: Vec<bool>,
@@ -126,11 +206,60 @@ pub struct Generator<'a> {
     pub edges: Vec<(usize, usize)>,
     pub edge_character: Vec<usize>,
     pub cycles: Vec<Cycle>,
-    /// Target pseudo idle length (s) of each edge, when it gets one.
+    /// Spare time (s) of each edge between two clip events, where a pseudo idle stretch may
+    /// absorb waiting: drawn around this length when above `idle_gap`, else none unless a
+    /// cycle needs it.
     pub edge_gap: Vec<Option<f64>>,
+    /// Planned time (s) of each event: longest paths with typical durations. Waits in a
+    /// cycle aim its sides at this schedule before closing the cycle.
+    pub schedule: Vec<f64>,
     pub idle_runs: Vec<IdleRun>,
     pub options: GenerateOptions,
     pub preparation: Preparation,
+    /// Precomputed transforms the cycle sampler composes (no trigonometry per sample).
+    tables: SampleTables,
+}
+
+/// Where an edge's end node takes its clip and frame offset for the edge's character.
+#[derive(Clone, Copy, Debug, Default)]
+struct EdgeEnd {
+    idle: bool,
+    /// Slot of the character's clip in the node candidate (0 active, 1 responsive).
+    slot: usize,
+    /// Two-character node: the key frame is the interaction frame.
+    two: bool,
+    /// The character is the node's responder (its frame is `N ∘ t_ar`).
+    responsive: bool,
+}
+
+/// An event clip's frames and its key-relative transforms.
+#[derive(Clone, Copy, Debug)]
+struct ClipPart {
+    first: usize,
+    key: usize,
+    last: usize,
+    /// first → key and key → last.
+    pre: Planar,
+    post: Planar,
+}
+
+/// Immutable tables shared by all scenes (and rayon workers) of a generator.
+#[derive(Clone, Debug, Default)]
+struct SampleTables {
+    /// Heading frame of every global frame and its inverse.
+    heads: Vec<Planar>,
+    heads_inv: Vec<Planar>,
+    /// Heading change of the step after each global frame ([`step_delta`]).
+    step: Vec<Planar>,
+    /// Per path-table event clip: as a one-character and as a two-character node.
+    clip_parts: Vec<[Option<ClipPart>; 2]>,
+    /// First index into `path_tf` of each path-table entry, and its path count.
+    path_base: Vec<(u32, u32)>,
+    path_tf: Vec<Planar>,
+    path_steps: Vec<u32>,
+    /// `t_ar` of every interaction pair and its inverse.
+    pair_tar: Vec<(Planar, Planar)>,
+    edge_ends: Vec<(EdgeEnd, EdgeEnd)>,
 }
 
 /// Low-speed runs of idle filler frames (at least `min_len` frames) in the motion graph.
@@ -165,6 +294,16 @@ pub fn idle_runs(db: &MotionDb, graph: &MotionGraph, min_len: usize) -> Vec<Idle
         }
     }
     out
+}
+
+/// The `q` quantile of `v` (frames; 0 when empty).
+fn quantile(v: &mut [usize], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let k = ((v.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize;
+    let (_, x, _) = v.select_nth_unstable(k);
+    *x as f64
 }
 
 fn rel(db: &MotionDb, a: usize, b: usize) -> Ground2 {
@@ -210,8 +349,10 @@ impl<'a> Generator<'a> {
             edge_character,
             cycles,
             edge_gap: Vec::new(),
+            schedule: Vec::new(),
             idle_runs: idle,
             options,
+            tables: SampleTables::default(),
             preparation: Preparation {
                 events: graph.events.len(),
                 edges: event_edges.len(),
@@ -224,13 +365,187 @@ impl<'a> Generator<'a> {
                 idle_runs: 0,
             },
         };
-        g.edge_gap = g.pseudo_idle_gaps();
+        g.tables = g.build_tables();
+        (g.edge_gap, g.schedule) = g.pseudo_idle_gaps();
         g.preparation.cycles = g.cycles.len();
         g.preparation.cycle_descriptions =
             (0..g.cycles.len()).map(|k| g.describe_cycle(k)).collect();
-        g.preparation.pseudo_idle_edges = g.edge_gap.iter().filter(|x| x.is_some()).count();
+        let spare = g.options.idle_gap;
+        g.preparation.pseudo_idle_edges =
+            g.edge_gap.iter().flatten().filter(|&&x| x > spare).count();
         g.preparation.idle_runs = g.idle_runs.len();
         Ok(g)
+    }
+
+    fn build_tables(&self) -> SampleTables {
+        let frames = self.db.total_frames();
+        let heads: Vec<Planar> = (0..frames)
+            .map(|f| Planar::from_ground(&heading(self.db, f)))
+            .collect();
+        let heads_inv = heads.iter().map(Planar::inverse).collect();
+        let step = (0..frames)
+            .map(|f| Planar::from_ground(&step_delta(self.db, f)))
+            .collect();
+        let part = |seg: &Segment, two: bool| -> Option<ClipPart> {
+            let first = self.db.global(seg.clip, seg.first);
+            let last = self.db.global(seg.clip, seg.last);
+            let key = match seg.interaction {
+                Some(k) if two && k >= seg.first && k <= seg.last => self.db.global(seg.clip, k),
+                _ => first,
+            };
+            let rel = |a: usize, b: usize| Planar::from_ground(&rel(self.db, a, b));
+            Some(ClipPart {
+                first,
+                key,
+                last,
+                pre: rel(first, key),
+                post: rel(key, last),
+            })
+        };
+        let clip_parts = (0..self.paths.events.len())
+            .map(|clip| {
+                let seg = self.segment_of(clip as u32);
+                [
+                    seg.and_then(|s| part(s, false)),
+                    seg.and_then(|s| part(s, true)),
+                ]
+            })
+            .collect();
+        let mut path_base = Vec::with_capacity(self.paths.entries.len());
+        let mut path_tf = Vec::new();
+        let mut path_steps = Vec::new();
+        for e in &self.paths.entries {
+            path_base.push((path_tf.len() as u32, e.paths.len() as u32));
+            for p in &e.paths {
+                path_tf.push(Planar::from_ground(&p.transform));
+                path_steps.push(p.steps);
+            }
+        }
+        let pair_tar = self
+            .pairs
+            .iter()
+            .map(|p| {
+                let t = Planar::from_ground(&p.t_ar);
+                (t, t.inverse())
+            })
+            .collect();
+        let end = |n: usize, c: usize| -> EdgeEnd {
+            let ev = &self.graph.events[n];
+            EdgeEnd {
+                idle: ev.is_idle(),
+                slot: usize::from(ev.active != c),
+                two: ev.responsive.is_some(),
+                responsive: ev.responsive == Some(c),
+            }
+        };
+        let edge_ends = self
+            .edges
+            .iter()
+            .zip(&self.edge_character)
+            .map(|(&(i, j), &c)| (end(i, c), end(j, c)))
+            .collect();
+        SampleTables {
+            heads,
+            heads_inv,
+            step,
+            clip_parts,
+            path_base,
+            path_tf,
+            path_steps,
+            pair_tar,
+            edge_ends,
+        }
+    }
+
+    /// Heading change over an idle stretch, to where the frame after it goes (laps of a
+    /// looping stretch included).
+    fn idle_planar(&self, c: &IdleChoice) -> Option<Planar> {
+        let t = &self.tables;
+        let rel = |a: usize, b: usize| -> Option<Planar> {
+            Some(t.heads_inv.get(a)?.compose(t.heads.get(b)?))
+        };
+        let o = c.start.checked_sub(c.run_start)?;
+        let len = c.run_len;
+        if o + c.frames <= len {
+            return rel(c.start, c.start + c.frames);
+        }
+        let mut m = rel(c.start, c.run_start + len)?;
+        let lap = rel(c.run_start, c.run_start + len)?;
+        let rest = c.frames - (len - o);
+        for _ in 0..rest / len {
+            m = m.compose(&lap);
+        }
+        Some(m.compose(&rel(c.run_start, c.run_start + rest % len)?))
+    }
+
+    /// [`Generator::edge_transform`] from the precomputed tables, with the duration in frames.
+    fn edge_planar(&self, e: usize, ch: &Choices) -> Option<(Planar, usize)> {
+        let t = &self.tables;
+        let (i, j) = self.edges[e];
+        let (ei, ej) = t.edge_ends[e];
+        let mut m;
+        let mut steps = 0usize;
+        let mut oi = Planar::IDENTITY;
+        let mut oj_inv = Planar::IDENTITY;
+        let clip_i = if ei.idle {
+            let idle = ch.idle_node[i]?;
+            m = self.idle_planar(&idle)?;
+            steps += idle.frames;
+            None
+        } else {
+            let cand = ch.node[i]?;
+            let clip = cand.clips[ei.slot];
+            let part = t.clip_parts.get(clip as usize)?[usize::from(ei.two)]?;
+            m = part.post;
+            steps += part.last - part.key;
+            if ei.responsive {
+                oi = t.pair_tar.get(cand.pair? as usize)?.0;
+            }
+            Some((clip, part.last))
+        };
+        let clip_j = if ej.idle {
+            None
+        } else {
+            let cand = ch.node[j]?;
+            if ej.responsive {
+                oj_inv = t.pair_tar.get(cand.pair? as usize)?.1;
+            }
+            Some(cand.clips[ej.slot])
+        };
+        match (clip_i, clip_j) {
+            (Some((a, _)), Some(b)) => {
+                let k = ch.edge_path[e]?;
+                let k = match ch.edge_flat.get(e) {
+                    Some(&f) if f != u32::MAX => f as usize,
+                    _ => {
+                        let entry = *self.cascade.entry_index.get(&(a, b))?;
+                        let (base, count) = *t.path_base.get(entry as usize)?;
+                        if k >= count {
+                            return None;
+                        }
+                        (base + k) as usize
+                    }
+                };
+                m = m.compose(t.path_tf.get(k)?);
+                steps += t.path_steps[k] as usize;
+                if self.edge_gap[e].is_some() {
+                    let idle = ch.edge_idle[e]?;
+                    m = m.compose(&self.idle_planar(&idle)?);
+                    steps += idle.frames;
+                }
+            }
+            (Some((_, last)), None) => {
+                m = m.compose(t.step.get(last)?);
+                steps += 1;
+            }
+            _ => {}
+        }
+        if let Some(b) = clip_j {
+            let part = t.clip_parts.get(b as usize)?[usize::from(ej.two)]?;
+            m = m.compose(&part.pre);
+            steps += part.key - part.first;
+        }
+        Some((oi.compose(&m).compose(&oj_inv), steps))
     }
 
     /// `e1 → e2 → e3 ← e4 …` with the character of each step.
@@ -288,42 +603,41 @@ impl<'a> Generator<'a> {
         Some((first, key, last))
     }
 
-    fn mean_clip_parts(&self, n: usize) -> (f64, f64) {
+    fn typical_clip_parts(&self, n: usize) -> (f64, f64) {
         let list = &self.cascade.candidates[n];
         if list.is_empty() {
             return (0.0, 0.0);
         }
-        let (mut pre, mut post, mut k) = (0.0f64, 0.0f64, 0.0f64);
-        for cand in list.iter().take(64) {
+        let (mut pre, mut post) = (Vec::new(), Vec::new());
+        for cand in list {
             for c in self.graph.events[n].participants() {
                 if let Some(clip) = clip_for(self.graph, n, c, cand)
                     && let Some((f, key, l)) = self.clip_frames(n, clip)
                 {
-                    pre += (key - f) as f64;
-                    post += (l - key) as f64;
-                    k += 1.0;
+                    pre.push(key - f);
+                    post.push(l - key);
                 }
             }
         }
         let h = self.frame_seconds();
-        (pre / k.max(1.0) * h, post / k.max(1.0) * h)
+        let q = self.options.schedule_quantile;
+        (quantile(&mut pre, q) * h, quantile(&mut post, q) * h)
     }
 
-    /// Longest-path time estimates of the events with typical durations; edges left with
-    /// more than `idle_gap` spare seconds get a pseudo idle stretch of that length.
-    fn pseudo_idle_gaps(&self) -> Vec<Option<f64>> {
+    /// Longest-path time estimates of the events with typical durations (the schedule, s)
+    /// and the spare time of every edge between two clip events, where a pseudo idle
+    /// stretch may go (edges with more than `idle_gap` spare seconds always get one).
+    fn pseudo_idle_gaps(&self) -> (Vec<Option<f64>>, Vec<f64>) {
         let h = self.frame_seconds();
-        let mut steps = 0.0f64;
-        let mut count = 0.0f64;
-        for e in &self.paths.entries {
-            for p in e.paths.iter().take(4) {
-                steps += p.steps as f64;
-                count += 1.0;
-            }
-        }
-        let mean_path = steps / count.max(1.0) * h;
+        let mut steps: Vec<usize> = self
+            .paths
+            .entries
+            .iter()
+            .flat_map(|e| e.paths.iter().map(|p| p.steps as usize))
+            .collect();
+        let typical_path = quantile(&mut steps, self.options.schedule_quantile) * h;
         let parts: Vec<(f64, f64)> = (0..self.graph.events.len())
-            .map(|n| self.mean_clip_parts(n))
+            .map(|n| self.typical_clip_parts(n))
             .collect();
         let idle_mean = 0.5 * (self.options.idle_seconds.0 + self.options.idle_seconds.1);
         let typical = |e: usize| {
@@ -333,7 +647,7 @@ impl<'a> Generator<'a> {
                 self.graph.events[j].is_idle(),
             );
             let post = if ii { idle_mean } else { parts[i].1 };
-            let mid = if ii || jj { h } else { mean_path };
+            let mid = if ii || jj { h } else { typical_path };
             let pre = if jj { 0.0 } else { parts[j].0 };
             post + mid + pre
         };
@@ -365,20 +679,39 @@ impl<'a> Generator<'a> {
                 }
             }
         }
-        (0..self.edges.len())
+        let gaps = (0..self.edges.len())
             .map(|e| {
                 let (a, b) = self.edges[e];
                 if self.graph.events[a].is_idle() || self.graph.events[b].is_idle() {
                     return None;
                 }
-                let gap = est[b] - est[a] - typical(e);
-                (gap > self.options.idle_gap).then_some(gap)
+                Some((est[b] - est[a] - typical(e)).max(0.0))
             })
-            .collect()
+            .collect();
+        (gaps, est)
     }
 
     fn sample_idle(&self, rng: &mut ChaCha8Rng, seconds: f64) -> IdleChoice {
         let want = (seconds * self.db.fps).round().max(1.0) as usize;
+        self.sample_idle_frames(rng, want)
+    }
+
+    /// An idle stretch of `want` frames (shorter when no run drawn is long enough; none at
+    /// all for 0).
+    fn sample_idle_frames(&self, rng: &mut ChaCha8Rng, want: usize) -> IdleChoice {
+        if want == 0 {
+            let r = self
+                .idle_runs
+                .first()
+                .copied()
+                .unwrap_or(IdleRun { start: 0, len: 1 });
+            return IdleChoice {
+                start: r.start,
+                frames: 0,
+                run_start: r.start,
+                run_len: r.len,
+            };
+        }
         // Prefer runs long enough; else the longest of a few draws.
         let mut best: Option<IdleRun> = None;
         for _ in 0..8 {
@@ -392,13 +725,18 @@ impl<'a> Generator<'a> {
             }
         }
         let r = best.unwrap_or(self.idle_runs[0]);
-        let frames = want.min(r.len).max(1);
-        let start = r.start + rng.random_range(0..=(r.len - frames));
-        IdleChoice { start, frames }
+        let start = r.start + rng.random_range(0..=(r.len - want.min(r.len)));
+        IdleChoice {
+            start,
+            frames: want,
+            run_start: r.start,
+            run_len: r.len,
+        }
     }
 
     fn idle_transform(&self, c: &IdleChoice) -> Ground2 {
-        rel(self.db, c.start, c.start + c.frames)
+        self.idle_planar(c)
+            .map_or(Ground2::IDENTITY, |p| p.to_ground())
     }
 
     /// Key-to-key transform in node frames and duration (s) of edge `e` under `ch`
@@ -509,8 +847,37 @@ impl<'a> Generator<'a> {
         true
     }
 
+    /// What [`Generator::node_links`] depends on at node `n`: for each edge of `edges` at `n`,
+    /// the clip its character plays at the other end when that is chosen (`None` for more
+    /// than four such edges).
+    fn link_key(&self, n: usize, ch: &Choices, edges: &[usize]) -> Option<LinkKey> {
+        let mut key = [u32::MAX; 5];
+        key[0] = n as u32;
+        let mut k = 1;
+        for &e in edges {
+            let (a, b) = self.edges[e];
+            let other = if a == n {
+                b
+            } else if b == n {
+                a
+            } else {
+                continue;
+            };
+            let slot = key.get_mut(k)?;
+            k += 1;
+            if let Some(oc) = ch.node[other]
+                && let Some(clip) = clip_for(self.graph, other, self.edge_character[e], &oc)
+            {
+                *slot = clip;
+            }
+        }
+        Some(key)
+    }
+
     /// Fills the undecided elements of `nodes` / `edges` at random (connected choices only);
-    /// `false` when some node found no connected candidate.
+    /// `false` when some node found no connected candidate. With `waits_later` the cycle's
+    /// waits get placeholder stretches that [`Generator::schedule_waits`] sets.
+    #[allow(clippy::too_many_arguments)]
     fn fill(
         &self,
         rng: &mut ChaCha8Rng,
@@ -518,10 +885,15 @@ impl<'a> Generator<'a> {
         lists: &[Vec<NodeCandidate>],
         nodes: &[usize],
         edges: &[usize],
+        mut cache: Option<&mut Feasible>,
+        waits_later: bool,
     ) -> bool {
         for &n in nodes {
             if self.graph.events[n].is_idle() {
-                if ch.idle_node[n].is_none() {
+                if ch.idle_node[n].is_none() && waits_later {
+                    // A wait of the cycle: its length is set by the schedule.
+                    ch.idle_node[n] = Some(self.sample_idle_frames(rng, 0));
+                } else if ch.idle_node[n].is_none() {
                     let (lo, hi) = self.options.idle_seconds;
                     let s = rng.random_range(lo..=hi.max(lo));
                     ch.idle_node[n] = Some(self.sample_idle(rng, s));
@@ -531,29 +903,27 @@ impl<'a> Generator<'a> {
             if ch.node[n].is_some() {
                 continue;
             }
-            let list = &lists[n];
+            // Uniform among the candidates connected to the neighbours chosen so far.
+            let key = self.link_key(n, ch, edges);
+            let feasible = |ch: &Choices| -> Vec<NodeCandidate> {
+                lists[n]
+                    .iter()
+                    .copied()
+                    .filter(|cand| self.node_links(n, cand, ch, edges))
+                    .collect()
+            };
+            let owned;
+            let list: &[NodeCandidate] = match (cache.as_deref_mut(), key) {
+                (Some(cache), Some(key)) => cache.entry(key).or_insert_with(|| feasible(ch)),
+                _ => {
+                    owned = feasible(ch);
+                    &owned
+                }
+            };
             if list.is_empty() {
                 return false;
             }
-            let mut found = None;
-            for _ in 0..64 {
-                let cand = list[rng.random_range(0..list.len())];
-                if self.node_links(n, &cand, ch, edges) {
-                    found = Some(cand);
-                    break;
-                }
-            }
-            if found.is_none() {
-                // Exhaustive scan from a random start before giving up.
-                let s = rng.random_range(0..list.len());
-                found = (0..list.len())
-                    .map(|k| list[(s + k) % list.len()])
-                    .find(|cand| self.node_links(n, cand, ch, edges));
-            }
-            match found {
-                Some(c) => ch.node[n] = Some(c),
-                None => return false,
-            }
+            ch.node[n] = Some(list[rng.random_range(0..list.len())]);
         }
         for &e in edges {
             if ch.edge_done[e] {
@@ -569,22 +939,232 @@ impl<'a> Generator<'a> {
                 let Some(&entry) = self.cascade.entry_index.get(&(a, b)) else {
                     return false;
                 };
-                let count = self
-                    .paths
-                    .entries
+                let (base, count) = self
+                    .tables
+                    .path_base
                     .get(entry as usize)
-                    .map_or(0, |x| x.paths.len());
+                    .copied()
+                    .unwrap_or((0, 0));
                 if count == 0 {
                     return false;
                 }
-                ch.edge_path[e] = Some(rng.random_range(0..count) as u32);
+                let k = rng.random_range(0..count);
+                ch.edge_path[e] = Some(k);
+                ch.edge_flat[e] = base + k;
                 if let Some(gap) = self.edge_gap[e] {
-                    let s = rng.random_range(0.5 * gap..=1.5 * gap);
-                    ch.edge_idle[e] = Some(self.sample_idle(rng, s));
+                    ch.edge_idle[e] = Some(if gap > self.options.idle_gap && !waits_later {
+                        let s = rng.random_range(0.5 * gap..=1.5 * gap);
+                        self.sample_idle(rng, s)
+                    } else {
+                        self.sample_idle_frames(rng, 0)
+                    });
                 }
             }
         }
         true
+    }
+
+    /// Products and signed frame counts along both sides of `cycle` for planar edge
+    /// transforms (`None` when an edge is not connected).
+    fn sampled_sides<F>(&self, cycle: &Cycle, mut edge: F) -> Option<Sides>
+    where
+        F: FnMut(usize) -> Option<(Planar, usize)>,
+    {
+        let mut side = |steps: &[Step]| -> Option<(Planar, i64)> {
+            let mut m = Planar::IDENTITY;
+            let mut t = 0i64;
+            for st in steps {
+                let (g, d) = edge(st.edge)?;
+                if st.forward {
+                    m = m.compose(&g);
+                    t += d as i64;
+                } else {
+                    m = m.compose(&g.inverse());
+                    t -= d as i64;
+                }
+            }
+            Some((m, t))
+        };
+        let (l, lt) = side(&cycle.free)?;
+        let (r, rt) = side(&cycle.shared)?;
+        Some((l, lt, r, rt))
+    }
+
+    /// ξ without the angle term (a lower bound of [`Generator::sides_xi`]).
+    fn sides_xi_lower(&self, (l, lt, r, rt): &Sides) -> f64 {
+        let dv = ((l.x - r.x).powi(2) + (l.z - r.z).powi(2)).sqrt();
+        dv + W_TIME * (lt - rt).abs() as f64 * self.frame_seconds()
+    }
+
+    /// ξ (Eq. 4.3) between the sides.
+    fn sides_xi(&self, (l, lt, r, rt): &Sides) -> f64 {
+        let dv = ((l.x - r.x).powi(2) + (l.z - r.z).powi(2)).sqrt();
+        dv + W_ANGLE * l.angle_to(r) + W_TIME * (lt - rt).abs() as f64 * self.frame_seconds()
+    }
+
+    /// The undecided pseudo idle stretches of a cycle whose length can absorb waiting time
+    /// (§4.3.3): idle nodes (their frames count on their outgoing edge) and pseudo idle edges,
+    /// each with its sign in `free − shared` duration.
+    fn waits(&self, cycle: &Cycle, free_nodes: &[usize], free_edges: &[usize]) -> Vec<Wait> {
+        let mut out = Vec::new();
+        let planned = |e: usize| {
+            let (i, j) = self.edges[e];
+            let t = |n: usize| self.schedule.get(n).copied().unwrap_or(0.0);
+            ((t(j) - t(i)) * self.db.fps).round() as i64
+        };
+        let sides = [(&cycle.free, 1i64), (&cycle.shared, -1i64)];
+        for (steps, side) in sides {
+            for st in steps {
+                let sign = if st.forward { side } else { -side };
+                let (i, _) = self.edges[st.edge];
+                if self.graph.events[i].is_idle() && free_nodes.contains(&i) {
+                    out.push(Wait {
+                        node: Some(i),
+                        edge: st.edge,
+                        sign,
+                        target: planned(st.edge),
+                        min: self.idle_min_frames(),
+                    });
+                }
+                if self.edge_gap[st.edge].is_some() && free_edges.contains(&st.edge) {
+                    out.push(Wait {
+                        node: None,
+                        edge: st.edge,
+                        sign,
+                        target: planned(st.edge),
+                        min: 0,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    fn idle_min_frames(&self) -> usize {
+        ((0.5 * self.options.idle_seconds.0 * self.db.fps).round() as usize).max(1)
+    }
+
+    /// The wait's stretch drawn again at `want` frames (clamped to what the idle runs allow;
+    /// a stretch on an edge is either none or at least [`Generator::idle_min_frames`] long);
+    /// returns the change in frames.
+    fn set_wait(&self, rng: &mut ChaCha8Rng, ch: &mut Choices, w: &Wait, want: i64) -> i64 {
+        let slot = match w.node {
+            Some(n) => &mut ch.idle_node[n],
+            None => &mut ch.edge_idle[w.edge],
+        };
+        let Some(cur) = *slot else {
+            return 0;
+        };
+        let d = cur.frames as i64;
+        let longest = (self.options.max_wait_seconds * self.db.fps).round() as i64;
+        let shortest = self.idle_min_frames() as i64;
+        let mut want = want.clamp(w.min as i64, longest.max(w.min as i64));
+        if want > 0 && want < shortest {
+            want = if 2 * want < shortest { 0 } else { shortest };
+        }
+        if want == d {
+            return 0;
+        }
+        let got = self.sample_idle_frames(rng, want as usize);
+        *slot = Some(got);
+        got.frames as i64 - d
+    }
+
+    fn wait_frames(ch: &Choices, w: &Wait) -> i64 {
+        match w.node {
+            Some(n) => ch.idle_node[n],
+            None => ch.edge_idle[w.edge],
+        }
+        .map_or(0, |c| c.frames as i64)
+    }
+
+    /// Waits of a sample (§4.3.3): each sets its edge to the schedule's duration, then they
+    /// close the cycle in time (free minus shared duration `lt − rt` to zero, as far as they
+    /// can).
+    fn schedule_waits(
+        &self,
+        rng: &mut ChaCha8Rng,
+        ch: &mut Choices,
+        waits: &[Wait],
+        cycle: &Cycle,
+        fixed: &[Option<(Planar, usize)>],
+    ) -> bool {
+        // Free minus shared duration, each wait set to its schedule on the way (an edge
+        // carries at most one wait, in walk order).
+        let mut diff = 0i64;
+        for (steps, side) in [(&cycle.free, 1i64), (&cycle.shared, -1i64)] {
+            for st in steps {
+                let Some(d) = fixed[st.edge]
+                    .map(|x| x.1)
+                    .or_else(|| self.edge_steps(st.edge, ch))
+                else {
+                    return false;
+                };
+                let d = d as i64;
+                diff += if st.forward { side } else { -side } * d;
+                if let Some(w) = waits.iter().find(|w| w.edge == st.edge) {
+                    let rest = d - Self::wait_frames(ch, w);
+                    diff += w.sign * self.set_wait(rng, ch, w, w.target - rest);
+                }
+            }
+        }
+        for w in waits {
+            if diff == 0 {
+                break;
+            }
+            let cur = Self::wait_frames(ch, w);
+            diff += w.sign * self.set_wait(rng, ch, w, cur - diff * w.sign);
+        }
+        true
+    }
+
+    /// The duration (frames) of [`Generator::edge_planar`] alone.
+    fn edge_steps(&self, e: usize, ch: &Choices) -> Option<usize> {
+        let t = &self.tables;
+        let (i, j) = self.edges[e];
+        let (ei, ej) = t.edge_ends[e];
+        let mut steps;
+        let clip_i = if ei.idle {
+            steps = ch.idle_node[i]?.frames;
+            None
+        } else {
+            let clip = ch.node[i]?.clips[ei.slot];
+            let part = t.clip_parts.get(clip as usize)?[usize::from(ei.two)]?;
+            steps = part.last - part.key;
+            Some(clip)
+        };
+        let clip_j = if ej.idle {
+            None
+        } else {
+            Some(ch.node[j]?.clips[ej.slot])
+        };
+        match (clip_i, clip_j) {
+            (Some(a), Some(b)) => {
+                let k = ch.edge_path[e]?;
+                let k = match ch.edge_flat.get(e) {
+                    Some(&f) if f != u32::MAX => f as usize,
+                    _ => {
+                        let entry = *self.cascade.entry_index.get(&(a, b))?;
+                        let (base, count) = *t.path_base.get(entry as usize)?;
+                        if k >= count {
+                            return None;
+                        }
+                        (base + k) as usize
+                    }
+                };
+                steps += *t.path_steps.get(k)? as usize;
+                if self.edge_gap[e].is_some() {
+                    steps += ch.edge_idle[e]?.frames;
+                }
+            }
+            (Some(_), None) => steps += 1,
+            _ => {}
+        }
+        if let Some(b) = clip_j {
+            let part = t.clip_parts.get(b as usize)?[usize::from(ej.two)]?;
+            steps += part.key - part.first;
+        }
+        Some(steps)
     }
 
     fn mark_done(&self, ch: &mut Choices, edges: &[usize]) {
@@ -606,6 +1186,7 @@ impl<'a> Generator<'a> {
             node: vec![None; n],
             idle_node: vec![None; n],
             edge_path: vec![None; m],
+            edge_flat: vec![u32::MAX; m],
             edge_idle: vec![None; m],
             edge_done: vec![false; m],
         };
@@ -626,10 +1207,10 @@ impl<'a> Generator<'a> {
                 .copied()
                 .filter(|&e| !ch.edge_done[e])
                 .collect();
-            let fixed: Vec<Option<(Ground2, f64)>> = (0..self.edges.len())
+            let fixed: Vec<Option<(Planar, usize)>> = (0..self.edges.len())
                 .map(|e| {
                     if ch.edge_done[e] && edges.contains(&e) {
-                        self.edge_transform(e, &ch)
+                        self.edge_planar(e, &ch)
                     } else {
                         None
                     }
@@ -637,7 +1218,7 @@ impl<'a> Generator<'a> {
                 .collect();
             type Saved = (
                 Vec<(Option<NodeCandidate>, Option<IdleChoice>)>,
-                Vec<(Option<u32>, Option<IdleChoice>)>,
+                Vec<(Option<u32>, Option<IdleChoice>, u32)>,
             );
             let save = |ch: &Choices| -> Saved {
                 (
@@ -647,7 +1228,7 @@ impl<'a> Generator<'a> {
                         .collect(),
                     free_edges
                         .iter()
-                        .map(|&e| (ch.edge_path[e], ch.edge_idle[e]))
+                        .map(|&e| (ch.edge_path[e], ch.edge_idle[e], ch.edge_flat[e]))
                         .collect(),
                 )
             };
@@ -656,28 +1237,48 @@ impl<'a> Generator<'a> {
                     ch.node[v] = a;
                     ch.idle_node[v] = b;
                 }
-                for (&e, &(a, b)) in free_edges.iter().zip(&saved.1) {
+                for (&e, &(a, b, f)) in free_edges.iter().zip(&saved.1) {
                     ch.edge_path[e] = a;
                     ch.edge_idle[e] = b;
+                    ch.edge_flat[e] = f;
                 }
             };
             let blank = save(&ch);
+            let waits = self.waits(cycle, &free_nodes, &free_edges);
+            let mut feasible = Feasible::default();
             let mut best: Option<(f64, Saved)> = None;
             for _ in 0..self.options.samples_per_cycle.max(1) {
                 restore(&mut ch, &blank);
-                if !self.fill(rng, &mut ch, &lists, &nodes, &edges) {
+                let lazy = !waits.is_empty();
+                if !self.fill(
+                    rng,
+                    &mut ch,
+                    &lists,
+                    &nodes,
+                    &edges,
+                    Some(&mut feasible),
+                    lazy,
+                ) {
                     continue;
                 }
-                let mut ok = true;
-                let x = cycle_xi(cycle, |e| {
-                    fixed[e]
-                        .or_else(|| self.edge_transform(e, &ch))
-                        .unwrap_or_else(|| {
-                            ok = false;
-                            (Ground2::IDENTITY, 0.0)
-                        })
-                });
-                if ok && best.as_ref().is_none_or(|(b, _)| x < *b) {
+                if !waits.is_empty() && !self.schedule_waits(rng, &mut ch, &waits, cycle, &fixed) {
+                    continue;
+                }
+                let Some(sides) =
+                    self.sampled_sides(cycle, |e| fixed[e].or_else(|| self.edge_planar(e, &ch)))
+                else {
+                    continue;
+                };
+                // ξ without its angle term bounds it from below: skip the atan2 when the
+                // sample cannot win.
+                if best
+                    .as_ref()
+                    .is_some_and(|(b, _)| self.sides_xi_lower(&sides) >= *b)
+                {
+                    continue;
+                }
+                let x = self.sides_xi(&sides);
+                if best.as_ref().is_none_or(|(b, _)| x < *b) {
                     best = Some((x, save(&ch)));
                 }
             }
@@ -716,7 +1317,7 @@ impl<'a> Generator<'a> {
         let rest: Vec<usize> = (0..m).filter(|&e| !ch.edge_done[e]).collect();
         for attempt in 0..16 {
             let mut trial = ch.clone();
-            if self.fill(rng, &mut trial, &lists, &all_nodes, &rest) {
+            if self.fill(rng, &mut trial, &lists, &all_nodes, &rest, None, false) {
                 ch = trial;
                 break;
             }
@@ -768,7 +1369,7 @@ impl<'a> Generator<'a> {
                 if ev.is_idle() {
                     let idle = ch.idle_node[n]?;
                     keys.push((n, nodes.len()));
-                    nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                    nodes.extend(idle.nodes().map(|f| f as u32));
                     pieces.push(Piece {
                         kind: PieceKind::Idle,
                         start,
@@ -821,9 +1422,11 @@ impl<'a> Generator<'a> {
                         len: (pn.len() - 2) as u32,
                     });
                 }
-                if let Some(idle) = ch.edge_idle[e] {
+                if let Some(idle) = ch.edge_idle[e]
+                    && idle.frames > 0
+                {
                     let start = nodes.len() as u32;
-                    nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                    nodes.extend(idle.nodes().map(|f| f as u32));
                     pieces.push(Piece {
                         kind: PieceKind::Idle,
                         start,
@@ -945,9 +1548,7 @@ impl<'a> Generator<'a> {
         for c in 0..nc {
             if tracks[c].0.is_empty() {
                 let idle = self.sample_idle(rng, t1 - t0);
-                let nodes: Vec<u32> = (idle.start..idle.start + idle.frames)
-                    .map(|f| f as u32)
-                    .collect();
+                let nodes: Vec<u32> = idle.nodes().map(|f| f as u32).collect();
                 tracks[c].1.push(Piece {
                     kind: PieceKind::Idle,
                     start: 0,
@@ -983,7 +1584,7 @@ impl<'a> Generator<'a> {
                     .compose(&local[c][0]);
                 let d = idle.frames;
                 let (nodes, pieces, keys) = &mut tracks[c];
-                let mut pre: Vec<u32> = (idle.start..idle.start + d).map(|f| f as u32).collect();
+                let mut pre: Vec<u32> = idle.nodes().map(|f| f as u32).collect();
                 pre.append(nodes);
                 *nodes = pre;
                 for p in pieces.iter_mut() {
@@ -1021,7 +1622,7 @@ impl<'a> Generator<'a> {
                     start: nodes.len() as u32,
                     len: idle.frames as u32,
                 });
-                nodes.extend((idle.start..idle.start + idle.frames).map(|f| f as u32));
+                nodes.extend(idle.nodes().map(|f| f as u32));
                 let v: Vec<usize> = nodes.iter().map(|&f| f as usize).collect();
                 local[c] = crate::synth::headings(self.db, &v);
             }
@@ -1275,4 +1876,35 @@ fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, 
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_idle_stretch_loops_its_run() {
+        let c = IdleChoice {
+            start: 12,
+            frames: 7,
+            run_start: 10,
+            run_len: 4,
+        };
+        // Frames 12, 13, then back to the run's start 10..13, then 10 again.
+        let v: Vec<usize> = c.nodes().collect();
+        assert_eq!(v, vec![12, 13, 10, 11, 12, 13, 10]);
+        let short = IdleChoice { frames: 2, ..c };
+        assert_eq!(short.nodes().collect::<Vec<_>>(), vec![12, 13]);
+        let none = IdleChoice { frames: 0, ..c };
+        assert_eq!(none.nodes().count(), 0);
+    }
+
+    #[test]
+    fn quantile_picks_the_ranked_value() {
+        let mut v = vec![5, 1, 9, 3, 7];
+        assert_eq!(quantile(&mut v, 0.0), 1.0);
+        assert_eq!(quantile(&mut v, 0.5), 5.0);
+        assert_eq!(quantile(&mut v, 0.9), 9.0);
+        assert_eq!(quantile(&mut [], 0.9), 0.0);
+    }
 }
