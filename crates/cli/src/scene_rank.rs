@@ -81,6 +81,11 @@ pub struct SetArgs {
     /// Seed of the k-medoids restarts.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Write the inputs of the ranking for inspection to this directory: `terms.f64` (n×n×3
+    /// little-endian f64: Eq. 4.9's event, path and Jaccard terms), `penalties.json` and
+    /// `clusters.json` (k-medoids medoids and assignment).
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -91,6 +96,12 @@ pub struct RankArgs {
     pub method: SceneMethod,
     #[arg(long, default_value_t = 10)]
     pub top: usize,
+    /// Re-rank the loaded set with these plausibility weights (repeatable) without
+    /// regenerating or recomputing similarities; each is timed over `--repeat` runs.
+    #[arg(long)]
+    pub rerank: Vec<PathBuf>,
+    #[arg(long, default_value_t = 5)]
+    pub repeat: usize,
     #[arg(long)]
     pub json: bool,
 }
@@ -99,7 +110,8 @@ pub struct RankArgs {
 pub struct PlotArgs {
     #[command(flatten)]
     pub set: SetArgs,
-    /// PNG: MDS scatter with the top k of quality, VisualRank and DivRank, one panel each.
+    /// PNG: MDS scatter with the top k of quality, VisualRank, DivRank and cumulative DivRank,
+    /// one panel each.
     #[arg(long)]
     pub out: PathBuf,
     #[arg(long, default_value_t = 10)]
@@ -126,6 +138,14 @@ pub struct ReplaceArgs {
     /// Also run the O(N^p) brute force on the best alternative and compare.
     #[arg(long)]
     pub check: bool,
+    /// Write the set with the edited scene (the chosen alternative spliced in with the DP's
+    /// connecting paths, interactions re-solved) to this directory; `scene export` reads it.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Which listed alternative `--out` writes (default: the best one that differs from the
+    /// current clips).
+    #[arg(long)]
+    pub choice: Option<usize>,
     #[arg(long)]
     pub json: bool,
 }
@@ -147,6 +167,13 @@ pub struct PartnerArgs {
     /// Largest contact-distance difference (m).
     #[arg(long, default_value_t = 0.1)]
     pub distance: f64,
+    /// Write the set with the edited scene (the crossing pair at the event, connected by the
+    /// action-replacement DP, its halfway constraint met by the edit) to this directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Which listed crossing `--out` writes (default 0: the smallest mismatch).
+    #[arg(long)]
+    pub choice: Option<usize>,
     #[arg(long)]
     pub json: bool,
 }
@@ -349,6 +376,8 @@ struct Prepared {
     measures: Vec<SceneMeasures>,
     distances: Vec<f64>,
     graph: DenseGraph,
+    /// Directed non-zero edges of the ranking graph.
+    graph_edges: usize,
     clusters: rank::coverage::Medoids,
     seconds: BTreeMap<&'static str, f64>,
 }
@@ -390,13 +419,51 @@ fn prepare(ctx: &Ctx, a: &SetArgs, quiet: bool) -> anyhow::Result<Prepared> {
     let t = Instant::now();
     let clusters = k_medoids(&distances, n, a.clusters, 8, a.seed)?;
     seconds.insert("clusters", t.elapsed().as_secs_f64());
+    if let Some(dir) = &a.dump {
+        dump(dir, &descriptors, &clips, &w, &measures_v, &clusters)?;
+    }
+    let graph_edges = (0..n)
+        .map(|u| graph.row(u).iter().filter(|w| **w > 0.0).count())
+        .sum();
     Ok(Prepared {
         measures: measures_v,
         distances,
         graph,
+        graph_edges,
         clusters,
         seconds,
     })
+}
+
+/// `--dump`: the Eq. 4.9 terms of every pair, the measures and the clusters.
+fn dump(
+    dir: &std::path::Path,
+    descriptors: &[SceneDescriptor],
+    clips: &ClipDistances,
+    w: &SimilarityWeights,
+    measures: &[SceneMeasures],
+    clusters: &rank::coverage::Medoids,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating '{}'", dir.display()))?;
+    let mut bytes = Vec::with_capacity(descriptors.len().pow(2) * 24);
+    for s in descriptors {
+        for t in descriptors {
+            for x in rank::similarity::scene_distance_terms(s, t, clips, w)? {
+                bytes.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+    }
+    let write = |name: &str, b: &[u8]| {
+        let p = dir.join(name);
+        skeleton::atomic::write_atomic(&p, b).with_context(|| format!("writing '{}'", p.display()))
+    };
+    write("terms.f64", &bytes)?;
+    write("measures.json", serde_json::to_string(measures)?.as_bytes())?;
+    write(
+        "clusters.json",
+        serde_json::to_string(&json!({"medoids": clusters.medoids, "assignment": clusters.assignment, "cost": clusters.cost}))?.as_bytes(),
+    )?;
+    Ok(())
 }
 
 fn weights(a: &SetArgs) -> anyhow::Result<PlausibilityWeights> {
@@ -445,6 +512,38 @@ pub fn run_rank(a: &RankArgs) -> anyhow::Result<()> {
     let cov = coverage(&p.distances, n, &top, &p.clusters)?;
     let mut seconds = p.seconds.clone();
     seconds.insert("rank", rank_seconds);
+    // Re-ranking: only the penalties and the walk are recomputed.
+    let mut reranks = Vec::new();
+    for path in &a.rerank {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading weights '{}'", path.display()))?;
+        let w2 = PlausibilityWeights::from_json(&text, path)?;
+        let mut times = Vec::with_capacity(a.repeat.max(1));
+        let mut last = None;
+        for _ in 0..a.repeat.max(1) {
+            let t = Instant::now();
+            let (_, r2) = rank_with(&p, &w2, a.method.method(), &a.set)?;
+            times.push(t.elapsed().as_secs_f64());
+            last = Some(r2);
+        }
+        times.sort_by(f64::total_cmp);
+        let ranked: Vec<usize> = last
+            .map(|r2| {
+                r2.order
+                    .iter()
+                    .take(a.top)
+                    .map(|&i| ctx.set.scenes[i].index)
+                    .collect()
+            })
+            .unwrap_or_default();
+        reranks.push(json!({
+            "weights": path,
+            "runs": times.len(),
+            "min_seconds": times.first(),
+            "median_seconds": times.get(times.len() / 2),
+            "ranked": ranked,
+        }));
+    }
     if a.json {
         let rows: Vec<_> = top
             .iter()
@@ -461,12 +560,16 @@ pub fn run_rank(a: &RankArgs) -> anyhow::Result<()> {
             .collect();
         let out = json!({
             "method": r.method.name(),
+            "iterations": r.iterations,
             "scenes": n,
             "top": rows,
             "ranked": top.iter().map(|&i| ctx.set.scenes[i].index).collect::<Vec<_>>(),
             "coverage": cov,
+            "cluster_sizes": cluster_sizes(&p.clusters),
+            "graph_edges": p.graph_edges,
             "weights": w,
             "seconds": seconds,
+            "rerank": reranks,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -485,8 +588,25 @@ pub fn run_rank(a: &RankArgs) -> anyhow::Result<()> {
             );
         }
         print_coverage(r.method.name(), &cov);
+        for x in &reranks {
+            println!(
+                "re-rank with {}: {:.4} s (median of {})",
+                x["weights"], x["median_seconds"], x["runs"]
+            );
+        }
     }
     Ok(())
+}
+
+/// Members of each k-medoids cluster.
+fn cluster_sizes(m: &rank::coverage::Medoids) -> Vec<usize> {
+    let mut v = vec![0; m.medoids.len()];
+    for &c in &m.assignment {
+        if let Some(x) = v.get_mut(c) {
+            *x += 1;
+        }
+    }
+    v
 }
 
 fn print_coverage(name: &str, c: &Coverage) {
@@ -528,7 +648,12 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
         .collect();
     let mut rows = Vec::new();
     let mut tops: Vec<(Method, Vec<usize>)> = Vec::new();
-    for m in [Method::Quality, Method::Visualrank, Method::Divrank] {
+    for m in [
+        Method::Quality,
+        Method::Visualrank,
+        Method::Divrank,
+        Method::DivrankCumulative,
+    ] {
         let (_, r) = rank_with(&p, &w, m, &a.set)?;
         let top: Vec<usize> = r.order.iter().take(a.top).copied().collect();
         let cov = coverage(&p.distances, n, &top, &p.clusters)?;
@@ -550,7 +675,8 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
         "scenes": n,
         "graph": ctx.set.info.graph_name,
         "png": a.out,
-        "panels": ["quality", "visualrank", "divrank"],
+        "panels": ["quality", "visualrank", "divrank", "divrank-cumulative"],
+        "cluster_sizes": cluster_sizes(&p.clusters),
         "methods": rows,
         "mds": {
             "classical_top_eigenvalues": start.eigenvalues,
@@ -565,7 +691,7 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(
-            "wrote {} (panels: quality, visualrank, divrank; top {} red)",
+            "wrote {} (panels: quality, visualrank, divrank, divrank-cumulative; top {} red)",
             a.out.display(),
             a.top
         );
@@ -687,15 +813,16 @@ pub fn run_constrain(a: &ConstrainArgs) -> anyhow::Result<()> {
         "seconds": seconds,
     });
     if let Some(dir) = &a.out {
-        let mut set = ctx.set.clone();
-        for (track, p) in set.scenes[a.index].characters.iter_mut().zip(&edit.paths) {
+        let mut edited = scene.clone();
+        for (track, p) in edited.characters.iter_mut().zip(&edit.paths) {
             track.root_path.clone_from(p);
         }
-        set.scenes[a.index].energies.spatial = edit.energy;
-        set.save(dir)?;
-        let db = std::fs::canonicalize(&ctx.db_dir).unwrap_or_else(|_| ctx.db_dir.clone());
-        skeleton::atomic::write_atomic(&dir.join(DB_LINK), db.to_string_lossy().as_bytes())
-            .with_context(|| format!("writing '{}'", dir.join(DB_LINK).display()))?;
+        edited.energies.spatial = edit.energy;
+        edited.energies.max_displacement = edit.max_displacement;
+        edited.residuals.position = edit.position_residual;
+        edited.residuals.angle = edit.angle_residual;
+        edited.residuals.contact = rank::splice::contact_distances(&ctx.db, &edited)?;
+        save_with(&ctx, a.index, edited, dir)?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -704,91 +831,6 @@ pub fn run_constrain(a: &ConstrainArgs) -> anyhow::Result<()> {
             "{} at {:.2} s: ({:.3}, {:.3}) → ({:.3}, {:.3}), target ({x:.3}, {z:.3}); interactions kept within {:.4} m",
             ch.name, ch.times[frame], before.x, before.z, after.x, after.z, edit.position_residual
         );
-    }
-    Ok(())
-}
-
-pub fn run_partner(a: &PartnerArgs) -> anyhow::Result<()> {
-    let ctx = load(&a.set)?;
-    let scene = scene_at(&ctx, a.index)?;
-    let e = event_index(&ctx, &a.event)?;
-    let played: Vec<(usize, String)> = (0..scene.characters.len())
-        .flat_map(|c| {
-            event_pieces(scene, c)
-                .into_iter()
-                .filter(move |p| p.0 == e)
-                .map(move |p| (c, p.1))
-        })
-        .collect();
-    let k = scene
-        .constraints
-        .iter()
-        .find(|k| k.event == e)
-        .with_context(|| {
-            format!(
-                "--event {}: not a two-character event in scene {}",
-                a.event, a.index
-            )
-        })?;
-    let name = |c: usize| played.iter().find(|p| p.0 == c).map(|p| p.1.clone());
-    let (Some(active), Some(responsive)) = (name(k.active), name(k.responsive)) else {
-        bail!(
-            "--event {}: scene {} plays no event clips there",
-            a.event,
-            a.index
-        );
-    };
-    let pairs_path = ctx.db_dir.join(pipeline::PAIRS_FILE);
-    let text = std::fs::read_to_string(&pairs_path)
-        .with_context(|| format!("reading '{}'", pairs_path.display()))?;
-    let pairs: Vec<InteractionPair> = serde_json::from_str(&text)
-        .with_context(|| format!("parsing '{}'", pairs_path.display()))?;
-    let th = rank::partner::PartnerThresholds {
-        translation: a.translation,
-        angle: a.angle,
-        distance: a.distance,
-    };
-    let verb = |n: &str| {
-        ctx.segments
-            .iter()
-            .find(|s| s.name == n)
-            .map(|s| s.verb.clone())
-    };
-    let (va, vr) = (verb(&active), verb(&responsive));
-    // Pairs of the same verbs as this event's pair can swap partners with it.
-    let same: Vec<InteractionPair> = pairs
-        .iter()
-        .filter(|p| verb(&p.active) == va && verb(&p.responsive) == vr)
-        .cloned()
-        .collect();
-    let crossings: Vec<_> = rank::partner::partner_changes(&same, &th)
-        .into_iter()
-        .filter(|c| c.active == active || c.responsive == responsive)
-        .collect();
-    if a.json {
-        let out = json!({
-            "scene": scene.index,
-            "event": a.event,
-            "active": active,
-            "responsive": responsive,
-            "pairs_with_same_verbs": same.len(),
-            "crossings": crossings,
-        });
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    } else {
-        println!(
-            "event {} of scene {}: {active} × {responsive}; {} new crossing pairs among {} pairs of the same verbs",
-            a.event,
-            scene.index,
-            crossings.len(),
-            same.len()
-        );
-        for c in &crossings {
-            println!(
-                "  {} × {}  mismatch {:.3}",
-                c.active, c.responsive, c.mismatch
-            );
-        }
     }
     Ok(())
 }
@@ -840,8 +882,9 @@ fn path_ends(ctx: &Ctx, from: &str, to: &str, anchor: Placement, incoming: bool)
         .collect()
 }
 
-/// One slot's candidates: paths from the previous / to the next event clip of character `c`,
-/// or, at the start or end of its sequence, the current clip's own placement.
+/// One slot's candidates: paths from the previous / to the next event clip of character `c`
+/// (with `true`), or, at the start or end of its sequence or next to a pseudo idle node, the
+/// current clip's own placement (with `false`: no connecting path to choose).
 fn slot(
     ctx: &Ctx,
     scene: &CandidateScene,
@@ -849,17 +892,14 @@ fn slot(
     e: usize,
     new_clip: &str,
     incoming: bool,
-) -> anyhow::Result<Vec<Placement>> {
-    let pieces = event_pieces(scene, c);
-    let k = pieces
-        .iter()
-        .position(|p| p.0 == e)
-        .with_context(|| format!("character {c} plays no clip at event {e}"))?;
+) -> anyhow::Result<(Vec<Placement>, bool)> {
     let fps = ctx.db.fps;
     let ch = scene
         .characters
         .get(c)
         .with_context(|| format!("scene {}: no character {c}", scene.index))?;
+    let (prev, cur, next) = rank::splice::neighbour_pieces(ch, e)
+        .with_context(|| format!("character {} plays no clip at event {e}", ch.name))?;
     let at = |node: usize| -> anyhow::Result<Placement> {
         Ok(Placement {
             transform: *ch
@@ -869,33 +909,387 @@ fn slot(
             time: node as f64 / fps,
         })
     };
-    let neighbour = if incoming {
-        k.checked_sub(1)
-    } else {
-        Some(k + 1)
+    let piece = |i: usize| -> anyhow::Result<(String, usize, usize)> {
+        let p = ch.pieces.get(i).context("piece index outside the track")?;
+        let name = match &p.kind {
+            PieceKind::EventClip { segment, .. } => segment.clone(),
+            _ => bail!("piece {i} of {} is not an event clip", ch.name),
+        };
+        Ok((name, p.start as usize, (p.start + p.len) as usize - 1))
     };
-    match neighbour.and_then(|j| pieces.get(j)) {
-        Some(n) if incoming => Ok(path_ends(ctx, &n.1, new_clip, at(n.3)?, true)),
-        Some(n) => Ok(path_ends(ctx, new_clip, &n.1, at(n.2)?, false)),
-        None => Ok(vec![at(if incoming { pieces[k].2 } else { pieces[k].3 })?]),
+    let neighbour = if incoming { prev } else { next };
+    match neighbour {
+        Some(i) => {
+            let (name, first, last) = piece(i)?;
+            Ok(if incoming {
+                (path_ends(ctx, &name, new_clip, at(last)?, true), true)
+            } else {
+                (path_ends(ctx, new_clip, &name, at(first)?, false), true)
+            })
+        }
+        None => {
+            let (_, first, last) = piece(cur)?;
+            Ok((vec![at(if incoming { first } else { last })?], false))
+        }
     }
 }
 
-pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
-    use rank::replace::{brute_force, dynamic_program, econnect_costs};
-    let ctx = load(&a.set)?;
-    let scene = scene_at(&ctx, a.index)?;
-    let e = event_index(&ctx, &a.event)?;
+/// One alternative at the event: its clips (active, responsive or the one clip), the slots'
+/// Eq. 4.11 cost tables, whether each slot is a connecting path, and the DP's choice.
+struct Alternative {
+    clips: Vec<String>,
+    /// (character, clip) in `clips` order.
+    characters: Vec<usize>,
+    /// Per slot: (character, incoming?, is a path).
+    slots: Vec<(usize, bool, bool)>,
+    costs: rank::replace::CycleCosts,
+    best: rank::replace::Choice,
+    dp_seconds: f64,
+    interaction: Option<rank::splice::NewInteraction>,
+}
+
+/// The new pair (`pa`, `pr`) at interaction `k`: targets of the four slots (T^ar at the start,
+/// T^r, T^ra at the end, (T^a)⁻¹) from the clips' headings, contact frames `ac`, `rc` and `t_ar`.
+#[allow(clippy::too_many_arguments)]
+fn pair_alternative(
+    ctx: &Ctx,
+    scene: &CandidateScene,
+    e: usize,
+    k: &motion_graph::scene::SceneConstraint,
+    pa: &Segment,
+    pr: &Segment,
+    t_ar: Ground2,
+    (ac, rc): (usize, usize),
+    interaction: rank::splice::NewInteraction,
+) -> anyhow::Result<Option<Alternative>> {
     let fps = ctx.db.fps;
     let xi = rank::similarity::Xi::default();
-    let played: Vec<(usize, String)> = (0..scene.characters.len())
+    let rel = |s: &Segment, f0: usize, f1: usize| -> anyhow::Result<Ground2> {
+        Ok(heading(ctx, s, f0)?.relative(&heading(ctx, s, f1)?))
+    };
+    let (af, al) = (pa.first, pa.last);
+    let (rf, rl) = (pr.first, pr.last);
+    let t_ar_start = rel(pa, af, ac)?
+        .compose(&t_ar)
+        .compose(&rel(pr, rf, rc)?.inverse());
+    let t_end = rel(pr, rc, rl)?
+        .inverse()
+        .compose(&t_ar.inverse())
+        .compose(&rel(pa, ac, al)?);
+    let s = |x: usize, y: usize| (x as f64 - y as f64) / fps;
+    let targets = [
+        Placement {
+            transform: t_ar_start,
+            time: s(ac, af) - s(rc, rf),
+        },
+        Placement {
+            transform: rel(pr, rf, rl)?,
+            time: s(rl, rf),
+        },
+        Placement {
+            transform: t_end,
+            time: s(al, ac) - s(rl, rc),
+        },
+        Placement {
+            transform: rel(pa, af, al)?.inverse(),
+            time: -s(al, af),
+        },
+    ];
+    let slots = [
+        (k.active, &pa.name, true),
+        (k.responsive, &pr.name, true),
+        (k.responsive, &pr.name, false),
+        (k.active, &pa.name, false),
+    ];
+    let mut ends = Vec::with_capacity(4);
+    let mut kinds = Vec::with_capacity(4);
+    for (c, clip, incoming) in slots {
+        let (v, is_path) = slot(ctx, scene, c, e, clip, incoming)?;
+        if v.is_empty() {
+            return Ok(None);
+        }
+        ends.push(v);
+        kinds.push((c, incoming, is_path));
+    }
+    let costs = rank::replace::econnect_costs(&ends, &targets, &xi)?;
+    let t = Instant::now();
+    let best = rank::replace::dynamic_program(&costs);
+    Ok(Some(Alternative {
+        clips: vec![pa.name.clone(), pr.name.clone()],
+        characters: vec![k.active, k.responsive],
+        slots: kinds,
+        costs,
+        best,
+        dp_seconds: t.elapsed().as_secs_f64(),
+        interaction: Some(interaction),
+    }))
+}
+
+/// A one-character event with clip `seg` for character `c`.
+fn solo_alternative(
+    ctx: &Ctx,
+    scene: &CandidateScene,
+    e: usize,
+    c: usize,
+    seg: &Segment,
+) -> anyhow::Result<Option<Alternative>> {
+    let fps = ctx.db.fps;
+    let xi = rank::similarity::Xi::default();
+    let t_a = heading(ctx, seg, seg.first)?.relative(&heading(ctx, seg, seg.last)?);
+    let d = (seg.last - seg.first) as f64 / fps;
+    let targets = [
+        Placement {
+            transform: t_a,
+            time: d,
+        },
+        Placement {
+            transform: t_a.inverse(),
+            time: -d,
+        },
+    ];
+    let (v_in, p_in) = slot(ctx, scene, c, e, &seg.name, true)?;
+    let (v_out, p_out) = slot(ctx, scene, c, e, &seg.name, false)?;
+    if v_in.is_empty() || v_out.is_empty() {
+        return Ok(None);
+    }
+    let costs = rank::replace::econnect_costs(&[v_in, v_out], &targets, &xi)?;
+    let t = Instant::now();
+    let best = rank::replace::dynamic_program(&costs);
+    Ok(Some(Alternative {
+        clips: vec![seg.name.clone()],
+        characters: vec![c],
+        slots: vec![(c, true, p_in), (c, false, p_out)],
+        costs,
+        best,
+        dp_seconds: t.elapsed().as_secs_f64(),
+        interaction: None,
+    }))
+}
+
+fn read_pairs(ctx: &Ctx) -> anyhow::Result<Vec<InteractionPair>> {
+    let pairs_path = ctx.db_dir.join(pipeline::PAIRS_FILE);
+    let text = std::fs::read_to_string(&pairs_path)
+        .with_context(|| format!("reading '{}'", pairs_path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing '{}'", pairs_path.display()))
+}
+
+/// The clips a scene plays at event `e`: (character, clip name).
+fn played_at(scene: &CandidateScene, e: usize) -> Vec<(usize, String)> {
+    (0..scene.characters.len())
         .flat_map(|c| {
             event_pieces(scene, c)
                 .into_iter()
                 .filter(move |p| p.0 == e)
                 .map(move |p| (c, p.1))
         })
+        .collect()
+}
+
+/// Applies an alternative to the scene (the DP's paths spliced in, the edit and time warp
+/// re-solved) and writes the set with the edited scene to `dir`.
+fn write_alternative(
+    ctx: &Ctx,
+    index: usize,
+    e: usize,
+    alt: &Alternative,
+    dir: &std::path::Path,
+) -> anyhow::Result<serde_json::Value> {
+    let scene = scene_at(ctx, index)?;
+    let mut clips = Vec::new();
+    for (&c, name) in alt.characters.iter().zip(&alt.clips) {
+        let pick = |incoming: bool| -> Option<usize> {
+            alt.slots
+                .iter()
+                .position(|&(sc, inc, is_path)| sc == c && inc == incoming && is_path)
+                .and_then(|i| alt.best.paths.get(i).copied())
+        };
+        clips.push(rank::splice::ClipSwap {
+            character: c,
+            segment: name.clone(),
+            incoming: pick(true),
+            outgoing: pick(false),
+        });
+    }
+    let swap = rank::splice::EventSwap {
+        event: e,
+        clips,
+        interaction: alt.interaction.clone(),
+    };
+    let edited = rank::splice::apply(
+        &ctx.db,
+        &ctx.segments,
+        &ctx.paths,
+        scene,
+        &swap,
+        &motion_graph::editing::EditOptions::default(),
+    )?;
+    let summary = json!({
+        "dir": dir,
+        "index": index,
+        "position_residual_m": edited.residuals.position,
+        "angle_residual_rad": edited.residuals.angle,
+        "time_residual_s": edited.residuals.time,
+        "spatial_energy": edited.energies.spatial,
+        "temporal_energy": edited.energies.temporal,
+        "contact_m": edited.residuals.contact,
+    });
+    save_with(ctx, index, edited, dir)?;
+    Ok(summary)
+}
+
+/// Writes the set with scene `index` replaced by `edited` (and the motion-directory link).
+fn save_with(
+    ctx: &Ctx,
+    index: usize,
+    edited: CandidateScene,
+    dir: &std::path::Path,
+) -> anyhow::Result<()> {
+    let mut set = ctx.set.clone();
+    let slot = set
+        .scenes
+        .get_mut(index)
+        .with_context(|| format!("--index {index}: outside the set"))?;
+    *slot = edited;
+    set.save(dir)
+        .with_context(|| format!("writing the edited set to '{}'", dir.display()))?;
+    let db = std::fs::canonicalize(&ctx.db_dir).unwrap_or_else(|_| ctx.db_dir.clone());
+    skeleton::atomic::write_atomic(&dir.join(DB_LINK), db.to_string_lossy().as_bytes())
+        .with_context(|| format!("writing '{}'", dir.join(DB_LINK).display()))?;
+    Ok(())
+}
+
+pub fn run_partner(a: &PartnerArgs) -> anyhow::Result<()> {
+    let ctx = load(&a.set)?;
+    let scene = scene_at(&ctx, a.index)?;
+    let e = event_index(&ctx, &a.event)?;
+    let played = played_at(scene, e);
+    let k = scene
+        .constraints
+        .iter()
+        .find(|k| k.event == e)
+        .with_context(|| {
+            format!(
+                "--event {}: not a two-character event in scene {}",
+                a.event, a.index
+            )
+        })?;
+    let name = |c: usize| played.iter().find(|p| p.0 == c).map(|p| p.1.clone());
+    let (Some(active), Some(responsive)) = (name(k.active), name(k.responsive)) else {
+        bail!(
+            "--event {}: scene {} plays no event clips there",
+            a.event,
+            a.index
+        );
+    };
+    let pairs = read_pairs(&ctx)?;
+    let th = rank::partner::PartnerThresholds {
+        translation: a.translation,
+        angle: a.angle,
+        distance: a.distance,
+    };
+    let verb = |n: &str| {
+        ctx.segments
+            .iter()
+            .find(|s| s.name == n)
+            .map(|s| s.verb.clone())
+    };
+    let (va, vr) = (verb(&active), verb(&responsive));
+    // Pairs of the same verbs as this event's pair can swap partners with it.
+    let same: Vec<InteractionPair> = pairs
+        .iter()
+        .filter(|p| verb(&p.active) == va && verb(&p.responsive) == vr)
+        .cloned()
         .collect();
+    let mut crossings: Vec<_> = rank::partner::partner_changes(&same, &th)
+        .into_iter()
+        .filter(|c| c.active == active || c.responsive == responsive)
+        .collect();
+    crossings.sort_by(|x, y| x.mismatch.total_cmp(&y.mismatch));
+    // Each crossing connected to the scene by the action-replacement DP.
+    let mut connected = Vec::new();
+    for c in &crossings {
+        let (pa, pr) = (segment(&ctx, &c.active)?, segment(&ctx, &c.responsive)?);
+        let alt = pair_alternative(
+            &ctx,
+            scene,
+            e,
+            k,
+            pa,
+            pr,
+            c.t_ar,
+            (c.contact.active_frame, c.contact.responsive_frame),
+            rank::splice::NewInteraction {
+                t_ar: c.t_ar,
+                active_joint: c.contact.active_joint.clone(),
+                responsive_joint: c.contact.responsive_joint.clone(),
+            },
+        )?;
+        connected.push(alt);
+    }
+    let written = match &a.out {
+        None => None,
+        Some(dir) => {
+            let pick = a.choice.unwrap_or(0);
+            let Some(Some(alt)) = connected.get(pick) else {
+                bail!(
+                    "--out: crossing {pick} of {} is missing or has no connecting paths to the scene",
+                    crossings.len()
+                );
+            };
+            Some(write_alternative(&ctx, a.index, e, alt, dir)?)
+        }
+    };
+    if a.json {
+        let rows: Vec<_> = crossings
+            .iter()
+            .zip(&connected)
+            .map(|(c, alt)| {
+                json!({"crossing": c,
+                    "e_connect": alt.as_ref().map(|x| x.best.error),
+                    "paths": alt.as_ref().map(|x| x.best.paths.clone())})
+            })
+            .collect();
+        let out = json!({
+            "scene": scene.index,
+            "event": a.event,
+            "active": active,
+            "responsive": responsive,
+            "pairs_with_same_verbs": same.len(),
+            "crossings": rows,
+            "written": written,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "event {} of scene {}: {active} × {responsive}; {} new crossing pairs among {} pairs of the same verbs",
+            a.event,
+            scene.index,
+            crossings.len(),
+            same.len()
+        );
+        for (c, alt) in crossings.iter().zip(&connected) {
+            println!(
+                "  {} × {}  mismatch {:.3}  E_connect {}",
+                c.active,
+                c.responsive,
+                c.mismatch,
+                alt.as_ref()
+                    .map_or("(no paths)".to_string(), |x| format!("{:.4}", x.best.error))
+            );
+        }
+        if let Some(w) = &written {
+            println!("wrote the edited set to {}", w["dir"]);
+        }
+    }
+    Ok(())
+}
+
+pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
+    use rank::replace::brute_force;
+    let ctx = load(&a.set)?;
+    let scene = scene_at(&ctx, a.index)?;
+    let e = event_index(&ctx, &a.event)?;
+    let played = played_at(scene, e);
     if played.is_empty() {
         bail!(
             "--event {}: scene {} plays no event clip there (a pseudo idle node?)",
@@ -906,9 +1300,8 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
     // Alternatives: (active, responsive) interaction pairs of the same verbs, or clips of the
     // same verb for a one-character event.
     let constraint = scene.constraints.iter().find(|k| k.event == e);
-    let mut results = Vec::new();
+    let mut results: Vec<Alternative> = Vec::new();
     let t_all = Instant::now();
-    let mut sizes = Vec::new();
     if let Some(k) = constraint {
         let name = |c: usize| played.iter().find(|p| p.0 == c).map(|p| p.1.clone());
         let (Some(cur_a), Some(cur_r)) = (name(k.active), name(k.responsive)) else {
@@ -919,68 +1312,24 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
             );
         };
         let (sa, sr) = (segment(&ctx, &cur_a)?, segment(&ctx, &cur_r)?);
-        let pairs_path = ctx.db_dir.join(pipeline::PAIRS_FILE);
-        let text = std::fs::read_to_string(&pairs_path)
-            .with_context(|| format!("reading '{}'", pairs_path.display()))?;
-        let pairs: Vec<InteractionPair> = serde_json::from_str(&text)
-            .with_context(|| format!("parsing '{}'", pairs_path.display()))?;
-        for p in &pairs {
+        for p in &read_pairs(&ctx)? {
             let (Ok(pa), Ok(pr)) = (segment(&ctx, &p.active), segment(&ctx, &p.responsive)) else {
                 continue;
             };
             if pa.verb != sa.verb || pr.verb != sr.verb {
                 continue;
             }
-            let rel = |s: &Segment, f0: usize, f1: usize| -> anyhow::Result<Ground2> {
-                Ok(heading(&ctx, s, f0)?.relative(&heading(&ctx, s, f1)?))
+            let interaction = rank::splice::NewInteraction {
+                t_ar: p.t_ar,
+                active_joint: p.contact.active_joint.clone(),
+                responsive_joint: p.contact.responsive_joint.clone(),
             };
-            let (af, ac, al) = (pa.first, p.contact.active_frame, pa.last);
-            let (rf, rc, rl) = (pr.first, p.contact.responsive_frame, pr.last);
-            let t_ar_start = rel(pa, af, ac)?
-                .compose(&p.t_ar)
-                .compose(&rel(pr, rf, rc)?.inverse());
-            let t_end = rel(pr, rc, rl)?
-                .inverse()
-                .compose(&p.t_ar.inverse())
-                .compose(&rel(pa, ac, al)?);
-            let s = |x: usize, y: usize| (x as f64 - y as f64) / fps;
-            let targets = [
-                Placement {
-                    transform: t_ar_start,
-                    time: s(ac, af) - s(rc, rf),
-                },
-                Placement {
-                    transform: rel(pr, rf, rl)?,
-                    time: s(rl, rf),
-                },
-                Placement {
-                    transform: t_end,
-                    time: s(al, ac) - s(rl, rc),
-                },
-                Placement {
-                    transform: rel(pa, af, al)?.inverse(),
-                    time: -s(al, af),
-                },
-            ];
-            let ends = vec![
-                slot(&ctx, scene, k.active, e, &p.active, true)?,
-                slot(&ctx, scene, k.responsive, e, &p.responsive, true)?,
-                slot(&ctx, scene, k.responsive, e, &p.responsive, false)?,
-                slot(&ctx, scene, k.active, e, &p.active, false)?,
-            ];
-            if ends.iter().any(Vec::is_empty) {
-                continue;
+            let frames = (p.contact.active_frame, p.contact.responsive_frame);
+            if let Some(alt) =
+                pair_alternative(&ctx, scene, e, k, pa, pr, p.t_ar, frames, interaction)?
+            {
+                results.push(alt);
             }
-            sizes.push(ends.iter().map(Vec::len).collect::<Vec<_>>());
-            let costs = econnect_costs(&ends, &targets, &xi)?;
-            let t = Instant::now();
-            let best = dynamic_program(&costs);
-            results.push((
-                vec![p.active.clone(), p.responsive.clone()],
-                best,
-                t.elapsed().as_secs_f64(),
-                costs,
-            ));
         }
     } else {
         let (c, cur) = &played[0];
@@ -990,30 +1339,9 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
             .iter()
             .filter(|s| s.verb == sc.verb && s.is_event())
         {
-            let t_a = heading(&ctx, s, s.first)?.relative(&heading(&ctx, s, s.last)?);
-            let d = (s.last - s.first) as f64 / fps;
-            let targets = [
-                Placement {
-                    transform: t_a,
-                    time: d,
-                },
-                Placement {
-                    transform: t_a.inverse(),
-                    time: -d,
-                },
-            ];
-            let ends = vec![
-                slot(&ctx, scene, *c, e, &s.name, true)?,
-                slot(&ctx, scene, *c, e, &s.name, false)?,
-            ];
-            if ends.iter().any(Vec::is_empty) {
-                continue;
+            if let Some(alt) = solo_alternative(&ctx, scene, e, *c, s)? {
+                results.push(alt);
             }
-            sizes.push(ends.iter().map(Vec::len).collect::<Vec<_>>());
-            let costs = econnect_costs(&ends, &targets, &xi)?;
-            let t = Instant::now();
-            let best = dynamic_program(&costs);
-            results.push((vec![s.name.clone()], best, t.elapsed().as_secs_f64(), costs));
         }
     }
     let all_seconds = t_all.elapsed().as_secs_f64();
@@ -1023,7 +1351,7 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
             a.event
         );
     }
-    results.sort_by(|x, y| x.1.error.total_cmp(&y.1.error));
+    results.sort_by(|x, y| x.best.error.total_cmp(&y.best.error));
     // The clips now played, in the order alternatives list them (active, responsive).
     let mut order: Vec<usize> = played.iter().map(|p| p.0).collect();
     if let Some(k) = constraint {
@@ -1034,23 +1362,39 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
         .filter_map(|c| played.iter().find(|p| p.0 == *c).map(|p| p.1.clone()))
         .collect();
     let check = if a.check {
-        let (_, best, dp_s, costs) = &results[0];
+        let alt = &results[0];
         let t = Instant::now();
-        let bf = brute_force(costs);
+        let bf = brute_force(&alt.costs);
         let bf_s = t.elapsed().as_secs_f64();
         Some(
-            json!({"dp_error": best.error, "brute_force_error": bf.error, "dp_seconds": dp_s,
-                    "brute_force_seconds": bf_s, "equal": (best.error - bf.error).abs() < 1e-9}),
+            json!({"dp_error": alt.best.error, "brute_force_error": bf.error, "dp_seconds": alt.dp_seconds,
+                    "brute_force_seconds": bf_s, "equal": (alt.best.error - bf.error).abs() < 1e-9}),
         )
     } else {
         None
     };
+    // The alternative written: `--choice` in the listed order, else the best one that is not
+    // what the scene plays now.
+    let pick = a
+        .choice
+        .unwrap_or_else(|| results.iter().position(|x| x.clips != current).unwrap_or(0));
+    let written = match &a.out {
+        None => None,
+        Some(dir) => {
+            let alt = results
+                .get(pick)
+                .with_context(|| format!("--choice {pick}: only {} alternatives", results.len()))?;
+            Some(write_alternative(&ctx, a.index, e, alt, dir)?)
+        }
+    };
     let rows: Vec<_> = results
         .iter()
-        .take(a.list)
-        .map(|(clips, best, s, _)| {
-            json!({"clips": clips, "e_connect": best.error, "paths": best.paths,
-            "is_current": *clips == current, "dp_seconds": s})
+        .take(a.list.max(pick + 1))
+        .enumerate()
+        .map(|(i, x)| {
+            json!({"choice": i, "clips": x.clips, "e_connect": x.best.error, "paths": x.best.paths,
+            "slot_is_path": x.slots.iter().map(|s| s.2).collect::<Vec<_>>(),
+            "is_current": x.clips == current, "dp_seconds": x.dp_seconds})
         })
         .collect();
     let out = json!({
@@ -1058,10 +1402,11 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
         "event": a.event,
         "current": current,
         "alternatives": results.len(),
-        "candidate_paths_per_edge_max": sizes.iter().flatten().max(),
+        "candidate_paths_per_edge_max": results.iter().flat_map(|x| (0..x.costs.edges()).map(|i| x.costs.count(i))).max(),
         "best": rows,
         "seconds": all_seconds,
         "check": check,
+        "written": written.as_ref().map(|w| json!({"choice": pick, "clips": results[pick].clips, "scene": w})),
     });
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -1073,12 +1418,20 @@ pub fn run_replace(a: &ReplaceArgs) -> anyhow::Result<()> {
             current.join(" × "),
             results.len()
         );
-        for (clips, best, _, _) in results.iter().take(a.list) {
+        for x in results.iter().take(a.list) {
             println!(
                 "  {:<40} E_connect {:.4}  paths {:?}",
-                clips.join(" × "),
-                best.error,
-                best.paths
+                x.clips.join(" × "),
+                x.best.error,
+                x.best.paths
+            );
+        }
+        if let Some(w) = &written {
+            println!(
+                "wrote {} at event {} to {}",
+                results[pick].clips.join(" × "),
+                a.event,
+                w["dir"]
             );
         }
     }

@@ -4,6 +4,9 @@
 mod common;
 use common::{choreo, ok, ok_json};
 
+use motion_graph::editing::{FrameRef, Interaction, constraint_residuals};
+use motion_graph::ground::wrap_angle;
+use motion_graph::scene::{CandidateScene, PieceKind, SceneSet};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -153,9 +156,9 @@ fn rank_plot_replace_partner_constrain() {
         "4",
         "--json",
     ]);
-    assert_eq!(v["methods"].as_array().unwrap().len(), 3);
+    assert_eq!(v["methods"].as_array().unwrap().len(), 4);
     let img = image::open(&png).unwrap();
-    assert_eq!((img.width(), img.height()), (3 * 360, 360));
+    assert_eq!((img.width(), img.height()), (4 * 360, 360));
 
     // Action replacement: the DP agrees with brute force; alternatives sorted by E_connect.
     let v = ok_json(&[
@@ -178,6 +181,7 @@ fn rank_plot_replace_partner_constrain() {
         .map(|r| r["e_connect"].as_f64().unwrap())
         .collect();
     assert!(!e.is_empty() && e.windows(2).all(|w| w[0] <= w[1]), "{e:?}");
+    replace_writes_the_dp_choice(dir.path(), &sc);
     let out = choreo(&[
         "scene",
         "replace",
@@ -229,4 +233,192 @@ fn rank_plot_replace_partner_constrain() {
         v["interaction_position_residual_m"].as_f64().unwrap() < 0.05,
         "{v}"
     );
+
+    // A stiff handle written out: the target is met and every interaction kept to 1e-6.
+    let cdir = dir.path().join("constrained");
+    let v = ok_json(&[
+        "scene",
+        "constrain",
+        "--scenes",
+        s(&sc),
+        "--index",
+        "0",
+        "--character",
+        "Kim",
+        "--time",
+        "1.0",
+        "--position",
+        "0.5,0.5",
+        "--facing",
+        "30",
+        "--weight",
+        "1e6",
+        "--out",
+        s(&cdir),
+        "--json",
+    ]);
+    let frame = v["frame"].as_u64().unwrap() as usize;
+    let set = SceneSet::load(&cdir).unwrap();
+    let kim = &set.scenes[0].characters[0];
+    let g = kim.root_path[frame];
+    assert!(
+        ((g.x - 0.5).powi(2) + (g.z - 0.5).powi(2)).sqrt() < 1e-6,
+        "{g:?}"
+    );
+    assert!(
+        (wrap_angle(g.yaw - 30f64.to_radians())).abs() < 1e-6,
+        "{g:?}"
+    );
+    let scene = &set.scenes[0];
+    let (p, a) = constraint_residuals(
+        &scene
+            .characters
+            .iter()
+            .map(|c| c.root_path.clone())
+            .collect::<Vec<_>>(),
+        &interactions(scene),
+    );
+    assert!(p < 1e-6 && a < 1e-6, "{p} {a}");
+    export_bvh(dir.path(), &cdir, 0);
+}
+
+fn interactions(scene: &CandidateScene) -> Vec<Interaction> {
+    scene
+        .constraints
+        .iter()
+        .map(|k| Interaction {
+            a: FrameRef {
+                character: k.active,
+                frame: k.active_frame as usize,
+            },
+            b: FrameRef {
+                character: k.responsive,
+                frame: k.responsive_frame as usize,
+            },
+            a_from_b: k.t_ar,
+        })
+        .collect()
+}
+
+/// `scene export` reads the written set: one BVH per character with the scene's frame count.
+fn export_bvh(dir: &Path, set_dir: &Path, index: usize) {
+    let out = dir.join(format!(
+        "bvh_{}",
+        set_dir.file_name().unwrap().to_str().unwrap()
+    ));
+    ok(&[
+        "scene",
+        "export",
+        "--scenes",
+        s(set_dir),
+        "--index",
+        &index.to_string(),
+        "--format",
+        "bvh",
+        "--fps",
+        "30",
+        "--out",
+        s(&out),
+    ]);
+    let set = SceneSet::load(set_dir).unwrap();
+    let (t0, t1) = set.scenes[index].time_span();
+    let frames = ((t1 - t0) * 30.0).floor() as usize + 1;
+    for c in &set.scenes[index].characters {
+        let text = std::fs::read_to_string(out.join(format!("{}.bvh", c.name))).unwrap();
+        assert!(text.contains(&format!("Frames: {frames}")), "{}", c.name);
+    }
+}
+
+/// `scene replace --out`: the written scene plays the alternative the DP connected, through
+/// the connecting paths it chose, with every interaction met again; the other scenes are kept.
+fn replace_writes_the_dp_choice(dir: &Path, sc: &Path) {
+    let out = dir.join("replaced");
+    let v = ok_json(&[
+        "scene",
+        "replace",
+        "--scenes",
+        s(sc),
+        "--index",
+        "0",
+        "--event",
+        "x2",
+        "--out",
+        s(&out),
+        "--json",
+    ]);
+    let pick = v["written"]["choice"].as_u64().unwrap() as usize;
+    let row = &v["best"][pick];
+    let clips: Vec<&str> = row["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_str().unwrap())
+        .collect();
+    assert_eq!(row["is_current"], false, "{v}");
+    let paths: Vec<u64> = row["paths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    let before = SceneSet::load(sc).unwrap();
+    let after = SceneSet::load(&out).unwrap();
+    assert_eq!(after.scenes.len(), before.scenes.len());
+    assert_eq!(after.scenes[1], before.scenes[1]);
+    let scene = &after.scenes[0];
+    let k = scene.constraints.iter().find(|k| k.event == 1).unwrap();
+    // Slots in DP order: active in, responsive in, responsive out, active out.
+    let slots = [
+        (k.active, true, paths[0]),
+        (k.responsive, true, paths[1]),
+        (k.responsive, false, paths[2]),
+        (k.active, false, paths[3]),
+    ];
+    for (c, want) in [(k.active, clips[0]), (k.responsive, clips[1])] {
+        let ch = &scene.characters[c];
+        let i = ch
+            .pieces
+            .iter()
+            .position(|p| matches!(&p.kind, PieceKind::EventClip { event: 1, .. }))
+            .unwrap();
+        let PieceKind::EventClip { segment, .. } = &ch.pieces[i].kind else {
+            unreachable!()
+        };
+        assert_eq!(segment, want);
+        // The key frame of x2 lies in the new clip; x1 and x3 clips are kept.
+        let key = ch.event_frames.iter().find(|f| f.0 == 1).unwrap().1;
+        let p = &ch.pieces[i];
+        assert!(key >= p.start && key < p.start + p.len);
+        for (sc_c, incoming, idx) in slots {
+            if sc_c != c {
+                continue;
+            }
+            let j = if incoming { i - 1 } else { i + 1 };
+            if let PieceKind::ConnectingPath { from, to, path } = &ch.pieces[j].kind {
+                assert_eq!(*path as u64, idx, "{from} → {to}");
+                assert_eq!(if incoming { to } else { from }, want);
+            }
+        }
+    }
+    assert!(
+        scene.residuals.position < 1e-6 && scene.residuals.angle < 1e-6,
+        "{:?}",
+        scene.residuals
+    );
+    let (p, a) = constraint_residuals(
+        &scene
+            .characters
+            .iter()
+            .map(|c| c.root_path.clone())
+            .collect::<Vec<_>>(),
+        &interactions(scene),
+    );
+    assert!(p < 1e-6 && a < 1e-6, "{p} {a}");
+    // Synchronized: both characters reach each interaction frame at the same time.
+    for k in &scene.constraints {
+        let ta = scene.characters[k.active].times[k.active_frame as usize];
+        let tr = scene.characters[k.responsive].times[k.responsive_frame as usize];
+        assert!((ta - tr).abs() < 1e-6, "event {}: {ta} vs {tr}", k.event);
+    }
+    export_bvh(dir, &out, 0);
 }

@@ -45,9 +45,18 @@ impl Default for DivRankOptions {
 
 /// DivRank scores (summing to 1) with prior `p*` (`None`: uniform).
 pub fn divrank(g: &DenseGraph, prior: Option<&[f64]>, opts: &DivRankOptions) -> Result<Vec<f64>> {
+    divrank_iterations(g, prior, opts).map(|(p, _)| p)
+}
+
+/// [`divrank`] with the number of iterations it ran.
+pub fn divrank_iterations(
+    g: &DenseGraph,
+    prior: Option<&[f64]>,
+    opts: &DivRankOptions,
+) -> Result<(Vec<f64>, usize)> {
     let n = g.len();
     if n == 0 {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), 0));
     }
     for (name, v) in [("alpha", opts.alpha), ("damping", opts.damping)] {
         if !(0.0..=1.0).contains(&v) {
@@ -82,7 +91,9 @@ pub fn divrank(g: &DenseGraph, prior: Option<&[f64]>, opts: &DivRankOptions) -> 
     let mut p = vec![1.0 / n as f64; n];
     let mut visits = p.clone();
     let mut next = vec![0.0; n];
+    let mut iterations = 0;
     for _ in 0..opts.max_iter {
+        iterations += 1;
         let reinf: &[f64] = match opts.reinforcement {
             Reinforcement::Pointwise => &p,
             Reinforcement::Cumulative => &visits,
@@ -118,7 +129,7 @@ pub fn divrank(g: &DenseGraph, prior: Option<&[f64]>, opts: &DivRankOptions) -> 
             break;
         }
     }
-    Ok(p)
+    Ok((p, iterations))
 }
 
 #[cfg(test)]

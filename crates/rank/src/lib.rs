@@ -25,6 +25,7 @@ pub mod plot;
 pub mod ranking;
 pub mod replace;
 pub mod similarity;
+pub mod splice;
 
 use std::path::PathBuf;
 

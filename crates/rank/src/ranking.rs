@@ -3,7 +3,7 @@
 //! (pointwise or cumulative) with the same prior. Re-ranking with new weights only recomputes
 //! the penalties and this step; the similarity graph is kept.
 
-use crate::divrank::{DivRankOptions, Reinforcement, divrank};
+use crate::divrank::{DivRankOptions, Reinforcement, divrank_iterations};
 use crate::graph::{DenseGraph, top_k};
 use crate::pagerank::{PageRankOptions, pagerank};
 use crate::plausibility::prior_from_penalties;
@@ -58,6 +58,8 @@ pub struct Ranking {
     pub method: Method,
     pub scores: Vec<f64>,
     pub order: Vec<usize>,
+    /// Walk iterations (0 for quality only, PageRank does not count).
+    pub iterations: usize,
 }
 
 /// Ranks n scenes from their penalties P (smaller is more plausible) and the similarity graph.
@@ -79,6 +81,7 @@ pub fn rank_scenes(penalties: &[f64], similarity: &DenseGraph, o: &RankOptions) 
         });
     }
     let prior = prior_from_penalties(penalties);
+    let mut iterations = 0;
     let scores = match o.method {
         Method::Quality => prior,
         Method::Visualrank => pagerank(
@@ -90,27 +93,32 @@ pub fn rank_scenes(penalties: &[f64], similarity: &DenseGraph, o: &RankOptions) 
                 ..Default::default()
             },
         )?,
-        Method::Divrank | Method::DivrankCumulative => divrank(
-            similarity,
-            Some(&prior),
-            &DivRankOptions {
-                alpha: o.alpha,
-                damping: o.damping,
-                reinforcement: if o.method == Method::Divrank {
-                    Reinforcement::Pointwise
-                } else {
-                    Reinforcement::Cumulative
+        Method::Divrank | Method::DivrankCumulative => {
+            let (p, it) = divrank_iterations(
+                similarity,
+                Some(&prior),
+                &DivRankOptions {
+                    alpha: o.alpha,
+                    damping: o.damping,
+                    reinforcement: if o.method == Method::Divrank {
+                        Reinforcement::Pointwise
+                    } else {
+                        Reinforcement::Cumulative
+                    },
+                    tol: o.tol,
+                    ..Default::default()
                 },
-                tol: o.tol,
-                ..Default::default()
-            },
-        )?,
+            )?;
+            iterations = it;
+            p
+        }
     };
     let order = top_k(&scores, n);
     Ok(Ranking {
         method: o.method,
         scores,
         order,
+        iterations,
     })
 }
 

@@ -58,6 +58,11 @@ impl CycleCosts {
         self.counts.len()
     }
 
+    /// Candidates on edge `i` (0 outside).
+    pub fn count(&self, i: usize) -> usize {
+        self.counts.get(i).copied().unwrap_or(0)
+    }
+
     pub fn cost(&self, i: usize, k: usize, j: usize) -> f64 {
         let p = self.counts.len();
         let m = self.counts[(i + 1) % p];

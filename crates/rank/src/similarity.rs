@@ -119,6 +119,18 @@ pub fn scene_distance(
     clips: &ClipDistances,
     w: &SimilarityWeights,
 ) -> Result<f64> {
+    let [e, p, j] = scene_distance_terms(s, t, clips, w)?;
+    Ok(e + w.w_p * p + w.w_s * j)
+}
+
+/// Eq. 4.9's three terms before w_p and w_s: mean event-clip dissimilarity, mean path ξ and
+/// the Jaccard distance of the event-clip sets.
+pub fn scene_distance_terms(
+    s: &SceneDescriptor,
+    t: &SceneDescriptor,
+    clips: &ClipDistances,
+    w: &SimilarityWeights,
+) -> Result<[f64; 3]> {
     if s.events.len() != t.events.len() || s.paths.len() != t.paths.len() {
         return Err(RankError::Invalid {
             what: "scene pair".into(),
@@ -159,9 +171,11 @@ pub fn scene_distance(
         .map(|(a, b)| spatiotemporal_error(a, b, &w.xi))
         .sum();
     let edges = s.paths.len().max(1) as f64;
-    Ok(events / nodes
-        + w.w_p * paths / edges
-        + w.w_s * jaccard_distance(&s.clip_set(), &t.clip_set()))
+    Ok([
+        events / nodes,
+        paths / edges,
+        jaccard_distance(&s.clip_set(), &t.clip_set()),
+    ])
 }
 
 /// All pairwise Eq. 4.9 distances (row-major n×n, symmetric, zero diagonal), rows in parallel.
