@@ -24,15 +24,23 @@ fn random_costs(p: usize, n: usize, seed: u64) -> CycleCosts {
 fn replace(c: &mut Criterion) {
     let mut g = c.benchmark_group("replace");
     g.sample_size(10);
-    g.measurement_time(Duration::from_secs(8));
-    for &(p, n) in &[(3usize, 300usize), (4, 300), (4, 60), (4, 100)] {
+    g.measurement_time(Duration::from_secs(5));
+    // p = 3 at N = 300: both measured (2.7e7 brute-force choices). p = 4 (a two-character
+    // event): brute force at N = 300 has 8.1e9 choices (minutes per run), so both are measured
+    // at N = 40…100 and the DP at 300; the ratio at 300 is extrapolated from the fitted powers.
+    for &(p, n, brute) in &[
+        (3usize, 300usize, true),
+        (4, 40, true),
+        (4, 60, true),
+        (4, 80, true),
+        (4, 100, true),
+        (4, 300, false),
+    ] {
         let costs = random_costs(p, n, 1);
         g.bench_with_input(BenchmarkId::new(format!("dp_p{p}"), n), &costs, |b, c| {
             b.iter(|| black_box(dynamic_program(c)))
         });
-        // Brute force: every N^p choice; at p = 4, N = 300 (8.1e9 choices) one run takes
-        // minutes, so it is measured at N = 60 and 100 and extrapolated by N^4.
-        if !(p == 4 && n == 300) {
+        if brute {
             g.bench_with_input(
                 BenchmarkId::new(format!("brute_p{p}"), n),
                 &costs,

@@ -37,7 +37,9 @@ pub struct RankOptions {
     pub damping: f64,
     /// DivRank's α.
     pub alpha: f64,
-    /// Convergence: ‖Δ‖₁ < n·tol.
+    /// Convergence: ‖Δ‖₁ < n·tol. 1e-8 by default: on the three example sets (1000 scenes
+    /// each, 30-NN graph) the pointwise DivRank top 10 is the same as at 1e-10 with 30–55 %
+    /// fewer iterations; 1e-7 already changes it.
     pub tol: f64,
 }
 
@@ -47,7 +49,7 @@ impl Default for RankOptions {
             method: Method::Divrank,
             damping: 0.85,
             alpha: 0.25,
-            tol: 1e-10,
+            tol: 1e-8,
         }
     }
 }
