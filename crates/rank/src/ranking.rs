@@ -3,7 +3,7 @@
 //! (pointwise or cumulative) with the same prior. Re-ranking with new weights only recomputes
 //! the penalties and this step; the similarity graph is kept.
 
-use crate::divrank::{DivRankOptions, Reinforcement, divrank};
+use crate::divrank::{DivRankOptions, Reinforcement, divrank_iterations};
 use crate::graph::{DenseGraph, top_k};
 use crate::pagerank::{PageRankOptions, pagerank};
 use crate::plausibility::prior_from_penalties;
@@ -37,7 +37,9 @@ pub struct RankOptions {
     pub damping: f64,
     /// DivRank's α.
     pub alpha: f64,
-    /// Convergence: ‖Δ‖₁ < n·tol.
+    /// Convergence: ‖Δ‖₁ < n·tol. 1e-8 by default: on the three example sets (1000 scenes
+    /// each, 30-NN graph) the pointwise DivRank top 10 is the same as at 1e-10 with 30–55 %
+    /// fewer iterations; 1e-7 already changes it.
     pub tol: f64,
 }
 
@@ -47,7 +49,7 @@ impl Default for RankOptions {
             method: Method::Divrank,
             damping: 0.85,
             alpha: 0.25,
-            tol: 1e-10,
+            tol: 1e-8,
         }
     }
 }
@@ -58,6 +60,8 @@ pub struct Ranking {
     pub method: Method,
     pub scores: Vec<f64>,
     pub order: Vec<usize>,
+    /// Walk iterations (0 for quality only, PageRank does not count).
+    pub iterations: usize,
 }
 
 /// Ranks n scenes from their penalties P (smaller is more plausible) and the similarity graph.
@@ -79,6 +83,7 @@ pub fn rank_scenes(penalties: &[f64], similarity: &DenseGraph, o: &RankOptions) 
         });
     }
     let prior = prior_from_penalties(penalties);
+    let mut iterations = 0;
     let scores = match o.method {
         Method::Quality => prior,
         Method::Visualrank => pagerank(
@@ -90,27 +95,32 @@ pub fn rank_scenes(penalties: &[f64], similarity: &DenseGraph, o: &RankOptions) 
                 ..Default::default()
             },
         )?,
-        Method::Divrank | Method::DivrankCumulative => divrank(
-            similarity,
-            Some(&prior),
-            &DivRankOptions {
-                alpha: o.alpha,
-                damping: o.damping,
-                reinforcement: if o.method == Method::Divrank {
-                    Reinforcement::Pointwise
-                } else {
-                    Reinforcement::Cumulative
+        Method::Divrank | Method::DivrankCumulative => {
+            let (p, it) = divrank_iterations(
+                similarity,
+                Some(&prior),
+                &DivRankOptions {
+                    alpha: o.alpha,
+                    damping: o.damping,
+                    reinforcement: if o.method == Method::Divrank {
+                        Reinforcement::Pointwise
+                    } else {
+                        Reinforcement::Cumulative
+                    },
+                    tol: o.tol,
+                    ..Default::default()
                 },
-                tol: o.tol,
-                ..Default::default()
-            },
-        )?,
+            )?;
+            iterations = it;
+            p
+        }
     };
     let order = top_k(&scores, n);
     Ok(Ranking {
         method: o.method,
         scores,
         order,
+        iterations,
     })
 }
 
