@@ -10,6 +10,13 @@ use motion_graph::scene::{CandidateScene, PieceKind, SceneSet};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
+/// What storing a scene on the scenes.bin grids (format 3) may add to residuals read back from
+/// it: half a grid step per coordinate of each of two characters, turned through the relative
+/// transform.
+const STORED_POSITION: f64 = 4.0 * motion_graph::scene::PATH_QUANTUM;
+const STORED_ANGLE: f64 = 4.0 * motion_graph::scene::ANGLE_QUANTUM;
+const STORED_TIME: f64 = 2.0 * motion_graph::scene::TIME_QUANTUM;
+
 const TRIALS: [&str; 3] = ["cmu/13_17", "cmu/135_05", "other/Boxing_Toes"];
 
 const DUEL: &str = r#"{
@@ -262,11 +269,11 @@ fn rank_plot_replace_partner_constrain() {
     let kim = &set.scenes[0].characters[0];
     let g = kim.root_path[frame];
     assert!(
-        ((g.x - 0.5).powi(2) + (g.z - 0.5).powi(2)).sqrt() < 1e-6,
+        ((g.x - 0.5).powi(2) + (g.z - 0.5).powi(2)).sqrt() < 1e-6 + STORED_POSITION,
         "{g:?}"
     );
     assert!(
-        (wrap_angle(g.yaw - 30f64.to_radians())).abs() < 1e-6,
+        (wrap_angle(g.yaw - 30f64.to_radians())).abs() < 1e-6 + STORED_ANGLE,
         "{g:?}"
     );
     let scene = &set.scenes[0];
@@ -278,7 +285,10 @@ fn rank_plot_replace_partner_constrain() {
             .collect::<Vec<_>>(),
         &interactions(scene),
     );
-    assert!(p < 1e-6 && a < 1e-6, "{p} {a}");
+    assert!(
+        p < 1e-6 + STORED_POSITION && a < 1e-6 + STORED_ANGLE,
+        "{p} {a}"
+    );
     export_bvh(dir.path(), &cdir, 0);
 }
 
@@ -413,12 +423,19 @@ fn replace_writes_the_dp_choice(dir: &Path, sc: &Path) {
             .collect::<Vec<_>>(),
         &interactions(scene),
     );
-    assert!(p < 1e-6 && a < 1e-6, "{p} {a}");
+    assert!(
+        p < 1e-6 + STORED_POSITION && a < 1e-6 + STORED_ANGLE,
+        "{p} {a}"
+    );
     // Synchronized: both characters reach each interaction frame at the same time.
     for k in &scene.constraints {
         let ta = scene.characters[k.active].times[k.active_frame as usize];
         let tr = scene.characters[k.responsive].times[k.responsive_frame as usize];
-        assert!((ta - tr).abs() < 1e-6, "event {}: {ta} vs {tr}", k.event);
+        assert!(
+            (ta - tr).abs() < 1e-6 + STORED_TIME,
+            "event {}: {ta} vs {tr}",
+            k.event
+        );
     }
     export_bvh(dir, &out, 0);
 }
