@@ -11,7 +11,7 @@ use motion_graph::interaction::InteractionPair;
 use motion_graph::labels::Segment;
 use motion_graph::paths::PathTable;
 use motion_graph::pipeline;
-use motion_graph::scene::{CandidateScene, PieceKind, SceneSet};
+use motion_graph::scene::{CandidateScene, PieceKind, SceneConstraint, SceneSet};
 use rank::affinity::Affinity;
 use rank::coverage::{Coverage, coverage, k_medoids};
 use rank::graph::DenseGraph;
@@ -769,17 +769,7 @@ pub fn run_constrain(a: &ConstrainArgs) -> anyhow::Result<()> {
     let interactions: Vec<Interaction> = scene
         .constraints
         .iter()
-        .map(|k| Interaction {
-            a: FrameRef {
-                character: k.active,
-                frame: k.active_frame as usize,
-            },
-            b: FrameRef {
-                character: k.responsive,
-                frame: k.responsive_frame as usize,
-            },
-            a_from_b: k.t_ar,
-        })
+        .map(SceneConstraint::interaction)
         .collect();
     let handle = Handle {
         at: FrameRef {

@@ -6,7 +6,7 @@ use common::{choreo, ok, ok_json};
 
 use motion_graph::editing::{FrameRef, Interaction, constraint_residuals};
 use motion_graph::ground::wrap_angle;
-use motion_graph::scene::{CandidateScene, PieceKind, SceneSet};
+use motion_graph::scene::{CandidateScene, PieceKind, SceneConstraint, SceneSet};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -296,17 +296,7 @@ fn interactions(scene: &CandidateScene) -> Vec<Interaction> {
     scene
         .constraints
         .iter()
-        .map(|k| Interaction {
-            a: FrameRef {
-                character: k.active,
-                frame: k.active_frame as usize,
-            },
-            b: FrameRef {
-                character: k.responsive,
-                frame: k.responsive_frame as usize,
-            },
-            a_from_b: k.t_ar,
-        })
+        .map(SceneConstraint::interaction)
         .collect()
 }
 

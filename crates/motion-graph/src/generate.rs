@@ -478,6 +478,20 @@ impl<'a> Generator<'a> {
         Some(m.compose(&rel(c.run_start, c.run_start + rest % len)?))
     }
 
+    /// Index into the flat path tables of the connecting path chosen on edge `e` between clips
+    /// `a` and `b`.
+    fn flat_path(&self, e: usize, ch: &Choices, a: u32, b: u32) -> Option<usize> {
+        let k = (*ch.edge_path.get(e)?)?;
+        match ch.edge_flat.get(e) {
+            Some(&f) if f != u32::MAX => Some(f as usize),
+            _ => {
+                let entry = *self.cascade.entry_index.get(&(a, b))?;
+                let (base, count) = *self.tables.path_base.get(entry as usize)?;
+                (k < count).then_some((base + k) as usize)
+            }
+        }
+    }
+
     /// [`Generator::edge_transform`] from the precomputed tables, with the duration in frames.
     fn edge_planar(&self, e: usize, ch: &Choices) -> Option<(Planar, usize)> {
         let t = &self.tables;
@@ -514,18 +528,7 @@ impl<'a> Generator<'a> {
         };
         match (clip_i, clip_j) {
             (Some((a, _)), Some(b)) => {
-                let k = ch.edge_path[e]?;
-                let k = match ch.edge_flat.get(e) {
-                    Some(&f) if f != u32::MAX => f as usize,
-                    _ => {
-                        let entry = *self.cascade.entry_index.get(&(a, b))?;
-                        let (base, count) = *t.path_base.get(entry as usize)?;
-                        if k >= count {
-                            return None;
-                        }
-                        (base + k) as usize
-                    }
-                };
+                let k = self.flat_path(e, ch, a, b)?;
                 m = m.compose(t.path_tf.get(k)?);
                 steps += t.path_steps[k] as usize;
                 if self.edge_gap[e].is_some() {
@@ -1140,18 +1143,7 @@ impl<'a> Generator<'a> {
         };
         match (clip_i, clip_j) {
             (Some(a), Some(b)) => {
-                let k = ch.edge_path[e]?;
-                let k = match ch.edge_flat.get(e) {
-                    Some(&f) if f != u32::MAX => f as usize,
-                    _ => {
-                        let entry = *self.cascade.entry_index.get(&(a, b))?;
-                        let (base, count) = *t.path_base.get(entry as usize)?;
-                        if k >= count {
-                            return None;
-                        }
-                        (base + k) as usize
-                    }
-                };
+                let k = self.flat_path(e, ch, a, b)?;
                 steps += *t.path_steps.get(k)? as usize;
                 if self.edge_gap[e].is_some() {
                     steps += ch.edge_idle[e]?.frames;
@@ -1836,7 +1828,7 @@ fn walk_nodes(cycle: &Cycle, edges: &[(usize, usize)]) -> Vec<usize> {
 }
 
 /// Effector-to-target distance of every constraint on the output poses (m).
-fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, GenerateError> {
+pub fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, GenerateError> {
     let placed: Vec<Vec<skeleton::Pose>> = scene
         .characters
         .iter()

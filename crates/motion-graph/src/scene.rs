@@ -97,6 +97,24 @@ pub struct SceneConstraint {
     pub responsive_joint: String,
 }
 
+impl SceneConstraint {
+    /// The hard interaction constraint of Eqs. 4.6–4.7 this record stands for.
+    pub fn interaction(&self) -> crate::editing::Interaction {
+        use crate::editing::{FrameRef, Interaction};
+        Interaction {
+            a: FrameRef {
+                character: self.active,
+                frame: self.active_frame as usize,
+            },
+            b: FrameRef {
+                character: self.responsive,
+                frame: self.responsive_frame as usize,
+            },
+            a_from_b: self.t_ar,
+        }
+    }
+}
+
 /// Deformation energies of the Laplacian edit and the time warp.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Energies {

@@ -7,10 +7,10 @@
 use crate::{RankError, Result};
 use motion_graph::Ground2;
 use motion_graph::db::MotionDb;
-use motion_graph::editing::{EditOptions, FrameRef, Interaction, edit_paths, time_warp};
+use motion_graph::editing::{EditOptions, Interaction, edit_paths, time_warp};
 use motion_graph::labels::Segment;
 use motion_graph::paths::PathTable;
-use motion_graph::scene::{CandidateScene, CharacterTrack, Piece, PieceKind, placed_poses};
+use motion_graph::scene::{CandidateScene, CharacterTrack, Piece, PieceKind, SceneConstraint};
 
 /// A character's new clip at the event and the connecting paths to its neighbouring event
 /// clips: indices into the path-table entries previous → new and new → next, `None` where the
@@ -300,40 +300,8 @@ fn rebuild(
 
 /// Effector-to-target distance of every interaction constraint on the scene's output (m).
 pub fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>> {
-    let placed: Vec<Vec<skeleton::Pose>> = scene
-        .characters
-        .iter()
-        .map(|t| placed_poses(db, t, scene.index))
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|e| invalid(format!("scene {}", scene.index), e.to_string()))?;
-    let mut out = Vec::with_capacity(scene.constraints.len());
-    for c in &scene.constraints {
-        let (Some(ta), Some(tr), Some(pa), Some(pr)) = (
-            scene.characters.get(c.active),
-            scene.characters.get(c.responsive),
-            placed.get(c.active),
-            placed.get(c.responsive),
-        ) else {
-            continue;
-        };
-        let Some(&time) = ta.times.get(c.active_frame as usize) else {
-            continue;
-        };
-        let a = motion_graph::scene::sample_at(pa, &ta.times, time);
-        let r = motion_graph::scene::sample_at(pr, &tr.times, time);
-        let (Some(ja), Some(jr)) = (
-            db.skeleton.find(&c.active_joint),
-            db.skeleton.find(&c.responsive_joint),
-        ) else {
-            continue;
-        };
-        let xa = skeleton::joint_positions(&db.skeleton, &a);
-        let xr = skeleton::joint_positions(&db.skeleton, &r);
-        if let (Some(p), Some(q)) = (xa.get(ja), xr.get(jr)) {
-            out.push((*p - *q).length());
-        }
-    }
-    Ok(out)
+    motion_graph::generate::contact_distances(db, scene)
+        .map_err(|e| invalid(format!("scene {}", scene.index), e.to_string()))
 }
 
 /// The scene with `swap` applied: frame sequences rebuilt, the changed characters placed
@@ -441,17 +409,7 @@ pub fn apply(
     }
     let interactions: Vec<Interaction> = constraints
         .iter()
-        .map(|k| Interaction {
-            a: FrameRef {
-                character: k.active,
-                frame: k.active_frame as usize,
-            },
-            b: FrameRef {
-                character: k.responsive,
-                frame: k.responsive_frame as usize,
-            },
-            a_from_b: k.t_ar,
-        })
+        .map(SceneConstraint::interaction)
         .collect();
     let original: Vec<Vec<Ground2>> = tracks.iter().map(|t| t.original_path.clone()).collect();
     let what = || format!("scene {} after the swap at event {e}", scene.index);
