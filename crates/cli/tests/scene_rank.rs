@@ -4,7 +4,7 @@
 mod common;
 use common::{choreo, ok, ok_json};
 
-use motion_graph::editing::{FrameRef, Interaction, constraint_residuals};
+use motion_graph::editing::{Interaction, constraint_residuals};
 use motion_graph::ground::wrap_angle;
 use motion_graph::scene::{CandidateScene, PieceKind, SceneConstraint, SceneSet};
 use serde_json::Value;
