@@ -760,30 +760,29 @@ pub fn solve(
                 .wrapping_add(trial as u64 + 100 * actors as u64);
             // The first count's trials start from casts (a different first actor each) and
             // descend actor by actor.
-            let (start, trial_sigma) = match &stamps {
+            let from_cast = match &stamps {
                 Some((set, c)) if first => {
                     let cast = cast(problem, set, actors, trial, c);
-                    if cast.entries.len() == actors {
-                        if trial > 0 {
-                            let e = search.evaluate_one(&cast.params, actors, &full)?;
-                            steps.push(step("casting", actors, &e, search.evaluations));
-                        }
-                        (cast.params, 0.5)
-                    } else {
-                        (x0.clone(), sigma)
-                    }
+                    (cast.entries.len() == actors).then_some(cast.params)
                 }
-                _ => (x0.clone(), sigma),
+                _ => None,
             };
-            let (x, e) = if trial_sigma < sigma {
-                search.block_sweeps(&start, actors, opts.generations, 2, seed)?
-            } else {
-                let run = Run {
-                    sigma: trial_sigma,
-                    generations: opts.generations,
-                    seed,
-                };
-                search.cma("cma", &start, &free, actors, run)?
+            let (x, e) = match from_cast {
+                Some(start) => {
+                    if trial > 0 {
+                        let e = search.evaluate_one(&start, actors, &full)?;
+                        steps.push(step("casting", actors, &e, search.evaluations));
+                    }
+                    search.block_sweeps(&start, actors, opts.generations, 2, seed)?
+                }
+                None => {
+                    let run = Run {
+                        sigma,
+                        generations: opts.generations,
+                        seed,
+                    };
+                    search.cma("cma", &x0, &free, actors, run)?
+                }
             };
             if opts.trials > 1 && x.len() == actors * problem.space.dims() {
                 let ev = search.evaluate_one(&x, actors, &full)?;

@@ -320,18 +320,13 @@ impl Scoring<'_> {
     /// Energy change of adding each stamp to `union` (Eq. 3.3 coverage, weighted, plus the
     /// stamp's own physics).
     fn scores(&self, union: &BitImage) -> Vec<(usize, f64)> {
-        let pos = self.target.minus(union);
-        let neg = self.outside.minus(union);
-        let w = self.problem.weights.coverage / f64::from(self.problem.target.area.max(1));
+        let uncovered = self.uncovered(union);
         let mut s: Vec<(usize, f64)> = self
             .set
             .entries
             .par_iter()
             .enumerate()
-            .map(|(k, e)| {
-                let gain = f64::from(pos.overlap(&e.stamp)) - f64::from(neg.overlap(&e.stamp));
-                (k, e.solo - w * gain)
-            })
+            .map(|(k, e)| (k, self.stamp_score(&uncovered, e)))
             .collect();
         s.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
         s
@@ -339,12 +334,19 @@ impl Scoring<'_> {
 
     /// [`Self::scores`] of one stamp.
     fn score(&self, entry: usize, union: &BitImage) -> f64 {
-        let Some(e) = self.set.entries.get(entry) else {
-            return f64::INFINITY;
-        };
+        self.set.entries.get(entry).map_or(f64::INFINITY, |e| {
+            self.stamp_score(&self.uncovered(union), e)
+        })
+    }
+
+    /// Target pixels and background pixels `union` leaves uncovered.
+    fn uncovered(&self, union: &BitImage) -> (BitImage, BitImage) {
+        (self.target.minus(union), self.outside.minus(union))
+    }
+
+    fn stamp_score(&self, (pos, neg): &(BitImage, BitImage), e: &StampEntry) -> f64 {
         let w = self.problem.weights.coverage / f64::from(self.problem.target.area.max(1));
-        let gain = f64::from(self.target.minus(union).overlap(&e.stamp))
-            - f64::from(self.outside.minus(union).overlap(&e.stamp));
+        let gain = f64::from(pos.overlap(&e.stamp)) - f64::from(neg.overlap(&e.stamp));
         e.solo - w * gain
     }
 
