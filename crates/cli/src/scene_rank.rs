@@ -16,7 +16,7 @@ use rank::affinity::Affinity;
 use rank::coverage::{Coverage, coverage, k_medoids};
 use rank::graph::DenseGraph;
 use rank::plausibility::{PlausibilityTerms, PlausibilityWeights, SceneMeasures, plausibility};
-use rank::ranking::{Method, RankOptions, Ranking, rank_scenes};
+use rank::ranking::{Method, RankOptions, Ranking, RankingGraph, rank_scenes};
 use rank::similarity::{ClipDistances, Placement, SceneDescriptor, SimilarityWeights};
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -353,7 +353,41 @@ fn collision(ctx: &Ctx, scene: &CandidateScene) -> anyhow::Result<f64> {
             .collect();
         per_frame.push(chars);
     }
-    Ok(rank::plausibility::collision_penalty(&per_frame, 1.0 / fps))
+    let (t0, _) = scene.time_span();
+    Ok(rank::plausibility::collision_penalty(
+        &per_frame,
+        t0,
+        1.0 / fps,
+        &intended_contacts(scene),
+    ))
+}
+
+/// The scene-time spans of each interaction's clips (from the first clip's start to the last
+/// one's end, both characters), where their bodies are meant to meet.
+fn intended_contacts(scene: &CandidateScene) -> Vec<rank::plausibility::IntendedContact> {
+    let span = |c: usize, e: usize| -> Option<(f64, f64)> {
+        let ch = scene.characters.get(c)?;
+        let p = ch.pieces.iter().find(|p| {
+            p.len > 0 && matches!(&p.kind, PieceKind::EventClip { event, .. } if *event == e)
+        })?;
+        let a = *ch.times.get(p.start as usize)?;
+        let b = *ch.times.get((p.start + p.len - 1) as usize)?;
+        Some((a, b))
+    };
+    scene
+        .constraints
+        .iter()
+        .filter_map(|k| {
+            let (a0, a1) = span(k.active, k.event)?;
+            let (b0, b1) = span(k.responsive, k.event)?;
+            Some(rank::plausibility::IntendedContact {
+                a: k.active,
+                b: k.responsive,
+                from: a0.min(b0),
+                to: a1.max(b1),
+            })
+        })
+        .collect()
 }
 
 fn measures(
@@ -375,9 +409,7 @@ fn measures(
 struct Prepared {
     measures: Vec<SceneMeasures>,
     distances: Vec<f64>,
-    graph: DenseGraph,
-    /// Directed non-zero edges of the ranking graph.
-    graph_edges: usize,
+    graph: RankingGraph,
     clusters: rank::coverage::Medoids,
     seconds: BTreeMap<&'static str, f64>,
 }
@@ -413,8 +445,10 @@ fn prepare(ctx: &Ctx, a: &SetArgs, quiet: bool) -> anyhow::Result<Prepared> {
     };
     let distances = rank::similarity::distance_matrix(&descriptors, &clips, &w)?;
     let sim = rank::similarity::similarity_matrix(&distances, n, w.epsilon);
-    let graph =
-        DenseGraph::from_similarity(n, &sim, "scene similarity")?.nearest_neighbours(a.neighbours);
+    let graph = RankingGraph::new(
+        &DenseGraph::from_similarity(n, &sim, "scene similarity")?.nearest_neighbours(a.neighbours),
+        a.alpha,
+    )?;
     seconds.insert("distances", t.elapsed().as_secs_f64());
     let t = Instant::now();
     let clusters = k_medoids(&distances, n, a.clusters, 8, a.seed)?;
@@ -422,14 +456,10 @@ fn prepare(ctx: &Ctx, a: &SetArgs, quiet: bool) -> anyhow::Result<Prepared> {
     if let Some(dir) = &a.dump {
         dump(dir, &descriptors, &clips, &w, &measures_v, &clusters)?;
     }
-    let graph_edges = (0..n)
-        .map(|u| graph.row(u).iter().filter(|w| **w > 0.0).count())
-        .sum();
     Ok(Prepared {
         measures: measures_v,
         distances,
         graph,
-        graph_edges,
         clusters,
         seconds,
     })
@@ -494,7 +524,6 @@ fn rank_with(
     let o = RankOptions {
         method,
         damping: a.damping,
-        alpha: a.alpha,
         ..Default::default()
     };
     Ok((terms, rank_scenes(&penalties, &p.graph, &o)?))
@@ -566,7 +595,7 @@ pub fn run_rank(a: &RankArgs) -> anyhow::Result<()> {
             "ranked": top.iter().map(|&i| ctx.set.scenes[i].index).collect::<Vec<_>>(),
             "coverage": cov,
             "cluster_sizes": cluster_sizes(&p.clusters),
-            "graph_edges": p.graph_edges,
+            "graph_edges": p.graph.edges(),
             "weights": w,
             "seconds": seconds,
             "rerank": reranks,

@@ -28,6 +28,7 @@ pub struct DivRankOptions {
     pub reinforcement: Reinforcement,
     /// Stop when ‖p_{T+1} − p_T‖₁ < n·tol.
     pub tol: f64,
+    /// Walk steps at most.
     pub max_iter: usize,
 }
 
@@ -54,82 +55,194 @@ pub fn divrank_iterations(
     prior: Option<&[f64]>,
     opts: &DivRankOptions,
 ) -> Result<(Vec<f64>, usize)> {
-    let n = g.len();
-    if n == 0 {
-        return Ok((Vec::new(), 0));
-    }
-    for (name, v) in [("alpha", opts.alpha), ("damping", opts.damping)] {
-        if !(0.0..=1.0).contains(&v) {
+    OrganicWalk::new(g, opts.alpha)?.divrank(prior, opts)
+}
+
+/// The organic walk p0 of a graph for one α, kept in both row and column order so that the
+/// reinforced walk's two sums per step are both gathers. It depends on the graph and α only, so
+/// re-ranking with a new prior reuses it.
+#[derive(Clone, Debug)]
+pub struct OrganicWalk {
+    alpha: f64,
+    /// p0(u, ·) including the self-link: `row_cols[k]`, `row_p0[k]` for k in `row_start[u]..row_start[u+1]`.
+    row_start: Vec<usize>,
+    row_cols: Vec<u32>,
+    row_p0: Vec<f64>,
+    /// p0(·, v) for each target v: sources `col_rows[k]`, values `col_p0[k]`.
+    col_start: Vec<usize>,
+    col_rows: Vec<u32>,
+    col_p0: Vec<f64>,
+}
+
+impl OrganicWalk {
+    pub fn new(g: &DenseGraph, alpha: f64) -> Result<Self> {
+        check_unit("alpha", alpha)?;
+        let n = g.len();
+        if u32::try_from(n).is_err() {
             return Err(RankError::Invalid {
-                what: name.into(),
-                why: format!("{v} is not in [0, 1]"),
+                what: "graph".into(),
+                why: format!("{n} nodes is more than the walk can index"),
             });
         }
-    }
-    let prior = normalised_prior(n, prior)?;
-    // Organic transition matrix p0 over the non-zero edges plus the self-link.
-    let rows = SparseRows::from_dense(g);
-    let mut p0: Vec<f64> = Vec::with_capacity(rows.vals.len());
-    let mut stay = vec![0.0; n];
-    for (u, s) in stay.iter_mut().enumerate() {
-        let (cols, vals) = rows.row(u);
-        let deg: f64 = cols
-            .iter()
-            .zip(vals)
-            .filter(|(v, _)| **v != u)
-            .map(|(_, w)| w)
-            .sum();
-        for (v, w) in cols.iter().zip(vals) {
-            p0.push(if deg > 0.0 && *v != u {
-                opts.alpha * w / deg
-            } else {
-                0.0
-            });
-        }
-        *s = if deg > 0.0 { 1.0 - opts.alpha } else { 1.0 };
-    }
-    let mut p = vec![1.0 / n as f64; n];
-    let mut visits = p.clone();
-    let mut next = vec![0.0; n];
-    let mut iterations = 0;
-    for _ in 0..opts.max_iter {
-        iterations += 1;
-        let reinf: &[f64] = match opts.reinforcement {
-            Reinforcement::Pointwise => &p,
-            Reinforcement::Cumulative => &visits,
-        };
-        // next(v) = (1 − λ)·p*(v)·Σ_u p(u) + λ Σ_u p(u)·p0(u,v)·N(v)/D(u).
-        let mass: f64 = p.iter().sum();
-        for (nv, pv) in next.iter_mut().zip(&prior) {
-            *nv = (1.0 - opts.damping) * pv * mass;
-        }
+        let rows = SparseRows::from_dense(g);
+        let mut row_start = Vec::with_capacity(n + 1);
+        let mut row_cols = Vec::with_capacity(rows.cols.len() + n);
+        let mut row_p0 = Vec::with_capacity(rows.cols.len() + n);
+        let mut in_degree = vec![0usize; n];
+        row_start.push(0);
         for u in 0..n {
-            let (a, b) = (rows.start[u], rows.start[u + 1]);
-            let cols = &rows.cols[a..b];
-            let w = &p0[a..b];
-            let d: f64 =
-                stay[u] * reinf[u] + cols.iter().zip(w).map(|(v, x)| x * reinf[*v]).sum::<f64>();
-            if d <= 0.0 {
-                // Nothing reachable has been visited: the walk stays put.
-                next[u] += opts.damping * p[u];
-                continue;
+            let (cols, vals) = rows.row(u);
+            let deg: f64 = cols
+                .iter()
+                .zip(vals)
+                .filter(|(v, _)| **v != u)
+                .map(|(_, w)| w)
+                .sum();
+            if deg > 0.0 {
+                for (v, w) in cols.iter().zip(vals).filter(|(v, _)| **v != u) {
+                    row_cols.push(*v as u32);
+                    row_p0.push(alpha * w / deg);
+                    in_degree[*v] += 1;
+                }
             }
-            let f = opts.damping * p[u] / d;
-            next[u] += f * stay[u] * reinf[u];
-            for (v, x) in cols.iter().zip(w) {
-                next[*v] += f * x * reinf[*v];
+            row_cols.push(u as u32);
+            row_p0.push(if deg > 0.0 { 1.0 - alpha } else { 1.0 });
+            in_degree[u] += 1;
+            row_start.push(row_cols.len());
+        }
+        let mut col_start = Vec::with_capacity(n + 1);
+        col_start.push(0);
+        for d in &in_degree {
+            col_start.push(col_start.last().copied().unwrap_or(0) + d);
+        }
+        let mut fill = col_start.clone();
+        let mut col_rows = vec![0u32; row_cols.len()];
+        let mut col_p0 = vec![0.0; row_cols.len()];
+        for u in 0..n {
+            for k in row_start[u]..row_start[u + 1] {
+                let v = row_cols[k] as usize;
+                col_rows[fill[v]] = u as u32;
+                col_p0[fill[v]] = row_p0[k];
+                fill[v] += 1;
             }
         }
-        let err: f64 = p.iter().zip(&next).map(|(a, b)| (a - b).abs()).sum();
-        std::mem::swap(&mut p, &mut next);
-        for (c, x) in visits.iter_mut().zip(&p) {
-            *c += x;
+        Ok(Self {
+            alpha,
+            row_start,
+            row_cols,
+            row_p0,
+            col_start,
+            col_rows,
+            col_p0,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.row_start.len().saturating_sub(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
+    /// Runs the reinforced walk; `opts.alpha` is ignored (the walk's own α is used). Returns
+    /// the scores and the walk steps taken.
+    pub fn divrank(
+        &self,
+        prior: Option<&[f64]>,
+        opts: &DivRankOptions,
+    ) -> Result<(Vec<f64>, usize)> {
+        let n = self.len();
+        if n == 0 {
+            return Ok((Vec::new(), 0));
         }
-        if err < n as f64 * opts.tol {
-            break;
+        check_unit("damping", opts.damping)?;
+        let prior = normalised_prior(n, prior)?;
+        let threshold = n as f64 * opts.tol;
+        let mut p = vec![1.0 / n as f64; n];
+        let mut visits = p.clone();
+        let mut next = vec![0.0; n];
+        // f(u) = λ·p(u)/D(u): what u sends per unit of p0·N along its reinforced edges.
+        let mut f = vec![0.0; n];
+        for it in 1..=opts.max_iter {
+            let reinf: &[f64] = match opts.reinforcement {
+                Reinforcement::Pointwise => &p,
+                Reinforcement::Cumulative => &visits,
+            };
+            self.step(&p, reinf, &prior, opts.damping, &mut f, &mut next);
+            let err: f64 = p.iter().zip(&next).map(|(a, b)| (a - b).abs()).sum();
+            std::mem::swap(&mut p, &mut next);
+            if opts.reinforcement == Reinforcement::Cumulative {
+                for (c, x) in visits.iter_mut().zip(&p) {
+                    *c += x;
+                }
+            }
+            if err < threshold {
+                return Ok((p, it));
+            }
+        }
+        Ok((p, opts.max_iter))
+    }
+
+    /// One step of the reinforced walk with reinforcement N:
+    /// next(v) = (1 − λ)·p*(v)·Σp + N(v)·Σ_u f(u)·p0(u,v), f(u) = λ·p(u)/D(u),
+    /// D(u) = Σ_v p0(u,v)·N(v); a walker with nothing visited in reach stays put.
+    fn step(
+        &self,
+        p: &[f64],
+        reinf: &[f64],
+        prior: &[f64],
+        lambda: f64,
+        f: &mut [f64],
+        next: &mut [f64],
+    ) {
+        let mass: f64 = p.iter().sum();
+        for (u, fu) in f.iter_mut().enumerate() {
+            let (a, b) = (self.row_start[u], self.row_start[u + 1]);
+            let d = gather_dot(&self.row_cols[a..b], &self.row_p0[a..b], reinf);
+            *fu = if d > 0.0 { lambda * p[u] / d } else { 0.0 };
+        }
+        for (v, nv) in next.iter_mut().enumerate() {
+            let (a, b) = (self.col_start[v], self.col_start[v + 1]);
+            let inflow = gather_dot(&self.col_rows[a..b], &self.col_p0[a..b], f);
+            let stuck = if f[v] == 0.0 { lambda * p[v] } else { 0.0 };
+            *nv = (1.0 - lambda) * prior[v] * mass + reinf[v] * inflow + stuck;
         }
     }
-    Ok((p, iterations))
+}
+
+/// Σ_k vals[k]·x[idx[k]] with four partial sums, so the adds do not wait on each other.
+fn gather_dot(idx: &[u32], vals: &[f64], x: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let mut i = idx.chunks_exact(4);
+    let mut v = vals.chunks_exact(4);
+    for (ic, vc) in (&mut i).zip(&mut v) {
+        for l in 0..4 {
+            acc[l] += vc[l] * x.get(ic[l] as usize).copied().unwrap_or(0.0);
+        }
+    }
+    let tail: f64 = i
+        .remainder()
+        .iter()
+        .zip(v.remainder())
+        .map(|(j, w)| w * x.get(*j as usize).copied().unwrap_or(0.0))
+        .sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+fn check_unit(name: &str, v: f64) -> Result<()> {
+    if (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(RankError::Invalid {
+            what: name.into(),
+            why: format!("{v} is not in [0, 1]"),
+        })
+    }
 }
 
 #[cfg(test)]
@@ -202,5 +315,80 @@ mod tests {
             [0.348753, 0.202588, 0.155764, 0.077988, 0.071947],
             1e-5,
         );
+    }
+
+    /// The sparse two-gather walk equals the definition evaluated densely, on a random
+    /// weighted directed graph with an isolated node, for both reinforcements.
+    #[test]
+    fn sparse_walk_matches_the_dense_definition() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let n = 23;
+        let mut w: Vec<f64> = (0..n * n)
+            .map(|_| {
+                if rng.random::<f64>() < 0.3 {
+                    rng.random::<f64>()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        for u in 0..n {
+            w[u * n + u] = 0.0;
+            w[u * n + 7] = 0.0;
+            w[7 * n + u] = 0.0;
+        }
+        let g = DenseGraph::new(n, w.clone(), "t").unwrap();
+        let prior: Vec<f64> = (0..n).map(|i| 1.0 + (i % 5) as f64).collect();
+        let (alpha, lambda) = (0.3, 0.8);
+        for reinforcement in [Reinforcement::Pointwise, Reinforcement::Cumulative] {
+            let o = DivRankOptions {
+                alpha,
+                damping: lambda,
+                reinforcement,
+                tol: 0.0,
+                max_iter: 40,
+            };
+            let (fast, _) = divrank_iterations(&g, Some(&prior), &o).unwrap();
+            // Dense: p0 with self-links, then 40 steps of the definition.
+            let ps: f64 = prior.iter().sum();
+            let mut p0 = vec![0.0; n * n];
+            for u in 0..n {
+                let deg: f64 = w[u * n..(u + 1) * n].iter().sum();
+                for v in 0..n {
+                    p0[u * n + v] = if deg > 0.0 {
+                        alpha * w[u * n + v] / deg
+                    } else {
+                        0.0
+                    };
+                }
+                p0[u * n + u] = if deg > 0.0 { 1.0 - alpha } else { 1.0 };
+            }
+            let mut p = vec![1.0 / n as f64; n];
+            let mut visits = p.clone();
+            for _ in 0..40 {
+                let r = if reinforcement == Reinforcement::Pointwise {
+                    &p
+                } else {
+                    &visits
+                };
+                let mut next = vec![0.0; n];
+                for u in 0..n {
+                    let d: f64 = (0..n).map(|v| p0[u * n + v] * r[v]).sum();
+                    for v in 0..n {
+                        next[v] += p[u]
+                            * ((1.0 - lambda) * prior[v] / ps + lambda * p0[u * n + v] * r[v] / d);
+                    }
+                }
+                p = next;
+                for (c, x) in visits.iter_mut().zip(&p) {
+                    *c += x;
+                }
+            }
+            for (a, b) in fast.iter().zip(&p) {
+                assert!((a - b).abs() < 1e-13, "{reinforcement:?}: {a} vs {b}");
+            }
+            assert!(fast[7] > 0.0 && (fast.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
     }
 }

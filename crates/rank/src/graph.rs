@@ -94,6 +94,15 @@ impl SparseRows {
         Self { start, cols, vals }
     }
 
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     /// (targets, weights) of `u`'s out-edges.
     pub fn row(&self, u: usize) -> (&[usize], &[f64]) {
         let (a, b) = (self.start[u], self.start[u + 1]);

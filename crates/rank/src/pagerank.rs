@@ -59,7 +59,16 @@ pub fn normalised_prior(n: usize, prior: Option<&[f64]>) -> Result<Vec<f64>> {
 /// Stationary scores (summing to 1). Edges are followed in proportion to their weight; the
 /// mass of nodes without out-edges ("dangling") goes to the prior, as networkx does.
 pub fn pagerank(g: &DenseGraph, prior: Option<&[f64]>, opts: &PageRankOptions) -> Result<Vec<f64>> {
-    let n = g.len();
+    pagerank_rows(&SparseRows::from_dense(g), prior, opts)
+}
+
+/// [`pagerank`] over a graph already in sparse rows (re-ranking keeps them).
+pub fn pagerank_rows(
+    rows: &SparseRows,
+    prior: Option<&[f64]>,
+    opts: &PageRankOptions,
+) -> Result<Vec<f64>> {
+    let n = rows.len();
     if n == 0 {
         return Ok(Vec::new());
     }
@@ -70,7 +79,6 @@ pub fn pagerank(g: &DenseGraph, prior: Option<&[f64]>, opts: &PageRankOptions) -
         });
     }
     let p = normalised_prior(n, prior)?;
-    let rows = SparseRows::from_dense(g);
     let deg: Vec<f64> = (0..n).map(|u| rows.row(u).1.iter().sum()).collect();
     let mut x = p.clone();
     let mut next = vec![0.0; n];

@@ -197,15 +197,43 @@ pub fn penetration(a: &[Sphere], b: &[Sphere]) -> f64 {
     s
 }
 
-/// P_col: `frames[f][c]` are character c's spheres at frame f; the sum over frames and
-/// character pairs of the penetration depth, times the frame time (m·s). Interaction frames
-/// where contact is intended can be left out by the caller.
-pub fn collision_penalty(frames: &[Vec<Vec<Sphere>>], frame_time: f64) -> f64 {
+/// A span of scene time in which two characters are meant to touch: both play the clips of one
+/// of their interaction events (a punch landing, a grab). P_col leaves the pair out there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntendedContact {
+    pub a: usize,
+    pub b: usize,
+    /// Scene time span (s), inclusive.
+    pub from: f64,
+    pub to: f64,
+}
+
+impl IntendedContact {
+    fn covers(&self, i: usize, j: usize, t: f64) -> bool {
+        ((self.a == i && self.b == j) || (self.a == j && self.b == i))
+            && t >= self.from
+            && t <= self.to
+    }
+}
+
+/// P_col: `frames[f][c]` are character c's spheres at frame f (scene time `t0 + f·frame_time`);
+/// the sum over frames and character pairs of the penetration depth, times the frame time (m·s).
+/// Pairs inside one of the `intended` contacts at that time are not counted: the thesis
+/// penalises collisions, and the contacts its interactions ask for are not collisions.
+pub fn collision_penalty(
+    frames: &[Vec<Vec<Sphere>>],
+    t0: f64,
+    frame_time: f64,
+    intended: &[IntendedContact],
+) -> f64 {
     let mut s = 0.0;
-    for chars in frames {
+    for (f, chars) in frames.iter().enumerate() {
+        let t = t0 + f as f64 * frame_time;
         for (i, a) in chars.iter().enumerate() {
-            for b in chars.iter().skip(i + 1) {
-                s += penetration(a, b);
+            for (j, b) in chars.iter().enumerate().skip(i + 1) {
+                if !intended.iter().any(|c| c.covers(i, j, t)) {
+                    s += penetration(a, b);
+                }
             }
         }
     }
@@ -255,8 +283,21 @@ mod tests {
         };
         // Radii 0.2 + 0.1 at distance 0.25: 0.05 deep; a third far away.
         let frame = vec![vec![s(0.0, 0.2)], vec![s(0.25, 0.1)], vec![s(5.0, 0.1)]];
-        let p = collision_penalty(&[frame.clone(), frame], 0.5);
+        let frames = [frame.clone(), frame];
+        let p = collision_penalty(&frames, 0.0, 0.5, &[]);
         assert!((p - 0.05).abs() < 1e-12);
+        // An intended contact of characters 1 and 0 over the second frame (t = 0.5) only.
+        let hit = IntendedContact {
+            a: 1,
+            b: 0,
+            from: 0.4,
+            to: 0.6,
+        };
+        let p = collision_penalty(&frames, 0.0, 0.5, &[hit]);
+        assert!((p - 0.025).abs() < 1e-12, "{p}");
+        // The same span for another pair excludes nothing.
+        let other = IntendedContact { a: 2, ..hit };
+        assert!((collision_penalty(&frames, 0.0, 0.5, &[other]) - 0.05).abs() < 1e-12);
         let pr = prior_from_penalties(&[1.0, 2.0, 3.0]);
         assert!((pr.iter().sum::<f64>() - 1.0).abs() < 1e-12 && pr[0] > pr[1] && pr[1] > pr[2]);
         let sd = (2.0f64 / 3.0).sqrt();

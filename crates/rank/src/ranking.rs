@@ -3,9 +3,9 @@
 //! (pointwise or cumulative) with the same prior. Re-ranking with new weights only recomputes
 //! the penalties and this step; the similarity graph is kept.
 
-use crate::divrank::{DivRankOptions, Reinforcement, divrank_iterations};
-use crate::graph::{DenseGraph, top_k};
-use crate::pagerank::{PageRankOptions, pagerank};
+use crate::divrank::{DivRankOptions, OrganicWalk, Reinforcement};
+use crate::graph::{DenseGraph, SparseRows, top_k};
+use crate::pagerank::{PageRankOptions, pagerank_rows};
 use crate::plausibility::prior_from_penalties;
 use crate::{RankError, Result};
 use serde::{Deserialize, Serialize};
@@ -35,8 +35,6 @@ pub struct RankOptions {
     pub method: Method,
     /// PageRank's d / DivRank's λ.
     pub damping: f64,
-    /// DivRank's α.
-    pub alpha: f64,
     /// Convergence: ‖Δ‖₁ < n·tol. 1e-8 by default: on the three example sets (1000 scenes
     /// each, 30-NN graph) the pointwise DivRank top 10 is the same as at 1e-10 with 30–55 %
     /// fewer iterations; 1e-7 already changes it.
@@ -48,7 +46,6 @@ impl Default for RankOptions {
         Self {
             method: Method::Divrank,
             damping: 0.85,
-            alpha: 0.25,
             tol: 1e-8,
         }
     }
@@ -64,8 +61,45 @@ pub struct Ranking {
     pub iterations: usize,
 }
 
+/// The similarity graph in the forms the walks iterate over, built once per scene set so that
+/// re-ranking with new plausibility weights only runs the walks.
+#[derive(Clone, Debug)]
+pub struct RankingGraph {
+    rows: SparseRows,
+    walk: OrganicWalk,
+}
+
+impl RankingGraph {
+    /// `alpha` is DivRank's α (0.25 by default in the thesis' source).
+    pub fn new(similarity: &DenseGraph, alpha: f64) -> Result<Self> {
+        Ok(Self {
+            rows: SparseRows::from_dense(similarity),
+            walk: OrganicWalk::new(similarity, alpha)?,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// Directed non-zero edges (self-links excluded).
+    pub fn edges(&self) -> usize {
+        (0..self.len())
+            .map(|u| self.rows.row(u).0.iter().filter(|v| **v != u).count())
+            .sum()
+    }
+}
+
 /// Ranks n scenes from their penalties P (smaller is more plausible) and the similarity graph.
-pub fn rank_scenes(penalties: &[f64], similarity: &DenseGraph, o: &RankOptions) -> Result<Ranking> {
+pub fn rank_scenes(
+    penalties: &[f64],
+    similarity: &RankingGraph,
+    o: &RankOptions,
+) -> Result<Ranking> {
     let n = penalties.len();
     if similarity.len() != n {
         return Err(RankError::Length {
@@ -86,8 +120,8 @@ pub fn rank_scenes(penalties: &[f64], similarity: &DenseGraph, o: &RankOptions) 
     let mut iterations = 0;
     let scores = match o.method {
         Method::Quality => prior,
-        Method::Visualrank => pagerank(
-            similarity,
+        Method::Visualrank => pagerank_rows(
+            &similarity.rows,
             Some(&prior),
             &PageRankOptions {
                 damping: o.damping,
@@ -96,11 +130,10 @@ pub fn rank_scenes(penalties: &[f64], similarity: &DenseGraph, o: &RankOptions) 
             },
         )?,
         Method::Divrank | Method::DivrankCumulative => {
-            let (p, it) = divrank_iterations(
-                similarity,
+            let (p, it) = similarity.walk.divrank(
                 Some(&prior),
                 &DivRankOptions {
-                    alpha: o.alpha,
+                    alpha: similarity.walk.alpha(),
                     damping: o.damping,
                     reinforcement: if o.method == Method::Divrank {
                         Reinforcement::Pointwise
@@ -157,7 +190,8 @@ mod tests {
         let penalties: Vec<f64> = (0..n)
             .map(|i| if i < per { 1.0 } else { 1.5 } + rng.random::<f64>())
             .collect();
-        let g = DenseGraph::from_similarity(n, &similarity_matrix(&d, n, 0.01), "t").unwrap();
+        let dense = DenseGraph::from_similarity(n, &similarity_matrix(&d, n, 0.01), "t").unwrap();
+        let g = RankingGraph::new(&dense, 0.25).unwrap();
         let clusters = k_medoids(&d, n, k, 4, 1).unwrap();
         let hit = |m: Method| {
             let o = RankOptions {
