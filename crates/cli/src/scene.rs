@@ -128,7 +128,21 @@ fn peak_memory_mib() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
-const DB_LINK: &str = "db_dir.txt";
+pub(crate) const DB_LINK: &str = "db_dir.txt";
+
+/// The motion directory of a scene set: `--db` when given, else the one `scene generate`
+/// recorded in the set's directory.
+pub(crate) fn db_dir(scenes: &std::path::Path, db: Option<&PathBuf>) -> anyhow::Result<PathBuf> {
+    if let Some(d) = db {
+        return Ok(d.clone());
+    }
+    let p = scenes.join(DB_LINK);
+    Ok(PathBuf::from(
+        std::fs::read_to_string(&p)
+            .with_context(|| format!("reading '{}' (or pass --db)", p.display()))?
+            .trim(),
+    ))
+}
 
 fn load_pairs(db_dir: &Path) -> anyhow::Result<Vec<InteractionPair>> {
     let p = db_dir.join(pipeline::PAIRS_FILE);
@@ -282,17 +296,7 @@ fn motion_io_write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 
 fn export(a: &ExportArgs) -> anyhow::Result<()> {
     let set = SceneSet::load(&a.scenes)?;
-    let db_dir = match &a.db {
-        Some(d) => d.clone(),
-        None => {
-            let p = a.scenes.join(DB_LINK);
-            PathBuf::from(
-                std::fs::read_to_string(&p)
-                    .with_context(|| format!("reading {} (or pass --db)", p.display()))?
-                    .trim(),
-            )
-        }
-    };
+    let db_dir = db_dir(&a.scenes, a.db.as_ref())?;
     let db = motion_graph::db::MotionDb::load_cache(&db_dir)
         .with_context(|| format!("loading the database in {}", db_dir.display()))?;
     if db.checksum != set.info.db_checksum {

@@ -4,6 +4,7 @@
 //! connecting spans between a character's events (ground transform and duration) and the
 //! plausibility measurements.
 
+use crate::scene::DB_LINK;
 use anyhow::{Context, bail};
 use motion_graph::Ground2;
 use motion_graph::db::MotionDb;
@@ -22,9 +23,6 @@ use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
-
-/// Where `choreo scene generate` records the motion directory.
-const DB_LINK: &str = "db_dir.txt";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SceneMethod {
@@ -224,17 +222,7 @@ fn load(a: &SetArgs) -> anyhow::Result<Ctx> {
     if set.scenes.is_empty() {
         bail!("'{}': the set has no scenes", a.scenes.display());
     }
-    let db_dir = match &a.db {
-        Some(d) => d.clone(),
-        None => {
-            let p = a.scenes.join(DB_LINK);
-            PathBuf::from(
-                std::fs::read_to_string(&p)
-                    .with_context(|| format!("reading '{}' (or pass --db)", p.display()))?
-                    .trim(),
-            )
-        }
-    };
+    let db_dir = crate::scene::db_dir(&a.scenes, a.db.as_ref())?;
     let (db, segments, _graph, paths) = pipeline::load(&db_dir)
         .with_context(|| format!("loading the motion directory '{}'", db_dir.display()))?;
     if db.checksum != set.info.db_checksum {
