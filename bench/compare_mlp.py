@@ -71,6 +71,7 @@ def main():
             "torch_gflops": flops / sec / 1e9,
             "choreo_us_per_step": ours["us_per_step"],
             "choreo_gflops": ours["gflops"],
+            "choreo_isa": ours.get("isa"),
             "speedup": sec * 1e6 / ours["us_per_step"],
         }))
 

@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
 use rl::dql::{DqlOptions, Learner, Method, Strategy, evaluate_policy};
 use rl::env::{Env, TaskKind};
-use rl::mlp::{Adam, Mlp, MlpSpec, Workspace};
+use rl::mlp::{Adam, Isa, Mlp, MlpSpec, Workspace};
 use rl::plot::{PALETTE, Series, write_png};
 use rl::replay::Transition;
 use rl::trajopt::{self, TrajOptOptions};
@@ -156,6 +156,9 @@ pub struct BenchMlpArgs {
     pub iters: usize,
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,
+    /// Kernel instruction set: scalar, avx2 or avx512 (default: the widest this CPU has).
+    #[arg(long)]
+    pub isa: Option<String>,
     #[arg(long)]
     pub json: bool,
 }
@@ -768,7 +771,7 @@ struct BenchMlpReport {
     layers: String,
     us_per_step: f64,
     gflops: f64,
-    avx2_fma: bool,
+    isa: String,
 }
 
 /// `choreo bench mlp`: forward + MSE + backward + Adam on the 60→64→64→34 tanh net.
@@ -782,6 +785,13 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
         outputs: 34,
     };
     let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let isa = match &args.isa {
+        None => Isa::best(),
+        Some(name) => Isa::from_name(name).with_context(|| {
+            let have: Vec<&str> = Isa::available().iter().map(|i| i.name()).collect();
+            format!("--isa {name}: expected one of {have:?} (what this CPU runs)")
+        })?,
+    };
     let mut net = Mlp::new(&spec, &mut rng)?;
     let mut adam = Adam::new(net.n_params(), 1e-4);
     let b = args.batch;
@@ -791,12 +801,12 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
     let t: Vec<f32> = (0..b * 34)
         .map(|i| ((i * 104_729 % 1000) as f32 / 1000.0) - 0.5)
         .collect();
-    let (mut ws, mut d, mut g) = (Workspace::default(), Vec::new(), Vec::new());
+    let (mut ws, mut d, mut g) = (Workspace::with_isa(isa), Vec::new(), Vec::new());
     let mut step = |net: &mut Mlp| -> anyhow::Result<()> {
         net.forward(&x, b, &mut ws)?;
         Mlp::mse_grad(&ws, &t, &mut d)?;
         net.backward(&mut ws, &d, &mut g, None)?;
-        adam.step(&mut net.params, &g)?;
+        adam.step_on(isa, &mut net.params, &g)?;
         Ok(())
     };
     for _ in 0..args.iters / 10 + 1 {
@@ -814,25 +824,20 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
     let sec = times[times.len() / 2];
     let flops =
         2.0 * b as f64 * (2 * net.macs_per_sample() + net.backward_input_macs_per_sample()) as f64;
-    #[cfg(target_arch = "x86_64")]
-    let simd =
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
-    #[cfg(not(target_arch = "x86_64"))]
-    let simd = false;
     let r = BenchMlpReport {
         batch: b,
         params: net.n_params(),
         layers: "tanh 60-64-64-34 (linear output)".into(),
         us_per_step: sec * 1e6,
         gflops: flops / sec / 1e9,
-        avx2_fma: simd,
+        isa: isa.name().into(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         println!(
-            "batch {}: {:.2} µs per forward+backward+Adam step, {:.1} GFLOP/s ({} parameters)",
-            r.batch, r.us_per_step, r.gflops, r.params
+            "batch {}: {:.2} µs per forward+backward+Adam step, {:.1} GFLOP/s ({} parameters, {})",
+            r.batch, r.us_per_step, r.gflops, r.params, r.isa
         );
     }
     Ok(())

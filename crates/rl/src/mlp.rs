@@ -6,10 +6,15 @@
 //! All weights live in one flat vector (so Adam, target-network copies and serialisation are
 //! single passes). A dense block stores W as [inputs × outputs] rows, so forward (Y = X·W),
 //! the weight gradient (dW = Xᵀ·dZ) and the input gradient (dX = dZ·Wᵀ, with a transposed
-//! scratch copy) are all the same register-blocked kernel C += A·B with B contiguous along
-//! the output; on x86-64 with AVX2+FMA a copy of the kernel compiled for those features is
-//! chosen at run time.
+//! scratch copy of W) are all one register-blocked kernel C = A·B with B contiguous along
+//! the output, with the bias + tanh and the tanh derivative fused into its stores (see
+//! [`kernels`]: scalar, AVX2+FMA and AVX-512 instances, the widest chosen at run time).
+//! After the first call with a given batch size, a step allocates nothing.
 
+pub mod kernels;
+
+pub use kernels::Isa;
+use kernels::{AdamStep, Epilogue, Shape};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -68,7 +73,8 @@ pub struct Mlp {
     pub params: Vec<f32>,
 }
 
-/// Activations of the last batched forward pass (kept for backward) and scratch.
+/// Activations of the last batched forward pass (kept for backward), preallocated scratch,
+/// and the instruction set the kernels run on.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
     /// acts[0] = input, acts[s + 1] = output of stage s.
@@ -76,9 +82,24 @@ pub struct Workspace {
     batch: usize,
     delta: Vec<f32>,
     delta_prev: Vec<f32>,
+    /// Transposed weights of the block being backpropagated.
+    wt: Vec<f32>,
+    isa: Isa,
 }
 
 impl Workspace {
+    /// A workspace whose kernels run on `isa` (the default is [`Isa::best`]).
+    pub fn with_isa(isa: Isa) -> Workspace {
+        Workspace {
+            isa,
+            ..Workspace::default()
+        }
+    }
+
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
     /// Output of the last forward pass (batch × outputs).
     pub fn output(&self) -> &[f32] {
         self.acts.last().map(|v| v.as_slice()).unwrap_or(&[])
@@ -199,36 +220,39 @@ impl Mlp {
         ws: &'w mut Workspace,
     ) -> Result<&'w [f32], MlpError> {
         check("network input", batch * self.n_inputs(), x.len())?;
+        let isa = ws.isa;
         ws.acts.resize_with(self.stages.len() + 1, Vec::new);
         ws.batch = batch;
         ws.acts[0].clear();
         ws.acts[0].extend_from_slice(x);
         for (s, st) in self.stages.iter().enumerate() {
             let (done, rest) = ws.acts.split_at_mut(s + 1);
-            let input = &done[s];
-            let out = &mut rest[0];
+            let (Some(input), Some(out)) = (done.last(), rest.first_mut()) else {
+                return Err(MlpError::Spec("workspace activations missing".into()));
+            };
             out.resize(batch * st.n_out, 0.0);
             for blk in &st.blocks {
-                let bias = &self.params[blk.b_off..blk.b_off + blk.out_len];
-                for r in 0..batch {
-                    let o = r * st.n_out + blk.out_start;
-                    out[o..o + blk.out_len].copy_from_slice(bias);
-                }
-                gemm(
-                    batch,
-                    blk.out_len,
-                    blk.in_len,
-                    &input[blk.in_start..],
-                    st.n_in,
-                    1,
-                    &self.params[blk.w_off..blk.b_off],
-                    blk.out_len,
-                    &mut out[blk.out_start..],
-                    st.n_out,
-                );
-            }
-            if st.tanh {
-                tanh_in_place(out);
+                let shape = Shape {
+                    m: batch,
+                    n: blk.out_len,
+                    k: blk.in_len,
+                    a_rs: st.n_in,
+                    a_cs: 1,
+                    b_rs: blk.out_len,
+                    c_rs: st.n_out,
+                };
+                let epi = Epilogue::Bias {
+                    bias: self.param_slice(blk.b_off, blk.out_len)?,
+                    tanh: st.tanh,
+                };
+                kernels::gemm(
+                    isa,
+                    &shape,
+                    from(input, blk.in_start),
+                    self.weights(blk)?,
+                    from_mut(out, blk.out_start),
+                    epi,
+                )?;
             }
         }
         Ok(ws.output())
@@ -237,6 +261,33 @@ impl Mlp {
     /// Single-sample forward (convenience for control loops).
     pub fn predict(&self, x: &[f32], ws: &mut Workspace) -> Result<Vec<f32>, MlpError> {
         Ok(self.forward(x, 1, ws)?.to_vec())
+    }
+
+    fn param_slice(&self, off: usize, len: usize) -> Result<&[f32], MlpError> {
+        self.params
+            .get(off..off + len)
+            .ok_or(MlpError::Spec(format!(
+                "parameters {off}..{} outside the {} parameters",
+                off + len,
+                self.params.len()
+            )))
+    }
+
+    fn weights(&self, b: &Block) -> Result<&[f32], MlpError> {
+        self.param_slice(b.w_off, b.in_len * b.out_len)
+    }
+
+    /// Whether the blocks' weights and biases cover the parameter vector exactly, in order
+    /// (so that backward overwrites every gradient entry).
+    fn blocks_tile_params(&self) -> bool {
+        let mut off = 0;
+        for b in self.stages.iter().flat_map(|s| &s.blocks) {
+            if b.w_off != off || b.b_off != off + b.in_len * b.out_len {
+                return false;
+            }
+            off = b.b_off + b.out_len;
+        }
+        off == self.params.len()
     }
 
     /// Backward pass of the last forward in `ws` for output gradient `d_out` (batch ×
@@ -257,66 +308,118 @@ impl Mlp {
         if ws.acts.len() != self.stages.len() + 1 {
             return Err(MlpError::Spec("backward without a forward pass".into()));
         }
-        grads.clear();
-        grads.resize(self.params.len(), 0.0);
-        ws.delta.clear();
-        ws.delta.extend_from_slice(d_out);
+        if grads.len() != self.params.len() || !self.blocks_tile_params() {
+            grads.clear();
+            grads.resize(self.params.len(), 0.0);
+        }
+        let isa = ws.isa;
+        let mut delta = std::mem::take(&mut ws.delta);
+        let mut prev = std::mem::take(&mut ws.delta_prev);
+        let mut wt = std::mem::take(&mut ws.wt);
+        // The top stage's dZ: d_out itself for a linear output.
+        let top_tanh = self.stages.last().is_some_and(|s| s.tanh);
+        if top_tanh {
+            delta.clear();
+            delta.extend(
+                d_out
+                    .iter()
+                    .zip(ws.output())
+                    .map(|(d, y)| d * (1.0 - y * y)),
+            );
+        }
+        let mut dz_is_d_out = !top_tanh;
         for (s, st) in self.stages.iter().enumerate().rev() {
-            if st.tanh {
-                for (d, y) in ws.delta.iter_mut().zip(&ws.acts[s + 1]) {
+            let dz: &[f32] = if dz_is_d_out { d_out } else { &delta };
+            let input = ws.acts[s].as_slice();
+            for blk in &st.blocks {
+                let Some((gw, gb)) = grads
+                    .get_mut(blk.w_off..blk.b_off + blk.out_len)
+                    .map(|g| g.split_at_mut(blk.in_len * blk.out_len))
+                else {
+                    return Err(MlpError::Spec("block outside the parameters".into()));
+                };
+                // dW = Xᵀ dZ
+                let shape = Shape {
+                    m: blk.in_len,
+                    n: blk.out_len,
+                    k: batch,
+                    a_rs: 1,
+                    a_cs: st.n_in,
+                    b_rs: st.n_out,
+                    c_rs: blk.out_len,
+                };
+                let dzb = from(dz, blk.out_start);
+                kernels::gemm(
+                    isa,
+                    &shape,
+                    from(input, blk.in_start),
+                    dzb,
+                    gw,
+                    Epilogue::Store,
+                )?;
+                kernels::col_sums(isa, dzb, batch, st.n_out, gb)?;
+            }
+            if s == 0 && d_in.is_none() {
+                break;
+            }
+            // dX = dZ Wᵀ, times tanh' of the stage below (fused when one block covers all).
+            let below_tanh = s > 0 && self.stages[s - 1].tanh;
+            let fused = match st.blocks.as_slice() {
+                [b] => b.in_start == 0 && b.in_len == st.n_in && b.out_start == 0,
+                _ => false,
+            };
+            prev.resize(batch * st.n_in, 0.0);
+            if !fused {
+                prev.fill(0.0);
+            }
+            for blk in &st.blocks {
+                kernels::transpose(isa, self.weights(blk)?, blk.in_len, blk.out_len, &mut wt);
+                let shape = Shape {
+                    m: batch,
+                    n: blk.in_len,
+                    k: blk.out_len,
+                    a_rs: st.n_out,
+                    a_cs: 1,
+                    b_rs: blk.in_len,
+                    c_rs: st.n_in,
+                };
+                let epi = match (fused, below_tanh) {
+                    (true, true) => Epilogue::TanhDeriv {
+                        y: input,
+                        y_rs: st.n_in,
+                    },
+                    (true, false) => Epilogue::Store,
+                    (false, _) => Epilogue::Add,
+                };
+                kernels::gemm(
+                    isa,
+                    &shape,
+                    from(dz, blk.out_start),
+                    &wt,
+                    from_mut(&mut prev, blk.in_start),
+                    epi,
+                )?;
+            }
+            if !fused && below_tanh {
+                for (d, y) in prev.iter_mut().zip(input) {
                     *d *= 1.0 - y * y;
                 }
             }
-            let input = &ws.acts[s];
-            for blk in &st.blocks {
-                let (gw, gb) =
-                    grads[blk.w_off..blk.b_off + blk.out_len].split_at_mut(blk.b_off - blk.w_off);
-                // dW = Xᵀ dZ
-                gemm(
-                    blk.in_len,
-                    blk.out_len,
-                    batch,
-                    &input[blk.in_start..],
-                    1,
-                    st.n_in,
-                    &ws.delta[blk.out_start..],
-                    st.n_out,
-                    gw,
-                    blk.out_len,
-                );
-                for r in 0..batch {
-                    let o = r * st.n_out + blk.out_start;
-                    for (g, d) in gb.iter_mut().zip(&ws.delta[o..o + blk.out_len]) {
-                        *g += d;
-                    }
-                }
-            }
-            let want_input = s > 0 || d_in.is_some();
-            if !want_input {
-                break;
-            }
-            ws.delta_prev.clear();
-            ws.delta_prev.resize(batch * st.n_in, 0.0);
-            for blk in &st.blocks {
-                // dX = dZ Wᵀ: dot products of dZ rows with W rows.
-                gemm_nt(
-                    batch,
-                    blk.in_len,
-                    blk.out_len,
-                    &ws.delta[blk.out_start..],
-                    st.n_out,
-                    &self.params[blk.w_off..blk.b_off],
-                    blk.out_len,
-                    &mut ws.delta_prev[blk.in_start..],
-                    st.n_in,
-                );
-            }
-            std::mem::swap(&mut ws.delta, &mut ws.delta_prev);
+            std::mem::swap(&mut delta, &mut prev);
+            dz_is_d_out = false;
         }
-        if let Some(d) = d_in {
-            d.copy_from_slice(&ws.delta);
-        }
-        Ok(())
+        let result = match d_in {
+            Some(d) => {
+                check("input gradient", d.len(), delta.len())?;
+                d.copy_from_slice(&delta);
+                Ok(())
+            }
+            None => Ok(()),
+        };
+        ws.delta = delta;
+        ws.delta_prev = prev;
+        ws.wt = wt;
+        result
     }
 
     /// Mean-squared error (1/(B·n_out)) Σ (y − t)² of the last forward pass against `target`,
@@ -324,15 +427,8 @@ impl Mlp {
     pub fn mse_grad(ws: &Workspace, target: &[f32], d_out: &mut Vec<f32>) -> Result<f64, MlpError> {
         let y = ws.output();
         check("MSE target", y.len(), target.len())?;
-        let scale = 2.0 / y.len().max(1) as f32;
-        d_out.clear();
-        let mut loss = 0.0f64;
-        for (a, t) in y.iter().zip(target) {
-            let e = a - t;
-            loss += (e as f64) * (e as f64);
-            d_out.push(scale * e);
-        }
-        Ok(loss / y.len().max(1) as f64)
+        d_out.resize(y.len(), 0.0);
+        Ok(kernels::mse(y, target, d_out))
     }
 
     /// Serialises the network (postcard).
@@ -421,8 +517,14 @@ impl Adam {
 
     /// One descent step on `params` with gradient `grads`.
     pub fn step(&mut self, params: &mut [f32], grads: &[f32]) -> Result<(), MlpError> {
+        self.step_on(Isa::best(), params, grads)
+    }
+
+    /// [`Adam::step`] with the kernel running on `isa`.
+    pub fn step_on(&mut self, isa: Isa, params: &mut [f32], grads: &[f32]) -> Result<(), MlpError> {
         check("Adam parameters", self.m.len(), params.len())?;
         check("Adam gradient", self.m.len(), grads.len())?;
+        check("Adam second moment", self.m.len(), self.v.len())?;
         self.t += 1;
         let (b1, b2) = (self.beta1, self.beta2);
         let c1 = 1.0 - b1.powi(self.t.min(i32::MAX as u64) as i32);
@@ -433,363 +535,18 @@ impl Adam {
             step: self.lr * c2.sqrt() / c1,
             eps: self.eps * c2.sqrt(),
         };
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the features the function is compiled for were detected above.
-            unsafe { adam_avx2(&k, params, grads, &mut self.m, &mut self.v) };
-            return Ok(());
-        }
-        adam_generic(&k, params, grads, &mut self.m, &mut self.v);
-        Ok(())
+        kernels::adam(isa, &k, params, grads, &mut self.m, &mut self.v)
     }
 }
 
-struct AdamStep {
-    b1: f32,
-    b2: f32,
-    step: f32,
-    eps: f32,
+/// `v[start..]`, empty when start is past the end.
+fn from(v: &[f32], start: usize) -> &[f32] {
+    v.get(start..).unwrap_or(&[])
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn adam_avx2(k: &AdamStep, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
-    adam_generic(k, p, g, m, v);
-}
-
-#[inline(always)]
-fn adam_generic(k: &AdamStep, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
-    for (((p, g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-        *m = k.b1 * *m + (1.0 - k.b1) * g;
-        *v = k.b2 * *v + (1.0 - k.b2) * g * g;
-        *p -= k.step * *m / (v.sqrt() + k.eps);
-    }
-}
-
-/// tanh by a clamped odd rational approximation (Eigen's float kernel, ≈1e-7 absolute),
-/// written so that the loop vectorizes.
-pub fn tanh_in_place(x: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the features the function is compiled for were detected above.
-        unsafe { tanh_avx2(x) };
-        return;
-    }
-    tanh_generic(x);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn tanh_avx2(x: &mut [f32]) {
-    tanh_generic(x);
-}
-
-#[inline(always)]
-fn tanh_generic(x: &mut [f32]) {
-    for v in x.iter_mut() {
-        *v = tanh_approx(*v);
-    }
-}
-
-#[inline(always)]
-fn tanh_approx(x: f32) -> f32 {
-    const CLAMP: f32 = 7.905_311;
-    let x = x.clamp(-CLAMP, CLAMP);
-    let x2 = x * x;
-    let mut p = -2.760_768_5e-16f32;
-    p = p * x2 + 2.000_188e-13;
-    p = p * x2 - 8.604_672e-11;
-    p = p * x2 + 5.122_297e-8;
-    p = p * x2 + 1.485_722_4e-5;
-    p = p * x2 + 6.372_619_3e-4;
-    p = p * x2 + 4.893_524_6e-3;
-    p *= x;
-    let mut q = 1.198_258_4e-6f32;
-    q = q * x2 + 1.185_347_1e-4;
-    q = q * x2 + 2.268_434_6e-3;
-    q = q * x2 + 4.893_525e-3;
-    p / q
-}
-
-/// C[i, j] += Σ_p A[i·a_sm + p·a_sk] · B[p·b_s + j] for i < m, j < n, p < k.
-#[allow(clippy::too_many_arguments)]
-pub fn gemm(
-    m: usize,
-    n: usize,
-    k: usize,
-    a: &[f32],
-    a_sm: usize,
-    a_sk: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the features the function is compiled for were detected above.
-        unsafe { gemm_avx2(m, n, k, a, a_sm, a_sk, b, b_s, c, c_s) };
-        return;
-    }
-    gemm_impl::<false>(m, n, k, a, a_sm, a_sk, b, b_s, c, c_s);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn gemm_avx2(
-    m: usize,
-    n: usize,
-    k: usize,
-    a: &[f32],
-    a_sm: usize,
-    a_sk: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    gemm_impl::<true>(m, n, k, a, a_sm, a_sk, b, b_s, c, c_s);
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn gemm_impl<const FMA: bool>(
-    m: usize,
-    n: usize,
-    k: usize,
-    a: &[f32],
-    a_sm: usize,
-    a_sk: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    let mut i = 0;
-    while i + 4 <= m {
-        cols::<4, FMA>(i, n, k, a, a_sm, a_sk, b, b_s, c, c_s);
-        i += 4;
-    }
-    while i < m {
-        cols::<1, FMA>(i, n, k, a, a_sm, a_sk, b, b_s, c, c_s);
-        i += 1;
-    }
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn cols<const MR: usize, const FMA: bool>(
-    i0: usize,
-    n: usize,
-    k: usize,
-    a: &[f32],
-    a_sm: usize,
-    a_sk: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    let mut j = 0;
-    while j + 16 <= n {
-        micro::<MR, 16, FMA>(i0, j, k, a, a_sm, a_sk, b, b_s, c, c_s);
-        j += 16;
-    }
-    while j + 8 <= n {
-        micro::<MR, 8, FMA>(i0, j, k, a, a_sm, a_sk, b, b_s, c, c_s);
-        j += 8;
-    }
-    while j < n {
-        micro::<MR, 1, FMA>(i0, j, k, a, a_sm, a_sk, b, b_s, c, c_s);
-        j += 1;
-    }
-}
-
-/// An MR × NR tile of C accumulated in registers over the whole k loop.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn micro<const MR: usize, const NR: usize, const FMA: bool>(
-    i0: usize,
-    j0: usize,
-    k: usize,
-    a: &[f32],
-    a_sm: usize,
-    a_sk: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    let mut acc = [[0.0f32; NR]; MR];
-    for p in 0..k {
-        let off = p * b_s + j0;
-        let brow: &[f32; NR] = match b[off..off + NR].try_into() {
-            Ok(r) => r,
-            Err(_) => return,
-        };
-        for (r, accr) in acc.iter_mut().enumerate() {
-            let av = a[(i0 + r) * a_sm + p * a_sk];
-            for q in 0..NR {
-                accr[q] = if FMA {
-                    av.mul_add(brow[q], accr[q])
-                } else {
-                    av * brow[q] + accr[q]
-                };
-            }
-        }
-    }
-    for (r, accr) in acc.iter().enumerate() {
-        let off = (i0 + r) * c_s + j0;
-        let crow: &mut [f32; NR] = match (&mut c[off..off + NR]).try_into() {
-            Ok(r) => r,
-            Err(_) => return,
-        };
-        for q in 0..NR {
-            crow[q] += accr[q];
-        }
-    }
-}
-
-/// C[i, j] += Σ_p A[i·a_s + p] · B[j·b_s + p] (A·Bᵀ with both operands contiguous in p).
-#[allow(clippy::too_many_arguments)]
-pub fn gemm_nt(
-    m: usize,
-    n: usize,
-    k: usize,
-    a: &[f32],
-    a_s: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the features the function is compiled for were detected above.
-        unsafe { gemm_nt_avx2(m, n, k, a, a_s, b, b_s, c, c_s) };
-        return;
-    }
-    gemm_nt_impl::<false>(m, n, k, a, a_s, b, b_s, c, c_s);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn gemm_nt_avx2(
-    m: usize,
-    n: usize,
-    k: usize,
-    a: &[f32],
-    a_s: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    gemm_nt_impl::<true>(m, n, k, a, a_s, b, b_s, c, c_s);
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn gemm_nt_impl<const FMA: bool>(
-    m: usize,
-    n: usize,
-    k: usize,
-    a: &[f32],
-    a_s: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    let mut i = 0;
-    while i + 4 <= m {
-        nt_cols::<4, FMA>(i, n, k, a, a_s, b, b_s, c, c_s);
-        i += 4;
-    }
-    while i < m {
-        nt_cols::<1, FMA>(i, n, k, a, a_s, b, b_s, c, c_s);
-        i += 1;
-    }
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn nt_cols<const MR: usize, const FMA: bool>(
-    i0: usize,
-    n: usize,
-    k: usize,
-    a: &[f32],
-    a_s: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    let mut j = 0;
-    while j + 2 <= n {
-        micro_nt::<MR, 2, FMA>(i0, j, k, a, a_s, b, b_s, c, c_s);
-        j += 2;
-    }
-    while j < n {
-        micro_nt::<MR, 1, FMA>(i0, j, k, a, a_s, b, b_s, c, c_s);
-        j += 1;
-    }
-}
-
-/// An MR × NR tile of dot products, 8 lanes per accumulator.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn micro_nt<const MR: usize, const NR: usize, const FMA: bool>(
-    i0: usize,
-    j0: usize,
-    k: usize,
-    a: &[f32],
-    a_s: usize,
-    b: &[f32],
-    b_s: usize,
-    c: &mut [f32],
-    c_s: usize,
-) {
-    let mut acc = [[[0.0f32; 8]; NR]; MR];
-    let kc = k / 8 * 8;
-    let mut p = 0;
-    while p < kc {
-        let mut bv = [[0.0f32; 8]; NR];
-        for (q, v) in bv.iter_mut().enumerate() {
-            let off = (j0 + q) * b_s + p;
-            v.copy_from_slice(&b[off..off + 8]);
-        }
-        for (r, accr) in acc.iter_mut().enumerate() {
-            let off = (i0 + r) * a_s + p;
-            let av: &[f32; 8] = match a[off..off + 8].try_into() {
-                Ok(v) => v,
-                Err(_) => return,
-            };
-            for (accq, bq) in accr.iter_mut().zip(&bv) {
-                for l in 0..8 {
-                    accq[l] = if FMA {
-                        av[l].mul_add(bq[l], accq[l])
-                    } else {
-                        av[l] * bq[l] + accq[l]
-                    };
-                }
-            }
-        }
-        p += 8;
-    }
-    for (r, accr) in acc.iter().enumerate() {
-        for (q, accq) in accr.iter().enumerate() {
-            let mut sum = ((accq[0] + accq[4]) + (accq[1] + accq[5]))
-                + ((accq[2] + accq[6]) + (accq[3] + accq[7]));
-            for t in kc..k {
-                sum += a[(i0 + r) * a_s + t] * b[(j0 + q) * b_s + t];
-            }
-            c[(i0 + r) * c_s + j0 + q] += sum;
-        }
-    }
+fn from_mut(v: &mut [f32], start: usize) -> &mut [f32] {
+    let len = v.len();
+    &mut v[start.min(len)..]
 }
 
 #[cfg(test)]
@@ -807,49 +564,251 @@ mod tests {
         Mlp::new(&spec, &mut ChaCha8Rng::seed_from_u64(3)).unwrap()
     }
 
+    fn rand_vec(rng: &mut ChaCha8Rng, n: usize) -> Vec<f32> {
+        (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()
+    }
+
     #[test]
-    fn gemm_matches_naive_product_on_all_tile_shapes() {
+    fn gemm_matches_naive_product_on_every_isa_tile_shape_and_epilogue() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        for &(m, n, k) in &[(1, 1, 1), (5, 17, 3), (4, 34, 64), (9, 25, 2), (33, 64, 60)] {
-            let a: Vec<f32> = (0..m * k).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let b: Vec<f32> = (0..k * n).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let mut c = vec![0.5f32; m * n];
-            gemm(m, n, k, &a, k, 1, &b, n, &mut c, n);
-            for i in 0..m {
-                for j in 0..n {
-                    let want: f32 = 0.5 + (0..k).map(|p| a[i * k + p] * b[p * n + j]).sum::<f32>();
-                    assert!((c[i * n + j] - want).abs() < 1e-4, "{m}x{n}x{k} at {i},{j}");
+        let shapes = [
+            (1, 1, 1),
+            (5, 17, 3),
+            (4, 34, 64),
+            (9, 25, 2),
+            (33, 64, 60),
+            (7, 100, 5),
+            (13, 3, 0),
+        ];
+        for isa in Isa::available() {
+            for &(m, n, k) in &shapes {
+                for transposed_a in [false, true] {
+                    // A stored row-major (a_rs = k + 1, padded) or column-major (a_cs = m).
+                    let (a_rs, a_cs) = if transposed_a { (1, m) } else { (k + 1, 1) };
+                    let a = rand_vec(&mut rng, m * (k + 1) + 1);
+                    let b_rs = n + 2;
+                    let b = rand_vec(&mut rng, k * b_rs + 1);
+                    let bias = rand_vec(&mut rng, n);
+                    let y = rand_vec(&mut rng, m * n);
+                    let c_rs = n + 3;
+                    let c0 = rand_vec(&mut rng, m * c_rs);
+                    let shape = Shape {
+                        m,
+                        n,
+                        k,
+                        a_rs,
+                        a_cs,
+                        b_rs,
+                        c_rs,
+                    };
+                    for e in 0..5 {
+                        let epi = match e {
+                            0 => Epilogue::Store,
+                            1 => Epilogue::Add,
+                            2 => Epilogue::Bias {
+                                bias: &bias,
+                                tanh: false,
+                            },
+                            3 => Epilogue::Bias {
+                                bias: &bias,
+                                tanh: true,
+                            },
+                            _ => Epilogue::TanhDeriv { y: &y, y_rs: n },
+                        };
+                        let mut c = c0.clone();
+                        kernels::gemm(isa, &shape, &a, &b, &mut c, epi).unwrap();
+                        for i in 0..m {
+                            for j in 0..c_rs {
+                                let got = c[i * c_rs + j];
+                                if j >= n {
+                                    assert_eq!(got, c0[i * c_rs + j], "wrote outside C");
+                                    continue;
+                                }
+                                let p: f64 = (0..k)
+                                    .map(|q| a[i * a_rs + q * a_cs] as f64 * b[q * b_rs + j] as f64)
+                                    .sum();
+                                let want = match e {
+                                    0 => p,
+                                    1 => p + c0[i * c_rs + j] as f64,
+                                    2 => p + bias[j] as f64,
+                                    3 => (p + bias[j] as f64).tanh(),
+                                    _ => p * (1.0 - (y[i * n + j] as f64).powi(2)),
+                                };
+                                assert!(
+                                    (got as f64 - want).abs() < 1e-4,
+                                    "{} {m}x{n}x{k} epilogue {e} at {i},{j}: {got} vs {want}",
+                                    isa.name()
+                                );
+                            }
+                        }
+                    }
                 }
             }
         }
     }
 
     #[test]
-    fn gemm_nt_matches_naive_product() {
-        let mut rng = ChaCha8Rng::seed_from_u64(4);
-        for &(m, n, k) in &[(1, 1, 1), (5, 3, 17), (4, 64, 34), (9, 7, 64), (32, 60, 64)] {
-            let a: Vec<f32> = (0..m * k).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let b: Vec<f32> = (0..n * k).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let mut c = vec![0.25f32; m * n];
-            gemm_nt(m, n, k, &a, k, &b, k, &mut c, n);
-            for i in 0..m {
-                for j in 0..n {
-                    let want: f32 = 0.25 + (0..k).map(|p| a[i * k + p] * b[j * k + p]).sum::<f32>();
-                    assert!((c[i * n + j] - want).abs() < 1e-4, "{m}x{n}x{k} at {i},{j}");
-                }
-            }
-        }
+    fn gemm_rejects_operands_too_short() {
+        let shape = Shape {
+            m: 2,
+            n: 3,
+            k: 4,
+            a_rs: 4,
+            a_cs: 1,
+            b_rs: 3,
+            c_rs: 3,
+        };
+        let (a, b, mut c) = (vec![0.0; 8], vec![0.0; 12], vec![0.0; 6]);
+        assert!(kernels::gemm(Isa::best(), &shape, &a, &b, &mut c, Epilogue::Store).is_ok());
+        assert!(kernels::gemm(Isa::best(), &shape, &a[..7], &b, &mut c, Epilogue::Store).is_err());
+        assert!(kernels::gemm(Isa::best(), &shape, &a, &b[..11], &mut c, Epilogue::Store).is_err());
+        assert!(kernels::gemm(Isa::best(), &shape, &a, &b, &mut c[..5], Epilogue::Store).is_err());
+        let bias = [0.0; 2];
+        let epi = Epilogue::Bias {
+            bias: &bias,
+            tanh: true,
+        };
+        assert!(kernels::gemm(Isa::best(), &shape, &a, &b, &mut c, epi).is_err());
     }
 
     #[test]
-    fn tanh_approximation_is_accurate() {
+    fn tanh_approximation_is_accurate_on_every_isa() {
         let mut xs: Vec<f32> = (-2000..=2000).map(|i| i as f32 * 0.005).collect();
-        xs.push(50.0);
-        xs.push(-50.0);
-        let mut y = xs.clone();
-        tanh_in_place(&mut y);
-        for (x, t) in xs.iter().zip(&y) {
-            assert!((x.tanh() - t).abs() < 2e-6, "tanh({x}) = {t}");
+        xs.extend([50.0, -50.0, 0.0, 1e-30]);
+        for isa in Isa::available() {
+            for len in [xs.len(), 3, 17] {
+                let mut y = xs[..len].to_vec();
+                kernels::tanh_in_place(isa, &mut y);
+                for (x, t) in xs.iter().zip(&y) {
+                    assert!(
+                        (x.tanh() - t).abs() < 2e-6,
+                        "{}: tanh({x}) = {t}",
+                        isa.name()
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn adam_kernel_matches_the_formula_on_every_isa() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let n = 37;
+        let g = rand_vec(&mut rng, n);
+        let p0 = rand_vec(&mut rng, n);
+        let m0 = rand_vec(&mut rng, n);
+        let mut v0: Vec<f32> = rand_vec(&mut rng, n).iter().map(|x| x * x).collect();
+        v0[3] = 0.0;
+        let k = AdamStep {
+            b1: 0.9,
+            b2: 0.999,
+            step: 1e-2,
+            eps: 1e-8,
+        };
+        for isa in Isa::available() {
+            let (mut p, mut m, mut v) = (p0.clone(), m0.clone(), v0.clone());
+            kernels::adam(isa, &k, &mut p, &g, &mut m, &mut v).unwrap();
+            for i in 0..n {
+                let (gi, k1, k2) = (g[i] as f64, k.b1 as f64, k.b2 as f64);
+                let mw = k1 * m0[i] as f64 + (1.0 - k1) * gi;
+                let vw = k2 * v0[i] as f64 + (1.0 - k2) * gi * gi;
+                let pw = p0[i] as f64 - k.step as f64 * mw / (vw.sqrt() + k.eps as f64);
+                let tag = isa.name();
+                assert!((m[i] as f64 - mw).abs() < 1e-6, "{tag} m[{i}]");
+                assert!((v[i] as f64 - vw).abs() < 1e-6, "{tag} v[{i}]");
+                assert!(
+                    (p[i] as f64 - pw).abs() < 1e-6,
+                    "{tag} p[{i}]: {} vs {pw}",
+                    p[i]
+                );
+            }
+        }
+        let mut short = vec![0.0; n - 1];
+        let (mut p, mut m) = (p0.clone(), m0.clone());
+        assert!(kernels::adam(Isa::scalar(), &k, &mut p, &g, &mut m, &mut short).is_err());
+    }
+
+    #[test]
+    fn transpose_matches_on_every_isa() {
+        for isa in Isa::available() {
+            for &(r, c) in &[(1, 1), (64, 64), (64, 34), (9, 17), (3, 8)] {
+                let src: Vec<f32> = (0..r * c).map(|i| i as f32).collect();
+                let mut dst = vec![7.0; 3];
+                kernels::transpose(isa, &src, r, c, &mut dst);
+                assert_eq!(dst.len(), r * c);
+                for i in 0..r {
+                    for j in 0..c {
+                        assert_eq!(dst[j * r + i], src[i * c + j], "{} {r}x{c}", isa.name());
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn col_sums_match_on_every_isa() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for isa in Isa::available() {
+            for &(m, n) in &[(1, 1), (32, 64), (5, 34), (3, 100)] {
+                let rs = n + 1;
+                let x = rand_vec(&mut rng, m * rs);
+                let mut out = vec![9.0; n];
+                kernels::col_sums(isa, &x, m, rs, &mut out).unwrap();
+                for j in 0..n {
+                    let want: f32 = (0..m).map(|i| x[i * rs + j]).sum();
+                    assert!(
+                        (out[j] - want).abs() < 1e-4,
+                        "{} {m}x{n} col {j}",
+                        isa.name()
+                    );
+                }
+            }
+        }
+    }
+
+    /// One forward + MSE + backward (with input gradient) + Adam step on `isa`.
+    fn train_step(isa: Isa, n: &mut Mlp, x: &[f32], t: &[f32], b: usize) -> [Vec<f32>; 4] {
+        let mut ws = Workspace::with_isa(isa);
+        let y = n.forward(x, b, &mut ws).unwrap().to_vec();
+        let (mut d, mut g, mut dx) = (Vec::new(), Vec::new(), vec![0.0; x.len()]);
+        Mlp::mse_grad(&ws, t, &mut d).unwrap();
+        n.backward(&mut ws, &d, &mut g, Some(&mut dx)).unwrap();
+        let mut adam = Adam::new(n.n_params(), 1e-3);
+        adam.step_on(isa, &mut n.params, &g).unwrap();
+        [y, g, dx, n.params.clone()]
+    }
+
+    #[test]
+    fn every_isa_trains_like_the_scalar_reference_and_is_deterministic() {
+        let spec = MlpSpec {
+            branches: vec![(60, 64)],
+            hidden: vec![64],
+            outputs: 34,
+        };
+        let net = Mlp::new(&spec, &mut ChaCha8Rng::seed_from_u64(7)).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        for b in [1, 7, 32] {
+            let x = rand_vec(&mut rng, b * 60);
+            let t = rand_vec(&mut rng, b * 34);
+            let want = train_step(Isa::scalar(), &mut net.clone(), &x, &t, b);
+            for isa in Isa::available() {
+                let got = train_step(isa, &mut net.clone(), &x, &t, b);
+                let again = train_step(isa, &mut net.clone(), &x, &t, b);
+                assert_eq!(got, again, "{} is not deterministic", isa.name());
+                for (what, (g, w)) in ["output", "gradient", "input gradient", "parameters"]
+                    .iter()
+                    .zip(got.iter().zip(&want))
+                {
+                    let scale = w.iter().fold(1e-6f32, |a, v| a.max(v.abs()));
+                    for (i, (a, c)) in g.iter().zip(w).enumerate() {
+                        assert!(
+                            (a - c).abs() <= 1e-4 * scale,
+                            "{} batch {b}: {what}[{i}] {a} vs scalar {c}",
+                            isa.name()
+                        );
+                    }
+                }
+            }
         }
     }
 
