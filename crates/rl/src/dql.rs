@@ -9,6 +9,10 @@
 //! π′, Q′ refreshed every 50 iterations); π is updated either CACLA-style — regressed onto the
 //! tuple's action only where the TD error y − Q(s, π(s)) is positive — or DDPG-style along
 //! ∂Q/∂a. Training stops on no improvement of the evaluation return or at the budget.
+//!
+//! DDPG policies are bounded: their output layer is tanh, scaled to ±[`ACTION_BOUND`]
+//! (a = A tanh(u)), and the actor gradient runs through that squash; the CACLA policies
+//! keep a linear output regressed onto actions.
 
 use crate::env::Env;
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
@@ -57,6 +61,72 @@ impl Method {
     fn cacla(self) -> bool {
         matches!(self, Method::Cacla | Method::EvoCacla)
     }
+
+    /// Whether the policy's output is squashed into the action bounds (DDPG methods).
+    pub fn bounded_policy(self) -> bool {
+        !self.cacla()
+    }
+}
+
+/// Bound of every action component in normalized action units (what [`Env::step`] clips to).
+pub const ACTION_BOUND: f32 = 2.0;
+
+/// Whether a policy network squashes its output (tanh output stage, a = A tanh(u)).
+pub fn is_bounded(policy: &Mlp) -> bool {
+    policy.stages.last().is_some_and(|s| s.tanh)
+}
+
+/// Actions a = π(s) of `n` states (n × n_outputs): the network output, scaled by
+/// [`ACTION_BOUND`] for a bounded policy.
+pub fn policy_actions(
+    policy: &Mlp,
+    s: &[f32],
+    n: usize,
+    ws: &mut Workspace,
+) -> Result<Vec<f32>, MlpError> {
+    let bounded = is_bounded(policy);
+    let y = policy.forward(s, n, ws)?;
+    Ok(if bounded {
+        y.iter().map(|v| ACTION_BOUND * v).collect()
+    } else {
+        y.to_vec()
+    })
+}
+
+/// The DDPG actor gradient: writes into `g` the gradient with respect to π's parameters of
+/// L = −(1/n) Σᵢ Q(sᵢ, π(sᵢ)) (so that descending it ascends Q), chaining ∂Q/∂a through the
+/// squash da/du = A (1 − tanh² u) of a bounded policy; returns L.
+pub fn ddpg_actor_gradient(
+    policy: &Mlp,
+    q: &Mlp,
+    s: &[f32],
+    n: usize,
+    g: &mut Vec<f32>,
+) -> Result<f64, MlpError> {
+    let (ns, na) = (policy.n_inputs(), policy.n_outputs());
+    let mut ws = Workspace::default();
+    let a = policy_actions(policy, s, n, &mut ws)?;
+    let x = concat(s, ns, &a, na, n);
+    let mut qws = Workspace::default();
+    let qv = q.forward(&x, n, &mut qws)?;
+    let loss = -qv.iter().map(|v| *v as f64).sum::<f64>() / n.max(1) as f64;
+    let dq = vec![-1.0 / n.max(1) as f32; n];
+    let mut dx = vec![0.0f32; x.len()];
+    let mut gq = Vec::new();
+    q.backward(&mut qws, &dq, &mut gq, Some(&mut dx))?;
+    // ∂L/∂y of the network output y: ∂L/∂a · A for a bounded policy (tanh' is applied by
+    // the backward pass of the tanh output stage).
+    let scale = if is_bounded(policy) {
+        ACTION_BOUND
+    } else {
+        1.0
+    };
+    let dy: Vec<f32> = dx
+        .chunks(ns + na)
+        .flat_map(|row| row.iter().skip(ns).map(|d| d * scale))
+        .collect();
+    policy.backward(&mut ws, &dy, g, None)?;
+    Ok(loss)
 }
 
 /// Learning settings (thesis Table 5.1: learning rates 1e-3, γ = 0.99).
@@ -251,10 +321,7 @@ fn rollout(
     let mut s = Vec::new();
     env.observe(&mut s);
     for t in 0..env.horizon {
-        let mut a = match policy.forward(&s, 1, ws) {
-            Ok(y) => y.to_vec(),
-            Err(_) => vec![0.0; na],
-        };
+        let mut a = policy_actions(policy, &s, 1, ws).unwrap_or_else(|_| vec![0.0; na]);
         if let Some(off) = offsets {
             for (x, o) in a.iter_mut().zip(&off[t * na..(t + 1) * na]) {
                 *x += o;
@@ -266,7 +333,7 @@ fn rollout(
             }
         }
         for x in a.iter_mut() {
-            *x = x.clamp(-2.0, 2.0);
+            *x = x.clamp(-ACTION_BOUND, ACTION_BOUND);
         }
         let r = match env.step(&a) {
             Ok(r) => r,
@@ -304,7 +371,12 @@ impl Learner {
     ) -> Result<Learner, MlpError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (ps, qs) = network_specs(env, opts.hidden);
-        let policy = Mlp::new(&ps, &mut rng)?;
+        let mut policy = Mlp::new(&ps, &mut rng)?;
+        if method.bounded_policy()
+            && let Some(out) = policy.stages.last_mut()
+        {
+            out.tanh = true;
+        }
         let q = Mlp::new(&qs, &mut rng)?;
         let d = env.dims();
         let mut grng = ChaCha8Rng::seed_from_u64(seed ^ 0xe7a1);
@@ -347,7 +419,13 @@ impl Learner {
         }
         let ns = self.replay.state_dim;
         let x: Vec<f32> = tuples.iter().flat_map(|t| t.s.iter().copied()).collect();
-        let y: Vec<f32> = tuples.iter().flat_map(|t| t.a.iter().copied()).collect();
+        let mut y: Vec<f32> = tuples.iter().flat_map(|t| t.a.iter().copied()).collect();
+        if is_bounded(&self.policy) {
+            // Regress the squashed output onto a / A, kept inside tanh's open range.
+            for v in &mut y {
+                *v = (*v / ACTION_BOUND).clamp(-0.995, 0.995);
+            }
+        }
         let n = x.len() / ns.max(1);
         let (mut ws, mut d, mut g) = (Workspace::default(), Vec::new(), Vec::new());
         for _ in 0..iterations {
@@ -524,7 +602,7 @@ impl Learner {
         let (ns, na) = (self.replay.state_dim, self.replay.action_dim);
         let mut ws = Workspace::default();
         // y = r + γ Q′(s′, π′(s′))
-        let a2 = self.policy_target.forward(&b.s2, n, &mut ws)?.to_vec();
+        let a2 = policy_actions(&self.policy_target, &b.s2, n, &mut ws)?;
         let q2 = self
             .q_target
             .forward(&concat(&b.s2, ns, &a2, na, n), n, &mut ws)?
@@ -545,8 +623,8 @@ impl Learner {
         Mlp::mse_grad(&ws, &y, &mut d)?;
         self.q.backward(&mut ws, &d, &mut g, None)?;
         self.adam_q.step(&mut self.q.params, &g)?;
-        let a_pi = self.policy.forward(&b.s, n, &mut ws)?.to_vec();
         if self.method.cacla() {
+            let a_pi = policy_actions(&self.policy, &b.s, n, &mut ws)?;
             // π towards a where the TD error y − Q(s, π(s)) is positive.
             let qpi = self
                 .q
@@ -568,19 +646,8 @@ impl Learner {
             Mlp::mse_grad(&ws, &ys, &mut d)?;
             self.policy.backward(&mut ws, &d, &mut g, None)?;
         } else {
-            // DDPG: ascend ∂Q(s, π(s))/∂a through π.
-            let x = concat(&b.s, ns, &a_pi, na, n);
-            let mut qws = Workspace::default();
-            self.q.forward(&x, n, &mut qws)?;
-            let dq = vec![-1.0 / n as f32; n];
-            let mut dx = vec![0.0f32; x.len()];
-            let mut gq = Vec::new();
-            self.q.backward(&mut qws, &dq, &mut gq, Some(&mut dx))?;
-            let da: Vec<f32> = (0..n)
-                .flat_map(|i| dx[i * (ns + na) + ns..(i + 1) * (ns + na)].iter().copied())
-                .collect();
-            self.policy.forward(&b.s, n, &mut ws)?;
-            self.policy.backward(&mut ws, &da, &mut g, None)?;
+            // DDPG: ascend ∂Q(s, π(s))/∂a through π (and its squash).
+            ddpg_actor_gradient(&self.policy, &self.q, &b.s, n, &mut g)?;
         }
         self.adam_policy.step(&mut self.policy.params, &g)?;
         Ok(())
@@ -697,6 +764,98 @@ mod tests {
         }
         // Uniform sampling would keep a top-3 trajectory 30% of the time.
         assert!(high as f64 / 400.0 > 0.5, "{high}");
+    }
+
+    fn swimmer() -> Env {
+        Env::planar(TaskKind::Swimmer).unwrap()
+    }
+
+    fn random_states(rng: &mut ChaCha8Rng, n: usize, dim: usize, scale: f32) -> Vec<f32> {
+        (0..n * dim)
+            .map(|_| scale * rng.random_range(-1.0f32..1.0))
+            .collect()
+    }
+
+    #[test]
+    fn ddpg_actions_stay_inside_the_bounds_even_when_saturated() {
+        let env = swimmer();
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut ddpg = Learner::new(&env, Method::Ddpg, DqlOptions::default(), 1).unwrap();
+        let mut cacla = Learner::new(&env, Method::Cacla, DqlOptions::default(), 1).unwrap();
+        assert!(is_bounded(&ddpg.policy) && !is_bounded(&cacla.policy));
+        assert!(
+            Learner::new(&env, Method::EvoDdpg, DqlOptions::default(), 1)
+                .map(|l| is_bounded(&l.policy))
+                .unwrap()
+        );
+        // Blow the weights up so that the pre-squash outputs are far outside ±A.
+        for p in ddpg
+            .policy
+            .params
+            .iter_mut()
+            .chain(cacla.policy.params.iter_mut())
+        {
+            *p *= 30.0;
+        }
+        let ns = ddpg.policy.n_inputs();
+        let s = random_states(&mut rng, 64, ns, 10.0);
+        let mut ws = Workspace::default();
+        let a = policy_actions(&ddpg.policy, &s, 64, &mut ws).unwrap();
+        let lin = policy_actions(&cacla.policy, &s, 64, &mut ws).unwrap();
+        let amax = a.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        let lmax = lin.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        assert!(amax <= ACTION_BOUND, "bounded action {amax}");
+        // Saturated: the squash is what keeps it inside (the linear head goes far out).
+        assert!(amax > 0.99 * ACTION_BOUND, "{amax}");
+        assert!(lmax > 5.0 * ACTION_BOUND, "{lmax}");
+    }
+
+    /// L(θ) = −(1/n) Σ Q(s, A tanh(π_θ(s))), from forward passes only.
+    fn actor_loss(policy: &Mlp, q: &Mlp, s: &[f32], n: usize) -> f64 {
+        let mut ws = Workspace::default();
+        let a = policy_actions(policy, s, n, &mut ws).unwrap();
+        let x = concat(s, policy.n_inputs(), &a, policy.n_outputs(), n);
+        let qv = q.forward(&x, n, &mut ws).unwrap();
+        -qv.iter().map(|v| *v as f64).sum::<f64>() / n as f64
+    }
+
+    #[test]
+    fn ddpg_actor_gradient_matches_finite_differences_through_the_squash() {
+        let env = swimmer();
+        let l = Learner::new(&env, Method::Ddpg, DqlOptions::default(), 5).unwrap();
+        let mut policy = l.policy.clone();
+        // Larger weights so that part of the actions sit on the tanh shoulder.
+        for p in &mut policy.params {
+            *p *= 2.0;
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let n = 4;
+        let s = random_states(&mut rng, n, policy.n_inputs(), 1.0);
+        let mut g = Vec::new();
+        let loss = ddpg_actor_gradient(&policy, &l.q, &s, n, &mut g).unwrap();
+        assert!((loss - actor_loss(&policy, &l.q, &s, n)).abs() < 1e-6);
+        let mut ws = Workspace::default();
+        let a = policy_actions(&policy, &s, n, &mut ws).unwrap();
+        assert!(
+            a.iter().any(|v| v.abs() > 0.5 * ACTION_BOUND),
+            "no action on the shoulder: {a:?}"
+        );
+        let h = 1e-2f32;
+        let mut worst = 0.0f64;
+        let mut checked = 0;
+        for i in (0..policy.n_params()).step_by(7) {
+            let mut p = policy.clone();
+            p.params[i] += h;
+            let lp = actor_loss(&p, &l.q, &s, n);
+            p.params[i] -= 2.0 * h;
+            let lm = actor_loss(&p, &l.q, &s, n);
+            let fd = (lp - lm) / (2.0 * h as f64);
+            let err = (fd - g[i] as f64).abs() / (fd.abs() + g[i].abs() as f64 + 1e-3);
+            worst = worst.max(err);
+            checked += 1;
+        }
+        assert!(checked > 100);
+        assert!(worst < 2e-2, "worst relative actor-gradient error {worst}");
     }
 
     #[test]
