@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
 use rl::dql::{DqlOptions, Learner, Method, Strategy, evaluate_policy};
 use rl::env::{Env, TaskKind};
-use rl::mlp::{Adam, Isa, Mlp, MlpSpec, Workspace};
+use rl::mlp::{Adam, Isa, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, write_png};
 use rl::replay::Transition;
 use rl::trajopt::{self, TrajOptOptions};
@@ -779,12 +779,6 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
     if args.batch == 0 || args.iters == 0 || args.repeats == 0 {
         bail!("--batch, --iters and --repeats must be ≥ 1");
     }
-    let spec = MlpSpec {
-        branches: vec![(60, 64)],
-        hidden: vec![64],
-        outputs: 34,
-    };
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
     let isa = match &args.isa {
         None => Isa::best(),
         Some(name) => Isa::from_name(name).with_context(|| {
@@ -792,15 +786,9 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
             format!("--isa {name}: expected one of {have:?} (what this CPU runs)")
         })?,
     };
-    let mut net = Mlp::new(&spec, &mut rng)?;
-    let mut adam = Adam::new(net.n_params(), 1e-4);
     let b = args.batch;
-    let x: Vec<f32> = (0..b * 60)
-        .map(|i| ((i * 7919 % 1000) as f32 / 500.0) - 1.0)
-        .collect();
-    let t: Vec<f32> = (0..b * 34)
-        .map(|i| ((i * 104_729 % 1000) as f32 / 1000.0) - 0.5)
-        .collect();
+    let (mut net, x, t) = rl::mlp::benchmark_problem(b)?;
+    let mut adam = Adam::new(net.n_params(), 1e-4);
     let (mut ws, mut d, mut g) = (Workspace::with_isa(isa), Vec::new(), Vec::new());
     let mut step = |net: &mut Mlp| -> anyhow::Result<()> {
         net.forward(&x, b, &mut ws)?;

@@ -1,9 +1,7 @@
 //! Timing harness (not a test): where one forward + MSE + backward + Adam step of the
 //! 60-64-64-34 tanh net goes, phase by phase. `cargo run --release -p rl --example mlp_profile`.
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rl::mlp::{Adam, Isa, Mlp, MlpSpec, Workspace};
+use rl::mlp::{Adam, Isa, Mlp, Workspace};
 use std::time::Instant;
 
 fn time<F: FnMut()>(iters: usize, mut f: F) -> f64 {
@@ -23,12 +21,6 @@ fn time<F: FnMut()>(iters: usize, mut f: F) -> f64 {
 }
 
 fn main() {
-    let spec = MlpSpec {
-        branches: vec![(60, 64)],
-        hidden: vec![64],
-        outputs: 34,
-    };
-    let mut net = Mlp::new(&spec, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
     let name = std::env::args()
         .nth(1)
         .unwrap_or_else(|| Isa::best().name().into());
@@ -43,12 +35,7 @@ fn main() {
     println!("transposes of W2 and W3: {tr:.2} µs");
     for &b in &[1usize, 32, 256] {
         let iters = 2000 / b.max(8);
-        let x: Vec<f32> = (0..b * 60)
-            .map(|i| ((i * 7919 % 1000) as f32 / 500.0) - 1.0)
-            .collect();
-        let t: Vec<f32> = (0..b * 34)
-            .map(|i| ((i * 104_729 % 1000) as f32 / 1000.0) - 0.5)
-            .collect();
+        let (mut net, x, t) = rl::mlp::benchmark_problem(b).unwrap();
         let (mut ws, mut d, mut g) = (Workspace::with_isa(isa), Vec::new(), Vec::new());
         let mut adam = Adam::new(net.n_params(), 1e-4);
         let fwd = time(iters, || {

@@ -539,6 +539,25 @@ impl Adam {
     }
 }
 
+/// The benchmark problem of `choreo bench mlp`: the tanh 60-64-64-34 net (10,274
+/// parameters, seed 1) and deterministic inputs (batch × 60) and targets (batch × 34).
+pub fn benchmark_problem(batch: usize) -> Result<(Mlp, Vec<f32>, Vec<f32>), MlpError> {
+    use rand::SeedableRng;
+    let spec = MlpSpec {
+        branches: vec![(60, 64)],
+        hidden: vec![64],
+        outputs: 34,
+    };
+    let net = Mlp::new(&spec, &mut rand_chacha::ChaCha8Rng::seed_from_u64(1))?;
+    let x = (0..batch * 60)
+        .map(|i| ((i * 7919 % 1000) as f32 / 500.0) - 1.0)
+        .collect();
+    let t = (0..batch * 34)
+        .map(|i| ((i * 104_729 % 1000) as f32 / 1000.0) - 0.5)
+        .collect();
+    Ok((net, x, t))
+}
+
 /// `v[start..]`, empty when start is past the end.
 fn from(v: &[f32], start: usize) -> &[f32] {
     v.get(start..).unwrap_or(&[])
