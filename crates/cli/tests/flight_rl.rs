@@ -148,3 +148,27 @@ fn bench_mlp_reports_the_ten_thousand_parameter_net() {
     assert_eq!(r["batch"], 4);
     assert!(r["us_per_step"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn bench_mlp_runs_the_scalar_reference_and_rejects_unknown_isas() {
+    let r = ok(&[
+        "bench",
+        "mlp",
+        "--batch",
+        "3",
+        "--iters",
+        "3",
+        "--repeats",
+        "1",
+        "--isa",
+        "scalar",
+        "--json",
+    ]);
+    assert_eq!(r["isa"], "scalar");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .args(["bench", "mlp", "--isa", "sse9", "--iters", "1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--isa sse9"));
+}
