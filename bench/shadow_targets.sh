@@ -1,19 +1,24 @@
 #!/usr/bin/env bash
 # The seven shipped targets and both shipped sequences through `choreo shadow solve` /
 # `choreo shadow animate` on defaults; prints the BENCHMARKS.md tables.
-# Usage: bash bench/shadow_targets.sh [OUT_DIR] [TIME_BUDGET_SECONDS]
+# Usage: bash bench/shadow_targets.sh [OUT_DIR] [TIME_BUDGET_SECONDS] [COMPLEX_BUDGET_SECONDS]
+# The two triangles (the simple shapes) get TIME_BUDGET, the other five shapes and the
+# sequences COMPLEX_BUDGET (default: the same). TARGETS / SEQUENCES (space-separated names)
+# rerun only those; the tables read every result already in OUT_DIR.
 set -euo pipefail
 out=${1:-out/bench_shadow}
 budget=${2:-240}
+complex=${3:-$budget}
 cargo build --release -q -p cli
 choreo=target/release/choreo
 mkdir -p "$out"
-for t in triangle triangle_inverted tshirt car elephant rabbit violin; do
-  "$choreo" shadow solve --target "assets/targets/${t}_filled.png" --time-budget "$budget" \
+for t in ${TARGETS-triangle triangle_inverted tshirt car elephant rabbit violin}; do
+  case $t in triangle|triangle_inverted) b=$budget ;; *) b=$complex ;; esac
+  "$choreo" shadow solve --target "assets/targets/${t}_filled.png" --time-budget "$b" \
     --out "$out/$t" --json > "$out/$t.json"
 done
-for s in rabbit_ears elephant_trunk; do
-  "$choreo" shadow animate --targets "assets/sequences/$s" --time-budget "$budget" \
+for s in ${SEQUENCES-rabbit_ears elephant_trunk}; do
+  "$choreo" shadow animate --targets "assets/sequences/$s" --time-budget "$complex" \
     --out "$out/$s" --json > "$out/$s.json"
 done
 python3 - "$out" <<'PY'

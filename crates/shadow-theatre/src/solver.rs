@@ -318,6 +318,70 @@ impl<'a> Search<'a> {
         self.cma("cma", &x, &free, actors, run)
     }
 
+    /// Spends a time budget the search left over on re-casting: each actor in turn is taken
+    /// out, the best stamp for the shadow the others leave ([`newcomer`]) takes its place,
+    /// and a CMA-ES run over that actor alone settles it; the change is kept when it lowers
+    /// the energy. Sweeps repeat until one changes nothing or 90 % of the budget is used.
+    /// Runs without a budget or stamps, or that reached the IoU goal, end as they were.
+    #[allow(clippy::too_many_arguments)]
+    fn polish(
+        &mut self,
+        x: Vec<f64>,
+        eval: Evaluation,
+        actors: usize,
+        opts: &SolveOptions,
+        stamps: Option<(&StampSet, &CastingOptions)>,
+        request: &EvalRequest,
+        steps: &mut Vec<Step>,
+    ) -> Result<(Vec<f64>, Evaluation), SolveError> {
+        let (Some(budget), Some((set, copts))) = (self.budget, stamps) else {
+            return Ok((x, eval));
+        };
+        let dims = self.problem.space.dims();
+        let (mut x, mut eval) = (x, eval);
+        let time_left = |s: &Self| s.start.elapsed().as_secs_f64() < 0.9 * budget;
+        for sweep in 0..actors as u64 {
+            let mut changed = false;
+            for a in 0..actors {
+                if eval.terms.iou >= opts.iou_goal || !time_left(self) || actors < 2 {
+                    return Ok((x, eval));
+                }
+                let others: Vec<f64> = x
+                    .chunks(dims)
+                    .enumerate()
+                    .filter(|(k, _)| *k != a)
+                    .flat_map(|(_, c)| c.iter().copied())
+                    .collect();
+                let without = self.evaluate_one(&others, actors - 1, request)?;
+                let Some(stamp) = newcomer(self.problem, set, &without, copts) else {
+                    continue;
+                };
+                let mut start = x.clone();
+                if let Some(block) = start.get_mut(a * dims..(a + 1) * dims) {
+                    block.copy_from_slice(&stamp);
+                }
+                let free: Vec<bool> = (0..x.len()).map(|k| k / dims == a).collect();
+                let run = Run {
+                    sigma: 0.5,
+                    generations: opts.refine_generations / 2,
+                    seed: opts
+                        .seed
+                        .wrapping_add(7717 * (sweep * actors as u64 + a as u64 + 1)),
+                };
+                let (xr, _) = self.cma("re-cast", &start, &free, actors, run)?;
+                let er = self.evaluate_one(&xr, actors, request)?;
+                if er.energy < eval.energy {
+                    (x, eval, changed) = (xr, er, true);
+                    steps.push(step("re-cast", actors, &eval, self.evaluations));
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        Ok((x, eval))
+    }
+
     /// The actor count whose best cast scores the lowest energy, from Strategy 5's `start` up
     /// to two more (within `max`); each count's cast is recorded as a step.
     fn cast_count(
@@ -854,6 +918,9 @@ pub fn solve(
         }
         if done {
             let (params, best, actors) = kept.unwrap_or((x, eval, actors));
+            let with = stamps.as_ref().map(|(set, c)| (set, *c));
+            let (params, best) =
+                search.polish(params, best, actors, opts, with, &full, &mut steps)?;
             let (params, best, actors) = search.without_idle_actors(params, best, actors, &full)?;
             return Ok(Solution {
                 actors,
