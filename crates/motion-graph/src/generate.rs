@@ -257,6 +257,11 @@ struct SampleTables {
     path_base: Vec<(u32, u32)>,
     path_tf: Vec<Planar>,
     path_steps: Vec<u32>,
+    /// Path-table entry of every `(from clip, to clip)` pair, row-major over the event clips
+    /// (`u32::MAX` where no path connects them; empty when the clips are too many, and the
+    /// cascade's hash index answers instead).
+    pair_entry: Vec<u32>,
+    clip_count: usize,
     /// `t_ar` of every interaction pair and its inverse.
     pair_tar: Vec<(Planar, Planar)>,
     edge_ends: Vec<(EdgeEnd, EdgeEnd)>,
@@ -421,6 +426,21 @@ impl<'a> Generator<'a> {
                 path_steps.push(p.steps);
             }
         }
+        // A dense clip-pair table while it stays small (≤ 16 Mi entries, 64 MiB).
+        let clip_count = self.paths.events.len();
+        let mut pair_entry = Vec::new();
+        if clip_count
+            .checked_mul(clip_count)
+            .is_some_and(|n| n <= 1 << 24)
+        {
+            pair_entry = vec![u32::MAX; clip_count * clip_count];
+            for (&(a, b), &k) in &self.cascade.entry_index {
+                let (a, b) = (a as usize, b as usize);
+                if a < clip_count && b < clip_count {
+                    pair_entry[a * clip_count + b] = k;
+                }
+            }
+        }
         let pair_tar = self
             .pairs
             .iter()
@@ -452,8 +472,27 @@ impl<'a> Generator<'a> {
             path_base,
             path_tf,
             path_steps,
+            pair_entry,
+            clip_count,
             pair_tar,
             edge_ends,
+        }
+    }
+
+    /// The path-table entry from clip `a` to clip `b` (`None` when no path connects them).
+    #[inline]
+    fn entry_of(&self, a: u32, b: u32) -> Option<u32> {
+        let t = &self.tables;
+        if t.pair_entry.is_empty() {
+            return self.cascade.entry_index.get(&(a, b)).copied();
+        }
+        let (a, b) = (a as usize, b as usize);
+        if a >= t.clip_count || b >= t.clip_count {
+            return None;
+        }
+        match t.pair_entry[a * t.clip_count + b] {
+            u32::MAX => None,
+            k => Some(k),
         }
     }
 
@@ -485,7 +524,7 @@ impl<'a> Generator<'a> {
         match ch.edge_flat.get(e) {
             Some(&f) if f != u32::MAX => Some(f as usize),
             _ => {
-                let entry = *self.cascade.entry_index.get(&(a, b))?;
+                let entry = self.entry_of(a, b)?;
                 let (base, count) = *self.tables.path_base.get(entry as usize)?;
                 (k < count).then_some((base + k) as usize)
             }
@@ -842,7 +881,7 @@ impl<'a> Generator<'a> {
             if let (Some(p), Some(q)) = (
                 clip_for(self.graph, from, c, x),
                 clip_for(self.graph, to, c, y),
-            ) && !self.cascade.connects(p, q)
+            ) && self.entry_of(p, q).is_none()
             {
                 return false;
             }
@@ -939,7 +978,7 @@ impl<'a> Generator<'a> {
                 ch.node[j].and_then(|y| clip_for(self.graph, j, c, &y)),
             );
             if let (Some(a), Some(b)) = clips {
-                let Some(&entry) = self.cascade.entry_index.get(&(a, b)) else {
+                let Some(entry) = self.entry_of(a, b) else {
                     return false;
                 };
                 let (base, count) = self
@@ -1089,6 +1128,7 @@ impl<'a> Generator<'a> {
         rng: &mut ChaCha8Rng,
         ch: &mut Choices,
         waits: &[Wait],
+        wait_at: &[usize],
         cycle: &Cycle,
         fixed: &[Option<(Planar, usize)>],
     ) -> bool {
@@ -1105,7 +1145,7 @@ impl<'a> Generator<'a> {
                 };
                 let d = d as i64;
                 diff += if st.forward { side } else { -side } * d;
-                if let Some(w) = waits.iter().find(|w| w.edge == st.edge) {
+                if let Some(w) = wait_at.get(st.edge).and_then(|&k| waits.get(k)) {
                     let rest = d - Self::wait_frames(ch, w);
                     diff += w.sign * self.set_wait(rng, ch, w, w.target - rest);
                 }
@@ -1237,6 +1277,13 @@ impl<'a> Generator<'a> {
             };
             let blank = save(&ch);
             let waits = self.waits(cycle, &free_nodes, &free_edges);
+            // The first wait on each edge (`usize::MAX` for none).
+            let mut wait_at = vec![usize::MAX; m];
+            for (k, w) in waits.iter().enumerate().rev() {
+                if let Some(slot) = wait_at.get_mut(w.edge) {
+                    *slot = k;
+                }
+            }
             let mut feasible = Feasible::default();
             let mut best: Option<(f64, Saved)> = None;
             for _ in 0..self.options.samples_per_cycle.max(1) {
@@ -1253,7 +1300,9 @@ impl<'a> Generator<'a> {
                 ) {
                     continue;
                 }
-                if !waits.is_empty() && !self.schedule_waits(rng, &mut ch, &waits, cycle, &fixed) {
+                if !waits.is_empty()
+                    && !self.schedule_waits(rng, &mut ch, &waits, &wait_at, cycle, &fixed)
+                {
                     continue;
                 }
                 let Some(sides) =
