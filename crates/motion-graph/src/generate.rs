@@ -19,7 +19,7 @@ use crate::labels::Segment;
 use crate::paths::PathTable;
 use crate::scene::{
     CandidateScene, CharacterTrack, Energies, Piece, PieceKind, Residuals, SceneConstraint,
-    SceneSet, SceneSetInfo, placed_poses, sample_at,
+    SceneSet, SceneSetInfo, checked_nodes, placed_poses, placed_sample_at, sample_at,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -1876,34 +1876,65 @@ fn walk_nodes(cycle: &Cycle, edges: &[(usize, usize)]) -> Vec<usize> {
     out
 }
 
-/// Effector-to-target distance of every constraint on the output poses (m).
+/// Effector-to-target distance of every constraint on the output poses (m). Only the poses
+/// the constraint times interpolate are assembled (the same values as from whole
+/// [`placed_poses`], which is used when a pose is missing).
 pub fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, GenerateError> {
-    let placed: Vec<Vec<skeleton::Pose>> = scene
+    let scene_err = |e: crate::scene::SceneError| GenerateError::Scene {
+        index: scene.index,
+        why: e.to_string(),
+    };
+    // Nodes and heading frames of every character (checked like `placed_poses`).
+    let tracks: Vec<(Vec<usize>, Vec<Ground2>)> = scene
         .characters
         .iter()
-        .map(|t| placed_poses(db, t, scene.index))
-        .collect::<Result<_, _>>()
-        .map_err(|e| GenerateError::Scene {
-            index: scene.index,
-            why: e.to_string(),
-        })?;
+        .map(|t| {
+            let nodes = checked_nodes(db, t, scene.index)?;
+            let frames = if scene.constraints.iter().any(|c| {
+                scene
+                    .characters
+                    .get(c.active)
+                    .is_some_and(|x| std::ptr::eq(x, t))
+                    || scene
+                        .characters
+                        .get(c.responsive)
+                        .is_some_and(|x| std::ptr::eq(x, t))
+            }) {
+                crate::synth::headings(db, &nodes)
+            } else {
+                Vec::new()
+            };
+            Ok((nodes, frames))
+        })
+        .collect::<Result<_, crate::scene::SceneError>>()
+        .map_err(scene_err)?;
+    let mut whole: Vec<Option<Vec<skeleton::Pose>>> = vec![None; scene.characters.len()];
+    let mut pose_at = |c: usize, time: f64| -> Result<Option<skeleton::Pose>, GenerateError> {
+        let (Some(t), Some((nodes, frames))) = (scene.characters.get(c), tracks.get(c)) else {
+            return Ok(None);
+        };
+        if let Some(p) = placed_sample_at(db, t, nodes, frames, time) {
+            return Ok(Some(p));
+        }
+        if whole[c].is_none() {
+            whole[c] = Some(placed_poses(db, t, scene.index).map_err(scene_err)?);
+        }
+        Ok(whole[c].as_ref().map(|p| sample_at(p, &t.times, time)))
+    };
     let mut out = Vec::with_capacity(scene.constraints.len());
     for c in &scene.constraints {
-        let (Some(ta), Some(tr)) = (
+        let (Some(ta), Some(_)) = (
             scene.characters.get(c.active),
             scene.characters.get(c.responsive),
         ) else {
             continue;
         };
-        let (Some(&time), Some(pa), Some(pr)) = (
-            ta.times.get(c.active_frame as usize),
-            placed.get(c.active),
-            placed.get(c.responsive),
-        ) else {
+        let Some(&time) = ta.times.get(c.active_frame as usize) else {
             continue;
         };
-        let a = sample_at(pa, &ta.times, time);
-        let r = sample_at(pr, &tr.times, time);
+        let (Some(a), Some(r)) = (pose_at(c.active, time)?, pose_at(c.responsive, time)?) else {
+            continue;
+        };
         let (Some(ja), Some(jr)) = (
             db.skeleton.find(&c.active_joint),
             db.skeleton.find(&c.responsive_joint),

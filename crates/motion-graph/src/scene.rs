@@ -551,12 +551,13 @@ impl CandidateScene {
     }
 }
 
-/// The poses of a track's nodes moved from the original placement onto the edited root path.
-pub fn placed_poses(
+/// The track's nodes as global frames, checked against the database and its path and time
+/// lengths.
+pub fn checked_nodes(
     db: &MotionDb,
     track: &CharacterTrack,
     index: usize,
-) -> Result<Vec<Pose>, SceneError> {
+) -> Result<Vec<usize>, SceneError> {
     let nodes: Vec<usize> = track.nodes.iter().map(|&n| n as usize).collect();
     if nodes.iter().any(|&n| n >= db.total_frames()) {
         return Err(SceneError::Scene {
@@ -576,6 +577,17 @@ pub fn placed_poses(
             ),
         });
     }
+    Ok(nodes)
+}
+
+/// The poses of a track's nodes moved from the original placement onto the edited root path.
+pub fn placed_poses(
+    db: &MotionDb,
+    track: &CharacterTrack,
+    index: usize,
+) -> Result<Vec<Pose>, SceneError> {
+    let nodes = checked_nodes(db, track, index)?;
+    let n = nodes.len();
     let local = crate::synth::assemble(db, &nodes, db_window(db));
     let local_headings = crate::synth::headings(db, &nodes);
     let offset = db.skeleton.joint(0).map_or(DVec3::ZERO, |j| j.offset);
@@ -598,6 +610,64 @@ pub fn placed_poses(
         });
     }
     Ok(out)
+}
+
+/// [`sample_at`]`(&placed_poses(db, track, _)?, &track.times, t)` computing only the (at most
+/// two) poses it interpolates; `frames` is `synth::headings` of the track's nodes. `None` when
+/// a pose is missing (use the full [`placed_poses`] then).
+pub fn placed_sample_at(
+    db: &MotionDb,
+    track: &CharacterTrack,
+    nodes: &[usize],
+    frames: &[crate::ground::Ground2],
+    t: f64,
+) -> Option<Pose> {
+    let offset = db.skeleton.joint(0).map_or(DVec3::ZERO, |j| j.offset);
+    let window = db_window(db);
+    let placed = |k: usize| -> Option<Pose> {
+        let pose = crate::synth::assembled_pose_at(db, nodes, frames, window, k)?;
+        let (lh, edit) = (frames.get(k)?, track.root_path.get(k)?);
+        let place = edit.compose(&lh.inverse());
+        let root = place.transform_point(pose.root_translation + offset) - offset;
+        let mut rotations = pose.rotations;
+        if let Some(r0) = rotations.first_mut() {
+            *r0 = (place.rotation() * *r0).normalize();
+        }
+        Some(Pose {
+            root_translation: root,
+            rotations,
+            local_translations: None,
+        })
+    };
+    let times = &track.times;
+    let n = nodes.len().min(times.len());
+    if n == 0 {
+        return None;
+    }
+    if n < 2 || t <= times[0] {
+        return placed(0);
+    }
+    if t >= times[n - 1] {
+        return placed(n - 1);
+    }
+    let k = times[..n].partition_point(|&x| x <= t).clamp(1, n - 1);
+    let (a, b) = (placed(k - 1)?, placed(k)?);
+    let dt = times[k] - times[k - 1];
+    let s = if dt > 1e-12 {
+        ((t - times[k - 1]) / dt).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    Some(Pose {
+        root_translation: a.root_translation.lerp(b.root_translation, s),
+        rotations: a
+            .rotations
+            .iter()
+            .zip(&b.rotations)
+            .map(|(x, y): (&DQuat, &DQuat)| x.slerp(*y, s))
+            .collect(),
+        local_translations: None,
+    })
 }
 
 fn db_window(db: &MotionDb) -> usize {

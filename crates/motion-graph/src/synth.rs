@@ -118,6 +118,54 @@ pub fn assemble(db: &MotionDb, nodes: &[usize], window: usize) -> Motion {
     }
 }
 
+/// Pose `k` of [`assemble`]`(db, nodes, window)` alone, given `frames = headings(db, nodes)`
+/// (the same arithmetic, looking back only as far as a blend window reaches); `None` when a
+/// frame's pose is missing from the database (then [`assemble`] would skip it and shift the
+/// later poses).
+pub fn assembled_pose_at(
+    db: &MotionDb,
+    nodes: &[usize],
+    frames: &[Ground2],
+    window: usize,
+    k: usize,
+) -> Option<Pose> {
+    let f = *nodes.get(k)?;
+    let mut local = local_pose(db, f)?;
+    // The latest branch at or before k, if the blend after it still runs at k.
+    let lo = k.saturating_sub(window.saturating_sub(1)).max(1);
+    if let Some(j) = (lo..=k)
+        .rev()
+        .find(|&j| is_branch(db, nodes[j - 1], nodes[j]))
+    {
+        let s = k - j;
+        if s < window {
+            let g = nodes[j - 1] + 1;
+            let (gc, gk) = db.locate(g);
+            let ghost_frame = db.clips.get(gc).map_or(g, |clip| {
+                db.global(gc, (gk + s).min(clip.frame_count().saturating_sub(1)))
+            });
+            if db.locate(ghost_frame).0 == gc
+                && let Some(old) = local_pose(db, ghost_frame)
+            {
+                let t = (s + 1) as f64 / (window + 1) as f64;
+                local = blend(&old, &local, t);
+            }
+        }
+    }
+    let offset = db.skeleton.joint(0).map_or(DVec3::ZERO, |j| j.offset);
+    let m = *frames.get(k)?;
+    let root = m.transform_point(local.root);
+    let mut rotations = local.joints;
+    if let Some(r0) = rotations.first_mut() {
+        *r0 = (m.rotation() * local.root_rotation).normalize();
+    }
+    Some(Pose {
+        root_translation: root - offset,
+        rotations,
+        local_translations: None,
+    })
+}
+
 /// A random walk through the graph: node sequence and the steps at which it branched.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Walk {
