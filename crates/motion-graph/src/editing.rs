@@ -129,6 +129,9 @@ fn rot_inv(theta: f64, v: [f64; 2]) -> [f64; 2] {
 /// One hard constraint `Σ a_k x_k = d` (one `d` per right-hand side).
 type ConstraintRow = (Vec<(usize, f64)>, Vec<f64>);
 
+/// Most hard constraints [`Kkt::solve`] eliminates through a dense Schur complement.
+const MAX_SCHUR_ROWS: usize = 600;
+
 /// A sparse least-squares problem with linear equality constraints and `cols` right-hand
 /// sides sharing the matrix.
 struct Kkt {
@@ -168,6 +171,194 @@ impl Kkt {
     }
 
     fn solve(&self, what: &'static str) -> Result<Vec<Vec<f64>>, EditError> {
+        if let Some(x) = self.solve_chains() {
+            return Ok(x);
+        }
+        self.solve_sparse_lu(what)
+    }
+
+    /// The KKT system by its structure when `H` is tridiagonal (each character's path is a
+    /// chain) and positive definite and the constraints are few: `H = L D Lᵀ` in linear time,
+    /// `x = H⁻¹g − Y λ` with `Y = H⁻¹Cᵀ` (each column confined to the chains its constraint
+    /// touches) and the Schur complement `C Y λ = C H⁻¹g − d` by dense Cholesky, refined
+    /// twice on the constraint residual. `None` when that does not apply (then the sparse LU).
+    fn solve_chains(&self) -> Option<Vec<Vec<f64>>> {
+        let n = self.n;
+        let m = self.c_rows.len();
+        if n == 0 || m > MAX_SCHUR_ROWS {
+            return None;
+        }
+        // H: diagonal and sub-diagonal (`sub[i]` couples i − 1 and i).
+        let mut diag = vec![0.0; n];
+        let mut sub = vec![0.0; n];
+        for t in &self.h {
+            let (i, j) = (t.row, t.col);
+            if i >= n || j >= n {
+                return None;
+            }
+            if i == j {
+                diag[i] += t.val;
+            } else if j + 1 == i {
+                sub[i] += t.val;
+            } else if i + 1 != j {
+                return None;
+            }
+        }
+        // L D Lᵀ: `l[i]` below the diagonal, pivots `piv`.
+        let scale = diag.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        let mut l = vec![0.0; n];
+        let mut piv = vec![0.0; n];
+        for i in 0..n {
+            let mut p = diag[i];
+            if i > 0 && sub[i] != 0.0 {
+                l[i] = sub[i] / piv[i - 1];
+                p -= l[i] * sub[i];
+            }
+            if !(p > 1e-13 * scale) {
+                return None;
+            }
+            piv[i] = p;
+        }
+        // Chains: maximal ranges without zero couplings.
+        let mut chain_start = vec![0usize; n];
+        for i in 1..n {
+            chain_start[i] = if sub[i] == 0.0 { i } else { chain_start[i - 1] };
+        }
+        let mut chain_end = vec![n; n];
+        for i in (0..n - 1).rev() {
+            chain_end[i] = if sub[i + 1] == 0.0 {
+                i + 1
+            } else {
+                chain_end[i + 1]
+            };
+        }
+        // In place H⁻¹ v on the range [lo, hi) (a union of whole chains).
+        let solve_range = |v: &mut [f64], lo: usize| {
+            let len = v.len();
+            for k in 1..len {
+                v[k] -= l[lo + k] * v[k - 1];
+            }
+            for k in 0..len {
+                v[k] /= piv[lo + k];
+            }
+            for k in (0..len.saturating_sub(1)).rev() {
+                v[k] -= l[lo + k + 1] * v[k + 1];
+            }
+        };
+        // Y: per constraint, its values on the chains it touches.
+        let mut y: Vec<Vec<(usize, Vec<f64>)>> = Vec::with_capacity(m);
+        for (entries, _) in &self.c_rows {
+            let mut parts: Vec<(usize, Vec<f64>)> = Vec::new();
+            for &(i, a) in entries {
+                if i >= n {
+                    return None;
+                }
+                let (lo, hi) = (chain_start[i], chain_end[i]);
+                let part = match parts.iter_mut().find(|(s, _)| *s == lo) {
+                    Some(p) => p,
+                    None => {
+                        parts.push((lo, vec![0.0; hi - lo]));
+                        parts.last_mut()?
+                    }
+                };
+                part.1[i - lo] += a;
+            }
+            for (lo, v) in &mut parts {
+                solve_range(v, *lo);
+            }
+            y.push(parts);
+        }
+        let y_at = |k: usize, i: usize| -> f64 {
+            y[k].iter()
+                .find(|(lo, v)| i >= *lo && i < lo + v.len())
+                .map_or(0.0, |(lo, v)| v[i - lo])
+        };
+        let c_dot = |k: usize, v: &dyn Fn(usize) -> f64| -> f64 {
+            self.c_rows[k].0.iter().map(|&(i, a)| a * v(i)).sum()
+        };
+        // S = C Y (symmetric positive definite for independent constraints), Cholesky.
+        let mut s = vec![0.0; m * m];
+        for r in 0..m {
+            for c in 0..=r {
+                let v = c_dot(r, &|i| y_at(c, i));
+                s[r * m + c] = v;
+                s[c * m + r] = v;
+            }
+        }
+        let s_scale = (0..m).fold(0.0f64, |a, k| a.max(s[k * m + k].abs()));
+        for j in 0..m {
+            let mut d = s[j * m + j];
+            for k in 0..j {
+                d -= s[j * m + k] * s[j * m + k];
+            }
+            if !(d > 1e-12 * s_scale) {
+                return None;
+            }
+            let d = d.sqrt();
+            s[j * m + j] = d;
+            for i in j + 1..m {
+                let mut v = s[i * m + j];
+                for k in 0..j {
+                    v -= s[i * m + k] * s[j * m + k];
+                }
+                s[i * m + j] = v / d;
+            }
+        }
+        let chol_solve = |b: &mut [f64]| {
+            for i in 0..m {
+                let mut v = b[i];
+                for k in 0..i {
+                    v -= s[i * m + k] * b[k];
+                }
+                b[i] = v / s[i * m + i];
+            }
+            for i in (0..m).rev() {
+                let mut v = b[i];
+                for k in i + 1..m {
+                    v -= s[k * m + i] * b[k];
+                }
+                b[i] = v / s[i * m + i];
+            }
+        };
+        let mut out = Vec::with_capacity(self.cols);
+        for col in 0..self.cols {
+            let mut x = self.g.get(col)?.clone();
+            let mut lo = 0;
+            while lo < n {
+                let hi = chain_end[lo];
+                solve_range(&mut x[lo..hi], lo);
+                lo = hi;
+            }
+            // λ from the constraint residual of x, applied as x −= Y λ; twice more to refine.
+            for _ in 0..3 {
+                let mut r: Vec<f64> = (0..m)
+                    .map(|k| {
+                        let d = self.c_rows[k].1.get(col).copied().unwrap_or(0.0);
+                        c_dot(k, &|i| x[i]) - d
+                    })
+                    .collect();
+                if r.iter().all(|v| *v == 0.0) {
+                    break;
+                }
+                chol_solve(&mut r);
+                for (k, parts) in y.iter().enumerate() {
+                    for (lo, v) in parts {
+                        for (xi, yi) in x[*lo..lo + v.len()].iter_mut().zip(v) {
+                            *xi -= r[k] * yi;
+                        }
+                    }
+                }
+            }
+            if x.iter().any(|v| !v.is_finite()) {
+                return None;
+            }
+            out.push(x);
+        }
+        Some(out)
+    }
+
+    /// The KKT system by faer's sparse LU (any structure).
+    fn solve_sparse_lu(&self, what: &'static str) -> Result<Vec<Vec<f64>>, EditError> {
         let m = self.c_rows.len();
         let size = self.n + m;
         let mut trips = self.h.clone();
