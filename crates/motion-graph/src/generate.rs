@@ -262,6 +262,8 @@ struct SampleTables {
     /// cascade's hash index answers instead).
     pair_entry: Vec<u32>,
     clip_count: usize,
+    /// Longest and shortest non-zero wait (frames; [`Generator::set_wait`]).
+    wait_bounds: (i64, i64),
     /// `t_ar` of every interaction pair and its inverse.
     pair_tar: Vec<(Planar, Planar)>,
     edge_ends: Vec<(EdgeEnd, EdgeEnd)>,
@@ -474,6 +476,10 @@ impl<'a> Generator<'a> {
             path_steps,
             pair_entry,
             clip_count,
+            wait_bounds: (
+                (self.options.max_wait_seconds * self.db.fps).round() as i64,
+                self.idle_min_frames() as i64,
+            ),
             pair_tar,
             edge_ends,
         }
@@ -1098,8 +1104,7 @@ impl<'a> Generator<'a> {
             return 0;
         };
         let d = cur.frames as i64;
-        let longest = (self.options.max_wait_seconds * self.db.fps).round() as i64;
-        let shortest = self.idle_min_frames() as i64;
+        let (longest, shortest) = self.tables.wait_bounds;
         let mut want = want.clamp(w.min as i64, longest.max(w.min as i64));
         if want > 0 && want < shortest {
             want = if 2 * want < shortest { 0 } else { shortest };
