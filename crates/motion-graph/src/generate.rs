@@ -104,8 +104,11 @@ struct Wait {
     min: usize,
 }
 
-/// A node and the clips of its chosen neighbours ([`Generator::link_key`]).
+/// A node and the clips of its chosen neighbours ([`Generator::links_at`]).
 type LinkKey = [u32; 5];
+/// A condition on a node's candidate: its clip in slot `.0` must be connected to (`.2`) or
+/// from the neighbour's clip `.1`.
+type Link = (u8, u32, bool);
 /// The connected candidates of a node for each [`LinkKey`], kept while one cycle is sampled
 /// (the candidate lists do not change meanwhile).
 type Feasible = std::collections::HashMap<
@@ -895,31 +898,53 @@ impl<'a> Generator<'a> {
         true
     }
 
-    /// What [`Generator::node_links`] depends on at node `n`: for each edge of `edges` at `n`,
-    /// the clip its character plays at the other end when that is chosen (`None` for more
-    /// than four such edges).
-    fn link_key(&self, n: usize, ch: &Choices, edges: &[usize]) -> Option<LinkKey> {
+    /// What [`Generator::node_links`] depends on at node `n`: the key (for each edge of
+    /// `edges` at `n`, the clip its character plays at the other end when that is chosen) and
+    /// the conditions themselves (`None` for more than four such edges).
+    fn links_at(
+        &self,
+        n: usize,
+        ch: &Choices,
+        edges: &[usize],
+    ) -> Option<(LinkKey, [Link; 4], usize)> {
         let mut key = [u32::MAX; 5];
         key[0] = n as u32;
         let mut k = 1;
+        let mut links = [(0u8, 0u32, false); 4];
+        let mut nl = 0;
+        let ev = self.graph.events.get(n)?;
         for &e in edges {
             let (a, b) = self.edges[e];
-            let other = if a == n {
-                b
+            let (other, forward) = if a == n {
+                (b, true)
             } else if b == n {
-                a
+                (a, false)
             } else {
                 continue;
             };
             let slot = key.get_mut(k)?;
             k += 1;
+            let c = self.edge_character[e];
             if let Some(oc) = ch.node[other]
-                && let Some(clip) = clip_for(self.graph, other, self.edge_character[e], &oc)
+                && let Some(clip) = clip_for(self.graph, other, c, &oc)
             {
                 *slot = clip;
+                let mine = if ev.is_idle() {
+                    None
+                } else if ev.active == c {
+                    Some(0)
+                } else if ev.responsive == Some(c) {
+                    Some(1)
+                } else {
+                    None
+                };
+                if let (Some(m), Some(l)) = (mine, links.get_mut(nl)) {
+                    *l = (m, clip, forward);
+                    nl += 1;
+                }
             }
         }
-        Some(key)
+        Some((key, links, nl))
     }
 
     /// Fills the undecided elements of `nodes` / `edges` at random (connected choices only);
@@ -952,19 +977,38 @@ impl<'a> Generator<'a> {
                 continue;
             }
             // Uniform among the candidates connected to the neighbours chosen so far.
-            let key = self.link_key(n, ch, edges);
-            let feasible = |ch: &Choices| -> Vec<NodeCandidate> {
+            let at = self.links_at(n, ch, edges);
+            let linked = |links: &[Link]| -> Vec<NodeCandidate> {
                 lists[n]
                     .iter()
                     .copied()
-                    .filter(|cand| self.node_links(n, cand, ch, edges))
+                    .filter(|cand| {
+                        links.iter().all(|&(slot, other, forward)| {
+                            let mine = cand.clips[usize::from(slot)];
+                            if forward {
+                                self.entry_of(mine, other).is_some()
+                            } else {
+                                self.entry_of(other, mine).is_some()
+                            }
+                        })
+                    })
                     .collect()
             };
             let owned;
-            let list: &[NodeCandidate] = match (cache.as_deref_mut(), key) {
-                (Some(cache), Some(key)) => cache.entry(key).or_insert_with(|| feasible(ch)),
-                _ => {
-                    owned = feasible(ch);
+            let list: &[NodeCandidate] = match (cache.as_deref_mut(), at) {
+                (Some(cache), Some((key, links, k))) => {
+                    cache.entry(key).or_insert_with(|| linked(&links[..k]))
+                }
+                (None, Some((_, links, k))) => {
+                    owned = linked(&links[..k]);
+                    &owned
+                }
+                (_, None) => {
+                    owned = lists[n]
+                        .iter()
+                        .copied()
+                        .filter(|cand| self.node_links(n, cand, ch, edges))
+                        .collect();
                     &owned
                 }
             };
