@@ -214,7 +214,7 @@ impl Kkt {
                 l[i] = sub[i] / piv[i - 1];
                 p -= l[i] * sub[i];
             }
-            if !(p > 1e-13 * scale) {
+            if p.is_nan() || p <= 1e-13 * scale {
                 return None;
             }
             piv[i] = p;
@@ -238,8 +238,8 @@ impl Kkt {
             for k in 1..len {
                 v[k] -= l[lo + k] * v[k - 1];
             }
-            for k in 0..len {
-                v[k] /= piv[lo + k];
+            for (x, p) in v.iter_mut().zip(&piv[lo..lo + len]) {
+                *x /= p;
             }
             for k in (0..len.saturating_sub(1)).rev() {
                 v[k] -= l[lo + k + 1] * v[k + 1];
@@ -291,7 +291,7 @@ impl Kkt {
             for k in 0..j {
                 d -= s[j * m + k] * s[j * m + k];
             }
-            if !(d > 1e-12 * s_scale) {
+            if d.is_nan() || d <= 1e-12 * s_scale {
                 return None;
             }
             let d = d.sqrt();
@@ -835,5 +835,63 @@ mod tests {
             }
         }
         assert!(w.rate.1 > 1.5);
+    }
+
+    /// Three chains (one split by a missing coupling) with anchors, a few couplings and
+    /// hard constraints across them; two right-hand sides.
+    fn chain_system() -> Kkt {
+        let lens = [40usize, 25, 31];
+        let n: usize = lens.iter().sum();
+        let mut kkt = Kkt::new(n, 2);
+        let mut start = 0;
+        for (c, &l) in lens.iter().enumerate() {
+            for i in 0..l {
+                let x = (start + i) as f64;
+                kkt.row(&[(start + i, 1.0)], &[x.sin(), 0.3 * x], 1e-3);
+                if i > 0 && !(c == 2 && i == 15) {
+                    kkt.row(
+                        &[(start + i, 1.0), (start + i - 1, -1.0)],
+                        &[0.1 * (x * 0.7).cos(), 0.05],
+                        1.0 + 0.01 * i as f64,
+                    );
+                }
+            }
+            start += l;
+        }
+        kkt.constrain(vec![(45, 1.0), (10, -1.0)], vec![0.5, -0.2]);
+        kkt.constrain(vec![(70, 1.0), (30, -1.0)], vec![-0.3, 0.1]);
+        kkt.constrain(vec![(90, 1.0), (50, -1.0)], vec![1.0, 2.0]);
+        kkt.constrain(vec![(21, 1.0), (20, -1.0)], vec![0.04, 0.04]);
+        kkt
+    }
+
+    #[test]
+    fn chain_solver_agrees_with_the_sparse_lu() {
+        let kkt = chain_system();
+        let fast = kkt.solve_chains().expect("chain structure");
+        let lu = kkt.solve_sparse_lu("test").unwrap();
+        for (a, b) in fast.iter().flatten().zip(lu.iter().flatten()) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+        // The hard constraints hold to rounding.
+        for (entries, d) in &kkt.c_rows {
+            for (col, x) in fast.iter().enumerate() {
+                let v: f64 = entries.iter().map(|&(i, a)| a * x[i]).sum();
+                assert!((v - d[col]).abs() < 1e-12, "{v} vs {}", d[col]);
+            }
+        }
+    }
+
+    #[test]
+    fn chain_solver_declines_other_structures() {
+        let mut kkt = chain_system();
+        // A term coupling two characters makes H non-tridiagonal: the sparse LU answers.
+        kkt.row(&[(5, 1.0), (60, -1.0)], &[0.0, 0.0], 10.0);
+        assert!(kkt.solve_chains().is_none());
+        assert!(kkt.solve("test").is_ok());
+        // Two identical constraints: the Schur complement is singular.
+        let mut kkt = chain_system();
+        kkt.constrain(vec![(45, 1.0), (10, -1.0)], vec![0.5, -0.2]);
+        assert!(kkt.solve_chains().is_none());
     }
 }

@@ -255,6 +255,44 @@ fn scene_motions_span_the_scene_and_put_the_fist_near_the_target() {
 }
 
 #[test]
+fn poses_at_the_contact_times_equal_the_whole_placed_tracks() {
+    use motion_graph::scene::{checked_nodes, placed_poses, placed_sample_at, sample_at};
+    let g = event_graph(RELAY).unwrap();
+    let set = generator(&g, 2, 5).unwrap().generate(&|| {}).unwrap();
+    let d = data();
+    let mut compared = 0;
+    for scene in &set.scenes {
+        for (c, t) in scene.characters.iter().enumerate() {
+            let whole = placed_poses(&d.db, t, scene.index).unwrap();
+            let nodes = checked_nodes(&d.db, t, scene.index).unwrap();
+            let frames = motion_graph::synth::headings(&d.db, &nodes);
+            // Every constraint time, the ends, just outside them and a few in between
+            // (mid-blend after branches included).
+            let (t0, t1) = (t.times[0], *t.times.last().unwrap());
+            let mut times: Vec<f64> = scene
+                .constraints
+                .iter()
+                .filter_map(|x| {
+                    scene.characters[x.active]
+                        .times
+                        .get(x.active_frame as usize)
+                })
+                .copied()
+                .collect();
+            times.extend([t0 - 1.0, t0, t1, t1 + 1.0]);
+            times.extend((0..97).map(|k| t0 + (t1 - t0) * k as f64 / 96.0 + 0.003));
+            for &time in &times {
+                let a = placed_sample_at(&d.db, t, &nodes, &frames, time).unwrap();
+                let b = sample_at(&whole, &t.times, time);
+                assert_eq!(a, b, "scene {} character {c} at {time} s", scene.index);
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 500);
+}
+
+#[test]
 fn infeasible_graphs_name_the_event_or_cycle() {
     // A response no pair has.
     let text = RELAY.replace(
