@@ -104,7 +104,7 @@ struct Wait {
     min: usize,
 }
 
-/// A node and the clips of its chosen neighbours ([`Generator::links_at`]).
+/// A node and the clips of its chosen neighbours ([`Generator::link_key`]).
 type LinkKey = [u32; 5];
 /// A condition on a node's candidate: its clip in slot `.0` must be connected to (`.2`) or
 /// from the neighbour's clip `.1`.
@@ -898,21 +898,42 @@ impl<'a> Generator<'a> {
         true
     }
 
-    /// What [`Generator::node_links`] depends on at node `n`: the key (for each edge of
-    /// `edges` at `n`, the clip its character plays at the other end when that is chosen) and
-    /// the conditions themselves (`None` for more than four such edges).
-    fn links_at(
-        &self,
-        n: usize,
-        ch: &Choices,
-        edges: &[usize],
-    ) -> Option<(LinkKey, [Link; 4], usize)> {
+    /// What [`Generator::node_links`] depends on at node `n`: for each edge of `edges` at `n`,
+    /// the clip its character plays at the other end when that is chosen (`None` for more
+    /// than four such edges).
+    fn link_key(&self, n: usize, ch: &Choices, edges: &[usize]) -> Option<LinkKey> {
         let mut key = [u32::MAX; 5];
         key[0] = n as u32;
         let mut k = 1;
+        for &e in edges {
+            let (a, b) = self.edges[e];
+            let other = if a == n {
+                b
+            } else if b == n {
+                a
+            } else {
+                continue;
+            };
+            let slot = key.get_mut(k)?;
+            k += 1;
+            if let Some(oc) = ch.node[other]
+                && let Some(clip) = clip_for(self.graph, other, self.edge_character[e], &oc)
+            {
+                *slot = clip;
+            }
+        }
+        Some(key)
+    }
+
+    /// The conditions of [`Generator::node_links`] at node `n` (at most four, as with a
+    /// [`LinkKey`]): for each edge of `edges` at `n` whose other end is chosen, the slot of
+    /// the character's clip in `n`'s candidates, the clip at the other end and the direction.
+    fn links_at(&self, n: usize, ch: &Choices, edges: &[usize]) -> ([Link; 4], usize) {
         let mut links = [(0u8, 0u32, false); 4];
         let mut nl = 0;
-        let ev = self.graph.events.get(n)?;
+        let Some(ev) = self.graph.events.get(n) else {
+            return (links, 0);
+        };
         for &e in edges {
             let (a, b) = self.edges[e];
             let (other, forward) = if a == n {
@@ -922,29 +943,62 @@ impl<'a> Generator<'a> {
             } else {
                 continue;
             };
-            let slot = key.get_mut(k)?;
-            k += 1;
             let c = self.edge_character[e];
+            let mine = if ev.is_idle() {
+                None
+            } else if ev.active == c {
+                Some(0)
+            } else if ev.responsive == Some(c) {
+                Some(1)
+            } else {
+                None
+            };
             if let Some(oc) = ch.node[other]
                 && let Some(clip) = clip_for(self.graph, other, c, &oc)
+                && let (Some(m), Some(l)) = (mine, links.get_mut(nl))
             {
-                *slot = clip;
-                let mine = if ev.is_idle() {
-                    None
-                } else if ev.active == c {
-                    Some(0)
-                } else if ev.responsive == Some(c) {
-                    Some(1)
-                } else {
-                    None
-                };
-                if let (Some(m), Some(l)) = (mine, links.get_mut(nl)) {
-                    *l = (m, clip, forward);
-                    nl += 1;
-                }
+                *l = (m, clip, forward);
+                nl += 1;
             }
         }
-        Some((key, links, nl))
+        (links, nl)
+    }
+
+    /// The candidates in `list` of node `n` connected to its chosen neighbours along `edges`
+    /// ([`Generator::node_links`]); with `few` (at most four such edges) by the conditions of
+    /// [`Generator::links_at`], one table look-up each. Kept out of line: the sampler calls it
+    /// only when its cache misses.
+    #[inline(never)]
+    fn connected(
+        &self,
+        list: &[NodeCandidate],
+        n: usize,
+        ch: &Choices,
+        edges: &[usize],
+        few: bool,
+    ) -> Vec<NodeCandidate> {
+        if !few {
+            return list
+                .iter()
+                .copied()
+                .filter(|cand| self.node_links(n, cand, ch, edges))
+                .collect();
+        }
+        let (links, k) = self.links_at(n, ch, edges);
+        let links = &links[..k];
+        list.iter()
+            .copied()
+            .filter(|cand| {
+                links.iter().all(|&(slot, other, forward)| {
+                    let mine = cand.clips[usize::from(slot)];
+                    if forward {
+                        self.entry_of(mine, other).is_some()
+                    } else {
+                        self.entry_of(other, mine).is_some()
+                    }
+                })
+            })
+            .collect()
     }
 
     /// Fills the undecided elements of `nodes` / `edges` at random (connected choices only);
@@ -977,38 +1031,13 @@ impl<'a> Generator<'a> {
                 continue;
             }
             // Uniform among the candidates connected to the neighbours chosen so far.
-            let at = self.links_at(n, ch, edges);
-            let linked = |links: &[Link]| -> Vec<NodeCandidate> {
-                lists[n]
-                    .iter()
-                    .copied()
-                    .filter(|cand| {
-                        links.iter().all(|&(slot, other, forward)| {
-                            let mine = cand.clips[usize::from(slot)];
-                            if forward {
-                                self.entry_of(mine, other).is_some()
-                            } else {
-                                self.entry_of(other, mine).is_some()
-                            }
-                        })
-                    })
-                    .collect()
-            };
+            let key = self.link_key(n, ch, edges);
+            let feasible = |ch: &Choices| self.connected(&lists[n], n, ch, edges, key.is_some());
             let owned;
-            let list: &[NodeCandidate] = match (cache.as_deref_mut(), at) {
-                (Some(cache), Some((key, links, k))) => {
-                    cache.entry(key).or_insert_with(|| linked(&links[..k]))
-                }
-                (None, Some((_, links, k))) => {
-                    owned = linked(&links[..k]);
-                    &owned
-                }
-                (_, None) => {
-                    owned = lists[n]
-                        .iter()
-                        .copied()
-                        .filter(|cand| self.node_links(n, cand, ch, edges))
-                        .collect();
+            let list: &[NodeCandidate] = match (cache.as_deref_mut(), key) {
+                (Some(cache), Some(key)) => cache.entry(key).or_insert_with(|| feasible(ch)),
+                _ => {
+                    owned = feasible(ch);
                     &owned
                 }
             };
