@@ -636,7 +636,9 @@ pub fn time_warp(
     let mut solution = None;
     for _ in 0..50 {
         let kkt = build(&pinned, &pins, relaxed);
-        let x = match kkt.solve("time warp") {
+        // The sparse LU here: its rounding of the warped times is the one the stored scene
+        // spans (and frame counts of exports) were measured with.
+        let x = match kkt.solve_sparse_lu("time warp") {
             Ok(x) => x.into_iter().next().unwrap_or_default(),
             Err(_) if !relaxed => {
                 // The pinned intervals cannot meet every synchronization: keep them soft.
