@@ -19,7 +19,7 @@ use crate::labels::Segment;
 use crate::paths::PathTable;
 use crate::scene::{
     CandidateScene, CharacterTrack, Energies, Piece, PieceKind, Residuals, SceneConstraint,
-    SceneSet, SceneSetInfo, placed_poses, sample_at,
+    SceneSet, SceneSetInfo, checked_nodes, placed_poses, placed_sample_at, sample_at,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -106,6 +106,9 @@ struct Wait {
 
 /// A node and the clips of its chosen neighbours ([`Generator::link_key`]).
 type LinkKey = [u32; 5];
+/// A condition on a node's candidate: its clip in slot `.0` must be connected to (`.2`) or
+/// from the neighbour's clip `.1`.
+type Link = (u8, u32, bool);
 /// The connected candidates of a node for each [`LinkKey`], kept while one cycle is sampled
 /// (the candidate lists do not change meanwhile).
 type Feasible = std::collections::HashMap<
@@ -257,6 +260,13 @@ struct SampleTables {
     path_base: Vec<(u32, u32)>,
     path_tf: Vec<Planar>,
     path_steps: Vec<u32>,
+    /// Path-table entry of every `(from clip, to clip)` pair, row-major over the event clips
+    /// (`u32::MAX` where no path connects them; empty when the clips are too many, and the
+    /// cascade's hash index answers instead).
+    pair_entry: Vec<u32>,
+    clip_count: usize,
+    /// Longest and shortest non-zero wait (frames; [`Generator::set_wait`]).
+    wait_bounds: (i64, i64),
     /// `t_ar` of every interaction pair and its inverse.
     pair_tar: Vec<(Planar, Planar)>,
     edge_ends: Vec<(EdgeEnd, EdgeEnd)>,
@@ -421,6 +431,21 @@ impl<'a> Generator<'a> {
                 path_steps.push(p.steps);
             }
         }
+        // A dense clip-pair table while it stays small (≤ 16 Mi entries, 64 MiB).
+        let clip_count = self.paths.events.len();
+        let mut pair_entry = Vec::new();
+        if clip_count
+            .checked_mul(clip_count)
+            .is_some_and(|n| n <= 1 << 24)
+        {
+            pair_entry = vec![u32::MAX; clip_count * clip_count];
+            for (&(a, b), &k) in &self.cascade.entry_index {
+                let (a, b) = (a as usize, b as usize);
+                if a < clip_count && b < clip_count {
+                    pair_entry[a * clip_count + b] = k;
+                }
+            }
+        }
         let pair_tar = self
             .pairs
             .iter()
@@ -452,8 +477,31 @@ impl<'a> Generator<'a> {
             path_base,
             path_tf,
             path_steps,
+            pair_entry,
+            clip_count,
+            wait_bounds: (
+                (self.options.max_wait_seconds * self.db.fps).round() as i64,
+                self.idle_min_frames() as i64,
+            ),
             pair_tar,
             edge_ends,
+        }
+    }
+
+    /// The path-table entry from clip `a` to clip `b` (`None` when no path connects them).
+    #[inline]
+    fn entry_of(&self, a: u32, b: u32) -> Option<u32> {
+        let t = &self.tables;
+        if t.pair_entry.is_empty() {
+            return self.cascade.entry_index.get(&(a, b)).copied();
+        }
+        let (a, b) = (a as usize, b as usize);
+        if a >= t.clip_count || b >= t.clip_count {
+            return None;
+        }
+        match t.pair_entry[a * t.clip_count + b] {
+            u32::MAX => None,
+            k => Some(k),
         }
     }
 
@@ -485,7 +533,7 @@ impl<'a> Generator<'a> {
         match ch.edge_flat.get(e) {
             Some(&f) if f != u32::MAX => Some(f as usize),
             _ => {
-                let entry = *self.cascade.entry_index.get(&(a, b))?;
+                let entry = self.entry_of(a, b)?;
                 let (base, count) = *self.tables.path_base.get(entry as usize)?;
                 (k < count).then_some((base + k) as usize)
             }
@@ -842,7 +890,7 @@ impl<'a> Generator<'a> {
             if let (Some(p), Some(q)) = (
                 clip_for(self.graph, from, c, x),
                 clip_for(self.graph, to, c, y),
-            ) && !self.cascade.connects(p, q)
+            ) && self.entry_of(p, q).is_none()
             {
                 return false;
             }
@@ -877,6 +925,82 @@ impl<'a> Generator<'a> {
         Some(key)
     }
 
+    /// The conditions of [`Generator::node_links`] at node `n` (at most four, as with a
+    /// [`LinkKey`]): for each edge of `edges` at `n` whose other end is chosen, the slot of
+    /// the character's clip in `n`'s candidates, the clip at the other end and the direction.
+    fn links_at(&self, n: usize, ch: &Choices, edges: &[usize]) -> ([Link; 4], usize) {
+        let mut links = [(0u8, 0u32, false); 4];
+        let mut nl = 0;
+        let Some(ev) = self.graph.events.get(n) else {
+            return (links, 0);
+        };
+        for &e in edges {
+            let (a, b) = self.edges[e];
+            let (other, forward) = if a == n {
+                (b, true)
+            } else if b == n {
+                (a, false)
+            } else {
+                continue;
+            };
+            let c = self.edge_character[e];
+            let mine = if ev.is_idle() {
+                None
+            } else if ev.active == c {
+                Some(0)
+            } else if ev.responsive == Some(c) {
+                Some(1)
+            } else {
+                None
+            };
+            if let Some(oc) = ch.node[other]
+                && let Some(clip) = clip_for(self.graph, other, c, &oc)
+                && let (Some(m), Some(l)) = (mine, links.get_mut(nl))
+            {
+                *l = (m, clip, forward);
+                nl += 1;
+            }
+        }
+        (links, nl)
+    }
+
+    /// The candidates in `list` of node `n` connected to its chosen neighbours along `edges`
+    /// ([`Generator::node_links`]); with `few` (at most four such edges) by the conditions of
+    /// [`Generator::links_at`], one table look-up each. Kept out of line: the sampler calls it
+    /// only when its cache misses.
+    #[inline(never)]
+    fn connected(
+        &self,
+        list: &[NodeCandidate],
+        n: usize,
+        ch: &Choices,
+        edges: &[usize],
+        few: bool,
+    ) -> Vec<NodeCandidate> {
+        if !few {
+            return list
+                .iter()
+                .copied()
+                .filter(|cand| self.node_links(n, cand, ch, edges))
+                .collect();
+        }
+        let (links, k) = self.links_at(n, ch, edges);
+        let links = &links[..k];
+        list.iter()
+            .copied()
+            .filter(|cand| {
+                links.iter().all(|&(slot, other, forward)| {
+                    let mine = cand.clips[usize::from(slot)];
+                    if forward {
+                        self.entry_of(mine, other).is_some()
+                    } else {
+                        self.entry_of(other, mine).is_some()
+                    }
+                })
+            })
+            .collect()
+    }
+
     /// Fills the undecided elements of `nodes` / `edges` at random (connected choices only);
     /// `false` when some node found no connected candidate. With `waits_later` the cycle's
     /// waits get placeholder stretches that [`Generator::schedule_waits`] sets.
@@ -908,13 +1032,7 @@ impl<'a> Generator<'a> {
             }
             // Uniform among the candidates connected to the neighbours chosen so far.
             let key = self.link_key(n, ch, edges);
-            let feasible = |ch: &Choices| -> Vec<NodeCandidate> {
-                lists[n]
-                    .iter()
-                    .copied()
-                    .filter(|cand| self.node_links(n, cand, ch, edges))
-                    .collect()
-            };
+            let feasible = |ch: &Choices| self.connected(&lists[n], n, ch, edges, key.is_some());
             let owned;
             let list: &[NodeCandidate] = match (cache.as_deref_mut(), key) {
                 (Some(cache), Some(key)) => cache.entry(key).or_insert_with(|| feasible(ch)),
@@ -939,7 +1057,7 @@ impl<'a> Generator<'a> {
                 ch.node[j].and_then(|y| clip_for(self.graph, j, c, &y)),
             );
             if let (Some(a), Some(b)) = clips {
-                let Some(&entry) = self.cascade.entry_index.get(&(a, b)) else {
+                let Some(entry) = self.entry_of(a, b) else {
                     return false;
                 };
                 let (base, count) = self
@@ -1059,8 +1177,7 @@ impl<'a> Generator<'a> {
             return 0;
         };
         let d = cur.frames as i64;
-        let longest = (self.options.max_wait_seconds * self.db.fps).round() as i64;
-        let shortest = self.idle_min_frames() as i64;
+        let (longest, shortest) = self.tables.wait_bounds;
         let mut want = want.clamp(w.min as i64, longest.max(w.min as i64));
         if want > 0 && want < shortest {
             want = if 2 * want < shortest { 0 } else { shortest };
@@ -1089,6 +1206,7 @@ impl<'a> Generator<'a> {
         rng: &mut ChaCha8Rng,
         ch: &mut Choices,
         waits: &[Wait],
+        wait_at: &[usize],
         cycle: &Cycle,
         fixed: &[Option<(Planar, usize)>],
     ) -> bool {
@@ -1105,7 +1223,7 @@ impl<'a> Generator<'a> {
                 };
                 let d = d as i64;
                 diff += if st.forward { side } else { -side } * d;
-                if let Some(w) = waits.iter().find(|w| w.edge == st.edge) {
+                if let Some(w) = wait_at.get(st.edge).and_then(|&k| waits.get(k)) {
                     let rest = d - Self::wait_frames(ch, w);
                     diff += w.sign * self.set_wait(rng, ch, w, w.target - rest);
                 }
@@ -1237,6 +1355,13 @@ impl<'a> Generator<'a> {
             };
             let blank = save(&ch);
             let waits = self.waits(cycle, &free_nodes, &free_edges);
+            // The first wait on each edge (`usize::MAX` for none).
+            let mut wait_at = vec![usize::MAX; m];
+            for (k, w) in waits.iter().enumerate().rev() {
+                if let Some(slot) = wait_at.get_mut(w.edge) {
+                    *slot = k;
+                }
+            }
             let mut feasible = Feasible::default();
             let mut best: Option<(f64, Saved)> = None;
             for _ in 0..self.options.samples_per_cycle.max(1) {
@@ -1253,7 +1378,9 @@ impl<'a> Generator<'a> {
                 ) {
                     continue;
                 }
-                if !waits.is_empty() && !self.schedule_waits(rng, &mut ch, &waits, cycle, &fixed) {
+                if !waits.is_empty()
+                    && !self.schedule_waits(rng, &mut ch, &waits, &wait_at, cycle, &fixed)
+                {
                     continue;
                 }
                 let Some(sides) =
@@ -1827,34 +1954,65 @@ fn walk_nodes(cycle: &Cycle, edges: &[(usize, usize)]) -> Vec<usize> {
     out
 }
 
-/// Effector-to-target distance of every constraint on the output poses (m).
+/// Effector-to-target distance of every constraint on the output poses (m). Only the poses
+/// the constraint times interpolate are assembled (the same values as from whole
+/// [`placed_poses`], which is used when a pose is missing).
 pub fn contact_distances(db: &MotionDb, scene: &CandidateScene) -> Result<Vec<f64>, GenerateError> {
-    let placed: Vec<Vec<skeleton::Pose>> = scene
+    let scene_err = |e: crate::scene::SceneError| GenerateError::Scene {
+        index: scene.index,
+        why: e.to_string(),
+    };
+    // Nodes and heading frames of every character (checked like `placed_poses`).
+    let tracks: Vec<(Vec<usize>, Vec<Ground2>)> = scene
         .characters
         .iter()
-        .map(|t| placed_poses(db, t, scene.index))
-        .collect::<Result<_, _>>()
-        .map_err(|e| GenerateError::Scene {
-            index: scene.index,
-            why: e.to_string(),
-        })?;
+        .map(|t| {
+            let nodes = checked_nodes(db, t, scene.index)?;
+            let frames = if scene.constraints.iter().any(|c| {
+                scene
+                    .characters
+                    .get(c.active)
+                    .is_some_and(|x| std::ptr::eq(x, t))
+                    || scene
+                        .characters
+                        .get(c.responsive)
+                        .is_some_and(|x| std::ptr::eq(x, t))
+            }) {
+                crate::synth::headings(db, &nodes)
+            } else {
+                Vec::new()
+            };
+            Ok((nodes, frames))
+        })
+        .collect::<Result<_, crate::scene::SceneError>>()
+        .map_err(scene_err)?;
+    let mut whole: Vec<Option<Vec<skeleton::Pose>>> = vec![None; scene.characters.len()];
+    let mut pose_at = |c: usize, time: f64| -> Result<Option<skeleton::Pose>, GenerateError> {
+        let (Some(t), Some((nodes, frames))) = (scene.characters.get(c), tracks.get(c)) else {
+            return Ok(None);
+        };
+        if let Some(p) = placed_sample_at(db, t, nodes, frames, time) {
+            return Ok(Some(p));
+        }
+        if whole[c].is_none() {
+            whole[c] = Some(placed_poses(db, t, scene.index).map_err(scene_err)?);
+        }
+        Ok(whole[c].as_ref().map(|p| sample_at(p, &t.times, time)))
+    };
     let mut out = Vec::with_capacity(scene.constraints.len());
     for c in &scene.constraints {
-        let (Some(ta), Some(tr)) = (
+        let (Some(ta), Some(_)) = (
             scene.characters.get(c.active),
             scene.characters.get(c.responsive),
         ) else {
             continue;
         };
-        let (Some(&time), Some(pa), Some(pr)) = (
-            ta.times.get(c.active_frame as usize),
-            placed.get(c.active),
-            placed.get(c.responsive),
-        ) else {
+        let Some(&time) = ta.times.get(c.active_frame as usize) else {
             continue;
         };
-        let a = sample_at(pa, &ta.times, time);
-        let r = sample_at(pr, &tr.times, time);
+        let (Some(a), Some(r)) = (pose_at(c.active, time)?, pose_at(c.responsive, time)?) else {
+            continue;
+        };
         let (Some(ja), Some(jr)) = (
             db.skeleton.find(&c.active_joint),
             db.skeleton.find(&c.responsive_joint),
