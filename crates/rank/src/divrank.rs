@@ -201,43 +201,17 @@ impl OrganicWalk {
         next: &mut [f64],
     ) {
         let mass: f64 = p.iter().sum();
-        let sends = |(c, chunk): (usize, &mut [f64])| {
-            for (k, fu) in chunk.iter_mut().enumerate() {
-                let u = c * STEP_CHUNK + k;
-                let (a, b) = (self.row_start[u], self.row_start[u + 1]);
-                let d = gather_dot(&self.row_cols[a..b], &self.row_p0[a..b], reinf);
-                *fu = if d > 0.0 { lambda * p[u] / d } else { 0.0 };
-            }
-        };
-        for_each_chunk(f, sends);
-        let f: &[f64] = f;
-        let receives = |(c, chunk): (usize, &mut [f64])| {
-            for (k, nv) in chunk.iter_mut().enumerate() {
-                let v = c * STEP_CHUNK + k;
-                let (a, b) = (self.col_start[v], self.col_start[v + 1]);
-                let inflow = gather_dot(&self.col_rows[a..b], &self.col_p0[a..b], f);
-                let stuck = if f[v] == 0.0 { lambda * p[v] } else { 0.0 };
-                *nv = (1.0 - lambda) * prior[v] * mass + reinf[v] * inflow + stuck;
-            }
-        };
-        for_each_chunk(next, receives);
-    }
-}
-
-/// Nodes per task of a walk step; graphs of fewer than two chunks run on one thread.
-const STEP_CHUNK: usize = 128;
-
-/// Runs `op` over `STEP_CHUNK`-sized chunks (with their index), on rayon for larger graphs.
-/// Every element is computed on its own, so the result does not depend on the threads.
-fn for_each_chunk<F>(out: &mut [f64], op: F)
-where
-    F: Fn((usize, &mut [f64])) + Sync + Send,
-{
-    use rayon::prelude::*;
-    if out.len() >= 2 * STEP_CHUNK {
-        out.par_chunks_mut(STEP_CHUNK).enumerate().for_each(op);
-    } else {
-        out.chunks_mut(STEP_CHUNK).enumerate().for_each(op);
+        for (u, fu) in f.iter_mut().enumerate() {
+            let (a, b) = (self.row_start[u], self.row_start[u + 1]);
+            let d = gather_dot(&self.row_cols[a..b], &self.row_p0[a..b], reinf);
+            *fu = if d > 0.0 { lambda * p[u] / d } else { 0.0 };
+        }
+        for (v, nv) in next.iter_mut().enumerate() {
+            let (a, b) = (self.col_start[v], self.col_start[v + 1]);
+            let inflow = gather_dot(&self.col_rows[a..b], &self.col_p0[a..b], f);
+            let stuck = if f[v] == 0.0 { lambda * p[v] } else { 0.0 };
+            *nv = (1.0 - lambda) * prior[v] * mass + reinf[v] * inflow + stuck;
+        }
     }
 }
 
