@@ -873,13 +873,8 @@ impl<'a> Generator<'a> {
     ) -> bool {
         // Every cycle edge at n whose other node is chosen must have a path.
         for &e in cycle_edges {
-            let (a, b) = self.edges[e];
             let c = self.edge_character[e];
-            let (other, forward) = if a == n {
-                (b, true)
-            } else if b == n {
-                (a, false)
-            } else {
+            let Some((other, forward)) = self.other_end(e, n) else {
                 continue;
             };
             let Some(oc) = ch.node[other] else {
@@ -925,6 +920,19 @@ impl<'a> Generator<'a> {
         Some(key)
     }
 
+    /// The other node of edge `e` at node `n` and whether the edge leaves `n` (`None` when `e`
+    /// does not touch `n`).
+    fn other_end(&self, e: usize, n: usize) -> Option<(usize, bool)> {
+        let &(a, b) = self.edges.get(e)?;
+        if a == n {
+            Some((b, true))
+        } else if b == n {
+            Some((a, false))
+        } else {
+            None
+        }
+    }
+
     /// The conditions of [`Generator::node_links`] at node `n` (at most four, as with a
     /// [`LinkKey`]): for each edge of `edges` at `n` whose other end is chosen, the slot of
     /// the character's clip in `n`'s candidates, the clip at the other end and the direction.
@@ -935,12 +943,7 @@ impl<'a> Generator<'a> {
             return (links, 0);
         };
         for &e in edges {
-            let (a, b) = self.edges[e];
-            let (other, forward) = if a == n {
-                (b, true)
-            } else if b == n {
-                (a, false)
-            } else {
+            let Some((other, forward)) = self.other_end(e, n) else {
                 continue;
             };
             let c = self.edge_character[e];

@@ -652,13 +652,19 @@ pub fn placed_sample_at(
     }
     let k = times[..n].partition_point(|&x| x <= t).clamp(1, n - 1);
     let (a, b) = (placed(k - 1)?, placed(k)?);
-    let dt = times[k] - times[k - 1];
+    Some(between(&a, &b, times[k - 1], times[k], t))
+}
+
+/// The pose at time `t` between `a` at `ta` and `b` at `tb` (root lerp, joint slerp; `b` when
+/// the two times coincide).
+fn between(a: &Pose, b: &Pose, ta: f64, tb: f64, t: f64) -> Pose {
+    let dt = tb - ta;
     let s = if dt > 1e-12 {
-        ((t - times[k - 1]) / dt).clamp(0.0, 1.0)
+        ((t - ta) / dt).clamp(0.0, 1.0)
     } else {
         1.0
     };
-    Some(Pose {
+    Pose {
         root_translation: a.root_translation.lerp(b.root_translation, s),
         rotations: a
             .rotations
@@ -667,7 +673,7 @@ pub fn placed_sample_at(
             .map(|(x, y): (&DQuat, &DQuat)| x.slerp(*y, s))
             .collect(),
         local_translations: None,
-    })
+    }
 }
 
 fn db_window(db: &MotionDb) -> usize {
@@ -692,21 +698,5 @@ pub fn sample_at(poses: &[Pose], times: &[f64], t: f64) -> Pose {
         return poses[n - 1].clone();
     }
     let k = times[..n].partition_point(|&x| x <= t).clamp(1, n - 1);
-    let (a, b) = (&poses[k - 1], &poses[k]);
-    let dt = times[k] - times[k - 1];
-    let s = if dt > 1e-12 {
-        ((t - times[k - 1]) / dt).clamp(0.0, 1.0)
-    } else {
-        1.0
-    };
-    Pose {
-        root_translation: a.root_translation.lerp(b.root_translation, s),
-        rotations: a
-            .rotations
-            .iter()
-            .zip(&b.rotations)
-            .map(|(x, y): (&DQuat, &DQuat)| x.slerp(*y, s))
-            .collect(),
-        local_translations: None,
-    }
+    between(&poses[k - 1], &poses[k], times[k - 1], times[k], t)
 }

@@ -84,16 +84,7 @@ pub fn assemble(db: &MotionDb, nodes: &[usize], window: usize) -> Motion {
         };
         if let Some((g, s)) = ghost {
             if s < window {
-                let (gc, gk) = db.locate(g);
-                let ghost_frame = db.clips.get(gc).map_or(g, |clip| {
-                    db.global(gc, (gk + s).min(clip.frame_count().saturating_sub(1)))
-                });
-                if db.locate(ghost_frame).0 == gc
-                    && let Some(old) = local_pose(db, ghost_frame)
-                {
-                    let t = (s + 1) as f64 / (window + 1) as f64;
-                    local = blend(&old, &local, t);
-                }
+                local = blended_after_branch(db, local, g, s, window);
                 ghost = Some((g, s + 1));
             } else {
                 ghost = None;
@@ -118,6 +109,27 @@ pub fn assemble(db: &MotionDb, nodes: &[usize], window: usize) -> Motion {
     }
 }
 
+/// `local`, `s` steps after a branch, blended from the old clip's continuation (frame `g` is
+/// the one after the branch's source) over `window` steps; unchanged where the old clip ends.
+fn blended_after_branch(
+    db: &MotionDb,
+    local: LocalPose,
+    g: usize,
+    s: usize,
+    window: usize,
+) -> LocalPose {
+    let (gc, gk) = db.locate(g);
+    let ghost_frame = db.clips.get(gc).map_or(g, |clip| {
+        db.global(gc, (gk + s).min(clip.frame_count().saturating_sub(1)))
+    });
+    match local_pose(db, ghost_frame) {
+        Some(old) if db.locate(ghost_frame).0 == gc => {
+            blend(&old, &local, (s + 1) as f64 / (window + 1) as f64)
+        }
+        _ => local,
+    }
+}
+
 /// Pose `k` of [`assemble`]`(db, nodes, window)` alone, given `frames = headings(db, nodes)`
 /// (the same arithmetic, looking back only as far as a blend window reaches); `None` when a
 /// frame's pose is missing from the database (then [`assemble`] would skip it and shift the
@@ -139,17 +151,7 @@ pub fn assembled_pose_at(
     {
         let s = k - j;
         if s < window {
-            let g = nodes[j - 1] + 1;
-            let (gc, gk) = db.locate(g);
-            let ghost_frame = db.clips.get(gc).map_or(g, |clip| {
-                db.global(gc, (gk + s).min(clip.frame_count().saturating_sub(1)))
-            });
-            if db.locate(ghost_frame).0 == gc
-                && let Some(old) = local_pose(db, ghost_frame)
-            {
-                let t = (s + 1) as f64 / (window + 1) as f64;
-                local = blend(&old, &local, t);
-            }
+            local = blended_after_branch(db, local, nodes[j - 1] + 1, s, window);
         }
     }
     let offset = db.skeleton.joint(0).map_or(DVec3::ZERO, |j| j.offset);
