@@ -4,7 +4,8 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rank::divrank::{DivRankOptions, divrank};
+use rank::divrank::{DivRankOptions, OrganicWalk, divrank};
+use rank::gather::GatherIsa;
 use rank::graph::{DenseGraph, top_k};
 use rank::pagerank::{PageRankOptions, pagerank};
 use rank::plausibility::{PlausibilityWeights, SceneMeasures, plausibility, prior_from_penalties};
@@ -118,16 +119,19 @@ fn rerank(c: &mut Criterion) {
         })
     });
     let knn = g.nearest_neighbours(30);
-    group.bench_function("divrank_knn30", |b| {
-        b.iter(|| {
-            let p = prior(&w);
-            let opts = DivRankOptions {
-                tol: 1e-9,
-                ..Default::default()
-            };
-            black_box(top_k(&divrank(&knn, Some(&p), &opts).unwrap(), 10))
-        })
-    });
+    for isa in GatherIsa::available() {
+        let walk = OrganicWalk::new(&knn, 0.25).unwrap().with_isa(isa);
+        group.bench_function(format!("divrank_knn30_{}", isa.name()), |b| {
+            b.iter(|| {
+                let p = prior(&w);
+                let opts = DivRankOptions {
+                    tol: 1e-9,
+                    ..Default::default()
+                };
+                black_box(top_k(&walk.divrank(Some(&p), &opts).unwrap().0, 10))
+            })
+        });
+    }
     group.bench_function("divrank", |b| {
         b.iter(|| {
             let p = prior(&w);

@@ -8,6 +8,7 @@
 //! D_T(u) = Σ_v p0(u,v)·N_T(v), and p_{T+1}(v) = Σ_u p_T(u)·p_T(u,v). Pointwise DivRank uses
 //! N_T = p_T; cumulative DivRank uses the visit count N_T = Σ_{t≤T} p_t.
 
+use crate::gather::GatherIsa;
 use crate::graph::{DenseGraph, SparseRows};
 use crate::pagerank::normalised_prior;
 use crate::{RankError, Result};
@@ -72,13 +73,15 @@ pub struct OrganicWalk {
     col_start: Vec<usize>,
     col_rows: Vec<u32>,
     col_p0: Vec<f64>,
+    /// Instruction set of the gathers (the widest this CPU has, unless set).
+    isa: GatherIsa,
 }
 
 impl OrganicWalk {
     pub fn new(g: &DenseGraph, alpha: f64) -> Result<Self> {
         check_unit("alpha", alpha)?;
         let n = g.len();
-        if u32::try_from(n).is_err() {
+        if i32::try_from(n).is_err() {
             return Err(RankError::Invalid {
                 what: "graph".into(),
                 why: format!("{n} nodes is more than the walk can index"),
@@ -134,7 +137,18 @@ impl OrganicWalk {
             col_start,
             col_rows,
             col_p0,
+            isa: GatherIsa::best(),
         })
+    }
+
+    /// The same walk run with the gathers of `isa` (benchmarks and tests compare them).
+    pub fn with_isa(mut self, isa: GatherIsa) -> Self {
+        self.isa = isa;
+        self
+    }
+
+    pub fn isa(&self) -> GatherIsa {
+        self.isa
     }
 
     pub fn len(&self) -> usize {
@@ -200,38 +214,31 @@ impl OrganicWalk {
         f: &mut [f64],
         next: &mut [f64],
     ) {
+        let n = self.len();
+        if [p.len(), reinf.len(), prior.len(), f.len(), next.len()] != [n; 5] {
+            return;
+        }
         let mass: f64 = p.iter().sum();
         for (u, fu) in f.iter_mut().enumerate() {
             let (a, b) = (self.row_start[u], self.row_start[u + 1]);
-            let d = gather_dot(&self.row_cols[a..b], &self.row_p0[a..b], reinf);
+            // SAFETY: `new` stores only node ids < n ≤ i32::MAX, and reinf.len() == n.
+            let d = unsafe {
+                self.isa
+                    .dot_unchecked(&self.row_cols[a..b], &self.row_p0[a..b], reinf)
+            };
             *fu = if d > 0.0 { lambda * p[u] / d } else { 0.0 };
         }
         for (v, nv) in next.iter_mut().enumerate() {
             let (a, b) = (self.col_start[v], self.col_start[v + 1]);
-            let inflow = gather_dot(&self.col_rows[a..b], &self.col_p0[a..b], f);
+            // SAFETY: as above, with f.len() == n.
+            let inflow = unsafe {
+                self.isa
+                    .dot_unchecked(&self.col_rows[a..b], &self.col_p0[a..b], f)
+            };
             let stuck = if f[v] == 0.0 { lambda * p[v] } else { 0.0 };
             *nv = (1.0 - lambda) * prior[v] * mass + reinf[v] * inflow + stuck;
         }
     }
-}
-
-/// Σ_k vals[k]·x[idx[k]] with four partial sums, so the adds do not wait on each other.
-fn gather_dot(idx: &[u32], vals: &[f64], x: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let mut i = idx.chunks_exact(4);
-    let mut v = vals.chunks_exact(4);
-    for (ic, vc) in (&mut i).zip(&mut v) {
-        for l in 0..4 {
-            acc[l] += vc[l] * x.get(ic[l] as usize).copied().unwrap_or(0.0);
-        }
-    }
-    let tail: f64 = i
-        .remainder()
-        .iter()
-        .zip(v.remainder())
-        .map(|(j, w)| w * x.get(*j as usize).copied().unwrap_or(0.0))
-        .sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 fn check_unit(name: &str, v: f64) -> Result<()> {
@@ -318,7 +325,8 @@ mod tests {
     }
 
     /// The sparse two-gather walk equals the definition evaluated densely, on a random
-    /// weighted directed graph with an isolated node, for both reinforcements.
+    /// weighted directed graph with an isolated node, for both reinforcements and every
+    /// instruction set of the gathers.
     #[test]
     fn sparse_walk_matches_the_dense_definition() {
         use rand::{Rng, SeedableRng};
@@ -349,7 +357,13 @@ mod tests {
                 tol: 0.0,
                 max_iter: 40,
             };
-            let (fast, _) = divrank_iterations(&g, Some(&prior), &o).unwrap();
+            let fast: Vec<Vec<f64>> = GatherIsa::available()
+                .into_iter()
+                .map(|isa| {
+                    let walk = OrganicWalk::new(&g, alpha).unwrap().with_isa(isa);
+                    walk.divrank(Some(&prior), &o).unwrap().0
+                })
+                .collect();
             // Dense: p0 with self-links, then 40 steps of the definition.
             let ps: f64 = prior.iter().sum();
             let mut p0 = vec![0.0; n * n];
@@ -385,10 +399,12 @@ mod tests {
                     *c += x;
                 }
             }
-            for (a, b) in fast.iter().zip(&p) {
-                assert!((a - b).abs() < 1e-13, "{reinforcement:?}: {a} vs {b}");
+            for fast in &fast {
+                for (a, b) in fast.iter().zip(&p) {
+                    assert!((a - b).abs() < 1e-13, "{reinforcement:?}: {a} vs {b}");
+                }
+                assert!(fast[7] > 0.0 && (fast.iter().sum::<f64>() - 1.0).abs() < 1e-12);
             }
-            assert!(fast[7] > 0.0 && (fast.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         }
     }
 }

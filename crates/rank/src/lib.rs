@@ -16,6 +16,7 @@ pub mod coverage;
 pub mod divrank;
 pub mod dtw;
 pub mod features;
+pub mod gather;
 pub mod graph;
 pub mod mds;
 pub mod pagerank;
