@@ -286,40 +286,7 @@ impl Kkt {
             }
         }
         let s_scale = (0..m).fold(0.0f64, |a, k| a.max(s[k * m + k].abs()));
-        for j in 0..m {
-            let mut d = s[j * m + j];
-            for k in 0..j {
-                d -= s[j * m + k] * s[j * m + k];
-            }
-            if d.is_nan() || d <= 1e-12 * s_scale {
-                return None;
-            }
-            let d = d.sqrt();
-            s[j * m + j] = d;
-            for i in j + 1..m {
-                let mut v = s[i * m + j];
-                for k in 0..j {
-                    v -= s[i * m + k] * s[j * m + k];
-                }
-                s[i * m + j] = v / d;
-            }
-        }
-        let chol_solve = |b: &mut [f64]| {
-            for i in 0..m {
-                let mut v = b[i];
-                for k in 0..i {
-                    v -= s[i * m + k] * b[k];
-                }
-                b[i] = v / s[i * m + i];
-            }
-            for i in (0..m).rev() {
-                let mut v = b[i];
-                for k in i + 1..m {
-                    v -= s[k * m + i] * b[k];
-                }
-                b[i] = v / s[i * m + i];
-            }
-        };
+        let chol = skeleton::linalg::Cholesky::factor(s, m, 1e-12 * s_scale)?;
         let mut out = Vec::with_capacity(self.cols);
         for col in 0..self.cols {
             let mut x = self.g.get(col)?.clone();
@@ -340,7 +307,7 @@ impl Kkt {
                 if r.iter().all(|v| *v == 0.0) {
                     break;
                 }
-                chol_solve(&mut r);
+                chol.solve_in_place(&mut r);
                 for (k, parts) in y.iter().enumerate() {
                     for (lo, v) in parts {
                         for (xi, yi) in x[*lo..lo + v.len()].iter_mut().zip(v) {

@@ -19,6 +19,7 @@ mod fk;
 pub mod gltf_export;
 pub mod ik;
 pub mod limits;
+pub mod linalg;
 pub mod mesh;
 mod motion;
 pub mod pose_json;

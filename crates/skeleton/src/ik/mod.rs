@@ -9,7 +9,6 @@
 //! pose lowers the total squared error `Σ w ‖p − target‖²`.
 
 mod dof;
-mod linalg;
 
 use dof::Dof;
 
@@ -371,7 +370,8 @@ impl IkSolver {
             }
         }
         let mut y = residual.to_vec();
-        if !linalg::cholesky_solve(&mut normal, rows, &mut y) {
+        let chol = crate::linalg::Cholesky::factor(normal, rows, 0.0)?;
+        if !chol.solve_in_place(&mut y) {
             return None;
         }
         Some(
