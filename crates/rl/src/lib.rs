@@ -3,6 +3,7 @@
 //! optimisation from keyframes under uncertainty, and checkpoints. Tracked by issue 10.
 
 pub mod checkpoint;
+pub mod conv;
 pub mod dql;
 pub mod env;
 pub mod mlp;
@@ -10,3 +11,4 @@ pub mod plot;
 pub mod replay;
 pub mod reward;
 pub mod trajopt;
+pub mod vision;
