@@ -12,3 +12,4 @@ pub mod replay;
 pub mod reward;
 pub mod trajopt;
 pub mod vision;
+pub mod visuomotor;
