@@ -1,18 +1,19 @@
 //! Writes the synthetic depth image (thesis Fig. 5.13) a creature at 10 m sees of ten random
 //! spherical obstacles ahead and the floor: `cargo run --release -p rl --example depth_view -- OUT.png [SEED]`.
 
+use flight_sim::contact::Sphere;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
-use rl::vision::{DepthCamera, SphereObstacle};
+use rl::vision::DepthCamera;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let out = args.next().ok_or("usage: depth_view OUT.png [SEED]")?;
     let seed: u64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(1);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let obstacles: Vec<SphereObstacle> = (0..10)
-        .map(|_| SphereObstacle {
-            centre: Vector3::new(
+    let obstacles: Vec<Sphere> = (0..10)
+        .map(|_| Sphere {
+            center: Vector3::new(
                 rng.random_range(4.0..25.0),
                 rng.random_range(4.0..16.0),
                 rng.random_range(-10.0..10.0),

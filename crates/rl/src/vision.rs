@@ -3,15 +3,9 @@
 //! spherical obstacles and the ground plane, divided by the far plane, so 1 means "nothing
 //! within range". Rays are cast per pixel, which for a few spheres is cheaper than rasterising.
 
+use flight_sim::contact::Sphere;
 use image::{GrayImage, Luma};
 use nalgebra::{UnitQuaternion, Vector3};
-
-/// An obstacle as the thesis encodes it: centre and radius (world frame, metres).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SphereObstacle {
-    pub centre: Vector3<f64>,
-    pub radius: f64,
-}
 
 /// A depth camera on the creature's root body.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,7 +63,7 @@ impl DepthCamera {
     pub fn render(
         &self,
         world_from_body: (&UnitQuaternion<f64>, &Vector3<f64>),
-        obstacles: &[SphereObstacle],
+        obstacles: &[Sphere],
         ground: Option<f64>,
     ) -> Vec<f32> {
         let Some(axes) = self.axes() else {
@@ -111,8 +105,8 @@ impl DepthCamera {
 }
 
 /// Smallest ray parameter t ≥ 0 at which eye + t·d meets the sphere (0 inside it).
-fn ray_sphere(eye: &Vector3<f64>, d: &Vector3<f64>, s: &SphereObstacle) -> Option<f64> {
-    let oc = eye - s.centre;
+fn ray_sphere(eye: &Vector3<f64>, d: &Vector3<f64>, s: &Sphere) -> Option<f64> {
+    let oc = eye - s.center;
     let a = d.norm_squared();
     let b = d.dot(&oc);
     let c = oc.norm_squared() - s.radius * s.radius;
@@ -148,8 +142,8 @@ mod tests {
     #[test]
     fn sphere_ahead_reads_its_near_surface() {
         let cam = camera(9);
-        let s = SphereObstacle {
-            centre: Vector3::new(5.0, 0.0, 0.0),
+        let s = Sphere {
+            center: Vector3::new(5.0, 0.0, 0.0),
             radius: 2.0,
         };
         let img = cam.render((&UnitQuaternion::identity(), &Vector3::zeros()), &[s], None);
@@ -185,15 +179,15 @@ mod tests {
     #[test]
     fn image_is_body_relative_and_right_is_plus_z() {
         let cam = camera(15);
-        let s = SphereObstacle {
-            centre: Vector3::new(6.0, 0.5, 2.5),
+        let s = Sphere {
+            center: Vector3::new(6.0, 0.5, 2.5),
             radius: 1.5,
         };
         let q = UnitQuaternion::from_euler_angles(0.3, -1.1, 0.2);
         let p = Vector3::new(1.0, 3.0, -2.0);
         let a = cam.render((&UnitQuaternion::identity(), &Vector3::zeros()), &[s], None);
-        let moved = SphereObstacle {
-            centre: p + q * s.centre,
+        let moved = Sphere {
+            center: p + q * s.center,
             radius: s.radius,
         };
         let b = cam.render((&q, &p), &[moved], None);

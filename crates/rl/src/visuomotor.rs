@@ -236,7 +236,8 @@ impl VisuomotorNet {
 mod tests {
     use super::*;
     use crate::conv::ConvLayerSpec;
-    use crate::vision::{DepthCamera, SphereObstacle};
+    use crate::vision::DepthCamera;
+    use flight_sim::contact::Sphere;
     use nalgebra::{UnitQuaternion, Vector3};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -288,8 +289,8 @@ mod tests {
         for _ in 0..n {
             let s: Vec<f32> = (0..3).map(|_| rng.random_range(-1.0..1.0)).collect();
             let (z, y) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
-            let ob = SphereObstacle {
-                centre: Vector3::new(6.0, 2.5 * y, 2.5 * z),
+            let ob = Sphere {
+                center: Vector3::new(6.0, 2.5 * y, 2.5 * z),
                 radius: 1.5,
             };
             let img = cam.render(
