@@ -544,6 +544,7 @@ pub fn run_rank(a: &RankArgs) -> anyhow::Result<()> {
             last = Some(r2);
         }
         times.sort_by(f64::total_cmp);
+        let iterations = last.as_ref().map_or(0, |r2| r2.iterations);
         let ranked: Vec<usize> = last
             .map(|r2| {
                 r2.order
@@ -556,6 +557,7 @@ pub fn run_rank(a: &RankArgs) -> anyhow::Result<()> {
         reranks.push(json!({
             "weights": path,
             "runs": times.len(),
+            "iterations": iterations,
             "min_seconds": times.first(),
             "median_seconds": times.get(times.len() / 2),
             "ranked": ranked,
