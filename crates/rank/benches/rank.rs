@@ -5,7 +5,7 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rank::divrank::{DivRankOptions, OrganicWalk, divrank};
-use rank::gather::GatherIsa;
+use rank::gather::Isa;
 use rank::graph::{DenseGraph, top_k};
 use rank::pagerank::{PageRankOptions, pagerank};
 use rank::plausibility::{PlausibilityWeights, SceneMeasures, plausibility, prior_from_penalties};
@@ -119,7 +119,7 @@ fn rerank(c: &mut Criterion) {
         })
     });
     let knn = g.nearest_neighbours(30);
-    for isa in GatherIsa::available() {
+    for isa in Isa::available() {
         let walk = OrganicWalk::new(&knn, 0.25).unwrap().with_isa(isa);
         group.bench_function(format!("divrank_knn30_{}", isa.name()), |b| {
             b.iter(|| {

@@ -8,7 +8,7 @@
 //! D_T(u) = Σ_v p0(u,v)·N_T(v), and p_{T+1}(v) = Σ_u p_T(u)·p_T(u,v). Pointwise DivRank uses
 //! N_T = p_T; cumulative DivRank uses the visit count N_T = Σ_{t≤T} p_t.
 
-use crate::gather::GatherIsa;
+use crate::gather::{Isa, gather_dot_unchecked};
 use crate::graph::{DenseGraph, SparseRows};
 use crate::pagerank::normalised_prior;
 use crate::{RankError, Result};
@@ -74,7 +74,7 @@ pub struct OrganicWalk {
     col_rows: Vec<u32>,
     col_p0: Vec<f64>,
     /// Instruction set of the gathers (the widest this CPU has, unless set).
-    isa: GatherIsa,
+    isa: Isa,
 }
 
 impl OrganicWalk {
@@ -137,17 +137,17 @@ impl OrganicWalk {
             col_start,
             col_rows,
             col_p0,
-            isa: GatherIsa::best(),
+            isa: Isa::best(),
         })
     }
 
     /// The same walk run with the gathers of `isa` (benchmarks and tests compare them).
-    pub fn with_isa(mut self, isa: GatherIsa) -> Self {
+    pub fn with_isa(mut self, isa: Isa) -> Self {
         self.isa = isa;
         self
     }
 
-    pub fn isa(&self) -> GatherIsa {
+    pub fn isa(&self) -> Isa {
         self.isa
     }
 
@@ -223,8 +223,7 @@ impl OrganicWalk {
             let (a, b) = (self.row_start[u], self.row_start[u + 1]);
             // SAFETY: `new` stores only node ids < n ≤ i32::MAX, and reinf.len() == n.
             let d = unsafe {
-                self.isa
-                    .dot_unchecked(&self.row_cols[a..b], &self.row_p0[a..b], reinf)
+                gather_dot_unchecked(self.isa, &self.row_cols[a..b], &self.row_p0[a..b], reinf)
             };
             *fu = if d > 0.0 { lambda * p[u] / d } else { 0.0 };
         }
@@ -232,8 +231,7 @@ impl OrganicWalk {
             let (a, b) = (self.col_start[v], self.col_start[v + 1]);
             // SAFETY: as above, with f.len() == n.
             let inflow = unsafe {
-                self.isa
-                    .dot_unchecked(&self.col_rows[a..b], &self.col_p0[a..b], f)
+                gather_dot_unchecked(self.isa, &self.col_rows[a..b], &self.col_p0[a..b], f)
             };
             let stuck = if f[v] == 0.0 { lambda * p[v] } else { 0.0 };
             *nv = (1.0 - lambda) * prior[v] * mass + reinf[v] * inflow + stuck;
@@ -357,7 +355,7 @@ mod tests {
                 tol: 0.0,
                 max_iter: 40,
             };
-            let fast: Vec<Vec<f64>> = GatherIsa::available()
+            let fast: Vec<Vec<f64>> = Isa::available()
                 .into_iter()
                 .map(|isa| {
                     let walk = OrganicWalk::new(&g, alpha).unwrap().with_isa(isa);

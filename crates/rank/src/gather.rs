@@ -1,90 +1,38 @@
 //! The sparse gather Σ_k vals[k]·x[idx[k]] that DivRank's walk spends its time in, written once
 //! per instruction set: plain code (four partial sums), AVX2+FMA (4-lane `vgatherdpd`) and
-//! AVX-512F (8-lane `vgatherdpd`), chosen at run time by [`GatherIsa::best`].
+//! AVX-512F (8-lane `vgatherdpd`), chosen at run time by [`Isa::best`].
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
-/// An instruction set for the gather. A value other than [`GatherIsa::scalar`] exists only when
-/// the CPU supports it, which is what makes the dispatch sound.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct GatherIsa(Kind);
+pub use skeleton::isa::Isa;
+use skeleton::isa::IsaKind;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Kind {
-    Scalar,
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
+/// Σ_k vals[k]·x[idx[k]] over the common length of `idx` and `vals` on `isa`; `None` when an
+/// index is out of `x` (or does not fit the gathers' signed 32-bit offsets).
+pub fn gather_dot(isa: Isa, idx: &[u32], vals: &[f64], x: &[f64]) -> Option<f64> {
+    let limit = x.len().min(i32::MAX as usize);
+    if idx.iter().any(|&i| i as usize >= limit) {
+        return None;
+    }
+    // SAFETY: every index was just checked to be inside `x` and below 2³¹.
+    Some(unsafe { gather_dot_unchecked(isa, idx, vals, x) })
 }
 
-impl GatherIsa {
-    /// Plain code, the reference the SIMD paths are tested against.
-    pub fn scalar() -> Self {
-        Self(Kind::Scalar)
-    }
-
-    /// Every instruction set this CPU can run, narrowest first.
-    pub fn available() -> Vec<Self> {
-        #[allow(unused_mut)]
-        let mut v = vec![Self(Kind::Scalar)];
+/// [`gather_dot`] without the index check.
+///
+/// # Safety
+/// Every `idx[k]` (for k below the common length) must be `< x.len()` and `< 2³¹`.
+pub(crate) unsafe fn gather_dot_unchecked(isa: Isa, idx: &[u32], vals: &[f64], x: &[f64]) -> f64 {
+    let n = idx.len().min(vals.len());
+    let (idx, vals) = (&idx[..n], &vals[..n]);
+    match isa.kind() {
+        IsaKind::Scalar => dot_scalar(idx, vals, x),
+        // SAFETY: these kinds exist only when the CPU has the features; indices per contract.
         #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
-                v.push(Self(Kind::Avx2));
-            }
-            if is_x86_feature_detected!("avx512f") {
-                v.push(Self(Kind::Avx512));
-            }
-        }
-        v
-    }
-
-    /// The widest available instruction set.
-    pub fn best() -> Self {
-        Self::available()
-            .last()
-            .copied()
-            .unwrap_or(Self(Kind::Scalar))
-    }
-
-    pub fn name(self) -> &'static str {
-        match self.0 {
-            Kind::Scalar => "scalar",
-            #[cfg(target_arch = "x86_64")]
-            Kind::Avx2 => "avx2",
-            #[cfg(target_arch = "x86_64")]
-            Kind::Avx512 => "avx512",
-        }
-    }
-
-    /// Σ_k vals[k]·x[idx[k]] over the common length of `idx` and `vals`; `None` when an index
-    /// is out of `x` (or does not fit the gathers' signed 32-bit offsets).
-    pub fn dot(self, idx: &[u32], vals: &[f64], x: &[f64]) -> Option<f64> {
-        let limit = x.len().min(i32::MAX as usize);
-        if idx.iter().any(|&i| i as usize >= limit) {
-            return None;
-        }
-        // SAFETY: every index was just checked to be inside `x` and below 2³¹.
-        Some(unsafe { self.dot_unchecked(idx, vals, x) })
-    }
-
-    /// [`Self::dot`] without the index check.
-    ///
-    /// # Safety
-    /// Every `idx[k]` (for k below the common length) must be `< x.len()` and `< 2³¹`.
-    pub(crate) unsafe fn dot_unchecked(self, idx: &[u32], vals: &[f64], x: &[f64]) -> f64 {
-        let n = idx.len().min(vals.len());
-        let (idx, vals) = (&idx[..n], &vals[..n]);
-        match self.0 {
-            Kind::Scalar => dot_scalar(idx, vals, x),
-            // SAFETY: this kind exists only when the CPU has the features; indices per contract.
-            #[cfg(target_arch = "x86_64")]
-            Kind::Avx2 => unsafe { dot_avx2(idx, vals, x) },
-            #[cfg(target_arch = "x86_64")]
-            Kind::Avx512 => unsafe { dot_avx512(idx, vals, x) },
-        }
+        IsaKind::Avx2 => unsafe { dot_avx2(idx, vals, x) },
+        #[cfg(target_arch = "x86_64")]
+        IsaKind::Avx512 => unsafe { dot_avx512(idx, vals, x) },
     }
 }
 
@@ -201,8 +149,8 @@ mod tests {
             let idx: Vec<u32> = (0..len).map(|_| rng.random_range(0..97)).collect();
             let vals: Vec<f64> = (0..len).map(|_| rng.random::<f64>()).collect();
             let want: f64 = idx.iter().zip(&vals).map(|(i, v)| v * x[*i as usize]).sum();
-            for isa in GatherIsa::available() {
-                let got = isa.dot(&idx, &vals, &x).unwrap();
+            for isa in Isa::available() {
+                let got = gather_dot(isa, &idx, &vals, &x).unwrap();
                 assert!(
                     (got - want).abs() < 1e-13,
                     "{} len {len}: {got} vs {want}",
@@ -210,8 +158,13 @@ mod tests {
                 );
             }
         }
-        for isa in GatherIsa::available() {
-            assert_eq!(isa.dot(&[3, 97], &[1.0, 1.0], &x), None, "{}", isa.name());
+        for isa in Isa::available() {
+            assert_eq!(
+                gather_dot(isa, &[3, 97], &[1.0, 1.0], &x),
+                None,
+                "{}",
+                isa.name()
+            );
         }
     }
 }

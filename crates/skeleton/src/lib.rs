@@ -18,6 +18,7 @@ pub mod euler;
 mod fk;
 pub mod gltf_export;
 pub mod ik;
+pub mod isa;
 pub mod limits;
 pub mod linalg;
 pub mod mesh;

@@ -8,77 +8,8 @@ use std::arch::x86_64::*;
 
 use super::MlpError;
 
-/// An instruction set the kernels run on. A value other than [`Isa::scalar`] can only be
-/// obtained when the CPU supports it, which is what makes the dispatch below sound.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Isa(Kind);
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    Scalar,
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-}
-
-impl Isa {
-    /// Plain f32 code (the reference every SIMD path is tested against).
-    pub fn scalar() -> Isa {
-        Isa(Kind::Scalar)
-    }
-
-    /// Every instruction set this CPU can run, narrowest first.
-    pub fn available() -> Vec<Isa> {
-        #[allow(unused_mut)]
-        let mut v = vec![Isa(Kind::Scalar)];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
-                v.push(Isa(Kind::Avx2));
-            }
-            if is_x86_feature_detected!("avx512f") {
-                v.push(Isa(Kind::Avx512));
-            }
-        }
-        v
-    }
-
-    /// The widest available instruction set.
-    pub fn best() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx512f") {
-                return Isa(Kind::Avx512);
-            }
-            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
-                return Isa(Kind::Avx2);
-            }
-        }
-        Isa(Kind::Scalar)
-    }
-
-    /// `scalar`, `avx2` or `avx512`, if available on this CPU.
-    pub fn from_name(name: &str) -> Option<Isa> {
-        Isa::available().into_iter().find(|i| i.name() == name)
-    }
-
-    pub fn name(self) -> &'static str {
-        match self.0 {
-            Kind::Scalar => "scalar",
-            #[cfg(target_arch = "x86_64")]
-            Kind::Avx2 => "avx2",
-            #[cfg(target_arch = "x86_64")]
-            Kind::Avx512 => "avx512",
-        }
-    }
-}
-
-impl Default for Isa {
-    fn default() -> Isa {
-        Isa::best()
-    }
-}
+pub use skeleton::isa::Isa;
+use skeleton::isa::IsaKind;
 
 /// A vector of f32 lanes and the register-blocking shape that suits it.
 ///
@@ -417,9 +348,9 @@ macro_rules! per_isa {
     ($name:ident => $generic:ident ( $($p:ident : $t:ty),* $(,)? )) => {
         #[allow(clippy::too_many_arguments)]
         unsafe fn $name(isa: Isa, $($p: $t),*) {
-            match isa.0 {
+            match isa.kind() {
                 #[cfg(target_arch = "x86_64")]
-                Kind::Avx512 => {
+                IsaKind::Avx512 => {
                     #[target_feature(enable = "avx512f")]
                     #[allow(clippy::too_many_arguments)]
                     unsafe fn imp($($p: $t),*) {
@@ -430,7 +361,7 @@ macro_rules! per_isa {
                     unsafe { imp($($p),*) }
                 }
                 #[cfg(target_arch = "x86_64")]
-                Kind::Avx2 => {
+                IsaKind::Avx2 => {
                     #[target_feature(enable = "avx2,fma")]
                     #[allow(clippy::too_many_arguments)]
                     unsafe fn imp($($p: $t),*) {
@@ -441,7 +372,7 @@ macro_rules! per_isa {
                     unsafe { imp($($p),*) }
                 }
                 // SAFETY: plain f32 code; the pointer contract is the caller's.
-                Kind::Scalar => unsafe { $generic::<Scalar>($($p),*) },
+                IsaKind::Scalar => unsafe { $generic::<Scalar>($($p),*) },
             }
         }
     };
