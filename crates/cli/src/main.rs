@@ -1,6 +1,7 @@
 //! `choreo`: the command-line tool for computational choreography.
 
 mod bench_cma;
+mod bench_conv;
 mod bench_shadow;
 mod convert;
 mod demo;
@@ -85,6 +86,8 @@ enum BenchCommand {
     Flight(flight::BenchFlightArgs),
     /// MLP forward + backward + Adam step: µs and GFLOP/s.
     Mlp(flight_rl::BenchMlpArgs),
+    /// Visuomotor convolution stack (64 × 64 depth images) forward + backward + Adam: µs and GFLOP/s.
+    Conv(bench_conv::BenchConvArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -124,5 +127,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::Flight(cmd) => flight::run(&cmd),
         Command::Bench(BenchCommand::Flight(args)) => flight::bench(&args),
         Command::Bench(BenchCommand::Mlp(args)) => flight_rl::bench_mlp(&args),
+        Command::Bench(BenchCommand::Conv(args)) => bench_conv::run(&args),
     }
 }
