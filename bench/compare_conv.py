@@ -9,10 +9,8 @@ Usage: python3 bench/compare_conv.py [--choreo target/release/choreo] [--iters 5
 Needs torch (CPU) in the interpreter that runs it. Prints JSON lines, one per batch size.
 """
 import argparse
-import json
-import statistics
-import subprocess
-import time
+
+from compare_mlp import choreo_bench, compare_line, median_step_seconds, torch_training_step
 
 
 def torch_step_time(batch, iters, repeats):
@@ -25,26 +23,10 @@ def torch_step_time(batch, iters, repeats):
         torch.nn.Conv2d(16, 32, 4, stride=2), torch.nn.Tanh(),
         torch.nn.Conv2d(32, 32, 3, stride=1), torch.nn.Tanh(),
     )
-    opt = torch.optim.Adam(net.parameters(), lr=1e-4)
     x = torch.rand(batch, 1, 64, 64)
     t = torch.rand(batch, 32, 4, 4) - 0.5
-    loss_fn = torch.nn.MSELoss()
-
-    def step():
-        opt.zero_grad(set_to_none=True)
-        loss = loss_fn(net(x), t)
-        loss.backward()
-        opt.step()
-
-    for _ in range(iters // 10 + 1):
-        step()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(iters):
-            step()
-        times.append((time.perf_counter() - t0) / iters)
-    return statistics.median(times), sum(p.numel() for p in net.parameters()), torch.__version__
+    sec = median_step_seconds(torch_training_step(net, x, t), iters, repeats)
+    return sec, sum(p.numel() for p in net.parameters()), torch.__version__
 
 
 def main():
@@ -61,24 +43,8 @@ def main():
     for b in [int(s) for s in a.batches.split(",")]:
         flops = 2.0 * b * (2 * fwd + dx)
         sec, params, version = torch_step_time(b, a.iters, a.repeats)
-        out = subprocess.run(
-            [a.choreo, "bench", "conv", "--batch", str(b), "--iters", str(a.iters),
-             "--repeats", str(a.repeats), "--json"],
-            check=True, capture_output=True, text=True,
-        )
-        ours = json.loads(out.stdout)
-        print(json.dumps({
-            "batch": b,
-            "params": params,
-            "torch_version": version,
-            "torch_us_per_step": sec * 1e6,
-            "torch_gflops": flops / sec / 1e9,
-            "choreo_us_per_step": ours["us_per_step"],
-            "choreo_gflops": ours["gflops"],
-            "choreo_isa": ours.get("isa"),
-            "speedup": sec * 1e6 / ours["us_per_step"],
-        }))
-
+        ours = choreo_bench(a.choreo, "conv", b, a.iters, a.repeats)
+        print(compare_line(b, params, version, sec, flops, ours))
 
 if __name__ == "__main__":
     main()
