@@ -7,6 +7,7 @@ pub mod conv;
 pub mod dql;
 pub mod env;
 pub mod mlp;
+pub mod obstacles;
 pub mod plot;
 pub mod replay;
 pub mod reward;
