@@ -10,7 +10,7 @@ out=${1:-out/bench_shadow}
 budget=${2:-240}
 complex=${3:-$budget}
 cargo build --release -q -p cli
-choreo=target/release/choreo
+choreo=${CARGO_TARGET_DIR:-target}/release/choreo
 mkdir -p "$out"
 for t in ${TARGETS-triangle triangle_inverted tshirt car elephant rabbit violin}; do
   case $t in triangle|triangle_inverted) b=$budget ;; *) b=$complex ;; esac

@@ -34,7 +34,7 @@ pub struct EnergyWeights {
     pub visibility: f64,
     /// Viewing-cone half-angle, degrees.
     pub view_half_angle_degrees: f64,
-    /// Distance of the lowest sole to the floor (m).
+    /// Depth (m) of the lowest body point (sole or body sphere) below the floor.
     pub dist_floor: f64,
     /// Support polygon area below `min_support_area` (m²).
     pub support_area: f64,
@@ -159,11 +159,14 @@ pub struct ActorTerms {
     pub self_penetration: f64,
     pub visibility: f64,
     pub prop_penetration: f64,
+    /// Depth (m) of the body below the floor.
+    pub dist_floor: f64,
 }
 
 impl ActorTerms {
     pub fn weighted(&self, w: &EnergyWeights) -> f64 {
-        w.visibility * self.visibility
+        w.dist_floor * self.dist_floor
+            + w.visibility * self.visibility
             + w.support_area * self.support_area
             + w.com_margin * self.com_margin
             + w.prop_penetration * self.prop_penetration
@@ -227,7 +230,6 @@ impl Problem {
         let scene = ShadowScene::new(stage, shadow_raster::scene::ShadowRig::new(shadow_body)?)?;
         let cost_target = CostTarget::new(target, 2.0);
         cost_target.check_size(scene.width(), scene.height())?;
-        let space = PoseSpace::new(body, f64::from(stage.floor_height))?;
         let rest = skeleton::forward_kinematics(&body.skeleton, &body.rest_pose);
         let spheres = skeleton::spheres::fit_body_spheres(
             &body.skeleton,
@@ -235,6 +237,8 @@ impl Problem {
             &body.positions,
             &body.dominant_joints(),
         )?;
+        let space =
+            PoseSpace::new(body, f64::from(stage.floor_height))?.with_contact_spheres(&spheres);
         let hints = hints
             .iter()
             .enumerate()
@@ -252,7 +256,7 @@ impl Problem {
                 Ok((h.point, joints))
             })
             .collect::<Result<Vec<_>, EnergyError>>()?;
-        let rest_self_penetration = spheres.self_penetration(&rest);
+        let rest_self_penetration = space.self_penetration(&spheres, &rest);
         Ok(Self {
             stage: stage.clone(),
             scene,
@@ -360,6 +364,7 @@ impl Problem {
             com_margin_m: b.com_margin,
             self_penetration: (b.self_penetration - self.rest_self_penetration).max(0.0),
             visibility,
+            dist_floor: a.floor_penetration,
             prop_penetration: self
                 .stage
                 .props
@@ -388,6 +393,7 @@ impl Problem {
             .map(|a| self.spheres.world(&a.world_from_joint))
             .collect();
         let (mut support, mut margin, mut selfp, mut vis, mut props) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut floor = 0.0;
         let mut min_margin = f64::INFINITY;
         for (a, world) in actors.iter().zip(&worlds) {
             let t = self.actor_terms(a, world);
@@ -397,6 +403,7 @@ impl Problem {
             selfp += t.self_penetration;
             vis += t.visibility;
             props += t.prop_penetration;
+            floor += t.dist_floor;
         }
         let hint = self
             .hints
@@ -431,7 +438,7 @@ impl Problem {
             coverage: f64::from(shadow.coverage()) / area,
             coherence: f64::from(shadow.coherence),
             visibility: vis,
-            dist_floor: 0.0,
+            dist_floor: floor,
             support_area: support,
             com_margin: margin,
             penetration: actor_penetration(&worlds),
@@ -459,8 +466,10 @@ pub struct ActorReport {
     pub com_margin: f64,
     pub support_area: f64,
     pub self_penetration: f64,
-    /// Largest sphere overlap (m) with any other actor.
+    /// Largest sphere overlap (m) with any other actor or with the floor.
     pub max_penetration: f64,
+    /// Depth (m) of the body below the floor.
+    pub floor_penetration: f64,
 }
 
 impl Problem {
@@ -486,12 +495,13 @@ impl Problem {
                             })
                         })
                     })
-                    .fold(0.0, f64::max);
+                    .fold(a.floor_penetration, f64::max);
                 ActorReport {
                     com_margin: b.com_margin,
                     support_area: b.support_area,
                     self_penetration: (b.self_penetration - self.rest_self_penetration).max(0.0),
                     max_penetration,
+                    floor_penetration: a.floor_penetration,
                 }
             })
             .collect()

@@ -108,7 +108,7 @@ pub fn balance(
             0.0
         },
         com_margin: support_margin(&hull, [com.x, com.z]),
-        self_penetration: spheres.self_penetration(&actor.world_from_joint),
+        self_penetration: space.self_penetration(spheres, &actor.world_from_joint),
     }
 }
 

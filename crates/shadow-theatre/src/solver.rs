@@ -189,10 +189,13 @@ impl<'a> Search<'a> {
         } = run;
         let dims = self.problem.space.dims();
         let (lo, hi) = self.bounds(actors);
+        // The root tilt (the last free joint) moves the whole body: smaller steps.
+        let tilt = dims.saturating_sub(3);
         let stds: Vec<f64> = (0..x0.len())
             .map(|k| match k % dims {
                 0 | 1 => 0.3,
                 2 => 0.4,
+                d if d >= tilt => 0.15,
                 _ => 0.35,
             })
             .collect();
@@ -948,5 +951,131 @@ fn step(phase: &str, actors: usize, eval: &Evaluation, evaluations: u64) -> Step
         energy: eval.energy,
         iou: eval.terms.iou,
         evaluations,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use shadow_raster::cpu::CpuBackend;
+    use shadow_raster::stage::Stage;
+    use shadow_raster::target::{Mask, Target, TargetOptions};
+
+    use super::*;
+    use crate::energy::EnergyWeights;
+
+    fn problem(
+        target: Mask,
+        body: &skeleton::mesh::SkinnedMesh,
+        lod: &skeleton::mesh::SkinnedMesh,
+    ) -> Problem {
+        let mut stage = Stage::default();
+        stage.screen.resolution = [96, 96];
+        let t = Target::from_mask(target, &TargetOptions::default());
+        Problem::new(&stage, body, lod, &t, EnergyWeights::default(), &[]).unwrap()
+    }
+
+    /// Re-casting (`Search::polish`) on a case the plain one-actor CMA-ES cannot solve: the
+    /// target's second actor kneels, the search's stands in the same spot, and small steps
+    /// from standing do not reach kneeling; the library stamp does.
+    #[test]
+    fn recasting_replaces_a_standing_actor_where_the_target_kneels() {
+        let path = skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb.glb");
+        let body = skeleton::mesh::load_gltf(&path).unwrap();
+        let lod = shadow_raster::decimate(&body, 1500).unwrap();
+        let mut cpu = CpuBackend::new();
+        let pi = std::f64::consts::PI;
+        let all = EvalRequest {
+            parts: true,
+            mismatch: true,
+            images: true,
+            ..EvalRequest::default()
+        };
+        let copts = CastingOptions {
+            depths: 2,
+            screen_spacing: 0.4,
+            sweeps: 2,
+            ..CastingOptions::default()
+        };
+        let library: Vec<_> = crate::casting::library::canonical_poses()
+            .into_iter()
+            .filter(|q| q.name.starts_with("front Lout Rout"))
+            .collect();
+        let blank = problem(Mask::new(96, 96), &body, &lod);
+        let set = StampSet::render(&blank, &mut cpu, &library, &copts, None).unwrap();
+        let named = |e: &crate::casting::StampEntry| set.poses[e.pose].name.as_str();
+        let kneel = set
+            .entries
+            .iter()
+            .find(|e| named(e) == "front Lout Rout kneel-wide" && e.x > 0.3)
+            .unwrap();
+        let stand = set
+            .entries
+            .iter()
+            .find(|e| named(e) == "front Lout Rout" && e.x < -0.3 && e.z == kneel.z)
+            .unwrap();
+        // The target: one actor standing with arms out, one kneeling beside.
+        let mut both = set.poses[stand.pose].params(stand.x, stand.z);
+        both.extend(set.poses[kneel.pose].params(kneel.x, kneel.z));
+        let shadow = blank
+            .evaluate(&mut cpu, &[&both], 2, &all)
+            .unwrap()
+            .remove(0);
+        let target = Mask::from_fn(96, 96, |i, j| shadow.raw.image[j * 96 + i] != 0);
+        let p = problem(target, &body, &lod);
+        // The search's second actor stands (arms down) where the target kneels.
+        let dims = p.space.dims();
+        let mut start = set.poses[stand.pose].params(stand.x, stand.z);
+        start.extend(p.space.rest_params(kneel.x, kneel.z, pi));
+        let mut quiet = |_: &Progress<'_>| {};
+        let mut search = Search::new(&p, &mut cpu, &mut quiet, Some(1e6), None);
+        let free: Vec<bool> = (0..2 * dims).map(|k| k / dims == 1).collect();
+        let run = Run {
+            sigma: 0.5,
+            generations: 20,
+            seed: 3,
+        };
+        let (xp, _) = search.cma("actor", &start, &free, 2, run).unwrap();
+        let plain = search.evaluate_one(&xp, 2, &all).unwrap();
+        assert!(
+            plain.terms.iou < 0.8,
+            "plain CMA-ES IoU {}",
+            plain.terms.iou
+        );
+        let opts = SolveOptions {
+            refine_generations: 40,
+            ..SolveOptions::default()
+        };
+        let mut steps = Vec::new();
+        let (xr, er) = search
+            .polish(
+                xp.clone(),
+                plain.clone(),
+                2,
+                &opts,
+                Some((&set, &copts)),
+                &all,
+                &mut steps,
+            )
+            .unwrap();
+        assert!(steps.iter().any(|s| s.phase == "re-cast"), "{steps:?}");
+        assert!(
+            er.energy < 0.5 * plain.energy,
+            "energy {} → {}",
+            plain.energy,
+            er.energy
+        );
+        assert!(
+            er.terms.iou > plain.terms.iou + 0.2,
+            "IoU {} → {}",
+            plain.terms.iou,
+            er.terms.iou
+        );
+        // The re-cast actor kneels: its hips are far lower than a standing actor's.
+        let mut fk = ForwardKinematics::default();
+        let hips = |x: &[f64], fk: &mut ForwardKinematics| {
+            p.space.place(&x[dims..], fk).world_from_root.translation.y
+        };
+        let (h_plain, h_recast) = (hips(&xp, &mut fk), hips(&xr, &mut fk));
+        assert!(h_recast < h_plain - 0.25, "hips {h_plain} → {h_recast} m");
     }
 }

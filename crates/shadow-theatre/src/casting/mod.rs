@@ -237,7 +237,7 @@ fn solo_energy(problem: &Problem, e: &crate::energy::Evaluation) -> f64 {
 }
 
 /// Joints whose x (flex) and z (side) coordinates [`steady`] may move: the hips and the lower
-/// back shift the body over its feet.
+/// back shift the body over its support.
 const STEADYING: [&str; 3] = ["LeftUpLeg", "RightUpLeg", "LowerBack"];
 
 /// Steadies a library pose: a compass search over the [`STEADYING`] coordinates for the least

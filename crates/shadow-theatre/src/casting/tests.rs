@@ -132,3 +132,52 @@ fn steadying_puts_a_leg_lift_over_its_standing_foot() {
     assert!(!moved.is_empty());
     assert!(moved.iter().all(|n| STEADYING.contains(n)), "{moved:?}");
 }
+
+/// Prints every library pose's own physics after steadying (`--ignored --nocapture`).
+#[test]
+#[ignore]
+fn print_steadied_library() {
+    use rayon::prelude::*;
+    let (body, lod) = body();
+    let p = problem(Mask::new(96, 96), &body, &lod);
+    let filter = std::env::var("POSES").unwrap_or_default();
+    let poses: Vec<_> = canonical_poses()
+        .into_iter()
+        .filter(|q| q.name.contains(&filter))
+        .collect();
+    let rows: Vec<String> = poses
+        .par_iter()
+        .map_init(ForwardKinematics::default, |fk, q| {
+            let raw = p.space.place(&q.params(0.0, 2.0), fk);
+            let raw_top = p.spheres.world(&raw.world_from_joint)
+                .iter()
+                .map(|s| s.center.y + s.radius)
+                .fold(0.0, f64::max);
+            let s = if std::env::var("RAW").is_ok() { q.clone() } else { steady(&p, q, 2.0, fk) };
+            let a = p.space.place(&s.params(0.0, 2.0), fk);
+            let world = p.spheres.world(&a.world_from_joint);
+            let t = p.actor_terms(&a, &world);
+            let top = world
+                .iter()
+                .map(|s| s.center.y + s.radius)
+                .fold(0.0, f64::max);
+            format!(
+                "{:<45} solo {:.3} margin {:+.3} area {:.3} floor {:.4} vis {:.3} self {:.3} top {:.2} (raw {:.2}) contacts {} feet {:?}",
+                q.name,
+                t.weighted(&p.weights),
+                t.com_margin_m,
+                crate::physics::balance(&p.space, &p.spheres, &a, &world).support_area,
+                t.dist_floor,
+                t.visibility,
+                t.self_penetration,
+                top,
+                raw_top,
+                a.body_contacts.len(),
+                a.contact
+            )
+        })
+        .collect();
+    for r in rows {
+        println!("{r}");
+    }
+}
