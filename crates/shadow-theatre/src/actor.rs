@@ -361,7 +361,7 @@ impl PoseSpace {
                 .map(|s| s.center.y - s.radius - self.floor)
                 .fold(f64::INFINITY, f64::min);
             if h > 1e-3
-                && h < 0.12
+                && h < 0.2
                 && let Some(t) = fk.world_from_joint.get(hand)
             {
                 targets.push(IkTarget {

@@ -2,7 +2,7 @@
 //! raised or bent, trunk leaning, legs apart, lifted or squatting), seen from the front or
 //! from the side, as joint coordinates of the [`PoseSpace`]; plus the low and non-standing
 //! families of the thesis' solutions (§3.3): deep squats, kneeling on one or both knees,
-//! sitting on the floor, bending forward at the hips, on all fours and lying down.
+//! sitting on the floor, bending forward at the hips and lying down.
 //!
 //! [`PoseSpace`]: crate::actor::PoseSpace
 
@@ -271,8 +271,7 @@ fn low_front_poses() -> Vec<Spec> {
     out
 }
 
-/// Low side views: bent forward at the hips with the trunk level, on all fours, lying on the
-/// back, sitting; arms as world directions (`0` hangs, `-90` points ahead, `-160` up).
+/// Low side views: bent forward at the hips with the trunk level, lying on the back, sitting; arms as world directions (`0` hangs, `-90` points ahead, `-160` up).
 fn low_side_poses() -> Vec<Spec> {
     let mut out = Vec::new();
     // The arm rotation (shoulder frame, after the trunk tilted forward by `tilt`) that points
@@ -295,21 +294,6 @@ fn low_side_poses() -> Vec<Spec> {
                         .with("", "RightArm", arm(-1.0, r, tilt)),
                 );
             }
-        }
-    }
-    // On all fours: thighs down to the knees, shins back on the floor, arms down to the hands.
-    for tilt in [65.0, 80.0] {
-        for (an, l, r) in [("", 0.0, 0.0), ("reach", 15.0, 15.0), ("paw", 0.0, 60.0)] {
-            out.push(
-                Spec::default()
-                    .with(&format!("fours{tilt:.0}"), "Hips", rx(tilt))
-                    .with("", "LeftUpLeg", rx(-tilt))
-                    .with("", "RightUpLeg", rx(-tilt))
-                    .with("", "LeftLeg", rx(90.0))
-                    .with("", "RightLeg", rx(90.0))
-                    .with(an, "LeftArm", arm(1.0, l, tilt))
-                    .with("", "RightArm", arm(-1.0, r, tilt)),
-            );
         }
     }
     // Lying on the back (tilted back by 90°): legs flat, knees up, or legs raised.

@@ -133,6 +133,66 @@ fn steadying_puts_a_leg_lift_over_its_standing_foot() {
     assert!(moved.iter().all(|n| STEADYING.contains(n)), "{moved:?}");
 }
 
+/// Low poses rest on the parts a person rests them on: knees and toes, or the back and the
+/// feet; the resting spheres span the support polygon, the COM lies inside it and nothing
+/// sinks into the floor.
+#[test]
+fn kneeling_and_lying_actors_rest_balanced_on_knees_toes_and_back() {
+    use crate::physics::{balance, convex_hull};
+    let (body, lod) = body();
+    let p = problem(Mask::new(96, 96), &body, &lod);
+    let mut fk = ForwardKinematics::default();
+    let pose = |n: &str| canonical_poses().into_iter().find(|q| q.name == n).unwrap();
+    let joint = |a: &crate::actor::PlacedActor, n: &str| {
+        a.world_from_joint[p.space.skeleton.find(n).unwrap()].translation
+    };
+    let stand = p.space.place(
+        &p.space.rest_params(0.0, 2.0, std::f64::consts::PI),
+        &mut fk,
+    );
+    assert!(
+        stand.body_contacts.is_empty(),
+        "standing rests on the soles only"
+    );
+    let standing_hips = stand.world_from_root.translation.y;
+
+    let kneel = steady(&p, &pose("front Lout Rout kneel-wide"), 2.0, &mut fk);
+    let a = p.space.place(&kneel.params(0.0, 2.0), &mut fk);
+    for knee in ["LeftLeg", "RightLeg"] {
+        let k = joint(&a, knee);
+        assert!(
+            a.body_contacts
+                .iter()
+                .any(|s| (s.center - k).length() < 0.12),
+            "{knee} at {k} rests on the floor: {:?}",
+            a.body_contacts
+        );
+    }
+    assert_eq!(a.contact, [true, true], "toes down");
+    let hull = convex_hull(&p.space.support_points(&a));
+    let (z0, z1) = hull
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+            (lo.min(q[1]), hi.max(q[1]))
+        });
+    assert!(z1 - z0 > 0.25, "knees to toes: {} m", z1 - z0);
+    let world = p.spheres.world(&a.world_from_joint);
+    let b = balance(&p.space, &p.spheres, &a, &world);
+    assert!(b.com_margin >= 0.0, "{b:?}");
+    assert!(a.floor_penetration < 1e-9, "{}", a.floor_penetration);
+    assert!(a.world_from_root.translation.y < standing_hips - 0.3);
+
+    let lie = steady(&p, &pose("side-a lie-back knees arms-up"), 2.0, &mut fk);
+    let a = p.space.place(&lie.params(0.0, 2.0), &mut fk);
+    assert!(a.body_contacts.len() >= 2, "{:?}", a.body_contacts);
+    let world = p.spheres.world(&a.world_from_joint);
+    let b = balance(&p.space, &p.spheres, &a, &world);
+    assert!(b.com_margin >= 0.0 && b.support_area > 0.1, "{b:?}");
+    assert!(a.floor_penetration < 1e-9, "{}", a.floor_penetration);
+    assert!(joint(&a, "Head").y < 0.35, "head at {}", joint(&a, "Head"));
+    assert!(a.world_from_root.translation.y < 0.35);
+}
+
 /// Prints every library pose's own physics after steadying (`--ignored --nocapture`).
 #[test]
 #[ignore]
@@ -162,7 +222,7 @@ fn print_steadied_library() {
                 .map(|s| s.center.y + s.radius)
                 .fold(0.0, f64::max);
             format!(
-                "{:<45} solo {:.3} margin {:+.3} area {:.3} floor {:.4} vis {:.3} self {:.3} top {:.2} (raw {:.2}) contacts {} feet {:?}",
+                "{:<45} solo {:.3} margin {:+.3} area {:.3} floor {:.4} vis {:.3} self {:.3} top {:.2} (raw {:.2}) contacts {} feet {:?} hands {:.2} {:.2} sh {:.2}",
                 q.name,
                 t.weighted(&p.weights),
                 t.com_margin_m,
@@ -173,7 +233,10 @@ fn print_steadied_library() {
                 top,
                 raw_top,
                 a.body_contacts.len(),
-                a.contact
+                a.contact,
+                a.world_from_joint[p.space.skeleton.find("LeftHand").unwrap()].translation.y,
+                a.world_from_joint[p.space.skeleton.find("RightHand").unwrap()].translation.y,
+                a.world_from_joint[p.space.skeleton.find("LeftArm").unwrap()].translation.y,
             )
         })
         .collect();
