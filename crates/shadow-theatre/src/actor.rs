@@ -10,7 +10,7 @@ use skeleton::spheres::{BodySpheres, BoneSphere, Sphere};
 use skeleton::{ForwardKinematics, Pose, RigidTransform, Skeleton};
 
 /// Joints the optimizer turns (three rotation-vector coordinates each). The last, the root
-/// ("Hips"), tilts the whole body: bending at the hips, on all fours, lying down.
+/// ("Hips"), tilts the whole body: bending at the hips, lying down.
 pub const FREE_JOINTS: [&str; 13] = [
     "LowerBack",
     "Spine1",
