@@ -193,27 +193,32 @@ fn kneeling_and_lying_actors_rest_balanced_on_knees_toes_and_back() {
     assert!(a.world_from_root.translation.y < 0.35);
 }
 
-/// Prints every library pose's own physics after steadying (`--ignored --nocapture`).
+/// Every low family holds poses that steady into balance (COM margin ≥ 0, own physics energy
+/// under the library's cut, nothing below the floor) and stay low (top of the body under
+/// 1.3 m; a standing actor reaches 1.8 m).
 #[test]
-#[ignore]
-fn print_steadied_library() {
+fn every_low_pose_family_steadies_into_balance_and_stays_low() {
     use rayon::prelude::*;
     let (body, lod) = body();
     let p = problem(Mask::new(96, 96), &body, &lod);
-    let filter = std::env::var("POSES").unwrap_or_default();
+    let families = [
+        "squat-deep",
+        "kneel ",
+        "kneel-L",
+        "kneel-R",
+        "sit ",
+        "bend80",
+        "lie-back",
+        "lie-a",
+    ];
     let poses: Vec<_> = canonical_poses()
         .into_iter()
-        .filter(|q| q.name.contains(&filter))
+        .filter(|q| families.iter().any(|f| format!("{} ", q.name).contains(f)))
         .collect();
-    let rows: Vec<String> = poses
+    let fits: Vec<(String, bool)> = poses
         .par_iter()
         .map_init(ForwardKinematics::default, |fk, q| {
-            let raw = p.space.place(&q.params(0.0, 2.0), fk);
-            let raw_top = p.spheres.world(&raw.world_from_joint)
-                .iter()
-                .map(|s| s.center.y + s.radius)
-                .fold(0.0, f64::max);
-            let s = if std::env::var("RAW").is_ok() { q.clone() } else { steady(&p, q, 2.0, fk) };
+            let s = steady(&p, q, 2.0, fk);
             let a = p.space.place(&s.params(0.0, 2.0), fk);
             let world = p.spheres.world(&a.world_from_joint);
             let t = p.actor_terms(&a, &world);
@@ -221,26 +226,19 @@ fn print_steadied_library() {
                 .iter()
                 .map(|s| s.center.y + s.radius)
                 .fold(0.0, f64::max);
-            format!(
-                "{:<45} solo {:.3} margin {:+.3} area {:.3} floor {:.4} vis {:.3} self {:.3} top {:.2} (raw {:.2}) contacts {} feet {:?} hands {:.2} {:.2} sh {:.2}",
-                q.name,
-                t.weighted(&p.weights),
-                t.com_margin_m,
-                crate::physics::balance(&p.space, &p.spheres, &a, &world).support_area,
-                t.dist_floor,
-                t.visibility,
-                t.self_penetration,
-                top,
-                raw_top,
-                a.body_contacts.len(),
-                a.contact,
-                a.world_from_joint[p.space.skeleton.find("LeftHand").unwrap()].translation.y,
-                a.world_from_joint[p.space.skeleton.find("RightHand").unwrap()].translation.y,
-                a.world_from_joint[p.space.skeleton.find("LeftArm").unwrap()].translation.y,
-            )
+            let ok = t.weighted(&p.weights) <= QUICK.max_solo_energy
+                && t.com_margin_m >= 0.0
+                && a.floor_penetration < 1e-9
+                && top < 1.3;
+            (format!("{} ", q.name), ok)
         })
         .collect();
-    for r in rows {
-        println!("{r}");
+    for f in families {
+        let n = fits.iter().filter(|(n, _)| n.contains(f)).count();
+        let good = fits.iter().filter(|(n, ok)| *ok && n.contains(f)).count();
+        assert!(
+            n > 0 && good > 0,
+            "{f}: {good} of {n} poses balanced and low"
+        );
     }
 }
