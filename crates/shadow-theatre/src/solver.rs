@@ -189,21 +189,20 @@ impl<'a> Search<'a> {
         } = run;
         let dims = self.problem.space.dims();
         let (lo, hi) = self.bounds(actors);
-        // The root tilt (the last free joint) moves the whole body: smaller steps.
-        let tilt = dims.saturating_sub(3);
         let stds: Vec<f64> = (0..x0.len())
             .map(|k| match k % dims {
                 0 | 1 => 0.3,
                 2 => 0.4,
-                d if d >= tilt => 0.15,
                 _ => 0.35,
             })
             .collect();
-        let fixed: Vec<(usize, f64)> = free
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| !**f)
-            .map(|(k, _)| (k, x0.get(k).copied().unwrap_or(0.0)))
+        // The root tilt (the last free joint) is held at its start: a cast's bow, sitting or
+        // lying pose keeps its posture, a standing actor stays upright (a tilt of the whole
+        // body is a change of pose family, which casting and re-casting make).
+        let tilt = dims.saturating_sub(3);
+        let fixed: Vec<(usize, f64)> = (0..x0.len())
+            .filter(|&k| !free.get(k).copied().unwrap_or(false) || k % dims >= tilt)
+            .map(|k| (k, x0.get(k).copied().unwrap_or(0.0)))
             .collect();
         let opts = CmaOptions {
             popsize: Some(LAMBDA),
