@@ -127,10 +127,16 @@ def wing_pose(flap, side_sign, sweep=0.0, twist=0.0):
 
 
 def dragon_keys():
-    def pose(flap, elbow, wrist, tail=0.0, sweep=0.0, neck=0.0):
+    # Wing twist about the span (ball-joint twist): INCIDENCE on average, PRONATION less
+    # (leading edge down) on the downstroke and more on the upstroke, so that the downstroke's
+    # lift tilts forward (thrust) and the upstroke meets the air edge-on instead of pulling the
+    # dragon down and back. The tail wing is held at TAIL_TRIM (trailing edge down) so that its
+    # lift balances the nose-up pitching moment of the flapping wings. Without the twist the
+    # keyframes give no thrust and the dragon, started at cruise speed, stalls and falls.
+    def pose(flap, elbow, wrist, tail=0.0, sweep=0.0, neck=0.0, twist=0.0):
         p = {"tail_wing": [r6(tail), 0.0], "trunk0": [r6(neck), 0.0]}
         for side, s in (("r", 1), ("l", -1)):
-            p[f"humerus_{side}"] = wing_pose(flap, s, sweep)
+            p[f"humerus_{side}"] = wing_pose(flap, s, sweep, twist)
             p[f"forearm_{side}"] = [r6(s * elbow), 0.0]
             p[f"hand_{side}"] = [r6(-s * wrist)]
         return p
@@ -140,15 +146,27 @@ def dragon_keys():
         for k in range(n):
             ph = 2 * math.pi * k / n
             poses.append(pose(amp * math.cos(ph), elbow * max(0.0, math.sin(ph)),
-                              0.5 * amp * math.cos(ph + 0.5), tail=0.1 * math.sin(ph)))
+                              0.5 * amp * math.cos(ph + 0.5),
+                              tail=TAIL_TRIM + 0.1 * math.sin(ph),
+                              twist=INCIDENCE - PRONATION * math.sin(ph)))
         return poses
 
     return {
         "energetic": flapping(0.9, 0.4),
         "gentle": flapping(0.4, 0.15),
-        "glide": [pose(0.1, 0.0, 0.0)],
+        "glide": [pose(0.1, 0.0, 0.0, tail=TAIL_TRIM, twist=INCIDENCE)],
         "dive": [pose(0.2, 0.9, 0.6, sweep=0.9, tail=0.2)],
     }
+
+
+# Wing twist and tail trim of the dragon keyframes (radians; see dragon_keys), tuned with
+# `choreo flight simulate` so that the open-loop energetic wingbeats hold height for ~8 s, and
+# the forward speed the flying creatures start with (the animation's initial state s0, m/s).
+INCIDENCE, PRONATION, TAIL_TRIM = 0.0, 0.2, 0.12
+CRUISE = {"dragon": 12.0, "worm": 12.0}
+WORM_PRONATION, WORM_ROW_INCIDENCE, WORM_AMPLITUDE = 0.6, (0.2, 0.0, -0.1), 1.0
+# Chord scale of the worm's wing membranes.
+WORM_CHORD = 1.5
 
 
 # ---------------------------------------------------------------- worm
@@ -162,29 +180,36 @@ def worm():
                                 (5, "seg4", -seg, -seg / 2)):
         b.append(box(f"seg{i}", parent, servo("universal", body, 2000, axes=[[0, 0, 1], [0, 1, 0]]),
                      [r6(off), 0, 0], masses[i], [r6(com), 0, 0], [r6(seg), 0.38, 0.38]))
+    c = WORM_CHORD
     for row, segment in enumerate(("seg1", "seg3", "seg5")):
         for side, s in (("r", 1), ("l", -1)):
             n = f"wing{row}_{side}"
             b.append(box(f"{n}_in", segment, servo("ball", wing, 4000), [0, 0.1, s * 0.2], 2.2,
                          [0, 0, s * 0.7], [0.25, 0.06, 1.4],
-                         [quad(f"{n}_in_a", 0.35, -0.55, 0.0, s * 0.7),
-                          quad(f"{n}_in_b", 0.35, -0.55, s * 0.7, s * 1.4)]))
+                         [quad(f"{n}_in_a", c * 0.35, c * -0.55, 0.0, s * 0.7),
+                          quad(f"{n}_in_b", c * 0.35, c * -0.55, s * 0.7, s * 1.4)]))
             b.append(box(f"{n}_out", f"{n}_in",
                          servo("revolute", wing, 2000, axis=[1, 0, 0], lower=[-1.2], upper=[1.2]),
                          [0, 0, s * 1.4], 1.1, [0, 0, s * 0.525], [0.2, 0.05, 1.05],
-                         [quad(f"{n}_out_a", 0.35, -0.55, 0.0, s * 0.525, x1b=-0.45),
-                          quad(f"{n}_out_b", 0.35, -0.45, s * 0.525, s * 1.05, x0b=0.2, x1b=-0.2)]))
+                         [quad(f"{n}_out_a", c * 0.35, c * -0.55, 0.0, s * 0.525, x1b=c * -0.45),
+                          quad(f"{n}_out_b", c * 0.35, c * -0.45, s * 0.525, s * 1.05, x0b=c * 0.2,
+                               x1b=c * -0.2)]))
     return {"name": "worm", "description": "Thesis six-winged worm (Table 5.1, Fig. 5.11): six "
             "trunk segments, three rows of wings; 34 actuated DoF, 92 kg, 5.2 x 5.3 x 0.4 m.",
             "bodies": b}
 
 
 def worm_keys():
-    def pose(phases, amp=0.7, yaw=0.0):
+    # Wing twist as for the dragon (WORM_PRONATION less incidence on the downstroke, more on
+    # the upstroke) plus a per-row incidence WORM_ROW_INCIDENCE: the worm has no tail, so the
+    # rows' incidences trim its pitching moment.
+    def pose(phases, amp=None, yaw=0.0):
+        amp = WORM_AMPLITUDE if amp is None else amp
         p = {}
         for row, ph in enumerate(phases):
+            twist = WORM_ROW_INCIDENCE[row] - WORM_PRONATION * math.sin(ph)
             for side, s in (("r", 1), ("l", -1)):
-                p[f"wing{row}_{side}_in"] = wing_pose(amp * math.cos(ph), s)
+                p[f"wing{row}_{side}_in"] = wing_pose(amp * math.cos(ph), s, twist=twist)
                 p[f"wing{row}_{side}_out"] = [r6(-s * 0.4 * amp * math.cos(ph + 0.6))]
         for i in (1, 3, 4, 5):
             p[f"seg{i}"] = [0.0, r6(yaw * (1 if i in (1,) else -1))]
@@ -232,21 +257,31 @@ def spore():
 
 
 def spore_keys():
+    # Hovering strokes: each wing is flat on the downstroke and turned about its span by
+    # SPORE_FEATHER (edge-on) on the upstroke, so that the stroke pair pushes air down; all four
+    # turn the same way about their outward span axis, which also spins the spore about the
+    # vertical (the screw-like motion of §5.3.4).
     poses = []
     for k in range(4):
         ph = 2 * math.pi * k / 4
-        a = 0.6 * math.cos(ph)
+        a = SPORE_AMPLITUDE * math.cos(ph)
+        # Poses 3 and 0 are the targets of the upstroke (from down through mid to up).
+        tw = SPORE_FEATHER if k in (3, 0) else 0.0
         p = {"stalk": [0.0, 0.0]}
-        # Raising each wing tip: rotate about the axis perpendicular to its span.
-        p["wing_px_in"] = [0.0, 0.0, r6(a)]
-        p["wing_nx_in"] = [0.0, 0.0, r6(-a)]
-        p["wing_pz_in"] = [r6(-a), 0.0, 0.0]
-        p["wing_nz_in"] = [r6(a), 0.0, 0.0]
+        # Raising each wing tip: rotate about the axis perpendicular to its span, then turn the
+        # wing about its outward span axis.
+        p["wing_px_in"] = rotvec(qmul(qaxis([0, 0, 1], a), qaxis([1, 0, 0], tw)))
+        p["wing_nx_in"] = rotvec(qmul(qaxis([0, 0, 1], -a), qaxis([-1, 0, 0], tw)))
+        p["wing_pz_in"] = rotvec(qmul(qaxis([1, 0, 0], -a), qaxis([0, 0, 1], tw)))
+        p["wing_nz_in"] = rotvec(qmul(qaxis([1, 0, 0], a), qaxis([0, 0, -1], tw)))
         # Outer hinge axes are +z (px, nx) and +x (pz, nz): raising the tip is +, -, -, +.
         for n, sign in (("px", 1), ("nx", -1), ("pz", -1), ("nz", 1)):
             p[f"wing_{n}_out"] = [r6(sign * 0.3 * math.cos(ph + 0.6))]
         poses.append(p)
     return {"flap": poses}
+
+
+SPORE_AMPLITUDE, SPORE_FEATHER = 0.9, 0.5
 
 
 # ---------------------------------------------------------------- luxo
@@ -390,7 +425,11 @@ def hinge22():
 
 
 def keyframes(creature, name, poses, frame_time=0.2):
-    return {"creature": creature, "name": name, "frame_time": frame_time, "poses": poses}
+    k = {"creature": creature, "name": name, "frame_time": frame_time}
+    if creature in CRUISE:
+        k["initial_velocity"] = [CRUISE[creature], 0.0, 0.0]
+    k["poses"] = poses
+    return k
 
 
 if __name__ == "__main__":

@@ -194,12 +194,16 @@ fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         bail!("--fps: expected > 0, got {}", args.fps);
     }
     let Setup { mut sim, keyframes } = setup(&args.physics)?;
+    if let Some(k) = &keyframes {
+        let s0 = k.initial_state(&sim.model);
+        sim.set_state(s0)?;
+    }
     if args.perturb > 0.0 {
         let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
         for k in 0..sim.state.v.len() {
             // Box–Muller normal deviates.
             let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-            sim.state.v[k] =
+            sim.state.v[k] +=
                 args.perturb * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
         }
     }

@@ -43,6 +43,8 @@ struct KeyframeSpec {
     name: String,
     #[serde(default = "default_frame_time")]
     frame_time: f64,
+    #[serde(default)]
+    initial_velocity: Option<[f64; 3]>,
     poses: Vec<BTreeMap<String, Vec<f64>>>,
 }
 
@@ -58,6 +60,9 @@ pub struct Keyframes {
     /// Seconds each pose is held.
     pub frame_time: f64,
     pub targets: Vec<DVector<f64>>,
+    /// World velocity of the creature at the start (the animation's initial state s0, §5.3.2):
+    /// every body translates with it, joints at rest. Zero when the file gives none.
+    pub initial_velocity: Vector3<f64>,
 }
 
 impl Keyframes {
@@ -98,6 +103,15 @@ impl Keyframes {
                 spec.frame_time
             )));
         }
+        let initial_velocity = match spec.initial_velocity {
+            None => Vector3::zeros(),
+            Some(v) if v.iter().all(|x| x.is_finite()) => Vector3::new(v[0], v[1], v[2]),
+            Some(v) => {
+                return Err(ferr(format!(
+                    "initial_velocity: expected three finite numbers, got {v:?}"
+                )));
+            }
+        };
         let zero = State::zero(model).q;
         let mut targets = Vec::with_capacity(spec.poses.len());
         for (p, pose) in spec.poses.iter().enumerate() {
@@ -153,7 +167,29 @@ impl Keyframes {
             name: spec.name,
             frame_time: spec.frame_time,
             targets,
+            initial_velocity,
         })
+    }
+
+    /// The initial state s0 of the animation: the zero pose with the first pose's joint angles
+    /// and every body moving with [`Keyframes::initial_velocity`] (root at rest orientation).
+    pub fn initial_state(&self, model: &Model) -> State {
+        let mut s = State::zero(model);
+        if let Some(first) = self.targets.first() {
+            for b in model.bodies.iter().filter(|b| b.joint.actuated) {
+                let (qi, n) = (b.q_index, b.joint.kind.nq());
+                s.q.as_mut_slice()[qi..qi + n].copy_from_slice(&first.as_slice()[qi..qi + n]);
+            }
+        }
+        if let Some(b) = model.bodies.first()
+            && b.joint.kind == JointKind::Free
+        {
+            // Free-joint velocity is (body angular; body linear); the root starts unrotated.
+            for k in 0..3 {
+                s.v[b.v_index + 3 + k] = self.initial_velocity[k];
+            }
+        }
+        s
     }
 
     /// Target held at time `t` (looping).

@@ -16,6 +16,7 @@ pub mod planar;
 pub mod servo;
 pub mod sim;
 pub mod spatial;
+pub mod trim;
 
 pub use keyframes::{KeyframeError, Keyframes};
 pub use model::{Body, Habitat, Joint, JointKind, Model, ModelError, Shape, Shell};

@@ -139,7 +139,8 @@ impl Env {
             .map(|q| actuated_pose(&model, q.as_slice()))
             .collect();
         let scale = vec![0.3; model.actuated_dof()];
-        Env::build(
+        let initial = keyframes.initial_state(&model);
+        let mut env = Env::build(
             TaskKind::Flight,
             model,
             environment,
@@ -148,7 +149,12 @@ impl Env {
             control_dt,
             horizon,
             weights,
-        )
+        );
+        // The animation's initial state s0 (§5.3.2): first pose, initial velocity.
+        if env.sim.set_state(initial.clone()).is_ok() {
+            env.initial = initial;
+        }
+        env
     }
 
     /// A planar benchmark body with its environment.
