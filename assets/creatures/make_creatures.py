@@ -243,7 +243,7 @@ def spore():
 
         size_in = [1.8 if dx else 1.2, 0.04, 1.2 if dx else 1.8]
         size_out = [1.5 if dx else 1.0, 0.03, 1.0 if dx else 1.5]
-        b.append(box(f"wing_{name}_in", "core", servo("ball", wing, 600),
+        b.append(box(f"wing_{name}_in", "core", servo("ball", wing, 1000),
                      [0.4 * dx, 0.6, 0.4 * dz], 1.5, [0.9 * dx, 0, 0.9 * dz], size_in,
                      [poly(0, 0.9, -0.6, 0.6), poly(0.9, 1.8, -0.6, 0.6)]))
         axis = [dz, 0, -dx] if dz else [0, 0, 1]

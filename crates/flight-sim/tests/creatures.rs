@@ -74,6 +74,7 @@ fn track(creature: &str, keys: &str, seconds: f64) -> (Simulator, f64) {
     )
     .unwrap();
     let env = Environment::for_habitat(model.habitat);
+    let s0 = kf.initial_state(&model);
     let mut sim = Simulator::new(
         model,
         SimConfig {
@@ -81,6 +82,7 @@ fn track(creature: &str, keys: &str, seconds: f64) -> (Simulator, f64) {
             ..SimConfig::default()
         },
     );
+    sim.set_state(s0).unwrap();
     let steps = (seconds / sim.config.dt).round() as usize;
     let mut err_sum = 0.0;
     let mut err_n = 0usize;
@@ -231,4 +233,55 @@ fn an_action_vector_sets_the_same_targets_as_keyframes() {
     sim.set_action(&action).unwrap();
     assert!((&sim.target - &target).amax() < 1e-12);
     assert!(sim.set_action(&action[..21]).is_err());
+}
+
+#[test]
+fn flying_creatures_hold_their_height_under_open_loop_keyframes() {
+    // The animation starts at its initial velocity (dragon and worm 12 m/s forward, the spore
+    // hovering); 5 s of PD-tracked wingbeats keep the root within a few metres of its start
+    // height and upright, where free fall would drop it 122 m.
+    for (c, k, ahead) in [
+        ("dragon", "energetic", 30.0),
+        ("worm", "synchronous", 30.0),
+        ("spore", "flap", 0.0),
+    ] {
+        let (sim, _) = track(c, k, 5.0);
+        let q = sim.state.q.as_slice();
+        let up = (quat_at(q, 3) * nalgebra::Vector3::y()).y;
+        eprintln!("{c} {k}: root {:?}, up·y {up:.3}", &q[..3]);
+        assert!((q[1] - 20.0).abs() < 4.0, "{c} {k}: height {} after 5 s", q[1]);
+        assert!(q[0] >= ahead - 1e-6, "{c} {k}: only {} m forward", q[0]);
+        assert!(up > 0.5, "{c} {k}: tipped over, up·y = {up}");
+    }
+}
+
+#[test]
+fn the_initial_state_moves_every_body_with_the_initial_velocity() {
+    let model = load("dragon");
+    let kf = Keyframes::load(&dir().join("dragon.energetic.keyframes.json"), &model).unwrap();
+    assert_eq!(kf.initial_velocity, nalgebra::Vector3::new(12.0, 0.0, 0.0));
+    let s0 = kf.initial_state(&model);
+    let mass = model.mass();
+    let mut sim = Simulator::new(model, SimConfig::default());
+    sim.set_state(s0).unwrap();
+    // Linear momentum M·v, no angular velocity: the creature translates rigidly.
+    let h = sim.momentum();
+    assert!((h[3] - mass * 12.0).abs() < 1e-9 && h[4].abs() < 1e-9 && h[5].abs() < 1e-9);
+    assert!(sim.state.v.iter().skip(6).all(|v| *v == 0.0));
+    // Joints start in the first keyframe pose.
+    let first = &kf.targets[0];
+    for b in sim.model.bodies.iter().filter(|b| b.joint.actuated) {
+        let n = b.joint.kind.nq();
+        assert_eq!(
+            &sim.state.q.as_slice()[b.q_index..b.q_index + n],
+            &first.as_slice()[b.q_index..b.q_index + n]
+        );
+    }
+    // A file without an initial velocity starts at rest; a non-finite one is an error.
+    let at_rest = r#"{"creature": "dragon", "name": "x", "poses": [{}]}"#;
+    let k = Keyframes::from_json(at_rest, "x.json", &sim.model).unwrap();
+    assert_eq!(k.initial_velocity, nalgebra::Vector3::zeros());
+    let bad = r#"{"creature": "dragon", "name": "x", "initial_velocity": [1, 2], "poses": [{}]}"#;
+    let err = Keyframes::from_json(bad, "x.json", &sim.model).unwrap_err().to_string();
+    assert!(err.contains("x.json"), "{err}");
 }

@@ -297,6 +297,8 @@ pub fn network_specs(env: &Env, hidden: usize) -> (MlpSpec, MlpSpec) {
 pub struct Episode {
     pub transitions: Vec<Transition>,
     pub ret: f64,
+    /// The episode ended in a fall (or a diverged simulation).
+    pub fell: bool,
 }
 
 /// Runs one closed-loop episode: a_t = π(s_t) + offset_t + noise.
@@ -314,10 +316,12 @@ fn rollout(
         return Episode {
             transitions,
             ret: -1e6,
+            fell: true,
         };
     }
     let na = env.dims().action;
     let mut noise = noise;
+    let mut fell = false;
     let mut s = Vec::new();
     env.observe(&mut s);
     for t in 0..env.horizon {
@@ -341,6 +345,7 @@ fn rollout(
                 reward: -1e3,
                 done: true,
                 fell: true,
+                reached: false,
             },
         };
         let mut s2 = Vec::new();
@@ -351,14 +356,20 @@ fn rollout(
             a,
             r: r.reward as f32,
             s2: s2.clone(),
-            done: r.fell,
+            // Terminal (no bootstrap) on a fall or on reaching the target.
+            done: r.fell || r.reached,
         });
         s = s2;
         if r.done {
+            fell = r.fell;
             break;
         }
     }
-    Episode { transitions, ret }
+    Episode {
+        transitions,
+        ret,
+        fell,
+    }
 }
 
 impl Learner {
@@ -677,7 +688,7 @@ pub fn evaluate_policy(
             || (env.clone(), Workspace::default()),
             |(e, ws), g| {
                 let ep = rollout(e, policy, ws, *g, None, None);
-                let fell = ep.transitions.last().is_some_and(|t| t.done);
+                let fell = ep.fell;
                 let fin = (crate::env::root_position(&e.sim) - g).norm();
                 (ep.ret, fin, e.min_distance, fell)
             },
@@ -756,6 +767,7 @@ mod tests {
                 .map(|i| Episode {
                     transitions: Vec::new(),
                     ret: i as f64,
+                    fell: false,
                 })
                 .collect();
             let kept = boltzmann_subsample(eps, 2, &mut rng);

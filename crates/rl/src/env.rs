@@ -44,6 +44,8 @@ pub struct StepResult {
     pub done: bool,
     /// The creature fell (terminal failure).
     pub fell: bool,
+    /// Flight: the root came within [`Env::reach_radius`] of the target (terminal success).
+    pub reached: bool,
 }
 
 /// Sizes of the state parts and the action.
@@ -93,6 +95,9 @@ pub struct Env {
     pub t: usize,
     /// Closest approach to the goal in the episode (flight).
     pub min_distance: f64,
+    /// Flight: the episode ends with success once the root is this close to the goal (m);
+    /// the rewards (Eq. 5.15, all ≤ 0) stop there, so reaching sooner pays.
+    pub reach_radius: f64,
     start: Vector3<f64>,
 }
 
@@ -213,6 +218,7 @@ impl Env {
             goal: start,
             t: 0,
             min_distance: f64::INFINITY,
+            reach_radius: 2.0,
             start,
         }
     }
@@ -348,10 +354,12 @@ impl Env {
         } else {
             reward
         };
+        let reached = self.kind == TaskKind::Flight && !fell && self.min_distance <= self.reach_radius;
         Ok(StepResult {
             reward,
-            done: fell || self.t >= self.horizon,
+            done: fell || reached || self.t >= self.horizon,
             fell,
+            reached,
         })
     }
 

@@ -132,9 +132,14 @@ pub fn optimize(
     let k = opts.robust_k.max(1);
     let mut history = Vec::new();
     let mut simulations = 0u64;
+    // The keyframes themselves (the initial mean) are the first candidate: the result is never
+    // worse than the user's animation.
     let mut best: Option<(f64, Vec<f64>)> = None;
     for generation in 0..opts.generations {
-        let pop: Vec<Vec<f64>> = es.ask().iter().map(|x| x.to_vec()).collect();
+        let mut pop: Vec<Vec<f64>> = es.ask().iter().map(|x| x.to_vec()).collect();
+        if generation == 0 {
+            pop.push(vec![0.0; dim]);
+        }
         // Perturbed neighbours drawn on this thread (deterministic), evaluated in parallel.
         let mut jobs: Vec<(usize, Vec<f32>)> = Vec::with_capacity(pop.len() * k);
         for (j, x) in pop.iter().enumerate() {
@@ -158,7 +163,12 @@ pub fn optimize(
         for ((j, _), r) in jobs.iter().zip(&rewards) {
             expected[*j] += r / k as f64;
         }
-        let fitness: Vec<f64> = expected.iter().map(|r| -r).collect();
+        let n_ask = if generation == 0 {
+            pop.len() - 1
+        } else {
+            pop.len()
+        };
+        let fitness: Vec<f64> = expected[..n_ask].iter().map(|r| -r).collect();
         es.tell(&fitness)?;
         let (gbest_j, gbest) =
             expected
@@ -223,7 +233,7 @@ pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
             a: a.to_vec(),
             r: r.reward as f32,
             s2: s2.clone(),
-            done: r.fell,
+            done: r.fell || r.reached,
         });
         s = s2;
         if r.done {
@@ -301,7 +311,8 @@ mod tests {
         assert!(initial.abs() < 1e-6);
         assert!(r.reward > initial + 0.05, "{} vs {initial}", r.reward);
         assert_eq!(r.tuples.len(), 20);
-        assert_eq!(r.simulations, 12 * 8 + 1);
+        // 12 generations of 8, the keyframes (initial mean) once, the final nominal rollout.
+        assert_eq!(r.simulations, 12 * 8 + 1 + 1);
         // The tuples chain: s′ of one is s of the next, and rewards sum to the total.
         assert_eq!(r.tuples[0].s2, r.tuples[1].s);
         let sum: f64 = r.tuples.iter().map(|t| t.r as f64).sum();
