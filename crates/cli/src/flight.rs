@@ -153,7 +153,7 @@ fn setup(p: &PhysicsArgs) -> anyhow::Result<Setup> {
     Ok(Setup { sim, keyframes })
 }
 
-fn parse_vec3(text: &str) -> Result<nalgebra::Vector3<f64>, String> {
+pub(crate) fn parse_vec3(text: &str) -> Result<nalgebra::Vector3<f64>, String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let values: Result<Vec<f64>, _> = parts.iter().map(|p| p.parse::<f64>()).collect();
     match values {
@@ -249,7 +249,7 @@ fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
     let glb = args.out.join(format!("{}.glb", sim.model.name));
     write_glb(&glb, &sim.model, &rec)?;
     let png = args.out.join("trajectory.png");
-    skeleton::atomic::write_png_atomic(&png, &side_view(&sim.model, &rec))
+    skeleton::atomic::write_png_atomic(&png, &side_view(&sim.model, &rec, None, false))
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", png.display()))?;
     let report = serde_json::json!({
         "creature": sim.model.name,
@@ -364,8 +364,19 @@ pub fn bench(args: &BenchFlightArgs) -> anyhow::Result<()> {
 
 /// Side view (x right, y up) of the creature's boxes and wing shells at up to 12 instants, with
 /// the base path; later instants are drawn darker.
-fn side_view(model: &Model, rec: &Recording) -> image::RgbImage {
+/// Wire-frame snapshots of the creature and its root path seen from the side (x right, y up)
+/// or, with `top`, from above (x right, z down); an optional target is drawn as a red cross.
+pub(crate) fn side_view(
+    model: &Model,
+    rec: &Recording,
+    target: Option<nalgebra::Vector3<f64>>,
+    top: bool,
+) -> image::RgbImage {
     use nalgebra::Vector3;
+    // Project onto the picture plane: (x, y) from the side, (x, −z) from above.
+    let view = |p: Vector3<f64>| {
+        if top { Vector3::new(p.x, -p.z, p.y) } else { p }
+    };
     let (w, h) = (960u32, 540u32);
     let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([250, 250, 245]));
     // World-space outline segments per sampled frame.
@@ -378,7 +389,7 @@ fn side_view(model: &Model, rec: &Recording) -> image::RgbImage {
     for (n, &fi) in picks.iter().enumerate() {
         let f = &rec.frames[fi];
         for (b, (p, r)) in model.bodies.iter().zip(&f.poses) {
-            let to_world = |v: Vector3<f64>| p + r * v;
+            let to_world = |v: Vector3<f64>| view(p + r * v);
             for s in &b.shells {
                 for k in 0..s.vertices.len() {
                     let (a, c) = (s.vertices[k], s.vertices[(k + 1) % s.vertices.len()]);
@@ -404,8 +415,9 @@ fn side_view(model: &Model, rec: &Recording) -> image::RgbImage {
     let path: Vec<Vector3<f64>> = rec
         .frames
         .iter()
-        .filter_map(|f| f.poses.first().map(|p| p.0))
+        .filter_map(|f| f.poses.first().map(|p| view(p.0)))
         .collect();
+    let target = target.map(view);
     let (mut lo, mut hi) = (
         Vector3::repeat(f64::INFINITY),
         Vector3::repeat(f64::NEG_INFINITY),
@@ -414,6 +426,7 @@ fn side_view(model: &Model, rec: &Recording) -> image::RgbImage {
         .iter()
         .flat_map(|s| [s.1, s.2])
         .chain(path.iter().copied())
+        .chain(target)
     {
         lo = lo.inf(&p);
         hi = hi.sup(&p);
@@ -449,6 +462,18 @@ fn side_view(model: &Model, rec: &Recording) -> image::RgbImage {
     for (n, a, b) in &segments {
         let shade = (200.0 - 170.0 * (*n as f64 / last as f64)) as u8;
         line(px(a), px(b), [shade, shade / 2 + 20, 30]);
+    }
+    if let Some(t) = target {
+        let (x, y) = px(&t);
+        for d in [(-8.0, -8.0, 8.0, 8.0), (-8.0, 8.0, 8.0, -8.0)] {
+            for o in [-1.0, 0.0, 1.0] {
+                line(
+                    (x + d.0 + o, y + d.1),
+                    (x + d.2 + o, y + d.3),
+                    [220, 30, 30],
+                );
+            }
+        }
     }
     img
 }

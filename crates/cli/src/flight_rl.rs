@@ -44,6 +44,9 @@ pub struct OptimizeArgs {
     /// Distance of the straight-ahead target (m).
     #[arg(long, default_value_t = 20.0)]
     pub distance: f64,
+    /// Target offset "x,y,z" from the start (m, world axes; replaces --distance).
+    #[arg(long, value_parser = crate::flight::parse_vec3)]
+    pub target: Option<Vector3<f64>>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Also optimize the other variant (plain vs robust) with the same budget and write the
@@ -202,6 +205,10 @@ fn bar(len: u64, what: &str) -> ProgressBar {
 #[derive(Serialize)]
 struct OptimizeReport {
     creature: String,
+    goal: [f64; 3],
+    /// Closest approach of the root to the goal (m) and whether it is within the reach radius.
+    min_distance: f64,
+    reached: bool,
     robust: usize,
     reward: f64,
     fell: bool,
@@ -281,7 +288,10 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let env = flight_env(&args.creature, &args.keyframes, args.horizon)?;
-    let goal = trajopt::straight_goal(&env, args.distance);
+    let goal = match args.target {
+        Some(t) => trajopt::straight_goal(&env, 0.0) + t,
+        None => trajopt::straight_goal(&env, args.distance),
+    };
     let t0 = Instant::now();
     let name = if args.robust > 0 { "robust" } else { "plain" };
     let main = if args.reuse {
@@ -376,7 +386,11 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
         robustness = Some(rows);
     }
     let last = main.root_path.last().copied().unwrap_or([0.0; 3]);
+    let min_distance = replay_pictures(&env, goal, &main.actions, &args.out)?;
     let report = OptimizeReport {
+        goal: [goal.x, goal.y, goal.z],
+        min_distance,
+        reached: min_distance <= env.reach_radius,
         creature: env.sim.model.name.clone(),
         robust: args.robust,
         reward: main.reward,
@@ -401,6 +415,50 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Replays open-loop `actions` from the start with `goal`, writing `trajectory.png` (side
+/// view), `trajectory_top.png` (top view, target as a red cross) and `<creature>.glb`; returns
+/// the closest approach to the goal.
+fn replay_pictures(
+    env: &Env,
+    goal: Vector3<f64>,
+    actions: &[f32],
+    out: &Path,
+) -> anyhow::Result<f64> {
+    let mut e = env.clone();
+    e.reset(goal)?;
+    let mut rec = flight_sim::export::Recording::default();
+    rec.record(&mut e.sim);
+    let every = ((1.0 / 30.0) / e.sim.config.dt).round().max(1.0) as usize;
+    let na = e.dims().action.max(1);
+    for a in actions.chunks_exact(na) {
+        let target = e.target_pose(a);
+        e.sim.set_action(&target)?;
+        let mut done = false;
+        for k in 1..=e.substeps {
+            e.sim.step()?;
+            let d = (rl::env::root_position(&e.sim) - goal).norm();
+            e.min_distance = e.min_distance.min(d);
+            if k % every == 0 {
+                rec.record(&mut e.sim);
+            }
+            done |= e.min_distance <= e.reach_radius;
+        }
+        e.t += 1;
+        if done {
+            break;
+        }
+    }
+    let model = &e.sim.model;
+    for (name, top) in [("trajectory.png", false), ("trajectory_top.png", true)] {
+        let img = crate::flight::side_view(model, &rec, Some(goal), top);
+        let p = out.join(name);
+        skeleton::atomic::write_png_atomic(&p, &img)
+            .map_err(|err| anyhow::anyhow!("cannot write {}: {err}", p.display()))?;
+    }
+    flight_sim::export::write_glb(&out.join(format!("{}.glb", model.name)), model, &rec)?;
+    Ok(e.min_distance)
 }
 
 fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {

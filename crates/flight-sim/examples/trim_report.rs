@@ -7,7 +7,10 @@ use std::path::PathBuf;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
-    let path = PathBuf::from(args.next().ok_or("usage: trim_report CREATURE.json [speed]")?);
+    let path = PathBuf::from(
+        args.next()
+            .ok_or("usage: trim_report CREATURE.json [speed]")?,
+    );
     let speed: f64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(10.0);
     let model = Model::load(&path)?;
     let q = State::zero(&model).q;
@@ -24,7 +27,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("speed {speed} m/s; weight {:.0} N", model.mass() * 9.81);
     println!("alpha_deg  lift_N  drag_N  L/D  pitch_Nm  roll_Nm  yaw_Nm");
-    for deg in [-10.0, -5.0, 0.0, 5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0, 90.0] {
+    for deg in [
+        -10.0, -5.0, 0.0, 5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0, 90.0,
+    ] {
         let w = trim::aero_wrench(&model, &q, speed, f64::to_radians(deg), aero::AIR_DENSITY);
         println!(
             "{deg:9.1} {:7.0} {:7.0} {:4.2} {:9.1} {:8.2} {:7.2}",

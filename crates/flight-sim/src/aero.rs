@@ -15,11 +15,15 @@ use nalgebra::{Vector3, Vector6};
 /// Air density used by the thesis (Table 5.1), kg/m³.
 pub const AIR_DENSITY: f64 = 1.275;
 
-/// Lift coefficient C_L(α), α in radians in [0, π/2].
+/// Lift coefficient C_L(α), α in radians in [0, π/2]. The fit gives 0.027 at 0°; a two-sided
+/// plate edge-on to the air has no preferred side, so below 1° the fit is ramped linearly to
+/// zero (otherwise mirror-image wings, whose normals point opposite ways, would get opposite
+/// lift at exactly 0° and a spurious roll moment).
 #[inline]
 pub fn lift_coefficient(alpha: f64) -> f64 {
     let deg = alpha.to_degrees();
-    0.225 + 1.58 * (2.13 * deg - 7.2).to_radians().sin()
+    let fit = 0.225 + 1.58 * (2.13 * deg - 7.2).to_radians().sin();
+    if deg < 1.0 { fit * deg.max(0.0) } else { fit }
 }
 
 /// Drag coefficient C_D(α), α in radians in [0, π/2].
@@ -85,7 +89,10 @@ mod tests {
     #[test]
     fn coefficients_match_the_published_fit() {
         assert!((drag_coefficient(std::f64::consts::FRAC_PI_2) - 3.4606).abs() < 1e-3);
-        assert!(lift_coefficient(0.0).abs() < 0.03);
+        assert!(lift_coefficient(0.0) == 0.0);
+        // Continuous at the end of the ramp.
+        let one = 1f64.to_radians();
+        assert!((lift_coefficient(one * (1.0 - 1e-9)) - lift_coefficient(one)).abs() < 1e-6);
         // Lift peaks near 45°.
         let peak = (0..=90)
             .max_by(|&a, &b| {
@@ -126,5 +133,43 @@ mod tests {
             (f_world_y - expect_l).abs() < 1e-9,
             "{f_world_y} vs {expect_l}"
         );
+    }
+
+    #[test]
+    fn a_flapping_plate_feels_the_air_of_its_rotation() {
+        // The plate centred 2 m out along z on a body spinning about x at ω = 3 rad/s (a wing
+        // flapping down about its shoulder, no forward speed): its centroid moves with ω × r =
+        // (0, −6, 0) m/s, face first, so the air pushes it up with ½ρ(ωr)²A·C_D(90°) and the
+        // moment about the shoulder opposes the flap.
+        let s = Shell::new(
+            "wing".into(),
+            vec![
+                Vector3::new(-0.5, 0.0, 1.5),
+                Vector3::new(0.5, 0.0, 1.5),
+                Vector3::new(0.5, 0.0, 2.5),
+                Vector3::new(-0.5, 0.0, 2.5),
+            ],
+        )
+        .unwrap();
+        let f = shell_force(
+            &s,
+            &Vector6::new(3.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            &Vector3::zeros(),
+            1.275,
+        );
+        let expect = 0.5 * 1.275 * 36.0 * drag_coefficient(std::f64::consts::FRAC_PI_2);
+        assert!((f[4] - expect).abs() < 1e-9, "{f:?}");
+        assert!(f[3].abs() < 1e-12 && f[5].abs() < 1e-12);
+        // Moment about the shoulder (body origin): r × F = (0, 0, 2) × (0, F, 0) = (−2F, 0, 0),
+        // against ω = +x.
+        assert!((f[0] + 2.0 * expect).abs() < 1e-9 && f[1].abs() < 1e-12);
+        // A wind equal to the plate's own velocity cancels it: no relative air, no force.
+        let still = shell_force(
+            &s,
+            &Vector6::new(3.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            &Vector3::new(0.0, -6.0, 0.0),
+            1.275,
+        );
+        assert!(still.norm() < 1e-12);
     }
 }

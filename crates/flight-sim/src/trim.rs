@@ -156,8 +156,14 @@ mod tests {
             let a = f64::to_radians(deg);
             let w = aero_wrench(&m, &q, speed, a, 1.2);
             let qa = 0.5 * 1.2 * speed * speed * 2.0;
-            assert!((w.lift - qa * aero::lift_coefficient(a)).abs() < 1e-9, "{w:?}");
-            assert!((w.drag - qa * aero::drag_coefficient(a)).abs() < 1e-9, "{w:?}");
+            assert!(
+                (w.lift - qa * aero::lift_coefficient(a)).abs() < 1e-9,
+                "{w:?}"
+            );
+            assert!(
+                (w.drag - qa * aero::drag_coefficient(a)).abs() < 1e-9,
+                "{w:?}"
+            );
             // A centred plate on a symmetric body: no moments.
             assert!(w.pitch.abs() < 1e-9 && w.roll.abs() < 1e-9 && w.yaw.abs() < 1e-9);
         }
@@ -184,5 +190,33 @@ mod tests {
         assert!(w.pitch < 0.0);
         let ahead = aero_wrench(&plate_model(1.0), &q, 10.0, a, 1.2);
         assert!(ahead.pitch > 0.0);
+    }
+
+    #[test]
+    fn the_dragon_is_mirror_symmetric_and_pitch_stable() {
+        let m = Model::load(&skeleton::data::workspace_root().join("assets/creatures/dragon.json"))
+            .unwrap();
+        // Thesis Table 5.1 mass over our membranes: about 87 N/m², a large bird's loading.
+        assert!((wing_area(&m) - 11.785).abs() < 1e-3, "{}", wing_area(&m));
+        assert!((wing_loading(&m) - 86.57).abs() < 0.05);
+        let q = State::zero(&m).q;
+        let mut pitch = Vec::new();
+        for deg in [0.0, 5.0, 10.0, 20.0] {
+            let w = aero_wrench(&m, &q, 12.0, f64::to_radians(deg), aero::AIR_DENSITY);
+            // Both wings contribute equally: no roll or yaw moment, lift from both sides.
+            assert!(w.roll.abs() < 1e-6 && w.yaw.abs() < 1e-6, "{w:?}");
+            pitch.push(w.pitch);
+        }
+        // The pitching moment falls as the angle of attack rises (neutral point behind the
+        // centre of mass); rigid and untwisted, it balances near α = 0 where lift is ≈ 0 —
+        // the reason the keyframes twist the wings and trim the tail.
+        assert!(pitch.windows(2).all(|p| p[1] < p[0]), "{pitch:?}");
+        assert!(pitch[0] > 0.0 && pitch[1] < 0.0, "{pitch:?}");
+        let a = lift_equals_weight_alpha(&m, &q, 12.0).unwrap();
+        assert!(
+            a.to_degrees() > 15.0 && a.to_degrees() < 30.0,
+            "{}",
+            a.to_degrees()
+        );
     }
 }

@@ -249,7 +249,11 @@ fn flying_creatures_hold_their_height_under_open_loop_keyframes() {
         let q = sim.state.q.as_slice();
         let up = (quat_at(q, 3) * nalgebra::Vector3::y()).y;
         eprintln!("{c} {k}: root {:?}, up·y {up:.3}", &q[..3]);
-        assert!((q[1] - 20.0).abs() < 4.0, "{c} {k}: height {} after 5 s", q[1]);
+        assert!(
+            (q[1] - 20.0).abs() < 4.0,
+            "{c} {k}: height {} after 5 s",
+            q[1]
+        );
         assert!(q[0] >= ahead - 1e-6, "{c} {k}: only {} m forward", q[0]);
         assert!(up > 0.5, "{c} {k}: tipped over, up·y = {up}");
     }
@@ -282,6 +286,8 @@ fn the_initial_state_moves_every_body_with_the_initial_velocity() {
     let k = Keyframes::from_json(at_rest, "x.json", &sim.model).unwrap();
     assert_eq!(k.initial_velocity, nalgebra::Vector3::zeros());
     let bad = r#"{"creature": "dragon", "name": "x", "initial_velocity": [1, 2], "poses": [{}]}"#;
-    let err = Keyframes::from_json(bad, "x.json", &sim.model).unwrap_err().to_string();
+    let err = Keyframes::from_json(bad, "x.json", &sim.model)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("x.json"), "{err}");
 }

@@ -354,7 +354,8 @@ impl Env {
         } else {
             reward
         };
-        let reached = self.kind == TaskKind::Flight && !fell && self.min_distance <= self.reach_radius;
+        let reached =
+            self.kind == TaskKind::Flight && !fell && self.min_distance <= self.reach_radius;
         Ok(StepResult {
             reward,
             done: fell || reached || self.t >= self.horizon,
