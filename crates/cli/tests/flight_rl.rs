@@ -48,8 +48,14 @@ fn optimize_writes_both_trajectories_and_the_robustness_curve() {
         "--json",
     ]);
     assert_eq!(r["creature"], "spore");
-    // 2 generations × 4 samples × 2 neighbours + the nominal rollout.
-    assert_eq!(r["simulations"], 17);
+    // 2 generations × 4 samples × (2 neighbours + 1 unperturbed), the keyframes likewise, the
+    // final nominal rollout.
+    assert_eq!(r["simulations"], 28);
+    // The goal is 20 m straight ahead of the start; 3 control steps (0.6 s) of a hovering
+    // spore do not get there.
+    assert_eq!(r["goal"][0], 20.0);
+    assert!(r["min_distance"].as_f64().unwrap() > 15.0);
+    assert_eq!(r["reached"], false);
     let rows = r["robustness"].as_array().unwrap();
     assert_eq!(rows[0]["sigma"], 0.0);
     for row in rows {
@@ -64,6 +70,9 @@ fn optimize_writes_both_trajectories_and_the_robustness_curve() {
         "robust.tuples.bin",
         "robustness.png",
         "robustness.csv",
+        "trajectory.png",
+        "trajectory_top.png",
+        "spore.glb",
     ] {
         assert!(out.path().join(f).is_file(), "{f}");
     }

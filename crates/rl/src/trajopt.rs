@@ -133,17 +133,23 @@ pub fn optimize(
     let mut history = Vec::new();
     let mut simulations = 0u64;
     // The keyframes themselves (the initial mean) are the first candidate: the result is never
-    // worse than the user's animation.
-    let mut best: Option<(f64, Vec<f64>)> = None;
+    // worse than the user's animation. Under uncertainty each candidate also gets one
+    // unperturbed rollout: its expected reward stays the mean over the K neighbours, but the
+    // result is the best candidate whose own (nominal) trajectory does not fall, if any does.
+    let mut best: Option<(bool, f64, Vec<f64>)> = None;
     for generation in 0..opts.generations {
         let mut pop: Vec<Vec<f64>> = es.ask().iter().map(|x| x.to_vec()).collect();
         if generation == 0 {
             pop.push(vec![0.0; dim]);
         }
-        // Perturbed neighbours drawn on this thread (deterministic), evaluated in parallel.
-        let mut jobs: Vec<(usize, Vec<f32>)> = Vec::with_capacity(pop.len() * k);
+        // Perturbed neighbours drawn on this thread (deterministic), evaluated in parallel;
+        // the flag marks the nominal rollout.
+        let mut jobs: Vec<(usize, Vec<f32>, bool)> = Vec::with_capacity(pop.len() * (k + 1));
         for (j, x) in pop.iter().enumerate() {
             let base = expand(env, x);
+            if opts.robust_k > 0 {
+                jobs.push((j, base.clone(), true));
+            }
             for _ in 0..k {
                 let mut a = base.clone();
                 if opts.robust_k > 0 {
@@ -151,17 +157,23 @@ pub fn optimize(
                         *v += opts.robust_sigma * normal(&mut rng);
                     }
                 }
-                jobs.push((j, a));
+                jobs.push((j, a, opts.robust_k == 0));
             }
         }
-        let rewards: Vec<f64> = jobs
+        let rewards: Vec<(f64, bool)> = jobs
             .par_iter()
-            .map_init(|| env.clone(), |e, (_, a)| episode_reward(e, goal, a).0)
+            .map_init(|| env.clone(), |e, (_, a, _)| episode_reward(e, goal, a))
             .collect();
         simulations += jobs.len() as u64;
         let mut expected = vec![0.0; pop.len()];
-        for ((j, _), r) in jobs.iter().zip(&rewards) {
-            expected[*j] += r / k as f64;
+        let mut nominal_ok = vec![false; pop.len()];
+        for ((j, _, nominal), (r, fell)) in jobs.iter().zip(&rewards) {
+            if *nominal {
+                nominal_ok[*j] = !fell;
+            }
+            if opts.robust_k == 0 || !nominal {
+                expected[*j] += r / k as f64;
+            }
         }
         let n_ask = if generation == 0 {
             pop.len() - 1
@@ -170,27 +182,29 @@ pub fn optimize(
         };
         let fitness: Vec<f64> = expected[..n_ask].iter().map(|r| -r).collect();
         es.tell(&fitness)?;
-        let (gbest_j, gbest) =
-            expected
-                .iter()
-                .copied()
-                .enumerate()
-                .fold(
-                    (0, f64::NEG_INFINITY),
-                    |acc, (j, r)| if r > acc.1 { (j, r) } else { acc },
-                );
-        if best.as_ref().is_none_or(|(b, _)| gbest > *b) {
-            best = Some((gbest, pop[gbest_j].clone()));
+        let better = |a: (bool, f64), b: (bool, f64)| a.0 && !b.0 || (a.0 == b.0 && a.1 > b.1);
+        let mut gbest_j = 0;
+        for j in 1..pop.len() {
+            if better((nominal_ok[j], expected[j]), (nominal_ok[gbest_j], expected[gbest_j])) {
+                gbest_j = j;
+            }
+        }
+        let gbest = (nominal_ok[gbest_j], expected[gbest_j]);
+        if best
+            .as_ref()
+            .is_none_or(|(ok, r, _)| better(gbest, (*ok, *r)))
+        {
+            best = Some((gbest.0, gbest.1, pop[gbest_j].clone()));
         }
         let g = Generation {
             generation,
-            best: gbest,
+            best: expected.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             mean: expected.iter().sum::<f64>() / expected.len().max(1) as f64,
         };
         progress(&g);
         history.push(g);
     }
-    let theta = best.map(|b| b.1).unwrap_or_else(|| vec![0.0; dim]);
+    let theta = best.map(|b| b.2).unwrap_or_else(|| vec![0.0; dim]);
     let actions = expand(env, &theta);
     let (tuples, root_path, reward, fell) = record(env, goal, &actions);
     Ok(TrajOptResult {
@@ -321,5 +335,15 @@ mod tests {
         assert_eq!(survival_rate(&env, goal, &r.actions, 0.0, 3, 0.01, 1), 1.0);
         // Huge noise scatters the end points beyond a centimetre.
         assert!(survival_rate(&env, goal, &r.actions, 2.0, 3, 0.01, 1) < 1.0);
+        // Under uncertainty: K neighbours plus one unperturbed rollout per candidate.
+        let robust = TrajOptOptions {
+            generations: 2,
+            popsize: 4,
+            robust_k: 3,
+            ..opts
+        };
+        let rr = optimize(&env, goal, &robust, |_| {}).unwrap();
+        assert_eq!(rr.simulations, 2 * 4 * (3 + 1) + (3 + 1) + 1);
+        assert!(!rr.fell);
     }
 }
