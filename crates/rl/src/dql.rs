@@ -14,7 +14,7 @@
 //! (a = A tanh(u)), and the actor gradient runs through that squash; the CACLA policies
 //! keep a linear output regressed onto actions.
 
-use crate::env::Env;
+use crate::env::{Env, TaskKind};
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
 use crate::replay::{Batch, ReplayMemory, Transition};
 use crate::trajopt::normal;
@@ -372,8 +372,25 @@ fn rollout(
     }
 }
 
+/// Sets the weights and biases of the last stage to zero (the network then outputs 0).
+fn zero_output_layer(net: &mut Mlp) {
+    let Some(stage) = net.stages.last() else {
+        return;
+    };
+    let ranges: Vec<(usize, usize)> = stage
+        .blocks
+        .iter()
+        .flat_map(|b| [(b.w_off, b.in_len * b.out_len), (b.b_off, b.out_len)])
+        .collect();
+    for (off, len) in ranges {
+        if let Some(p) = net.params.get_mut(off..off + len) {
+            p.fill(0.0);
+        }
+    }
+}
+
 impl Learner {
-    /// A fresh learner with Xavier-initialised networks.
+    /// A fresh learner with Xavier-initialised networks (flight: zero policy output layer).
     pub fn new(
         env: &Env,
         method: Method,
@@ -387,6 +404,12 @@ impl Learner {
             && let Some(out) = policy.stages.last_mut()
         {
             out.tanh = true;
+        }
+        if env.kind == TaskKind::Flight {
+            // Flight actions are offsets from the keyframes: a zero output layer makes the
+            // untrained policy the user's animation everywhere (which flies), instead of random
+            // offsets that tip the creature over in states the initial trajectory never saw.
+            zero_output_layer(&mut policy);
         }
         let q = Mlp::new(&qs, &mut rng)?;
         let d = env.dims();

@@ -258,8 +258,9 @@ pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
 }
 
 /// Fraction of `trials` rollouts of `actions`, every per-step action perturbed by N(0, σ²),
-/// that neither fall nor end farther than `radius` from the unperturbed end point: the
-/// deviation of the trajectory stays bounded (§5.3.2's secondary goal, Fig. 5.16).
+/// that neither fall nor end farther than `radius` from the unperturbed end point (or, in
+/// flight, reach the target): the deviation of the trajectory stays bounded (§5.3.2's
+/// secondary goal, Fig. 5.16).
 pub fn survival_rate(
     env: &Env,
     goal: Vector3<f64>,
@@ -290,7 +291,12 @@ pub fn survival_rate(
             || env.clone(),
             |e, a| {
                 let fell = episode_reward(e, goal, a).1;
-                usize::from(!fell && (root_position(&e.sim) - nominal).norm() <= radius)
+                // Reaching the target (a terminal success in flight) also counts.
+                let reached = e.kind == crate::env::TaskKind::Flight
+                    && e.min_distance <= e.reach_radius;
+                usize::from(
+                    !fell && (reached || (root_position(&e.sim) - nominal).norm() <= radius),
+                )
             },
         )
         .sum();
