@@ -801,6 +801,33 @@ mod tests {
         assert!(high as f64 / 400.0 > 0.5, "{high}");
     }
 
+    #[test]
+    fn an_untrained_flight_policy_plays_the_keyframes() {
+        let dir = skeleton::data::workspace_root().join("assets/creatures");
+        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
+        let kf =
+            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
+        let mut env = Env::flight(model, &kf, 3);
+        let l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 3).unwrap();
+        let goal = env.sample_goal(&mut ChaCha8Rng::seed_from_u64(1));
+        env.reset(goal).unwrap();
+        let mut s = Vec::new();
+        env.observe(&mut s);
+        let a = policy_actions(&l.policy, &s, 1, &mut Workspace::default()).unwrap();
+        assert_eq!(a.len(), 18);
+        assert!(a.iter().all(|x| *x == 0.0), "{a:?}");
+        // So the servo targets are exactly the keyframe of the step.
+        assert_eq!(env.target_pose(&a), env.base_action());
+        // The benchmarks keep Xavier-initialised outputs.
+        let sw = swimmer();
+        let lb = Learner::new(&sw, Method::EvoCacla, DqlOptions::default(), 3).unwrap();
+        let mut e = sw.clone();
+        e.reset(Vector3::zeros()).unwrap();
+        e.observe(&mut s);
+        let b = policy_actions(&lb.policy, &s, 1, &mut Workspace::default()).unwrap();
+        assert!(b.iter().any(|x| *x != 0.0));
+    }
+
     fn swimmer() -> Env {
         Env::planar(TaskKind::Swimmer).unwrap()
     }
