@@ -107,6 +107,10 @@ pub struct TrainArgs {
     /// Stop after this many evaluations without improvement (0 = never).
     #[arg(long, default_value_t = 0)]
     pub patience: u32,
+    /// Flight: episodes in which only Q learns before π is updated.
+    #[arg(long, default_value_t = 200)]
+    #[serde(default)]
+    pub critic_warmup: u64,
     #[arg(long, default_value_t = 10)]
     pub eval_every: u64,
     #[arg(long, default_value_t = 10)]
@@ -539,6 +543,11 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 0.01
             } else {
                 0.1
+            },
+            critic_warmup: if env.kind == TaskKind::Flight {
+                args.critic_warmup
+            } else {
+                0
             },
             ..DqlOptions::default()
         };

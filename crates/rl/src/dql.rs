@@ -162,6 +162,10 @@ pub struct DqlOptions {
     pub max_episodes: Option<u64>,
     pub max_steps: Option<u64>,
     pub hidden: usize,
+    /// Episodes during which only Q learns (π frozen): with an untrained critic half of all
+    /// TD errors are positive by chance, and CACLA would pull π towards the noise.
+    #[serde(default)]
+    pub critic_warmup: u64,
 }
 
 impl Default for DqlOptions {
@@ -187,6 +191,7 @@ impl Default for DqlOptions {
             max_episodes: None,
             max_steps: None,
             hidden: 64,
+            critic_warmup: 0,
         }
     }
 }
@@ -657,6 +662,9 @@ impl Learner {
         Mlp::mse_grad(&ws, &y, &mut d)?;
         self.q.backward(&mut ws, &d, &mut g, None)?;
         self.adam_q.step(&mut self.q.params, &g)?;
+        if self.episode < self.opts.critic_warmup {
+            return Ok(());
+        }
         if self.method.cacla() {
             let a_pi = policy_actions(&self.policy, &b.s, n, &mut ws)?;
             // π towards a where the TD error y − Q(s, π(s)) is positive.
