@@ -185,7 +185,10 @@ pub fn optimize(
         let better = |a: (bool, f64), b: (bool, f64)| a.0 && !b.0 || (a.0 == b.0 && a.1 > b.1);
         let mut gbest_j = 0;
         for j in 1..pop.len() {
-            if better((nominal_ok[j], expected[j]), (nominal_ok[gbest_j], expected[gbest_j])) {
+            if better(
+                (nominal_ok[j], expected[j]),
+                (nominal_ok[gbest_j], expected[gbest_j]),
+            ) {
                 gbest_j = j;
             }
         }
@@ -292,8 +295,8 @@ pub fn survival_rate(
             |e, a| {
                 let fell = episode_reward(e, goal, a).1;
                 // Reaching the target (a terminal success in flight) also counts.
-                let reached = e.kind == crate::env::TaskKind::Flight
-                    && e.min_distance <= e.reach_radius;
+                let reached =
+                    e.kind == crate::env::TaskKind::Flight && e.min_distance <= e.reach_radius;
                 usize::from(
                     !fell && (reached || (root_position(&e.sim) - nominal).norm() <= radius),
                 )
