@@ -14,7 +14,7 @@
 //! (a = A tanh(u)), and the actor gradient runs through that squash; the CACLA policies
 //! keep a linear output regressed onto actions.
 
-use crate::env::Env;
+use crate::env::{Env, TaskKind};
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
 use crate::replay::{Batch, ReplayMemory, Transition};
 use crate::trajopt::normal;
@@ -162,6 +162,10 @@ pub struct DqlOptions {
     pub max_episodes: Option<u64>,
     pub max_steps: Option<u64>,
     pub hidden: usize,
+    /// Episodes during which only Q learns (π frozen): with an untrained critic half of all
+    /// TD errors are positive by chance, and CACLA would pull π towards the noise.
+    #[serde(default)]
+    pub critic_warmup: u64,
 }
 
 impl Default for DqlOptions {
@@ -187,6 +191,7 @@ impl Default for DqlOptions {
             max_episodes: None,
             max_steps: None,
             hidden: 64,
+            critic_warmup: 0,
         }
     }
 }
@@ -297,6 +302,8 @@ pub fn network_specs(env: &Env, hidden: usize) -> (MlpSpec, MlpSpec) {
 pub struct Episode {
     pub transitions: Vec<Transition>,
     pub ret: f64,
+    /// The episode ended in a fall (or a diverged simulation).
+    pub fell: bool,
 }
 
 /// Runs one closed-loop episode: a_t = π(s_t) + offset_t + noise.
@@ -314,10 +321,12 @@ fn rollout(
         return Episode {
             transitions,
             ret: -1e6,
+            fell: true,
         };
     }
     let na = env.dims().action;
     let mut noise = noise;
+    let mut fell = false;
     let mut s = Vec::new();
     env.observe(&mut s);
     for t in 0..env.horizon {
@@ -341,6 +350,7 @@ fn rollout(
                 reward: -1e3,
                 done: true,
                 fell: true,
+                reached: false,
             },
         };
         let mut s2 = Vec::new();
@@ -351,18 +361,41 @@ fn rollout(
             a,
             r: r.reward as f32,
             s2: s2.clone(),
-            done: r.fell,
+            // Terminal (no bootstrap) on a fall or on reaching the target.
+            done: r.fell || r.reached,
         });
         s = s2;
         if r.done {
+            fell = r.fell;
             break;
         }
     }
-    Episode { transitions, ret }
+    Episode {
+        transitions,
+        ret,
+        fell,
+    }
+}
+
+/// Sets the weights and biases of the last stage to zero (the network then outputs 0).
+fn zero_output_layer(net: &mut Mlp) {
+    let Some(stage) = net.stages.last() else {
+        return;
+    };
+    let ranges: Vec<(usize, usize)> = stage
+        .blocks
+        .iter()
+        .flat_map(|b| [(b.w_off, b.in_len * b.out_len), (b.b_off, b.out_len)])
+        .collect();
+    for (off, len) in ranges {
+        if let Some(p) = net.params.get_mut(off..off + len) {
+            p.fill(0.0);
+        }
+    }
 }
 
 impl Learner {
-    /// A fresh learner with Xavier-initialised networks.
+    /// A fresh learner with Xavier-initialised networks (flight: zero policy output layer).
     pub fn new(
         env: &Env,
         method: Method,
@@ -376,6 +409,12 @@ impl Learner {
             && let Some(out) = policy.stages.last_mut()
         {
             out.tanh = true;
+        }
+        if env.kind == TaskKind::Flight {
+            // Flight actions are offsets from the keyframes: a zero output layer makes the
+            // untrained policy the user's animation everywhere (which flies), instead of random
+            // offsets that tip the creature over in states the initial trajectory never saw.
+            zero_output_layer(&mut policy);
         }
         let q = Mlp::new(&qs, &mut rng)?;
         let d = env.dims();
@@ -623,6 +662,9 @@ impl Learner {
         Mlp::mse_grad(&ws, &y, &mut d)?;
         self.q.backward(&mut ws, &d, &mut g, None)?;
         self.adam_q.step(&mut self.q.params, &g)?;
+        if self.episode < self.opts.critic_warmup {
+            return Ok(());
+        }
         if self.method.cacla() {
             let a_pi = policy_actions(&self.policy, &b.s, n, &mut ws)?;
             // π towards a where the TD error y − Q(s, π(s)) is positive.
@@ -677,7 +719,7 @@ pub fn evaluate_policy(
             || (env.clone(), Workspace::default()),
             |(e, ws), g| {
                 let ep = rollout(e, policy, ws, *g, None, None);
-                let fell = ep.transitions.last().is_some_and(|t| t.done);
+                let fell = ep.fell;
                 let fin = (crate::env::root_position(&e.sim) - g).norm();
                 (ep.ret, fin, e.min_distance, fell)
             },
@@ -756,6 +798,7 @@ mod tests {
                 .map(|i| Episode {
                     transitions: Vec::new(),
                     ret: i as f64,
+                    fell: false,
                 })
                 .collect();
             let kept = boltzmann_subsample(eps, 2, &mut rng);
@@ -764,6 +807,33 @@ mod tests {
         }
         // Uniform sampling would keep a top-3 trajectory 30% of the time.
         assert!(high as f64 / 400.0 > 0.5, "{high}");
+    }
+
+    #[test]
+    fn an_untrained_flight_policy_plays_the_keyframes() {
+        let dir = skeleton::data::workspace_root().join("assets/creatures");
+        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
+        let kf =
+            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
+        let mut env = Env::flight(model, &kf, 3);
+        let l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 3).unwrap();
+        let goal = env.sample_goal(&mut ChaCha8Rng::seed_from_u64(1));
+        env.reset(goal).unwrap();
+        let mut s = Vec::new();
+        env.observe(&mut s);
+        let a = policy_actions(&l.policy, &s, 1, &mut Workspace::default()).unwrap();
+        assert_eq!(a.len(), 18);
+        assert!(a.iter().all(|x| *x == 0.0), "{a:?}");
+        // So the servo targets are exactly the keyframe of the step.
+        assert_eq!(env.target_pose(&a), env.base_action());
+        // The benchmarks keep Xavier-initialised outputs.
+        let sw = swimmer();
+        let lb = Learner::new(&sw, Method::EvoCacla, DqlOptions::default(), 3).unwrap();
+        let mut e = sw.clone();
+        e.reset(Vector3::zeros()).unwrap();
+        e.observe(&mut s);
+        let b = policy_actions(&lb.policy, &s, 1, &mut Workspace::default()).unwrap();
+        assert!(b.iter().any(|x| *x != 0.0));
     }
 
     fn swimmer() -> Env {

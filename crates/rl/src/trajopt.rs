@@ -132,13 +132,24 @@ pub fn optimize(
     let k = opts.robust_k.max(1);
     let mut history = Vec::new();
     let mut simulations = 0u64;
-    let mut best: Option<(f64, Vec<f64>)> = None;
+    // The keyframes themselves (the initial mean) are the first candidate: the result is never
+    // worse than the user's animation. Under uncertainty each candidate also gets one
+    // unperturbed rollout: its expected reward stays the mean over the K neighbours, but the
+    // result is the best candidate whose own (nominal) trajectory does not fall, if any does.
+    let mut best: Option<(bool, f64, Vec<f64>)> = None;
     for generation in 0..opts.generations {
-        let pop: Vec<Vec<f64>> = es.ask().iter().map(|x| x.to_vec()).collect();
-        // Perturbed neighbours drawn on this thread (deterministic), evaluated in parallel.
-        let mut jobs: Vec<(usize, Vec<f32>)> = Vec::with_capacity(pop.len() * k);
+        let mut pop: Vec<Vec<f64>> = es.ask().iter().map(|x| x.to_vec()).collect();
+        if generation == 0 {
+            pop.push(vec![0.0; dim]);
+        }
+        // Perturbed neighbours drawn on this thread (deterministic), evaluated in parallel;
+        // the flag marks the nominal rollout.
+        let mut jobs: Vec<(usize, Vec<f32>, bool)> = Vec::with_capacity(pop.len() * (k + 1));
         for (j, x) in pop.iter().enumerate() {
             let base = expand(env, x);
+            if opts.robust_k > 0 {
+                jobs.push((j, base.clone(), true));
+            }
             for _ in 0..k {
                 let mut a = base.clone();
                 if opts.robust_k > 0 {
@@ -146,41 +157,57 @@ pub fn optimize(
                         *v += opts.robust_sigma * normal(&mut rng);
                     }
                 }
-                jobs.push((j, a));
+                jobs.push((j, a, opts.robust_k == 0));
             }
         }
-        let rewards: Vec<f64> = jobs
+        let rewards: Vec<(f64, bool)> = jobs
             .par_iter()
-            .map_init(|| env.clone(), |e, (_, a)| episode_reward(e, goal, a).0)
+            .map_init(|| env.clone(), |e, (_, a, _)| episode_reward(e, goal, a))
             .collect();
         simulations += jobs.len() as u64;
         let mut expected = vec![0.0; pop.len()];
-        for ((j, _), r) in jobs.iter().zip(&rewards) {
-            expected[*j] += r / k as f64;
+        let mut nominal_ok = vec![false; pop.len()];
+        for ((j, _, nominal), (r, fell)) in jobs.iter().zip(&rewards) {
+            if *nominal {
+                nominal_ok[*j] = !fell;
+            }
+            if opts.robust_k == 0 || !nominal {
+                expected[*j] += r / k as f64;
+            }
         }
-        let fitness: Vec<f64> = expected.iter().map(|r| -r).collect();
+        let n_ask = if generation == 0 {
+            pop.len() - 1
+        } else {
+            pop.len()
+        };
+        let fitness: Vec<f64> = expected[..n_ask].iter().map(|r| -r).collect();
         es.tell(&fitness)?;
-        let (gbest_j, gbest) =
-            expected
-                .iter()
-                .copied()
-                .enumerate()
-                .fold(
-                    (0, f64::NEG_INFINITY),
-                    |acc, (j, r)| if r > acc.1 { (j, r) } else { acc },
-                );
-        if best.as_ref().is_none_or(|(b, _)| gbest > *b) {
-            best = Some((gbest, pop[gbest_j].clone()));
+        let better = |a: (bool, f64), b: (bool, f64)| a.0 && !b.0 || (a.0 == b.0 && a.1 > b.1);
+        let mut gbest_j = 0;
+        for j in 1..pop.len() {
+            if better(
+                (nominal_ok[j], expected[j]),
+                (nominal_ok[gbest_j], expected[gbest_j]),
+            ) {
+                gbest_j = j;
+            }
+        }
+        let gbest = (nominal_ok[gbest_j], expected[gbest_j]);
+        if best
+            .as_ref()
+            .is_none_or(|(ok, r, _)| better(gbest, (*ok, *r)))
+        {
+            best = Some((gbest.0, gbest.1, pop[gbest_j].clone()));
         }
         let g = Generation {
             generation,
-            best: gbest,
+            best: expected.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             mean: expected.iter().sum::<f64>() / expected.len().max(1) as f64,
         };
         progress(&g);
         history.push(g);
     }
-    let theta = best.map(|b| b.1).unwrap_or_else(|| vec![0.0; dim]);
+    let theta = best.map(|b| b.2).unwrap_or_else(|| vec![0.0; dim]);
     let actions = expand(env, &theta);
     let (tuples, root_path, reward, fell) = record(env, goal, &actions);
     Ok(TrajOptResult {
@@ -223,7 +250,7 @@ pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
             a: a.to_vec(),
             r: r.reward as f32,
             s2: s2.clone(),
-            done: r.fell,
+            done: r.fell || r.reached,
         });
         s = s2;
         if r.done {
@@ -234,8 +261,9 @@ pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
 }
 
 /// Fraction of `trials` rollouts of `actions`, every per-step action perturbed by N(0, σ²),
-/// that neither fall nor end farther than `radius` from the unperturbed end point: the
-/// deviation of the trajectory stays bounded (§5.3.2's secondary goal, Fig. 5.16).
+/// that neither fall nor end farther than `radius` from the unperturbed end point (or, in
+/// flight, reach the target): the deviation of the trajectory stays bounded (§5.3.2's
+/// secondary goal, Fig. 5.16).
 pub fn survival_rate(
     env: &Env,
     goal: Vector3<f64>,
@@ -266,7 +294,12 @@ pub fn survival_rate(
             || env.clone(),
             |e, a| {
                 let fell = episode_reward(e, goal, a).1;
-                usize::from(!fell && (root_position(&e.sim) - nominal).norm() <= radius)
+                // Reaching the target (a terminal success in flight) also counts.
+                let reached =
+                    e.kind == crate::env::TaskKind::Flight && e.min_distance <= e.reach_radius;
+                usize::from(
+                    !fell && (reached || (root_position(&e.sim) - nominal).norm() <= radius),
+                )
             },
         )
         .sum();
@@ -301,7 +334,8 @@ mod tests {
         assert!(initial.abs() < 1e-6);
         assert!(r.reward > initial + 0.05, "{} vs {initial}", r.reward);
         assert_eq!(r.tuples.len(), 20);
-        assert_eq!(r.simulations, 12 * 8 + 1);
+        // 12 generations of 8, the keyframes (initial mean) once, the final nominal rollout.
+        assert_eq!(r.simulations, 12 * 8 + 1 + 1);
         // The tuples chain: s′ of one is s of the next, and rewards sum to the total.
         assert_eq!(r.tuples[0].s2, r.tuples[1].s);
         let sum: f64 = r.tuples.iter().map(|t| t.r as f64).sum();
@@ -310,5 +344,15 @@ mod tests {
         assert_eq!(survival_rate(&env, goal, &r.actions, 0.0, 3, 0.01, 1), 1.0);
         // Huge noise scatters the end points beyond a centimetre.
         assert!(survival_rate(&env, goal, &r.actions, 2.0, 3, 0.01, 1) < 1.0);
+        // Under uncertainty: K neighbours plus one unperturbed rollout per candidate.
+        let robust = TrajOptOptions {
+            generations: 2,
+            popsize: 4,
+            robust_k: 3,
+            ..opts
+        };
+        let rr = optimize(&env, goal, &robust, |_| {}).unwrap();
+        assert_eq!(rr.simulations, 2 * 4 * (3 + 1) + (3 + 1) + 1);
+        assert!(!rr.fell);
     }
 }
