@@ -1,12 +1,11 @@
 //! `choreo bench conv`: one forward + MSE + backward + Adam step of the visuomotor
 //! convolution stack (64 × 64 depth images, thesis §5.3.3), µs and GFLOP/s.
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use rand::{Rng, SeedableRng};
 use rl::conv::{ConvNet, ConvSpec, ConvWorkspace};
-use rl::mlp::{Adam, Isa};
+use rl::mlp::Adam;
 use serde::Serialize;
-use std::time::Instant;
 
 /// Arguments of `choreo bench conv`.
 #[derive(Debug, Clone, clap::Args)]
@@ -57,13 +56,7 @@ pub fn run(args: &BenchConvArgs) -> anyhow::Result<()> {
     if args.batch == 0 || args.iters == 0 || args.repeats == 0 {
         bail!("--batch, --iters and --repeats must be ≥ 1");
     }
-    let isa = match &args.isa {
-        None => Isa::best(),
-        Some(name) => Isa::from_name(name).with_context(|| {
-            let have: Vec<&str> = Isa::available().iter().map(|i| i.name()).collect();
-            format!("--isa {name}: expected one of {have:?} (what this CPU runs)")
-        })?,
-    };
+    let isa = crate::bench_step::isa(args.isa.as_deref())?;
     let spec = ConvSpec::depth_64();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut net = ConvNet::new(&spec, &mut rng)?;
@@ -82,19 +75,7 @@ pub fn run(args: &BenchConvArgs) -> anyhow::Result<()> {
         adam.step_on(isa, &mut net.params, &g)?;
         Ok(())
     };
-    for _ in 0..args.iters / 10 + 1 {
-        step(&mut net)?;
-    }
-    let mut times = Vec::new();
-    for _ in 0..args.repeats {
-        let t0 = Instant::now();
-        for _ in 0..args.iters {
-            step(&mut net)?;
-        }
-        times.push(t0.elapsed().as_secs_f64() / args.iters as f64);
-    }
-    times.sort_by(f64::total_cmp);
-    let sec = times[times.len() / 2];
+    let sec = crate::bench_step::median_seconds(args.iters, args.repeats, || step(&mut net))?;
     let (fwd, dx) = macs(&spec);
     let flops = 2.0 * b as f64 * (2 * fwd + dx) as f64;
     let r = Report {

@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
 use rl::dql::{DqlOptions, Learner, Method, Strategy, evaluate_policy};
 use rl::env::{Env, TaskKind};
-use rl::mlp::{Adam, Isa, Mlp, Workspace};
+use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, write_png};
 use rl::replay::Transition;
 use rl::trajopt::{self, TrajOptOptions};
@@ -846,13 +846,7 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
     if args.batch == 0 || args.iters == 0 || args.repeats == 0 {
         bail!("--batch, --iters and --repeats must be ≥ 1");
     }
-    let isa = match &args.isa {
-        None => Isa::best(),
-        Some(name) => Isa::from_name(name).with_context(|| {
-            let have: Vec<&str> = Isa::available().iter().map(|i| i.name()).collect();
-            format!("--isa {name}: expected one of {have:?} (what this CPU runs)")
-        })?,
-    };
+    let isa = crate::bench_step::isa(args.isa.as_deref())?;
     let b = args.batch;
     let (mut net, x, t) = rl::mlp::benchmark_problem(b)?;
     let mut adam = Adam::new(net.n_params(), 1e-4);
@@ -864,19 +858,7 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
         adam.step_on(isa, &mut net.params, &g)?;
         Ok(())
     };
-    for _ in 0..args.iters / 10 + 1 {
-        step(&mut net)?;
-    }
-    let mut times = Vec::new();
-    for _ in 0..args.repeats {
-        let t0 = Instant::now();
-        for _ in 0..args.iters {
-            step(&mut net)?;
-        }
-        times.push(t0.elapsed().as_secs_f64() / args.iters as f64);
-    }
-    times.sort_by(f64::total_cmp);
-    let sec = times[times.len() / 2];
+    let sec = crate::bench_step::median_seconds(args.iters, args.repeats, || step(&mut net))?;
     let flops =
         2.0 * b as f64 * (2 * net.macs_per_sample() + net.backward_input_macs_per_sample()) as f64;
     let r = BenchMlpReport {

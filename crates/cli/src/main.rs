@@ -3,6 +3,7 @@
 mod bench_cma;
 mod bench_conv;
 mod bench_shadow;
+mod bench_step;
 mod convert;
 mod demo;
 mod flight;
