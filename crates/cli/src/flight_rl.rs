@@ -111,6 +111,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 200)]
     #[serde(default)]
     pub critic_warmup: u64,
+    /// Flight: obstacle spheres per episode between start and target (thesis §5.3.3; each
+    /// target brings its own field, in the task state as root-frame centre and radius; 0 = none).
+    #[arg(long, default_value_t = 0)]
+    #[serde(default)]
+    pub obstacles: usize,
     #[arg(long, default_value_t = 10)]
     pub eval_every: u64,
     #[arg(long, default_value_t = 10)]
@@ -480,7 +485,15 @@ fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
                 .keyframes
                 .as_deref()
                 .context("--keyframes is required with --creature")?;
-            flight_env(c, k, a.horizon)
+            let mut env = flight_env(c, k, a.horizon)?;
+            if a.obstacles > 0 {
+                let region = rl::obstacles::ObstacleRegion {
+                    count: a.obstacles,
+                    ..Default::default()
+                };
+                env.obstacles = Some((region, a.seed));
+            }
+            Ok(env)
         }
         (None, None) => {
             bail!("expected --creature C.json --keyframes NAME, or --task swimmer|runner|standup")

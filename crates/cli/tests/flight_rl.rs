@@ -181,3 +181,41 @@ fn bench_mlp_runs_the_scalar_reference_and_rejects_unknown_isas() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--isa sse9"));
 }
+
+#[test]
+fn obstacle_runs_keep_their_fields_through_eval() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let rs = run.to_str().unwrap();
+    let creature = creatures().join("spore.json");
+    let r = ok(&[
+        "flight",
+        "train",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--keyframes",
+        "flap",
+        "--obstacles",
+        "3",
+        "--init-generations",
+        "0",
+        "--episodes",
+        "2",
+        "--horizon",
+        "4",
+        "--seed",
+        "5",
+        "--out",
+        rs,
+        "--json",
+    ]);
+    assert_eq!(r["episodes"], 2);
+    let cfg: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["obstacles"], 3);
+    // Each target's field is a function of the target and the run's seed: evaluations repeat.
+    let e1 = ok(&["flight", "eval", rs, "--targets", "4", "--json"]);
+    let e2 = ok(&["flight", "eval", rs, "--targets", "4", "--json"]);
+    assert_eq!(e1, e2);
+    assert_eq!(e1["targets"], 4);
+}

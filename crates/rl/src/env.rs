@@ -5,6 +5,7 @@
 //! Actions are written relative to a base pose (the keyframe of the current control step for
 //! flight, zero for the benchmarks) and scaled per DoF: target = base + scale ⊙ a.
 
+use crate::obstacles::{self, ObstacleRegion};
 use crate::reward::{RewardInputs, RewardTerms, RewardWeights};
 use flight_sim::aba::quat_at;
 use flight_sim::{Environment, JointKind, Keyframes, Model, SimConfig, SimError, Simulator, State};
@@ -98,6 +99,10 @@ pub struct Env {
     /// Flight: the episode ends with success once the root is this close to the goal (m);
     /// the rewards (Eq. 5.15, all ≤ 0) stop there, so reaching sooner pays.
     pub reach_radius: f64,
+    /// Flight: obstacle fields (region, seed); each goal gets its own field
+    /// ([`obstacles::field_for_goal`]), placed in the simulator on reset and encoded in the task
+    /// state after the target.
+    pub obstacles: Option<(ObstacleRegion, u64)>,
     start: Vector3<f64>,
 }
 
@@ -219,6 +224,7 @@ impl Env {
             t: 0,
             min_distance: f64::INFINITY,
             reach_radius: 2.0,
+            obstacles: None,
             start,
         }
     }
@@ -228,7 +234,14 @@ impl Env {
         let a = self.sim.model.actuated_dof();
         Dims {
             dynamic: 3 + 3 + 3 + 1 + 2 * a + 2,
-            task: if self.kind == TaskKind::Flight { 3 } else { 0 },
+            task: if self.kind == TaskKind::Flight {
+                3 + self
+                    .obstacles
+                    .as_ref()
+                    .map_or(0, |(r, _)| r.count * obstacles::ENCODED)
+            } else {
+                0
+            },
             action: a,
         }
     }
@@ -245,6 +258,10 @@ impl Env {
     /// Restarts from the reference initial state with `goal`.
     pub fn reset(&mut self, goal: Vector3<f64>) -> Result<(), SimError> {
         self.sim.set_state(self.initial.clone())?;
+        if let Some((region, seed)) = &self.obstacles {
+            self.sim.config.environment.obstacles =
+                obstacles::field_for_goal(region, *seed, &self.start, &goal);
+        }
         self.goal = goal;
         self.t = 0;
         self.min_distance = (root_position(&self.sim) - goal).norm();
@@ -278,8 +295,18 @@ impl Env {
         out.push(phase.sin() as f32);
         out.push(phase.cos() as f32);
         if self.kind == TaskKind::Flight {
-            let p = root_from_world * (self.goal - root_position(&self.sim));
+            let root = root_position(&self.sim);
+            let p = root_from_world * (self.goal - root);
             out.extend(p.iter().map(|x| (*x * 0.05) as f32));
+            if let Some((region, _)) = &self.obstacles {
+                obstacles::encode(
+                    &self.sim.config.environment.obstacles,
+                    region.count,
+                    (&world_from_root, &root),
+                    20.0,
+                    out,
+                );
+            }
         }
     }
 
@@ -465,5 +492,44 @@ mod tests {
         // A ball joint's rotation vector comes back from q.
         let pose = actuated_pose(&env.sim.model, env.sim.state.q.as_slice());
         assert_eq!(pose.len(), 2);
+    }
+
+    /// Obstacle episodes: the task state grows by four values per obstacle, each goal brings its
+    /// own field into the simulator (the same one on every reset to it), and a creature placed
+    /// inside an obstacle is charged by Eq. 5.17.
+    #[test]
+    fn flight_obstacles_enter_the_simulator_and_the_task_state() {
+        use rand::SeedableRng;
+        let dir = skeleton::data::workspace_root().join("assets/creatures");
+        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
+        let kf =
+            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
+        let mut env = Env::flight(model, &kf, 3);
+        let plain = env.dims();
+        env.obstacles = Some((ObstacleRegion::default(), 4));
+        let d = env.dims();
+        assert_eq!(d.task, plain.task + 10 * obstacles::ENCODED);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let (g1, g2) = (env.sample_goal(&mut rng), env.sample_goal(&mut rng));
+        env.reset(g1).unwrap();
+        let field = env.sim.config.environment.obstacles.clone();
+        assert_eq!(field.len(), 10);
+        let mut obs = Vec::new();
+        env.observe(&mut obs);
+        assert_eq!(obs.len(), d.dynamic + d.task);
+        env.reset(g2).unwrap();
+        assert_ne!(env.sim.config.environment.obstacles, field);
+        env.reset(g1).unwrap();
+        assert_eq!(env.sim.config.environment.obstacles, field);
+        // An obstacle around the creature: the step's reward carries the collision term.
+        let free = env.step(&vec![0.0; d.action]).unwrap().reward;
+        env.reset(g1).unwrap();
+        let root = root_position(&env.sim);
+        env.sim.config.environment.obstacles[0] = flight_sim::contact::Sphere {
+            center: root,
+            radius: 0.5,
+        };
+        let hit = env.step(&vec![0.0; d.action]).unwrap().reward;
+        assert!(hit < free - 1.0, "free {free}, inside an obstacle {hit}");
     }
 }

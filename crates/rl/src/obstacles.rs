@@ -6,7 +6,7 @@
 
 use flight_sim::contact::Sphere;
 use nalgebra::{UnitQuaternion, Vector3};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 /// Where obstacles of an episode are drawn.
@@ -93,6 +93,31 @@ pub fn sample<R: Rng>(
     out
 }
 
+/// The field of the episode with target `goal`: [`sample`] from a generator seeded by `seed` and
+/// the goal's coordinates, so every reset to the same goal (exploration, evaluation, resumed
+/// runs) meets the same obstacles, and different random targets meet different ones.
+pub fn field_for_goal(
+    region: &ObstacleRegion,
+    seed: u64,
+    start: &Vector3<f64>,
+    goal: &Vector3<f64>,
+) -> Vec<Sphere> {
+    let mut h = seed ^ 0x9e37_79b9_7f4a_7c15;
+    for c in goal.iter() {
+        // splitmix64 step over each coordinate's bits.
+        h = (h ^ c.to_bits()).wrapping_add(0x9e37_79b9_7f4a_7c15);
+        h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        h ^= h >> 31;
+    }
+    sample(
+        &mut rand_chacha::ChaCha8Rng::seed_from_u64(h),
+        start,
+        goal,
+        region,
+    )
+}
+
 /// Appends, for each of exactly `count` slots, the obstacle's centre in the root frame and its
 /// radius, all divided by `scale` (missing obstacles are encoded as a zero-radius point
 /// `scale` metres behind the creature, where it cannot matter).
@@ -120,7 +145,6 @@ pub fn encode(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
     #[test]
@@ -149,6 +173,19 @@ mod tests {
             ..region
         };
         assert!(sample(&mut ChaCha8Rng::seed_from_u64(3), &start, &goal, &crowded).is_empty());
+    }
+
+    #[test]
+    fn each_goal_has_its_own_reproducible_field() {
+        let r = ObstacleRegion::default();
+        let start = Vector3::new(0.0, 20.0, 0.0);
+        let g1 = Vector3::new(18.0, 22.0, 6.0);
+        let g2 = Vector3::new(18.0, 22.0, 6.5);
+        let a = field_for_goal(&r, 7, &start, &g1);
+        assert_eq!(a, field_for_goal(&r, 7, &start, &g1));
+        assert_ne!(a, field_for_goal(&r, 7, &start, &g2));
+        assert_ne!(a, field_for_goal(&r, 8, &start, &g1));
+        assert_eq!(a.len(), r.count);
     }
 
     #[test]
