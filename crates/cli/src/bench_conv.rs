@@ -5,7 +5,6 @@ use anyhow::bail;
 use rand::{Rng, SeedableRng};
 use rl::conv::{ConvNet, ConvSpec, ConvWorkspace};
 use rl::mlp::Adam;
-use serde::Serialize;
 
 /// Arguments of `choreo bench conv`.
 #[derive(Debug, Clone, clap::Args)]
@@ -23,16 +22,6 @@ pub struct BenchConvArgs {
     pub isa: Option<String>,
     #[arg(long)]
     pub json: bool,
-}
-
-#[derive(Serialize)]
-struct Report {
-    batch: usize,
-    params: usize,
-    layers: String,
-    us_per_step: f64,
-    gflops: f64,
-    isa: String,
 }
 
 /// Multiply-adds per sample of the forward pass, and of the input-gradient products (every
@@ -78,21 +67,13 @@ pub fn run(args: &BenchConvArgs) -> anyhow::Result<()> {
     let sec = crate::bench_step::median_seconds(args.iters, args.repeats, || step(&mut net))?;
     let (fwd, dx) = macs(&spec);
     let flops = 2.0 * b as f64 * (2 * fwd + dx) as f64;
-    let r = Report {
-        batch: b,
-        params: net.n_params(),
-        layers: "64×64×1 → conv 8/4 → 16, 4/2 → 32, 3/1 → 32 (tanh)".into(),
-        us_per_step: sec * 1e6,
-        gflops: flops / sec / 1e9,
-        isa: isa.name().into(),
-    };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
-    } else {
-        println!(
-            "batch {}: {:.1} µs per forward+backward+Adam step, {:.1} GFLOP/s ({} parameters, {})",
-            r.batch, r.us_per_step, r.gflops, r.params, r.isa
-        );
-    }
-    Ok(())
+    crate::bench_step::StepReport::new(
+        b,
+        net.n_params(),
+        "64×64×1 → conv 8/4 → 16, 4/2 → 32, 3/1 → 32 (tanh)",
+        sec,
+        flops,
+        isa,
+    )
+    .print(args.json)
 }

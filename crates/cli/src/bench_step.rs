@@ -3,6 +3,7 @@
 
 use anyhow::Context;
 use rl::mlp::Isa;
+use serde::Serialize;
 use std::time::Instant;
 
 /// `--isa NAME` (default: the widest instruction set this CPU has).
@@ -36,4 +37,48 @@ pub fn median_seconds(
     }
     times.sort_by(f64::total_cmp);
     Ok(times[times.len() / 2])
+}
+
+/// One timed training step: what `bench mlp` and `bench conv` print.
+#[derive(Debug, Serialize)]
+pub struct StepReport {
+    pub batch: usize,
+    pub params: usize,
+    pub layers: String,
+    pub us_per_step: f64,
+    pub gflops: f64,
+    pub isa: String,
+}
+
+impl StepReport {
+    /// A report for `flops` floating-point operations per step taking `seconds`.
+    pub fn new(
+        batch: usize,
+        params: usize,
+        layers: &str,
+        seconds: f64,
+        flops: f64,
+        isa: Isa,
+    ) -> Self {
+        StepReport {
+            batch,
+            params,
+            layers: layers.into(),
+            us_per_step: seconds * 1e6,
+            gflops: flops / seconds / 1e9,
+            isa: isa.name().into(),
+        }
+    }
+
+    pub fn print(&self, json: bool) -> anyhow::Result<()> {
+        if json {
+            println!("{}", serde_json::to_string_pretty(self)?);
+        } else {
+            println!(
+                "batch {}: {:.2} µs per forward+backward+Adam step, {:.1} GFLOP/s ({} parameters, {})",
+                self.batch, self.us_per_step, self.gflops, self.params, self.isa
+            );
+        }
+        Ok(())
+    }
 }

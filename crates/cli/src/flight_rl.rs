@@ -844,16 +844,6 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-#[derive(Serialize)]
-struct BenchMlpReport {
-    batch: usize,
-    params: usize,
-    layers: String,
-    us_per_step: f64,
-    gflops: f64,
-    isa: String,
-}
-
 /// `choreo bench mlp`: forward + MSE + backward + Adam on the 60→64→64→34 tanh net.
 pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
     if args.batch == 0 || args.iters == 0 || args.repeats == 0 {
@@ -874,21 +864,13 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
     let sec = crate::bench_step::median_seconds(args.iters, args.repeats, || step(&mut net))?;
     let flops =
         2.0 * b as f64 * (2 * net.macs_per_sample() + net.backward_input_macs_per_sample()) as f64;
-    let r = BenchMlpReport {
-        batch: b,
-        params: net.n_params(),
-        layers: "tanh 60-64-64-34 (linear output)".into(),
-        us_per_step: sec * 1e6,
-        gflops: flops / sec / 1e9,
-        isa: isa.name().into(),
-    };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
-    } else {
-        println!(
-            "batch {}: {:.2} µs per forward+backward+Adam step, {:.1} GFLOP/s ({} parameters, {})",
-            r.batch, r.us_per_step, r.gflops, r.params, r.isa
-        );
-    }
-    Ok(())
+    crate::bench_step::StepReport::new(
+        b,
+        net.n_params(),
+        "tanh 60-64-64-34 (linear output)",
+        sec,
+        flops,
+        isa,
+    )
+    .print(args.json)
 }

@@ -343,9 +343,17 @@ fn low_side_poses() -> Vec<Spec> {
 }
 
 /// The canonical poses: front views facing the screen and side views with the head turned
-/// toward it (so the viewing cone of Eq. 3.5 still reaches the screen).
+/// toward it (so the viewing cone of Eq. 3.5 still reaches the screen), for the standing and
+/// the low families.
 pub fn canonical_poses() -> Vec<LibraryPose> {
-    let mut out: Vec<LibraryPose> = front_poses()
+    let mut out = views(front_poses(), side_poses());
+    out.extend(views(low_front_poses(), low_side_poses()));
+    out
+}
+
+/// Front sketches facing the screen, then side sketches seen from either side.
+fn views(front: Vec<Spec>, side: Vec<Spec>) -> Vec<LibraryPose> {
+    let mut out: Vec<LibraryPose> = front
         .into_iter()
         .map(|s| LibraryPose {
             name: format!("front {}", s.name),
@@ -353,30 +361,13 @@ pub fn canonical_poses() -> Vec<LibraryPose> {
             joints: s.joints(),
         })
         .collect();
-    for (side, yaw, turn) in [("side-a", FRAC_PI_2, 1.0), ("side-b", -FRAC_PI_2, -1.0)] {
-        out.extend(side_poses().into_iter().map(|s| {
+    for (label, yaw, turn) in [("side-a", FRAC_PI_2, 1.0), ("side-b", -FRAC_PI_2, -1.0)] {
+        out.extend(side.iter().cloned().map(|s| {
             let s = s
                 .with("", "Neck", ry(35.0 * turn))
                 .with("", "Head", ry(30.0 * turn));
             LibraryPose {
-                name: format!("{side} {}", s.name),
-                yaw,
-                joints: s.joints(),
-            }
-        }));
-    }
-    out.extend(low_front_poses().into_iter().map(|s| LibraryPose {
-        name: format!("front {}", s.name),
-        yaw: PI,
-        joints: s.joints(),
-    }));
-    for (side, yaw, turn) in [("side-a", FRAC_PI_2, 1.0), ("side-b", -FRAC_PI_2, -1.0)] {
-        out.extend(low_side_poses().into_iter().map(|s| {
-            let s = s
-                .with("", "Neck", ry(35.0 * turn))
-                .with("", "Head", ry(30.0 * turn));
-            LibraryPose {
-                name: format!("{side} {}", s.name),
+                name: format!("{label} {}", s.name),
                 yaw,
                 joints: s.joints(),
             }
