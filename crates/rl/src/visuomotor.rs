@@ -131,16 +131,11 @@ impl VisuomotorNet {
         let features = self.conv.forward(images, batch, &mut ws.conv)?;
         let (nf, col) = (self.conv.n_outputs(), self.image_column());
         ws.input.clear();
-        for (o, f) in other
-            .chunks_exact(n_other.max(1))
-            .zip(features.chunks_exact(nf))
-        {
+        for b in 0..batch {
+            let o = &other[b * n_other..(b + 1) * n_other];
             ws.input.extend_from_slice(&o[..col]);
-            ws.input.extend_from_slice(f);
+            ws.input.extend_from_slice(&features[b * nf..(b + 1) * nf]);
             ws.input.extend_from_slice(&o[col..]);
-        }
-        if n_other == 0 {
-            ws.input.extend_from_slice(features);
         }
         self.head.forward(&ws.input, batch, &mut ws.head)
     }
