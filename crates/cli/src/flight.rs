@@ -26,6 +26,9 @@ pub enum FlightCommand {
     Eval(crate::flight_rl::EvalArgs),
     /// Mean learning curves per method over several runs (PNG) and steps to the base's return.
     Compare(crate::flight_rl::CompareArgs),
+    /// Visuomotor stage (§5.3.3) on a run trained with obstacles: collect depth images with the
+    /// motor policy, train the image path, compare both in denser fields (Fig. 5.14).
+    Visuomotor(crate::flight_visuomotor::VisuomotorArgs),
 }
 
 /// Options shared by simulation and benchmark.
@@ -183,6 +186,7 @@ pub fn run(cmd: &FlightCommand) -> anyhow::Result<()> {
         FlightCommand::Train(args) => crate::flight_rl::train(args),
         FlightCommand::Eval(args) => crate::flight_rl::eval(args),
         FlightCommand::Compare(args) => crate::flight_rl::compare(args),
+        FlightCommand::Visuomotor(args) => crate::flight_visuomotor::run(args),
     }
 }
 

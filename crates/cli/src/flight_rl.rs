@@ -116,6 +116,23 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0)]
     #[serde(default)]
     pub obstacles: usize,
+    /// Control steps an exploration perturbation (random noise, evolutionary offset) is held;
+    /// 1 = per step (Alg. 6), 0 = one keyframe loop (a wingbeat; one step on the benchmarks).
+    #[arg(long, default_value_t = 1)]
+    #[serde(default = "default_explore_hold")]
+    pub explore_hold: usize,
+    /// Random-exploration noise σ (normalized action units).
+    #[arg(long, default_value_t = 0.3)]
+    #[serde(default = "default_explore_sigma")]
+    pub explore_sigma: f32,
+    /// Evolutionary-exploration initial σ (normalized action units).
+    #[arg(long, default_value_t = 0.3)]
+    #[serde(default = "default_evo_sigma")]
+    pub evo_sigma: f64,
+    /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
+    #[arg(long, default_value_t = 50)]
+    #[serde(default = "default_updates")]
+    pub updates_per_episode: usize,
     #[arg(long, default_value_t = 10)]
     pub eval_every: u64,
     #[arg(long, default_value_t = 10)]
@@ -127,6 +144,22 @@ pub struct TrainArgs {
     pub resume: bool,
     #[arg(long)]
     pub json: bool,
+}
+
+fn default_explore_hold() -> usize {
+    DqlOptions::default().explore_hold
+}
+
+fn default_explore_sigma() -> f32 {
+    DqlOptions::default().explore_sigma
+}
+
+fn default_evo_sigma() -> f64 {
+    DqlOptions::default().evo_sigma
+}
+
+fn default_updates() -> usize {
+    DqlOptions::default().updates_per_episode
 }
 
 /// Arguments of `choreo flight eval`.
@@ -195,13 +228,13 @@ fn flight_env(creature: &Path, keyframes: &str, horizon: usize) -> anyhow::Resul
     Ok(Env::flight(model, &kf, horizon))
 }
 
-fn write_json<T: Serialize>(path: &Path, v: &T) -> anyhow::Result<()> {
+pub(crate) fn write_json<T: Serialize>(path: &Path, v: &T) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(v)?;
     skeleton::atomic::write_atomic(path, text.as_bytes())
         .with_context(|| format!("{}: cannot write", path.display()))
 }
 
-fn bar(len: u64, what: &str) -> ProgressBar {
+pub(crate) fn bar(len: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
     if let Ok(style) = ProgressStyle::with_template(&format!(
         "{what} [{{bar:30}}] {{pos}}/{{len}} {{msg}} ({{elapsed}})"
@@ -470,7 +503,7 @@ fn replay_pictures(
     Ok(e.min_distance)
 }
 
-fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
+pub(crate) fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
     match (&a.task, &a.creature) {
         (Some(t), _) => {
             let kind = TaskKind::parse(t).with_context(|| {
@@ -489,6 +522,7 @@ fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
             if a.obstacles > 0 {
                 let region = rl::obstacles::ObstacleRegion {
                     count: a.obstacles,
+                    slots: a.obstacles,
                     ..Default::default()
                 };
                 env.obstacles = Some((region, a.seed));
@@ -501,7 +535,7 @@ fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
     }
 }
 
-fn load_config(dir: &Path) -> anyhow::Result<TrainArgs> {
+pub(crate) fn load_config(dir: &Path) -> anyhow::Result<TrainArgs> {
     let p = dir.join("config.json");
     let text = std::fs::read_to_string(&p)
         .with_context(|| format!("{}: cannot read run settings", p.display()))?;
@@ -562,6 +596,10 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             } else {
                 0
             },
+            explore_hold: args.explore_hold,
+            explore_sigma: args.explore_sigma,
+            evo_sigma: args.evo_sigma,
+            updates_per_episode: args.updates_per_episode,
             ..DqlOptions::default()
         };
         let mut l = Learner::new(&env, method, opts, args.seed)?;

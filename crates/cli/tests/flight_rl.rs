@@ -218,4 +218,80 @@ fn obstacle_runs_keep_their_fields_through_eval() {
     let e2 = ok(&["flight", "eval", rs, "--targets", "4", "--json"]);
     assert_eq!(e1, e2);
     assert_eq!(e1["targets"], 4);
+
+    // The visuomotor stage on that run: data, image-path training, Fig. 5.14 rows.
+    let vm = out.path().join("vm");
+    let v = ok(&[
+        "flight",
+        "visuomotor",
+        rs,
+        "--samples",
+        "40",
+        "--epochs",
+        "2",
+        "--densities",
+        "3,6",
+        "--targets",
+        "2",
+        "--out",
+        vm.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["samples"], 36);
+    assert_eq!(v["held_out"], 4);
+    assert_eq!(v["conv_params"], 18_512);
+    assert_eq!(v["motor_slots"], 3);
+    assert_eq!(v["held_out_mse"].as_array().unwrap().len(), 2);
+    let rows = v["densities"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[1]["obstacles"], 6);
+    assert_eq!(rows[1]["visuomotor"]["summary"]["episodes"], 2);
+    for f in [
+        "visuomotor.bin",
+        "visuomotor.json",
+        "fig5_14_success.png",
+        "fig5_14_collisions.png",
+        "depth_samples.png",
+    ] {
+        assert!(vm.join(f).is_file(), "{f}");
+    }
+    let bytes = std::fs::read(vm.join("visuomotor.bin")).unwrap();
+    let net = rl::visuomotor::VisuomotorNet::from_bytes(&bytes, "visuomotor.bin").unwrap();
+    assert_eq!(net.image_branch, rl::dql::OBSTACLE_BRANCH);
+    assert!(rl::visuomotor::VisuomotorNet::from_bytes(&bytes[..bytes.len() / 2], "cut").is_err());
+}
+
+#[test]
+fn visuomotor_needs_a_run_trained_with_obstacles() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let rs = run.to_str().unwrap();
+    let creature = creatures().join("spore.json");
+    ok(&[
+        "flight",
+        "train",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--keyframes",
+        "flap",
+        "--init-generations",
+        "0",
+        "--episodes",
+        "1",
+        "--horizon",
+        "2",
+        "--out",
+        rs,
+        "--json",
+    ]);
+    let r = choreo(&[
+        "flight",
+        "visuomotor",
+        rs,
+        "--out",
+        out.path().join("vm").to_str().unwrap(),
+    ]);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("without obstacles") && err.contains("run"), "{err}");
 }

@@ -121,6 +121,19 @@ pub fn contact_force(
     total
 }
 
+/// Deepest penetration of a body's contact points into any obstacle (0 when none touches): the
+/// depth the penalty force of [`contact_force`] acts on.
+pub fn obstacle_depth(points: &[ContactPoint], sc: &BodyScratch, obstacles: &[Sphere]) -> f64 {
+    let mut deepest: f64 = 0.0;
+    for cp in points {
+        let world_p = sc.position + sc.world_from_body * cp.point;
+        for s in obstacles {
+            deepest = deepest.max(s.radius + cp.radius - (world_p - s.center).norm());
+        }
+    }
+    deepest
+}
+
 fn penalty(depth: f64, n: &Vector3<f64>, v: &Vector3<f64>, g: &Ground) -> Vector3<f64> {
     let vn = v.dot(n);
     let fn_ = (g.stiffness * depth - g.damping * vn).max(0.0);

@@ -197,6 +197,8 @@ pub struct Simulator {
     pub applied: DVector<f64>,
     /// Servo torques of the last step (layout of v), for effort terms.
     pub servo_torque: DVector<f64>,
+    /// Deepest penetration of any body's contact points into an obstacle in the last step (m).
+    pub obstacle_depth: f64,
     scratch: Vec<BodyScratch>,
     tau: DVector<f64>,
     armature: DVector<f64>,
@@ -230,6 +232,7 @@ impl Simulator {
             target: state.q.clone(),
             applied: DVector::zeros(nv),
             servo_torque: DVector::zeros(nv),
+            obstacle_depth: 0.0,
             scratch: vec![BodyScratch::default(); model.bodies.len()],
             tau: DVector::zeros(nv),
             armature: DVector::zeros(nv),
@@ -614,6 +617,9 @@ impl Simulator {
         }
         // External forces (body coordinates).
         let env = &self.config.environment;
+        if record {
+            self.obstacle_depth = 0.0;
+        }
         for (i, b) in model.bodies.iter().enumerate() {
             let sc = &mut self.scratch[i];
             let body_from_world = sc.world_from_body.transpose();
@@ -646,6 +652,10 @@ impl Simulator {
                     env.ground.as_ref(),
                     &env.obstacles,
                 );
+                if record && !env.obstacles.is_empty() {
+                    let d = contact::obstacle_depth(&self.contact_points[i], sc, &env.obstacles);
+                    self.obstacle_depth = self.obstacle_depth.max(d);
+                }
             }
             sc.f_ext = f;
         }

@@ -360,12 +360,23 @@ fn a_box_dropped_on_a_spherical_obstacle_comes_to_rest_on_top() {
         ..SimConfig::default()
     };
     let mut sim = Simulator::new(model, config);
+    sim.step().unwrap();
+    assert_eq!(sim.obstacle_depth, 0.0, "falling freely, nothing touches");
     sim.run(4000).unwrap();
     // The four bottom corners (±0.2, −0.2, ±0.2) sit on the sphere: the centre rests at
     // 0.2 + √(1 − 0.08) ≈ 1.159 (a little lower by the penalty depth).
     let y = sim.state.q[1];
     assert!((y - (0.92f64.sqrt() + 0.2)).abs() < 0.01, "{y}");
     assert!(sim.energy().kinetic < 1e-4);
+    // Each corner carries a quarter of the weight along the sphere's normal (n_y = √0.92):
+    // the reported depth is the penalty's, m g / (4 n_y k).
+    let k = flight_sim::contact::Ground::default().stiffness;
+    let expect = 2.0 * 9.81 / (4.0 * 0.92f64.sqrt() * k);
+    let d = sim.obstacle_depth;
+    assert!(
+        (d - expect).abs() < 0.1 * expect,
+        "depth {d}, expected {expect}"
+    );
 }
 
 #[test]

@@ -166,6 +166,11 @@ pub struct DqlOptions {
     /// TD errors are positive by chance, and CACLA would pull π towards the noise.
     #[serde(default)]
     pub critic_warmup: u64,
+    /// Control steps an exploration perturbation is held (random noise and the evolutionary
+    /// offsets alike); 1 = Alg. 6's per-step noise, 0 = one keyframe loop (a wingbeat in
+    /// flight, one step on the benchmarks).
+    #[serde(default)]
+    pub explore_hold: usize,
 }
 
 impl Default for DqlOptions {
@@ -192,6 +197,7 @@ impl Default for DqlOptions {
             max_steps: None,
             hidden: 64,
             critic_warmup: 0,
+            explore_hold: 1,
         }
     }
 }
@@ -277,12 +283,23 @@ pub struct Learner {
     pub eval_goals: Vec<[f64; 3]>,
 }
 
-/// Network shapes for an environment: π(s) and Q(s, a) with the two-branch input.
+/// Network shapes for an environment: π(s) and Q(s, a) with the two-branch input (Fig. 5.12).
+/// With obstacles, π reads the target and the obstacle coordinates through separate first
+/// layers, so that the visuomotor stage can replace the obstacle branch by the image path
+/// ([`OBSTACLE_BRANCH`]).
 pub fn network_specs(env: &Env, hidden: usize) -> (MlpSpec, MlpSpec) {
     let d = env.dims();
+    let obstacle_inputs = env
+        .obstacles
+        .as_ref()
+        .map_or(0, |(r, _)| r.slots * crate::obstacles::ENCODED)
+        .min(d.task);
     let mut pb = vec![(d.dynamic, hidden)];
-    if d.task > 0 {
-        pb.push((d.task, hidden / 4));
+    if d.task > obstacle_inputs {
+        pb.push((d.task - obstacle_inputs, hidden / 4));
+    }
+    if obstacle_inputs > 0 {
+        pb.push((obstacle_inputs, hidden / 4));
     }
     let pi = MlpSpec {
         branches: pb,
@@ -297,6 +314,9 @@ pub fn network_specs(env: &Env, hidden: usize) -> (MlpSpec, MlpSpec) {
     (pi, q)
 }
 
+/// Index of π's obstacle-coordinate branch in flight with obstacles (after dynamic, target).
+pub const OBSTACLE_BRANCH: usize = 2;
+
 /// Trajectory of one episode.
 #[derive(Debug, Clone)]
 pub struct Episode {
@@ -306,7 +326,18 @@ pub struct Episode {
     pub fell: bool,
 }
 
-/// Runs one closed-loop episode: a_t = π(s_t) + offset_t + noise.
+/// Control steps one exploration perturbation is held in `env` (see
+/// [`DqlOptions::explore_hold`]).
+pub fn hold_steps(opts: &DqlOptions, env: &Env) -> usize {
+    if opts.explore_hold > 0 {
+        opts.explore_hold
+    } else {
+        env.base.len().max(1)
+    }
+}
+
+/// Runs one closed-loop episode: a_t = π(s_t) + offset_⌊t/hold⌋ + noise_⌊t/hold⌋ (offsets and
+/// noise held for `hold` control steps).
 fn rollout(
     env: &mut Env,
     policy: &Mlp,
@@ -314,6 +345,7 @@ fn rollout(
     goal: Vector3<f64>,
     offsets: Option<&[f32]>,
     noise: Option<(&mut ChaCha8Rng, f32)>,
+    hold: usize,
 ) -> Episode {
     let mut transitions = Vec::new();
     let mut ret = 0.0;
@@ -325,20 +357,28 @@ fn rollout(
         };
     }
     let na = env.dims().action;
+    let hold = hold.max(1);
     let mut noise = noise;
+    let mut held = vec![0.0f32; na];
     let mut fell = false;
     let mut s = Vec::new();
     env.observe(&mut s);
     for t in 0..env.horizon {
         let mut a = policy_actions(policy, &s, 1, ws).unwrap_or_else(|_| vec![0.0; na]);
-        if let Some(off) = offsets {
-            for (x, o) in a.iter_mut().zip(&off[t * na..(t + 1) * na]) {
+        let segment = t / hold;
+        if let Some(off) = offsets.and_then(|o| o.get(segment * na..(segment + 1) * na)) {
+            for (x, o) in a.iter_mut().zip(off) {
                 *x += o;
             }
         }
         if let Some((rng, sigma)) = noise.as_mut() {
-            for x in a.iter_mut() {
-                *x += *sigma * normal(*rng);
+            if t % hold == 0 {
+                for h in held.iter_mut() {
+                    *h = *sigma * normal(*rng);
+                }
+            }
+            for (x, h) in a.iter_mut().zip(&held) {
+                *x += h;
             }
         }
         for x in a.iter_mut() {
@@ -513,7 +553,7 @@ impl Learner {
         let mut ws = Workspace::default();
         let episodes = match strategy {
             Strategy::Exploitation => {
-                vec![rollout(&mut e, &self.policy, &mut ws, goal, None, None)]
+                vec![rollout(&mut e, &self.policy, &mut ws, goal, None, None, 1)]
             }
             Strategy::RandomExploration => {
                 let sigma = self.opts.explore_sigma;
@@ -524,6 +564,7 @@ impl Learner {
                     goal,
                     None,
                     Some((&mut rng, sigma)),
+                    hold_steps(&self.opts, env),
                 )]
             }
             Strategy::EvoExploration => self.evo_exploration(env, goal, &mut rng),
@@ -588,7 +629,8 @@ impl Learner {
         rng: &mut ChaCha8Rng,
     ) -> Vec<Episode> {
         let na = env.dims().action;
-        let dim = env.horizon * na;
+        let hold = hold_steps(&self.opts, env);
+        let dim = env.horizon.div_ceil(hold) * na;
         let copts = CmaOptions {
             popsize: Some(self.opts.evo_popsize.max(2)),
             seed: rng.random(),
@@ -617,7 +659,7 @@ impl Learner {
                 .par_iter()
                 .map_init(
                     || (env.clone(), Workspace::default()),
-                    |(e, ws), off| rollout(e, policy, ws, goal, Some(off), None),
+                    |(e, ws), off| rollout(e, policy, ws, goal, Some(off), None, hold),
                 )
                 .collect();
             let fit: Vec<f64> = eps.iter().map(|e| -e.ret).collect();
@@ -718,7 +760,7 @@ pub fn evaluate_policy(
         .map_init(
             || (env.clone(), Workspace::default()),
             |(e, ws), g| {
-                let ep = rollout(e, policy, ws, *g, None, None);
+                let ep = rollout(e, policy, ws, *g, None, None, 1);
                 let fell = ep.fell;
                 let fin = (crate::env::root_position(&e.sim) - g).norm();
                 (ep.ret, fin, e.min_distance, fell)

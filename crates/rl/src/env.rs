@@ -103,6 +103,9 @@ pub struct Env {
     /// ([`obstacles::field_for_goal`]), placed in the simulator on reset and encoded in the task
     /// state after the target.
     pub obstacles: Option<(ObstacleRegion, u64)>,
+    /// Deepest obstacle penetration of any body's contact points during the last control step
+    /// (Eq. 5.17's d; 0 without contact).
+    pub last_penetration: f64,
     start: Vector3<f64>,
 }
 
@@ -225,6 +228,7 @@ impl Env {
             min_distance: f64::INFINITY,
             reach_radius: 2.0,
             obstacles: None,
+            last_penetration: 0.0,
             start,
         }
     }
@@ -238,7 +242,7 @@ impl Env {
                 3 + self
                     .obstacles
                     .as_ref()
-                    .map_or(0, |(r, _)| r.count * obstacles::ENCODED)
+                    .map_or(0, |(r, _)| r.slots * obstacles::ENCODED)
             } else {
                 0
             },
@@ -264,6 +268,7 @@ impl Env {
         }
         self.goal = goal;
         self.t = 0;
+        self.last_penetration = 0.0;
         self.min_distance = (root_position(&self.sim) - goal).norm();
         Ok(())
     }
@@ -301,7 +306,7 @@ impl Env {
             if let Some((region, _)) = &self.obstacles {
                 obstacles::encode(
                     &self.sim.config.environment.obstacles,
-                    region.count,
+                    region.slots,
                     (&world_from_root, &root),
                     20.0,
                     out,
@@ -325,11 +330,13 @@ impl Env {
         let target = self.target_pose(a);
         self.sim.set_action(&target)?;
         let mut torque_sq = 0.0;
+        let mut penetration: f64 = 0.0;
         let x0 = root_position(&self.sim);
         let h0 = self.sim.center_of_mass().y;
         for _ in 0..self.substeps {
             self.sim.step()?;
             torque_sq += self.sim.servo_torque.norm_squared();
+            penetration = penetration.max(self.sim.obstacle_depth);
             if self.kind == TaskKind::Flight {
                 let d = (root_position(&self.sim) - self.goal).norm();
                 self.min_distance = self.min_distance.min(d);
@@ -337,7 +344,7 @@ impl Env {
         }
         torque_sq /= self.substeps as f64;
         self.t += 1;
-        let penetration = self.penetration();
+        self.last_penetration = penetration;
         let q = self.sim.state.q.as_slice();
         let world_from_root = quat_at(q, 3);
         let up_dot = (world_from_root * Vector3::y()).y;
@@ -389,22 +396,6 @@ impl Env {
             fell,
             reached,
         })
-    }
-
-    /// Deepest penetration of a body's centre into an obstacle sphere (plus 0.3 m margin).
-    fn penetration(&mut self) -> f64 {
-        if self.sim.config.environment.obstacles.is_empty() {
-            return 0.0;
-        }
-        self.sim.update_kinematics();
-        let obstacles = &self.sim.config.environment.obstacles;
-        let mut d: f64 = 0.0;
-        for sc in self.sim.bodies() {
-            for o in obstacles {
-                d = d.max(o.radius + 0.3 - (sc.position - o.center).norm());
-            }
-        }
-        d
     }
 }
 

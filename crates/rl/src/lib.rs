@@ -14,3 +14,4 @@ pub mod reward;
 pub mod trajopt;
 pub mod vision;
 pub mod visuomotor;
+pub mod visuomotor_control;

@@ -1,8 +1,9 @@
 //! Obstacle fields for flight episodes (thesis §5.3.3): a fixed number of spheres between the
 //! creature's start and its target, and the coordinate encoding the motor policy reads before
-//! the visuomotor stage replaces it by depth images — each obstacle's centre in the root frame
-//! and its radius, in sampling order (the thesis notes this encoding is order-dependent and its
-//! size fixed by the obstacle count, which is what the images remove).
+//! the visuomotor stage replaces it by depth images — the centre in the root frame and the
+//! radius of the closest obstacles, a fixed number of them nearest first (the thesis feeds the
+//! closest ten, Fig. 5.14; the encoding is order-dependent and its size fixed, which is what
+//! the images remove).
 
 use flight_sim::contact::Sphere;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -12,8 +13,11 @@ use serde::{Deserialize, Serialize};
 /// Where obstacles of an episode are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ObstacleRegion {
-    /// Obstacles per episode (the thesis used ten).
+    /// Obstacles per episode (the thesis trained with ten).
     pub count: usize,
+    /// Obstacles the task state encodes, the closest first (the thesis: ten).
+    #[serde(default = "default_slots")]
+    pub slots: usize,
     /// Radius range (m).
     pub radius: (f64, f64),
     /// Position along the start → target segment, as fractions of its length.
@@ -24,10 +28,15 @@ pub struct ObstacleRegion {
     pub clearance: f64,
 }
 
+fn default_slots() -> usize {
+    10
+}
+
 impl Default for ObstacleRegion {
     fn default() -> Self {
         ObstacleRegion {
             count: 10,
+            slots: default_slots(),
             radius: (0.5, 1.5),
             along: (0.2, 0.85),
             spread: 4.0,
@@ -118,9 +127,10 @@ pub fn field_for_goal(
     )
 }
 
-/// Appends, for each of exactly `count` slots, the obstacle's centre in the root frame and its
-/// radius, all divided by `scale` (missing obstacles are encoded as a zero-radius point
-/// `scale` metres behind the creature, where it cannot matter).
+/// Appends, for each of exactly `count` slots, an obstacle's centre in the root frame and its
+/// radius, all divided by `scale`: the `count` obstacles whose surfaces are closest to the root,
+/// nearest first (missing obstacles are encoded as a zero-radius point `scale` metres behind
+/// the creature, where it cannot matter).
 pub fn encode(
     obstacles: &[Sphere],
     count: usize,
@@ -130,8 +140,11 @@ pub fn encode(
 ) {
     let (rotation, position) = world_from_root;
     let s = if scale > 0.0 { scale } else { 1.0 };
+    let gap = |o: &Sphere| (o.center - position).norm() - o.radius;
+    let mut nearest: Vec<&Sphere> = obstacles.iter().collect();
+    nearest.sort_by(|a, b| gap(a).total_cmp(&gap(b)));
     for k in 0..count {
-        match obstacles.get(k) {
+        match nearest.get(k) {
             Some(o) => {
                 let local = rotation.inverse() * (o.center - position) / s;
                 out.extend([local.x as f32, local.y as f32, local.z as f32]);
@@ -207,6 +220,24 @@ mod tests {
         assert_eq!(a.len(), 3 * ENCODED);
         assert_eq!(&a[..4], &[1.5, 0.5, -1.0, 0.4]);
         assert_eq!(&a[4..8], &[-1.0, 0.0, 0.0, 0.0]);
+        // The closest obstacles fill the slots, nearest first; farther ones are left out.
+        let far = Sphere {
+            center: Vector3::new(30.0, 0.0, 0.0),
+            radius: 1.0,
+        };
+        let near = Sphere {
+            center: Vector3::new(0.0, 2.0, 0.0),
+            radius: 0.5,
+        };
+        let mut c = Vec::new();
+        encode(
+            &[far, o, near],
+            2,
+            (&UnitQuaternion::identity(), &Vector3::zeros()),
+            2.0,
+            &mut c,
+        );
+        assert_eq!(c, vec![0.0, 1.0, 0.0, 0.25, 1.5, 0.5, -1.0, 0.4]);
         // Moving the creature and the obstacle together leaves the encoding unchanged.
         let moved = Sphere {
             center: p + q * o.center,

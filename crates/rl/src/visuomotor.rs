@@ -12,7 +12,7 @@ use rand::Rng;
 use rand::seq::SliceRandom;
 
 /// A policy (or Q) network whose branch `image_branch` reads convolution features.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct VisuomotorNet {
     pub conv: ConvNet,
     pub head: Mlp,
@@ -41,7 +41,36 @@ pub struct DistillData {
     pub targets: Vec<f32>,
 }
 
+impl DistillData {
+    /// Samples held, for per-sample sizes (other, image, target) `dims`.
+    pub fn len(&self, dims: (usize, usize, usize)) -> usize {
+        self.targets.len() / dims.2.max(1)
+    }
+
+    /// Whether there is no sample.
+    pub fn is_empty(&self) -> bool {
+        self.targets.is_empty()
+    }
+
+    /// Moves samples `at..` into a new set (e.g. a held-out tail), for per-sample sizes
+    /// (other, image, target) `dims`.
+    pub fn split_off(&mut self, at: usize, dims: (usize, usize, usize)) -> DistillData {
+        let (no, ni, nt) = dims;
+        let at = at.min(self.len(dims));
+        DistillData {
+            other: self.other.split_off((at * no).min(self.other.len())),
+            images: self.images.split_off((at * ni).min(self.images.len())),
+            targets: self.targets.split_off((at * nt).min(self.targets.len())),
+        }
+    }
+}
+
 impl VisuomotorNet {
+    /// Per-sample sizes (other inputs, image, outputs) of this network's data.
+    pub fn data_dims(&self) -> (usize, usize, usize) {
+        (self.n_other(), self.conv.n_inputs(), self.head.n_outputs())
+    }
+
     /// The student of `teacher`: its branch `coordinate_branch` (obstacle coordinates) is
     /// replaced by a new branch of the same width reading `conv`'s features (Xavier-initialised);
     /// every other block starts as, and stays, the teacher's.
@@ -84,6 +113,65 @@ impl VisuomotorNet {
             head,
             image_branch: coordinate_branch,
         })
+    }
+
+    /// Serialises the network (postcard).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        postcard::to_allocvec(self).unwrap_or_default()
+    }
+
+    /// Reads a network written by [`Self::to_bytes`], checking that the convolution features
+    /// fit the image branch; `file` names the source in errors.
+    pub fn from_bytes(bytes: &[u8], file: &str) -> Result<VisuomotorNet, MlpError> {
+        let decode = |message: String| MlpError::Decode {
+            file: file.into(),
+            message,
+        };
+        let net: VisuomotorNet = postcard::from_bytes(bytes).map_err(|e| decode(e.to_string()))?;
+        net.head.validate().map_err(decode)?;
+        let branch = net
+            .head
+            .spec
+            .branches
+            .get(net.image_branch)
+            .ok_or_else(|| decode(format!("image branch {} missing", net.image_branch)))?;
+        if branch.0 != net.conv.n_outputs() {
+            return Err(decode(format!(
+                "image branch reads {} values, the convolutions give {}",
+                branch.0,
+                net.conv.n_outputs()
+            )));
+        }
+        Ok(net)
+    }
+
+    /// Mean-squared error of the network's outputs against `data`'s targets (batches of 64).
+    pub fn mse(&self, data: &DistillData, ws: &mut VisuomotorWorkspace) -> Result<f64, MlpError> {
+        let (no, ni, nt) = (self.n_other(), self.conv.n_inputs(), self.head.n_outputs());
+        let n = data.targets.len() / nt.max(1);
+        let (mut total, mut count) = (0.0, 0usize);
+        for start in (0..n).step_by(64) {
+            let b = 64.min(n - start);
+            let (Some(o), Some(im), Some(t)) = (
+                data.other.get(start * no..(start + b) * no),
+                data.images.get(start * ni..(start + b) * ni),
+                data.targets.get(start * nt..(start + b) * nt),
+            ) else {
+                return Err(MlpError::Shape {
+                    what: "distillation data",
+                    expected: n * (no + ni),
+                    got: data.other.len() + data.images.len(),
+                });
+            };
+            let y = self.forward(o, im, b, ws)?;
+            total += y
+                .iter()
+                .zip(t)
+                .map(|(a, b)| f64::from(a - b).powi(2))
+                .sum::<f64>();
+            count += y.len();
+        }
+        Ok(total / count.max(1) as f64)
     }
 
     /// Inputs per sample other than the image.
