@@ -66,6 +66,10 @@ struct VisuomotorReport {
     held_out_mse: Vec<f64>,
     /// Held-out MSE of the student before training (its image path at initialisation).
     held_out_mse_initial: f64,
+    /// Held-out MSE of the motor policy itself told that no obstacle is near (every slot
+    /// "missing"): how much of its output the obstacles explain; an image path that beats it
+    /// has learned where the obstacles are.
+    held_out_mse_no_obstacles: f64,
     /// Obstacles the motor policy encodes (the closest ones).
     motor_slots: usize,
     densities: Vec<DensityRow>,
@@ -124,6 +128,7 @@ pub fn run(args: &VisuomotorArgs) -> anyhow::Result<()> {
 
     let mut ws = Default::default();
     let held_out_mse_initial = student.mse(&held, &mut ws)?;
+    let held_out_mse_no_obstacles = without_obstacles_mse(teacher, &held, dims, region.slots)?;
     let mut opt = student.distill_optimisers(args.lr)?;
     let (mut train_loss, mut held_out_mse) = (Vec::new(), Vec::new());
     let pb = bar(args.epochs as u64, "image path");
@@ -208,6 +213,7 @@ pub fn run(args: &VisuomotorArgs) -> anyhow::Result<()> {
         train_loss,
         held_out_mse,
         held_out_mse_initial,
+        held_out_mse_no_obstacles,
         motor_slots: region.slots,
         densities,
         seconds: t0.elapsed().as_secs_f64(),
@@ -217,9 +223,10 @@ pub fn run(args: &VisuomotorArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
-            "image path: held-out MSE {:.5} → {:.5} ({} samples)",
+            "image path: held-out MSE {:.5} → {:.5} (motor policy told nothing is near: {:.5}; {} samples)",
             report.held_out_mse_initial,
             report.held_out_mse.last().copied().unwrap_or(f64::NAN),
+            report.held_out_mse_no_obstacles,
             report.samples
         );
         for d in &report.densities {
@@ -234,6 +241,36 @@ pub fn run(args: &VisuomotorArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// MSE against the targets of `teacher` on `data` with every obstacle slot encoded as missing.
+fn without_obstacles_mse(
+    teacher: &rl::mlp::Mlp,
+    data: &rl::visuomotor::DistillData,
+    dims: (usize, usize, usize),
+    slots: usize,
+) -> anyhow::Result<f64> {
+    let mut missing = Vec::new();
+    rl::obstacles::encode(
+        &[],
+        slots,
+        (&nalgebra::UnitQuaternion::identity(), &Vector3::zeros()),
+        1.0,
+        &mut missing,
+    );
+    let mut ws = rl::mlp::Workspace::default();
+    let (mut total, mut count) = (0.0, 0usize);
+    for (o, t) in data
+        .other
+        .chunks_exact(dims.0.max(1))
+        .zip(data.targets.chunks_exact(dims.2.max(1)))
+    {
+        let x: Vec<f32> = o.iter().chain(&missing).copied().collect();
+        let y = teacher.forward(&x, 1, &mut ws)?;
+        total += y.iter().zip(t).map(|(a, b)| f64::from(a - b).powi(2)).sum::<f64>();
+        count += y.len();
+    }
+    Ok(total / count.max(1) as f64)
 }
 
 /// The first eight collected depth images side by side (near white, far black).
