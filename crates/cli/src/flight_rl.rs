@@ -129,6 +129,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0.3)]
     #[serde(default = "default_evo_sigma")]
     pub evo_sigma: f64,
+    /// CACLA: π learns from tuples whose TD error exceeds this many running standard
+    /// deviations (0 = the thesis' δ > 0).
+    #[arg(long, default_value_t = 0.0)]
+    #[serde(default)]
+    pub cacla_sigmas: f32,
     /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
     #[arg(long, default_value_t = 50)]
     #[serde(default = "default_updates")]
@@ -600,6 +605,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             explore_sigma: args.explore_sigma,
             evo_sigma: args.evo_sigma,
             updates_per_episode: args.updates_per_episode,
+            cacla_sigmas: args.cacla_sigmas,
             ..DqlOptions::default()
         };
         let mut l = Learner::new(&env, method, opts, args.seed)?;

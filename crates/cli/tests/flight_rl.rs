@@ -293,5 +293,8 @@ fn visuomotor_needs_a_run_trained_with_obstacles() {
     ]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(err.contains("without obstacles") && err.contains("run"), "{err}");
+    assert!(
+        err.contains("without obstacles") && err.contains("run"),
+        "{err}"
+    );
 }

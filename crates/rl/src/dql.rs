@@ -171,6 +171,11 @@ pub struct DqlOptions {
     /// flight, one step on the benchmarks).
     #[serde(default)]
     pub explore_hold: usize,
+    /// CACLA keeps a tuple for π when its TD error exceeds this many running standard
+    /// deviations of the TD error (0 = the thesis' δ > 0; ≈ 1 filters the critic's noise, in
+    /// the spirit of van Hasselt's CACLA+Var).
+    #[serde(default)]
+    pub cacla_sigmas: f32,
 }
 
 impl Default for DqlOptions {
@@ -198,6 +203,7 @@ impl Default for DqlOptions {
             hidden: 64,
             critic_warmup: 0,
             explore_hold: 1,
+            cacla_sigmas: 0.0,
         }
     }
 }
@@ -281,6 +287,8 @@ pub struct Learner {
     pub finished: bool,
     /// Fixed evaluation goals.
     pub eval_goals: Vec<[f64; 3]>,
+    /// Running mean of the squared CACLA TD error (for [`DqlOptions::cacla_sigmas`]).
+    pub td_sq: f64,
 }
 
 /// Network shapes for an environment: π(s) and Q(s, a) with the two-branch input (Fig. 5.12).
@@ -484,6 +492,7 @@ impl Learner {
             evals_since_best: 0,
             finished: false,
             eval_goals,
+            td_sq: 0.0,
             opts,
         })
     }
@@ -714,7 +723,17 @@ impl Learner {
                 .q
                 .forward(&concat(&b.s, ns, &a_pi, na, n), n, &mut ws)?
                 .to_vec();
-            let keep: Vec<usize> = (0..n).filter(|&i| y[i] - qpi[i] > 0.0).collect();
+            let batch_sq = (0..n)
+                .map(|i| f64::from(y[i] - qpi[i]).powi(2))
+                .sum::<f64>()
+                / n.max(1) as f64;
+            self.td_sq = if self.td_sq > 0.0 {
+                0.99 * self.td_sq + 0.01 * batch_sq
+            } else {
+                batch_sq
+            };
+            let threshold = self.opts.cacla_sigmas * self.td_sq.sqrt() as f32;
+            let keep: Vec<usize> = (0..n).filter(|&i| y[i] - qpi[i] > threshold).collect();
             if keep.is_empty() {
                 return Ok(());
             }
