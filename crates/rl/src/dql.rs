@@ -897,6 +897,31 @@ mod tests {
         assert!(b.iter().any(|x| *x != 0.0));
     }
 
+    /// CACLA's threshold: with an unreachable one π never learns while Q does; with the thesis'
+    /// δ > 0 π moves, and the running TD-error scale is tracked.
+    #[test]
+    fn cacla_threshold_gates_the_policy_update() {
+        let env = swimmer();
+        let run = |sigmas: f32| {
+            let opts = DqlOptions {
+                cacla_sigmas: sigmas,
+                updates_per_episode: 20,
+                eval_every: 0,
+                ..DqlOptions::default()
+            };
+            let mut l = Learner::new(&env, Method::Cacla, opts, 2).unwrap();
+            let (p0, q0) = (l.policy.params.clone(), l.q.params.clone());
+            for _ in 0..6 {
+                l.iterate(&env).unwrap();
+            }
+            (l.policy.params != p0, l.q.params != q0, l.td_sq)
+        };
+        let (pi_moved, q_moved, td) = run(0.0);
+        assert!(pi_moved && q_moved && td > 0.0, "{pi_moved} {q_moved} {td}");
+        let (pi_moved, q_moved, _) = run(1e9);
+        assert!(!pi_moved && q_moved);
+    }
+
     fn swimmer() -> Env {
         Env::planar(TaskKind::Swimmer).unwrap()
     }
