@@ -95,6 +95,7 @@ fn shadow_triangle(args: &DemoArgs) -> Result<()> {
             time_budget: Some(args.shadow_seconds),
             no_refine: false,
             no_cast: false,
+            cast_beam: shadow_theatre::casting::CastingOptions::default().beam,
             backend: "cpu".to_owned(),
             body: None,
             lod: shadow_raster::lod::DEFAULT_LOD_TRIANGLES,

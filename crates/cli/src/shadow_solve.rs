@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use serde::Deserialize;
 use shadow_raster::eval::EvalRequest;
 use shadow_raster::scene::PoseBatch;
+use shadow_theatre::casting::CastingOptions;
 use shadow_theatre::energy::{EnergyWeights, Hint, Problem};
 use shadow_theatre::export::{PosedActor, ShadowSolution, write_solution_json};
 use shadow_theatre::solver::{SolveOptions, solve};
@@ -57,6 +58,9 @@ pub struct SearchArgs {
     /// Start from a row of rest poses (Fig. 3.5a) instead of a cast of library poses.
     #[arg(long)]
     pub no_cast: bool,
+    /// Width of the beam search over casts; 1 = the greedy cast.
+    #[arg(long, default_value_t = CastingOptions::default().beam)]
+    pub cast_beam: usize,
     /// gpu | cpu.
     #[arg(long, default_value = "cpu")]
     pub backend: String,
@@ -125,7 +129,10 @@ impl SearchArgs {
             casting: if self.no_cast {
                 None
             } else {
-                SolveOptions::default().casting
+                SolveOptions::default().casting.map(|c| CastingOptions {
+                    beam: self.cast_beam,
+                    ..c
+                })
             },
             ..SolveOptions::default()
         };

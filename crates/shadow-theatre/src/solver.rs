@@ -11,7 +11,7 @@ use shadow_raster::scene::{MAX_PARTS, PoseBatch};
 use skeleton::ForwardKinematics;
 
 use crate::actor::{PlacedActor, ROOT_DIMS};
-use crate::casting::{CastingOptions, StampSet, cast, newcomer};
+use crate::casting::{Cast, CastingOptions, StampSet, casts, greedy, newcomer};
 use crate::energy::{EnergyError, Evaluation, Problem};
 
 /// Population size of the thesis.
@@ -384,23 +384,22 @@ impl<'a> Search<'a> {
         Ok((x, eval))
     }
 
-    /// The actor count whose best cast scores the lowest energy, from Strategy 5's `start` up
-    /// to two more (within `max`); each count's cast is recorded as a step.
+    /// The actor count whose best cast scores the lowest energy among `casts` (entry `k` holds
+    /// the casts of `start + k` actors, best first); each count's best cast is recorded as a
+    /// step.
     fn cast_count(
         &mut self,
-        set: &StampSet,
-        opts: &CastingOptions,
+        casts: &[Vec<Cast>],
         start: usize,
-        max: usize,
         request: &EvalRequest,
         steps: &mut Vec<Step>,
     ) -> Result<usize, SolveError> {
         let mut best = (start, f64::INFINITY);
-        for n in start..=(start + 2).min(max.max(start)) {
-            let c = cast(self.problem, set, n, 0, opts);
-            if c.entries.len() != n {
+        for (k, c) in casts.iter().enumerate() {
+            let n = start + k;
+            let Some(c) = c.first().filter(|c| c.entries.len() == n) else {
                 break;
-            }
+            };
             let e = self.evaluate_one(&c.params, n, request)?;
             steps.push(step("casting", n, &e, self.evaluations));
             if e.energy < best.1 {
@@ -803,10 +802,29 @@ pub fn solve(
                 .map(|b| search.start + std::time::Duration::from_secs_f64(b * c.budget_share));
             let set = StampSet::render(problem, search.backend, &library, c, deadline)?;
             search.evaluations += set.evaluations;
+            // Strategy 5's count and up to two more (within the maximum), unless given.
+            let hi = match opts.actors {
+                Some(_) => actors,
+                None => (actors + 2).min(opts.max_actors.max(actors)),
+            };
+            let trials = opts.trials.max(1);
+            let all: Vec<Vec<Cast>> = if c.beam > 1 {
+                casts(problem, &set, actors, hi, trials, c)
+            } else {
+                (actors..=hi)
+                    .map(|n| {
+                        (0..trials)
+                            .map(|t| greedy(problem, &set, n, t, c))
+                            .collect()
+                    })
+                    .collect()
+            };
+            let lo = actors;
             if opts.actors.is_none() {
-                actors = search.cast_count(&set, c, actors, opts.max_actors, &full, &mut steps)?;
+                actors = search.cast_count(&all, lo, &full, &mut steps)?;
             }
-            Some((set, c))
+            let mine = all.into_iter().nth(actors - lo).unwrap_or_default();
+            Some((set, c, mine))
         }
         None => None,
     };
@@ -827,10 +845,11 @@ pub fn solve(
             // The first count's trials start from casts (a different first actor each) and
             // descend actor by actor.
             let from_cast = match &stamps {
-                Some((set, c)) if first => {
-                    let cast = cast(problem, set, actors, trial, c);
-                    (cast.entries.len() == actors).then_some(cast.params)
-                }
+                Some((_, _, mine)) if first => mine
+                    .get(trial)
+                    .or(mine.last())
+                    .filter(|c| c.entries.len() == actors)
+                    .map(|c| c.params.clone()),
                 _ => None,
             };
             let (x, e) = match from_cast {
@@ -920,7 +939,7 @@ pub fn solve(
         }
         if done {
             let (params, best, actors) = kept.unwrap_or((x, eval, actors));
-            let with = stamps.as_ref().map(|(set, c)| (set, *c));
+            let with = stamps.as_ref().map(|(set, c, _)| (set, *c));
             let (params, best) =
                 search.polish(params, best, actors, opts, with, &full, &mut steps)?;
             let (params, best, actors) = search.without_idle_actors(params, best, actors, &full)?;
@@ -935,7 +954,7 @@ pub fn solve(
         }
         // Last resort: one more actor where the shadow is missing most, then search again.
         let seed = opts.seed.wrapping_add(104_729 * (actors as u64 + 1));
-        let with = stamps.as_ref().map(|(set, c)| (set, *c));
+        let with = stamps.as_ref().map(|(set, c, _)| (set, *c));
         x0 = search.add_actor(&x, &eval, actors, opts.refine_generations, seed, with)?;
         actors += 1;
         sigma = 0.5;

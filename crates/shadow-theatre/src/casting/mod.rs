@@ -1,10 +1,13 @@
 //! Casting: the first cast of a principal-pose trial, chosen greedily from a library of
 //! canonical poses rendered once as stamps at a grid of floor positions (not in the thesis,
 //! whose trials all start from a row of T-poses, Fig. 3.5a, and rely on CMA-ES to move actors
-//! across the stage). Each actor in turn takes the stamp that lowers the coverage energy of
-//! Eq. 3.3 most, minus its own physics energy (Eq. 3.6, visibility Eq. 3.5), without touching
-//! the cast; sweeps then re-cast each actor with the others held until nothing changes.
+//! across the stage). A cast is scored by the coverage energy of Eq. 3.3 plus each actor's own
+//! physics energy (Eq. 3.6, visibility Eq. 3.5), actors never touching each other. The greedy
+//! cast adds, actor by actor, the stamp that lowers that score most; the [`beam`] search keeps
+//! the best partial casts of each size instead. Sweeps then re-cast each actor with the others
+//! held until nothing changes.
 
+mod beam;
 pub mod library;
 pub mod stamp;
 #[cfg(test)]
@@ -41,6 +44,8 @@ pub struct CastingOptions {
     pub distinct_iou: f64,
     /// Share of a solve's time budget the stamps may take.
     pub budget_share: f64,
+    /// Width of the beam search over casts; 0 or 1 = the greedy cast alone.
+    pub beam: usize,
 }
 
 impl Default for CastingOptions {
@@ -54,6 +59,7 @@ impl Default for CastingOptions {
             sweeps: 4,
             distinct_iou: 0.85,
             budget_share: 0.3,
+            beam: 16,
         }
     }
 }
@@ -305,6 +311,8 @@ pub struct Cast {
     pub params: Vec<f64>,
     pub names: Vec<String>,
     pub iou: f64,
+    /// Σ own physics + weighted coverage relative to the empty stage (lower is better).
+    pub score: f64,
 }
 
 /// What the stamps are scored against.
@@ -364,7 +372,24 @@ impl Scoring<'_> {
         skip: usize,
         fk: &mut ForwardKinematics,
     ) -> Option<(usize, f64)> {
-        let mut skipped = 0;
+        self.admissible(union, others, skip + 1, fk)
+            .into_iter()
+            .nth(skip)
+    }
+
+    /// The `count` best-scoring stamps that do not run into `others` (see [`Self::best`]),
+    /// best first.
+    fn admissible(
+        &self,
+        union: &BitImage,
+        others: &[(usize, Vec<Sphere>)],
+        count: usize,
+        fk: &mut ForwardKinematics,
+    ) -> Vec<(usize, f64)> {
+        let mut found = Vec::with_capacity(count);
+        if count == 0 {
+            return found;
+        }
         for (k, score) in self.scores(union) {
             let Some(e) = self.set.entries.get(k) else {
                 continue;
@@ -384,13 +409,12 @@ impl Scoring<'_> {
                     continue;
                 }
             }
-            if skipped < skip {
-                skipped += 1;
-                continue;
+            found.push((k, score));
+            if found.len() == count {
+                break;
             }
-            return Some((k, score));
         }
-        None
+        found
     }
 
     fn union_of(&self, entries: impl Iterator<Item = usize>) -> BitImage {
@@ -420,6 +444,23 @@ impl<'a> Scoring<'a> {
         }
     }
 
+    /// The score of a cast (Σ own physics + weighted coverage, relative to the props alone):
+    /// what the greedy and the beam choices add up stamp by stamp.
+    fn cast_score(&self, entries: &[usize]) -> f64 {
+        let w = self.problem.weights.coverage / f64::from(self.problem.target.area.max(1));
+        let gain = |u: &BitImage| {
+            f64::from(self.target.count() - self.target.minus(u).count())
+                - f64::from(self.outside.count() - self.outside.minus(u).count())
+        };
+        let solo: f64 = entries
+            .iter()
+            .filter_map(|&k| self.set.entries.get(k))
+            .map(|e| e.solo)
+            .sum();
+        let union = self.union_of(entries.iter().copied());
+        solo - w * (gain(&union) - gain(&self.set.props))
+    }
+
     fn iou(&self, union: &BitImage) -> f64 {
         let target = self.target.count();
         let inter = f64::from(target - self.target.minus(union).count());
@@ -429,8 +470,31 @@ impl<'a> Scoring<'a> {
 }
 
 /// Casts `actors` actors (fewer only where every stamp would run into the cast). `variant` > 0
-/// takes the `variant`-th best first actor instead of the best, for diverse trials.
+/// takes the `variant`-th best cast instead of the best, for diverse trials: with a beam
+/// ([`CastingOptions::beam`] > 1) the `variant`-th cheapest of [`casts`], else the greedy cast
+/// from the `variant`-th best first actor.
 pub fn cast(
+    problem: &Problem,
+    set: &StampSet,
+    actors: usize,
+    variant: usize,
+    opts: &CastingOptions,
+) -> Cast {
+    if opts.beam > 1 {
+        let mut all = casts(problem, set, actors, actors, variant + 1, opts);
+        if let Some(c) = all.pop().and_then(|mut v| {
+            let k = variant.min(v.len().saturating_sub(1));
+            (k < v.len()).then(|| v.swap_remove(k))
+        }) {
+            return c;
+        }
+    }
+    greedy(problem, set, actors, variant, opts)
+}
+
+/// The greedy cast: each actor in turn takes the best stamp for what the others leave
+/// (`variant` skips that many first actors), then [`sweep`]s.
+pub fn greedy(
     problem: &Problem,
     set: &StampSet,
     actors: usize,
@@ -449,7 +513,65 @@ pub fn cast(
         let s = scoring.spheres(k, &mut fk);
         chosen.push((k, s));
     }
-    for _ in 0..opts.sweeps {
+    sweep(&scoring, &mut chosen, &mut fk);
+    finish(&scoring, chosen.iter().map(|c| c.0).collect())
+}
+
+/// The best casts of `lo..=hi` actors: entry `n − lo` holds up to `variants` distinct casts of
+/// `n` actors, cheapest (by [`Scoring::cast_score`]) first. Candidates are the beam's
+/// finalists ([`beam::beam`], width [`CastingOptions::beam`]) and the greedy cast, each
+/// [`sweep`]t; the greedy one is among them, so the first is never worse than it.
+pub fn casts(
+    problem: &Problem,
+    set: &StampSet,
+    lo: usize,
+    hi: usize,
+    variants: usize,
+    opts: &CastingOptions,
+) -> Vec<Vec<Cast>> {
+    let scoring = Scoring::new(problem, set, opts);
+    let mut fk = ForwardKinematics::default();
+    let levels = beam::beam(&scoring, hi, opts.beam.max(1), &mut fk);
+    (lo.max(1)..=hi)
+        .map(|n| {
+            let mut found: Vec<(f64, Vec<usize>)> = Vec::new();
+            let mut add = |entries: Vec<usize>| {
+                let mut key = entries.clone();
+                key.sort_unstable();
+                if entries.len() == n
+                    && !found.iter().any(|(_, f)| {
+                        let mut g = f.clone();
+                        g.sort_unstable();
+                        g == key
+                    })
+                {
+                    found.push((scoring.cast_score(&entries), entries));
+                }
+            };
+            let finalists = levels.get(n - 1).map_or(&[][..], Vec::as_slice);
+            for (entries, _) in finalists.iter().take(variants.max(4)) {
+                let mut chosen: Vec<(usize, Vec<Sphere>)> = entries
+                    .iter()
+                    .map(|&k| (k, scoring.spheres(k, &mut fk)))
+                    .collect();
+                sweep(&scoring, &mut chosen, &mut fk);
+                add(chosen.into_iter().map(|c| c.0).collect());
+            }
+            add(greedy(problem, set, n, 0, opts).entries);
+            found.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+            found
+                .into_iter()
+                .take(variants.max(1))
+                .map(|(_, entries)| finish(&scoring, entries))
+                .collect()
+        })
+        .collect()
+}
+
+/// Re-casts each actor with the others held until a sweep changes nothing (at most
+/// [`CastingOptions::sweeps`]).
+fn sweep(scoring: &Scoring<'_>, chosen: &mut [(usize, Vec<Sphere>)], fk: &mut ForwardKinematics) {
+    for _ in 0..scoring.opts.sweeps {
         let mut changed = false;
         for i in 0..chosen.len() {
             let others: Vec<(usize, Vec<Sphere>)> = chosen
@@ -463,10 +585,10 @@ pub fn cast(
                 continue;
             };
             let current_score = scoring.score(current, &union);
-            if let Some((k, score)) = scoring.best(&union, &others, 0, &mut fk)
+            if let Some((k, score)) = scoring.best(&union, &others, 0, fk)
                 && score < current_score - 1e-9
             {
-                let s = scoring.spheres(k, &mut fk);
+                let s = scoring.spheres(k, fk);
                 if let Some(slot) = chosen.get_mut(i) {
                     *slot = (k, s);
                 }
@@ -477,7 +599,10 @@ pub fn cast(
             break;
         }
     }
-    let entries: Vec<usize> = chosen.iter().map(|c| c.0).collect();
+}
+
+fn finish(scoring: &Scoring<'_>, entries: Vec<usize>) -> Cast {
+    let set = scoring.set;
     let union = scoring.union_of(entries.iter().copied());
     Cast {
         params: entries.iter().flat_map(|&k| set.params(k)).collect(),
@@ -487,6 +612,7 @@ pub fn cast(
             .filter_map(|e| set.poses.get(e.pose).map(|p| p.name.clone()))
             .collect(),
         iou: scoring.iou(&union),
+        score: scoring.cast_score(&entries),
         entries,
     }
 }

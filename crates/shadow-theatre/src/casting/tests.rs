@@ -32,6 +32,7 @@ const QUICK: CastingOptions = CastingOptions {
     sweeps: 4,
     distinct_iou: 0.85,
     budget_share: 1.0,
+    beam: 8,
 };
 
 const IMAGES: EvalRequest = EvalRequest {
@@ -95,6 +96,110 @@ fn a_cast_of_stamps_recovers_a_shadow_made_of_stamps_exactly_as_rendered() {
         r.terms.iou,
         c.iou
     );
+}
+
+/// Hand-made stamps on a 40 × 40 px square target split into columns r1 | r2 | r3 | r4 of
+/// 8, 12, 12, 8 px: tiles A = r1 r2 and B = r3 r4 make the square exactly; the decoy C = r2 r3
+/// covers more than either (960 px against 800), and D = r1 plus the left half of r4 then
+/// covers most of what C leaves (480 px). Greedy takes C, then D, and no single re-cast
+/// improves on them (C for A or B uncovers more, D for A or B covers less), so greedy plus
+/// sweeps ends at IoU 1440 / 1600 = 0.9; the beam finds A ∪ B.
+#[test]
+fn the_beam_finds_the_exact_union_where_greedy_and_its_sweeps_stop_short() {
+    let (body, lod) = body();
+    let n = 96;
+    let rows = 20..60;
+    let cols = |spans: &[(usize, usize)]| {
+        let spans = spans.to_vec();
+        let rows = rows.clone();
+        move |k: usize| {
+            u32::from(
+                rows.contains(&(k / n)) && spans.iter().any(|&(a, b)| (a..b).contains(&(k % n))),
+            )
+        }
+    };
+    let image = |on: &dyn Fn(usize) -> u32| (0..n * n).map(on).collect::<Vec<u32>>();
+    let target = Mask::from_fn(n, n, |i, j| rows.contains(&j) && (20..60).contains(&i));
+    let p = problem(target, &body, &lod);
+    assert_eq!(p.target.area, 1600);
+    let pose = canonical_poses().into_iter().next().unwrap();
+    let (z0, z1) = crate::solver::floor_region(&p.stage);
+    let shapes = [
+        ("A", vec![(20, 40)]),
+        ("B", vec![(40, 60)]),
+        ("C", vec![(28, 52)]),
+        ("D", vec![(20, 28), (52, 56)]),
+    ];
+    let entries: Vec<StampEntry> = shapes
+        .iter()
+        .enumerate()
+        .map(|(k, (_, spans))| StampEntry {
+            pose: 0,
+            x: -1.5 + k as f64,
+            z: 0.5 * (z0 + z1),
+            solo: 0.01,
+            stamp: Stamp::from_mask_image(&image(&cols(spans)), n, n, 0),
+        })
+        .collect();
+    let areas: Vec<u32> = entries.iter().map(|e| e.stamp.area).collect();
+    assert_eq!(areas, [800, 800, 960, 480]);
+    let set = StampSet {
+        poses: vec![pose],
+        entries,
+        props: BitImage::new(n, n),
+        evaluations: 0,
+    };
+    // Overlapping bodies are not what this test is about: every pair is admissible.
+    let opts = CastingOptions {
+        max_penetration: f64::INFINITY,
+        ..QUICK
+    };
+    let sorted = |c: &Cast| {
+        let mut e = c.entries.clone();
+        e.sort_unstable();
+        e
+    };
+    let g = greedy(&p, &set, 2, 0, &opts);
+    assert_eq!(g.entries, [2, 3], "greedy takes C then D");
+    assert!((g.iou - 0.9).abs() < 1e-12, "greedy IoU {}", g.iou);
+    // A beam of width 1 is the greedy cast.
+    let one = cast(
+        &p,
+        &set,
+        2,
+        0,
+        &CastingOptions {
+            beam: 1,
+            ..opts.clone()
+        },
+    );
+    assert_eq!(one.entries, g.entries);
+    let b = cast(&p, &set, 2, 0, &opts);
+    assert_eq!(sorted(&b), [0, 1], "beam takes A and B");
+    assert_eq!(b.iou, 1.0);
+    assert!(b.score < g.score - 0.05, "{} vs {}", b.score, g.score);
+    // Actor count free in 1..=3: the cheapest cast of any size is the exact pair (a third
+    // actor only adds its own cost).
+    let all = casts(&p, &set, 1, 3, 2, &opts);
+    assert_eq!(all.len(), 3);
+    let best = all
+        .iter()
+        .filter_map(|v| v.first())
+        .min_by(|a, b| a.score.total_cmp(&b.score))
+        .unwrap();
+    assert_eq!(sorted(best), [0, 1]);
+    assert_eq!(all[1][0].entries, b.entries);
+    // The second variant of two actors is another cast, worse than the exact one.
+    assert!(all[1].len() == 2 && sorted(&all[1][1]) != [0, 1]);
+    assert!(all[1][1].score > b.score);
+    // Deterministic: the same search gives the same casts.
+    let again = casts(&p, &set, 1, 3, 2, &opts);
+    let ids = |v: &[Vec<Cast>]| -> Vec<Vec<Vec<usize>>> {
+        v.iter()
+            .map(|c| c.iter().map(|c| c.entries.clone()).collect())
+            .collect()
+    };
+    assert_eq!(ids(&all), ids(&again));
 }
 
 #[test]
