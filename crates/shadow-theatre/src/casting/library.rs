@@ -125,6 +125,46 @@ fn front_poses() -> Vec<Spec> {
     out
 }
 
+/// Arm pairs (left, right abduction as in [`FRONT_ARMS`]) of the tilted front poses.
+const TILT_ARMS: [(&str, f64, f64); 5] = [
+    ("Lup Rup", 140.0, 140.0),
+    ("Lup Rhigh", 140.0, 95.0),
+    ("Lhigh Rup", 95.0, 140.0),
+    ("Lup Rout", 140.0, 50.0),
+    ("Lout Rup", 50.0, 140.0),
+];
+
+/// Front views tilted far to one side, a diagonal bar from the feet to the raised hands (the
+/// flanks of a V): the pelvis tilts (the free root rotation) with the legs turned back
+/// upright, the spine bends further the same way, and a leg may swing out the other way
+/// as a counterweight.
+fn tilted_front_poses() -> Vec<Spec> {
+    let mut out = Vec::new();
+    for side in [1.0, -1.0] {
+        for tilt in [15.0, 30.0] {
+            for (an, la, ra) in TILT_ARMS {
+                let name = format!("tilt{}{tilt:.0}", if side > 0.0 { "-r" } else { "-l" });
+                let body = Spec::default()
+                    .with(an, "LeftArm", rz(la))
+                    .with("", "RightArm", rz(-ra))
+                    .with(&name, "Hips", rz(side * tilt))
+                    .with("", "LowerBack", rz(side * 15.0))
+                    .with("", "Spine1", rz(side * 15.0));
+                for (kn, left, right) in
+                    [("", 0.0, 0.0), ("Lkick", 40.0, 0.0), ("Rkick", 0.0, -40.0)]
+                {
+                    out.push(
+                        body.clone()
+                            .with(kn, "LeftUpLeg", rz(-side * tilt + left))
+                            .with("", "RightUpLeg", rz(-side * tilt + right)),
+                    );
+                }
+            }
+        }
+    }
+    out
+}
+
 fn side_poses() -> Vec<Spec> {
     let mut out = Vec::new();
     for (ln, la) in SIDE_ARMS {
@@ -346,7 +386,9 @@ fn low_side_poses() -> Vec<Spec> {
 /// toward it (so the viewing cone of Eq. 3.5 still reaches the screen), for the standing and
 /// the low families.
 pub fn canonical_poses() -> Vec<LibraryPose> {
-    let mut out = views(front_poses(), side_poses());
+    let mut front = front_poses();
+    front.extend(tilted_front_poses());
+    let mut out = views(front, side_poses());
     out.extend(views(low_front_poses(), low_side_poses()));
     out
 }

@@ -347,3 +347,59 @@ fn every_low_pose_family_steadies_into_balance_and_stays_low() {
         );
     }
 }
+
+/// The tilted front poses (the flanks of a V) steady into balance on either side with the
+/// raised hands far out over that side: a diagonal bar from the feet to the hands.
+#[test]
+fn tilted_poses_balance_with_the_hands_far_out_to_one_side() {
+    use rayon::prelude::*;
+    let (body, lod) = body();
+    let p = problem(Mask::new(96, 96), &body, &lod);
+    let poses: Vec<_> = canonical_poses()
+        .into_iter()
+        .filter(|q| q.name.contains("tilt"))
+        .collect();
+    assert_eq!(poses.len(), 60);
+    let reach: Vec<(String, Option<f64>)> = poses
+        .par_iter()
+        .map_init(ForwardKinematics::default, |fk, q| {
+            let s = steady(&p, q, 2.0, fk);
+            let a = p.space.place(&s.params(0.0, 2.0), fk);
+            let world = p.spheres.world(&a.world_from_joint);
+            let t = p.actor_terms(&a, &world);
+            let at = |n: &str| a.world_from_joint[p.space.skeleton.find(n).unwrap()].translation;
+            let feet = 0.5 * (at("LeftFoot").x + at("RightFoot").x);
+            let hand = [at("LeftHand"), at("RightHand")]
+                .into_iter()
+                .max_by(|a, b| a.y.total_cmp(&b.y))
+                .unwrap();
+            let ok = t.weighted(&p.weights) <= QUICK.max_solo_energy
+                && t.com_margin_m >= 0.0
+                && a.floor_penetration < 1e-9;
+            (q.name.clone(), ok.then_some(hand.x - feet))
+        })
+        .collect();
+    for side in ["tilt-r30", "tilt-l30"] {
+        let out: Vec<f64> = reach
+            .iter()
+            .filter(|(n, _)| n.contains(side))
+            .filter_map(|(_, d)| *d)
+            .collect();
+        let far = out.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+        assert!(
+            far > 0.5,
+            "{side}: {} balanced, highest hand at most {far:.2} m out",
+            out.len()
+        );
+    }
+    // The two sides lean opposite ways.
+    let mean = |side: &str| {
+        let v: Vec<f64> = reach
+            .iter()
+            .filter(|(n, _)| n.contains(side))
+            .filter_map(|(_, d)| *d)
+            .collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    assert!(mean("tilt-r30") * mean("tilt-l30") < 0.0);
+}
