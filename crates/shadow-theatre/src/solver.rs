@@ -823,6 +823,14 @@ pub fn solve(
             if opts.actors.is_none() {
                 actors = search.cast_count(&all, lo, &full, &mut steps)?;
             }
+            // The greedy cast of the same count, for comparison (a step, not a start).
+            if c.beam > 1 {
+                let g = greedy(problem, &set, actors, 0, c);
+                if g.entries.len() == actors {
+                    let e = search.evaluate_one(&g.params, actors, &full)?;
+                    steps.push(step("greedy cast", actors, &e, search.evaluations));
+                }
+            }
             let mine = all.into_iter().nth(actors - lo).unwrap_or_default();
             Some((set, c, mine))
         }
