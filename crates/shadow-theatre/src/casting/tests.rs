@@ -403,3 +403,59 @@ fn tilted_poses_balance_with_the_hands_far_out_to_one_side() {
     };
     assert!(mean("tilt-r30") * mean("tilt-l30") < 0.0);
 }
+
+/// Diagnostic on the shipped targets (release: `cargo test --release -p shadow-theatre --lib
+/// beam_against_greedy -- --ignored --nocapture`; `SHADOW_TARGETS` picks them): the greedy
+/// cast and the beam's best at several widths on the full stamp set, by cast score and IoU.
+/// The beam's first cast is never worse than greedy (it is among the candidates).
+#[test]
+#[ignore = "renders the full stamp set (tens of thousands of shadows)"]
+fn beam_against_greedy_on_the_shipped_targets() {
+    use shadow_raster::target::{Placement, PlacementOptions};
+    let path = skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb.glb");
+    let body = skeleton::mesh::load_gltf(&path).unwrap();
+    let lod = shadow_raster::decimate(&body, shadow_raster::lod::DEFAULT_LOD_TRIANGLES).unwrap();
+    let stage = Stage::default();
+    let names = std::env::var("SHADOW_TARGETS").unwrap_or_else(|_| "triangle_inverted".into());
+    for name in names.split_whitespace() {
+        let png =
+            skeleton::data::workspace_root().join(format!("assets/targets/{name}_filled.png"));
+        let source = Mask::read_png(&png, 128).unwrap();
+        let placed =
+            Placement::standing_on_floor(&source, &stage, &PlacementOptions::default()).unwrap();
+        let [w, h] = stage.screen.resolution;
+        let mask = placed.resample(&source, w as usize, h as usize);
+        let t = Target::from_mask(mask, &TargetOptions::default());
+        let p = Problem::new(&stage, &body, &lod, &t, EnergyWeights::default(), &[]).unwrap();
+        let mut cpu = CpuBackend::new();
+        let opts = CastingOptions::default();
+        let start = std::time::Instant::now();
+        let set = StampSet::render(&p, &mut cpu, &canonical_poses(), &opts, None).unwrap();
+        println!(
+            "{name}: {} poses, {} stamps in {:.1} s",
+            set.poses.len(),
+            set.entries.len(),
+            start.elapsed().as_secs_f64()
+        );
+        for n in [4, 5, 6] {
+            let g = greedy(&p, &set, n, 0, &opts);
+            let mut line = format!("  {n} actors: greedy {:.3} IoU {:.3}", g.score, g.iou);
+            for width in [8, 16, 32] {
+                let start = std::time::Instant::now();
+                let o = CastingOptions {
+                    beam: width,
+                    ..opts.clone()
+                };
+                let b = cast(&p, &set, n, 0, &o);
+                assert!(b.score <= g.score + 1e-12, "{} > {}", b.score, g.score);
+                line += &format!(
+                    " | beam {width}: {:.3} IoU {:.3} ({:.1} s)",
+                    b.score,
+                    b.iou,
+                    start.elapsed().as_secs_f64()
+                );
+            }
+            println!("{line}");
+        }
+    }
+}
