@@ -16,5 +16,5 @@ run bvh & run asf_amc & wait
 run gltf & run pose_json & wait
 run stage_json & run solution_json & wait
 run morph_handles & run creature_json & wait
-run labels_json & wait
+run labels_json & run networks & wait
 cat fuzz-summary.log

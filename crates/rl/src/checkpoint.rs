@@ -75,6 +75,13 @@ pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
             message: format!("{name}: {message}"),
         })?;
     }
+    l.replay
+        .validate()
+        .map_err(|message| CheckpointError::Decode {
+            file: file.into(),
+            offset: MAGIC.len(),
+            message,
+        })?;
     Ok(l)
 }
 

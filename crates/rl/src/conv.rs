@@ -80,6 +80,9 @@ impl Geom {
     }
 }
 
+/// Largest image, feature map or weight tensor a layer may have (values).
+const MAX_VALUES: usize = 1 << 28;
+
 fn geometry(spec: &ConvSpec) -> Result<(Vec<Geom>, usize), MlpError> {
     let (mut h, mut w, mut c) = (spec.height, spec.width, spec.channels);
     if h == 0 || w == 0 || c == 0 || spec.layers.is_empty() {
@@ -97,6 +100,20 @@ fn geometry(spec: &ConvSpec) -> Result<(Vec<Geom>, usize), MlpError> {
             )));
         }
         let (oh, ow) = ((h - l.kernel) / l.stride + 1, (w - l.kernel) / l.stride + 1);
+        // Sizes from a file may be anything: every product must fit (and stay sane).
+        let fits = |dims: &[usize]| {
+            dims.iter()
+                .try_fold(1usize, |acc, d| acc.checked_mul(*d))
+                .is_some_and(|n| n <= MAX_VALUES)
+        };
+        if !fits(&[h, w, c])
+            || !fits(&[oh, ow, l.channels])
+            || !fits(&[l.kernel, l.kernel, c, l.channels])
+        {
+            return Err(MlpError::Spec(format!(
+                "convolution layer {i}: {l:?} on a {h}×{w}×{c} input is larger than {MAX_VALUES} values"
+            )));
+        }
         let g = Geom {
             h,
             w,
@@ -110,6 +127,11 @@ fn geometry(spec: &ConvSpec) -> Result<(Vec<Geom>, usize), MlpError> {
             b_off: off + l.kernel * l.kernel * c * l.channels,
         };
         off = g.b_off + g.oc;
+        if off > MAX_VALUES {
+            return Err(MlpError::Spec(format!(
+                "convolution: more than {MAX_VALUES} parameters by layer {i}"
+            )));
+        }
         geoms.push(g);
         (h, w, c) = (oh, ow, l.channels);
     }

@@ -462,13 +462,37 @@ impl Mlp {
                 ));
             }
             for (k, b) in st.blocks.iter().enumerate() {
-                let ok = b.in_start + b.in_len <= st.n_in
-                    && b.out_start + b.out_len <= st.n_out
-                    && b.b_off == b.w_off + b.in_len * b.out_len
-                    && b.b_off + b.out_len <= self.params.len();
+                let end = |start: usize, len: usize| start.checked_add(len);
+                let ok = end(b.in_start, b.in_len).is_some_and(|e| e <= st.n_in)
+                    && end(b.out_start, b.out_len).is_some_and(|e| e <= st.n_out)
+                    && b.in_len
+                        .checked_mul(b.out_len)
+                        .and_then(|w| b.w_off.checked_add(w))
+                        == Some(b.b_off)
+                    && end(b.b_off, b.out_len).is_some_and(|e| e <= self.params.len());
                 if !ok {
                     return Err(format!("stages[{s}].blocks[{k}]: out of range"));
                 }
+            }
+            // The blocks' inputs and outputs each tile the stage (branches side by side).
+            let tiles = |mut ranges: Vec<(usize, usize)>, n: usize| {
+                ranges.sort_unstable();
+                let mut at = 0;
+                for (start, len) in ranges {
+                    if start != at || len == 0 {
+                        return false;
+                    }
+                    at += len;
+                }
+                at == n
+            };
+            let ins = st.blocks.iter().map(|b| (b.in_start, b.in_len)).collect();
+            let outs = st.blocks.iter().map(|b| (b.out_start, b.out_len)).collect();
+            if !tiles(ins, st.n_in) || !tiles(outs, st.n_out) {
+                return Err(format!(
+                    "stages[{s}]: blocks do not cover its {} inputs and {} outputs exactly",
+                    st.n_in, st.n_out
+                ));
             }
             prev_out = Some(st.n_out);
         }

@@ -13,7 +13,8 @@ pub struct Transition {
     pub done: bool,
 }
 
-/// Fixed-capacity ring buffer of transitions, stored flat.
+/// Fixed-capacity ring buffer of transitions, stored flat; the buffers grow as it fills, so a
+/// young memory (and its checkpoint) holds only what was pushed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReplayMemory {
     pub state_dim: usize,
@@ -48,11 +49,40 @@ impl ReplayMemory {
             capacity,
             len: 0,
             head: 0,
-            s: vec![0.0; capacity * state_dim],
-            a: vec![0.0; capacity * action_dim],
-            r: vec![0.0; capacity],
-            s2: vec![0.0; capacity * state_dim],
-            done: vec![false; capacity],
+            s: Vec::new(),
+            a: Vec::new(),
+            r: Vec::new(),
+            s2: Vec::new(),
+            done: Vec::new(),
+        }
+    }
+
+    /// Checks the buffers against the sizes (for memories read from a file): every slot up to
+    /// `len` present, `head` inside.
+    pub fn validate(&self) -> Result<(), String> {
+        let (ns, na, n) = (self.state_dim, self.action_dim, self.r.len());
+        let ok = self.capacity > 0
+            && self.len == n.min(self.capacity)
+            && n <= self.capacity
+            && (self.head == n % self.capacity || n == self.capacity && self.head < n)
+            && self.s.len() == n * ns
+            && self.s2.len() == n * ns
+            && self.a.len() == n * na
+            && self.done.len() == n;
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "replay memory: {} of capacity {} with head {} and buffers {}, {}, {}, {} \
+                 (state {ns}, action {na}) do not fit together",
+                self.len,
+                self.capacity,
+                self.head,
+                self.s.len(),
+                self.a.len(),
+                self.s2.len(),
+                self.done.len()
+            ))
         }
     }
 
@@ -72,11 +102,20 @@ impl ReplayMemory {
             return false;
         }
         let i = self.head;
-        self.s[i * ns..(i + 1) * ns].copy_from_slice(&t.s);
-        self.s2[i * ns..(i + 1) * ns].copy_from_slice(&t.s2);
-        self.a[i * na..(i + 1) * na].copy_from_slice(&t.a);
-        self.r[i] = t.r;
-        self.done[i] = t.done;
+        if i == self.r.len() {
+            // Still filling: append.
+            self.s.extend_from_slice(&t.s);
+            self.s2.extend_from_slice(&t.s2);
+            self.a.extend_from_slice(&t.a);
+            self.r.push(t.r);
+            self.done.push(t.done);
+        } else {
+            self.s[i * ns..(i + 1) * ns].copy_from_slice(&t.s);
+            self.s2[i * ns..(i + 1) * ns].copy_from_slice(&t.s2);
+            self.a[i * na..(i + 1) * na].copy_from_slice(&t.a);
+            self.r[i] = t.r;
+            self.done[i] = t.done;
+        }
         self.head = (self.head + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
         true
@@ -143,6 +182,7 @@ mod tests {
             assert!(m.push(&t(i as f32)));
         }
         assert_eq!(m.len(), 3);
+        assert_eq!(m.validate(), Ok(()));
         assert_eq!(m.get(0), Some(t(2.0)));
         assert_eq!(m.get(2), Some(t(4.0)));
         assert_eq!(m.get(3), None);
@@ -159,5 +199,22 @@ mod tests {
             assert_eq!(b.a[i], -r);
             assert_eq!(b.done[i], *r > 3.5);
         }
+    }
+
+    #[test]
+    fn a_young_memory_holds_only_what_was_pushed_and_bad_sizes_are_caught() {
+        let mut m = ReplayMemory::new(2, 1, 1000);
+        m.push(&t(1.0));
+        m.push(&t(2.0));
+        assert_eq!(m.validate(), Ok(()));
+        let bytes = postcard::to_allocvec(&m).unwrap();
+        assert!(bytes.len() < 100, "{} bytes for two tuples", bytes.len());
+        assert_eq!(m.get(1), Some(t(2.0)));
+        let mut bad = m.clone();
+        bad.len = 5;
+        assert!(bad.validate().is_err());
+        let mut bad = m.clone();
+        bad.s.pop();
+        assert!(bad.validate().is_err());
     }
 }
