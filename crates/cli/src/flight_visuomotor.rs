@@ -267,11 +267,7 @@ fn without_obstacles_mse(
     {
         let x: Vec<f32> = o.iter().chain(&missing).copied().collect();
         let y = teacher.forward(&x, 1, &mut ws)?;
-        total += y
-            .iter()
-            .zip(t)
-            .map(|(a, b)| f64::from(a - b).powi(2))
-            .sum::<f64>();
+        total += rl::mlp::squared_error(y, t);
         count += y.len();
     }
     Ok(total / count.max(1) as f64)

@@ -503,6 +503,11 @@ impl Mlp {
     }
 }
 
+/// Σ (y − t)² over paired values, in f64 (for reporting losses).
+pub fn squared_error(y: &[f32], t: &[f32]) -> f64 {
+    y.iter().zip(t).map(|(a, b)| f64::from(a - b).powi(2)).sum()
+}
+
 fn check(what: &'static str, expected: usize, got: usize) -> Result<(), MlpError> {
     if expected != got {
         return Err(MlpError::Shape {

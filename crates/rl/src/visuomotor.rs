@@ -164,11 +164,7 @@ impl VisuomotorNet {
                 });
             };
             let y = self.forward(o, im, b, ws)?;
-            total += y
-                .iter()
-                .zip(t)
-                .map(|(a, b)| f64::from(a - b).powi(2))
-                .sum::<f64>();
+            total += crate::mlp::squared_error(y, t);
             count += y.len();
         }
         Ok(total / count.max(1) as f64)

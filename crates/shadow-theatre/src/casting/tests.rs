@@ -16,6 +16,24 @@ fn body() -> (SkinnedMesh, SkinnedMesh) {
     (body, lod)
 }
 
+/// A library pose steadied and placed at the stage centre, 2 m deep: the actor, its world
+/// spheres and its own energy terms.
+fn steadied_at_centre(
+    p: &Problem,
+    q: &super::library::LibraryPose,
+    fk: &mut ForwardKinematics,
+) -> (
+    crate::actor::PlacedActor,
+    Vec<skeleton::spheres::Sphere>,
+    crate::energy::ActorTerms,
+) {
+    let s = steady(p, q, 2.0, fk);
+    let a = p.space.place(&s.params(0.0, 2.0), fk);
+    let world = p.spheres.world(&a.world_from_joint);
+    let t = p.actor_terms(&a, &world);
+    (a, world, t)
+}
+
 fn problem(target: Mask, body: &SkinnedMesh, lod: &SkinnedMesh) -> Problem {
     let mut stage = Stage::default();
     stage.screen.resolution = [96, 96];
@@ -323,10 +341,7 @@ fn every_low_pose_family_steadies_into_balance_and_stays_low() {
     let fits: Vec<(String, bool)> = poses
         .par_iter()
         .map_init(ForwardKinematics::default, |fk, q| {
-            let s = steady(&p, q, 2.0, fk);
-            let a = p.space.place(&s.params(0.0, 2.0), fk);
-            let world = p.spheres.world(&a.world_from_joint);
-            let t = p.actor_terms(&a, &world);
+            let (a, world, t) = steadied_at_centre(&p, q, fk);
             let top = world
                 .iter()
                 .map(|s| s.center.y + s.radius)
@@ -363,10 +378,7 @@ fn tilted_poses_balance_with_the_hands_far_out_to_one_side() {
     let reach: Vec<(String, Option<f64>)> = poses
         .par_iter()
         .map_init(ForwardKinematics::default, |fk, q| {
-            let s = steady(&p, q, 2.0, fk);
-            let a = p.space.place(&s.params(0.0, 2.0), fk);
-            let world = p.spheres.world(&a.world_from_joint);
-            let t = p.actor_terms(&a, &world);
+            let (a, _, t) = steadied_at_centre(&p, q, fk);
             let at = |n: &str| a.world_from_joint[p.space.skeleton.find(n).unwrap()].translation;
             let feet = 0.5 * (at("LeftFoot").x + at("RightFoot").x);
             let hand = [at("LeftHand"), at("RightHand")]
