@@ -169,7 +169,9 @@ pub(crate) fn parse_vec3(text: &str) -> Result<nalgebra::Vector3<f64>, String> {
     }
 }
 
-fn keyframe_path(creature: &Path, name: &str, k: &str) -> PathBuf {
+/// Keyframes given as a path, or as a name `k` beside the creature file:
+/// `<dir>/<creature name>.<k>.keyframes.json`.
+pub(crate) fn keyframe_path(creature: &Path, name: &str, k: &str) -> PathBuf {
     let as_path = PathBuf::from(k);
     if as_path.is_file() {
         return as_path;

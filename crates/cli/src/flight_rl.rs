@@ -213,22 +213,9 @@ pub struct BenchMlpArgs {
     pub json: bool,
 }
 
-fn keyframe_path(creature: &Path, k: &str) -> anyhow::Result<PathBuf> {
-    let as_path = PathBuf::from(k);
-    if as_path.is_file() {
-        return Ok(as_path);
-    }
-    let stem = creature
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .with_context(|| format!("{}: no file name", creature.display()))?;
-    let dir = creature.parent().unwrap_or(Path::new("."));
-    Ok(dir.join(format!("{stem}.{k}.keyframes.json")))
-}
-
 fn flight_env(creature: &Path, keyframes: &str, horizon: usize) -> anyhow::Result<Env> {
     let model = Model::load(creature)?;
-    let kp = keyframe_path(creature, keyframes)?;
+    let kp = crate::flight::keyframe_path(creature, &model.name, keyframes);
     let kf = Keyframes::load(&kp, &model)?;
     Ok(Env::flight(model, &kf, horizon))
 }
