@@ -85,12 +85,17 @@ pub fn policy_actions(
     ws: &mut Workspace,
 ) -> Result<Vec<f32>, MlpError> {
     let bounded = is_bounded(policy);
-    let y = policy.forward(s, n, ws)?;
-    Ok(if bounded {
+    Ok(output_actions(policy.forward(s, n, ws)?, bounded))
+}
+
+/// Actions from a policy network's raw outputs: scaled by [`ACTION_BOUND`] when the network
+/// is bounded ([`is_bounded`]), as they are otherwise.
+pub fn output_actions(y: &[f32], bounded: bool) -> Vec<f32> {
+    if bounded {
         y.iter().map(|v| ACTION_BOUND * v).collect()
     } else {
         y.to_vec()
-    })
+    }
 }
 
 /// The DDPG actor gradient: writes into `g` the gradient with respect to π's parameters of

@@ -5,7 +5,7 @@
 //! and more obstacles — the motor policy still sees only its fixed number of closest ones, the
 //! student sees whatever the camera sees.
 
-use crate::dql::{ACTION_BOUND, EvalSummary, is_bounded};
+use crate::dql::{ACTION_BOUND, EvalSummary, is_bounded, output_actions};
 use crate::env::{Env, root_position};
 use crate::mlp::{Mlp, MlpError, Workspace};
 use crate::trajopt::normal;
@@ -46,28 +46,30 @@ pub fn camera_image(env: &Env, camera: &DepthCamera) -> Vec<f32> {
 }
 
 impl Controller<'_> {
-    /// Normalized action for observation `obs` of `env` (the full observation: the student
-    /// drops the obstacle coordinates and looks instead).
-    pub fn act(
+    /// The network's raw output for observation `obs` of `env` (the full observation: the
+    /// student drops the obstacle coordinates and looks instead).
+    pub fn output(
         &self,
         env: &Env,
         obs: &[f32],
         ws: &mut ControllerWorkspace,
     ) -> Result<Vec<f32>, MlpError> {
-        let (y, bounded) = match self {
-            Controller::Motor(p) => (p.forward(obs, 1, &mut ws.mlp)?.to_vec(), is_bounded(p)),
+        Ok(match self {
+            Controller::Motor(p) => p.forward(obs, 1, &mut ws.mlp)?.to_vec(),
             Controller::Visuomotor(net, camera) => {
                 let n = net.n_other().min(obs.len());
                 let image = camera_image(env, camera);
-                let y = net.forward(&obs[..n], &image, 1, &mut ws.vis)?.to_vec();
-                (y, is_bounded(&net.head))
+                net.forward(&obs[..n], &image, 1, &mut ws.vis)?.to_vec()
             }
-        };
-        Ok(if bounded {
-            y.iter().map(|v| ACTION_BOUND * v).collect()
-        } else {
-            y
         })
+    }
+
+    /// Whether the network's outputs are squashed into the action bounds.
+    pub fn bounded(&self) -> bool {
+        match self {
+            Controller::Motor(p) => is_bounded(p),
+            Controller::Visuomotor(net, _) => is_bounded(&net.head),
+        }
     }
 }
 
@@ -78,13 +80,14 @@ pub struct Flight {
     pub min_distance: f64,
     pub final_distance: f64,
     pub fell: bool,
-    /// Some body came within the collision margin of an obstacle (Eq. 5.17 charged).
+    /// Some body's contact points entered an obstacle (Eq. 5.17 charged).
     pub collided: bool,
 }
 
 /// Flies `controller` from the reset state to `goal` for one episode; `noise` adds per-step
-/// Gaussian exploration, and `record` receives (observation, image, raw network output of the
-/// motor policy) at every step — the data collection of the visuomotor stage.
+/// Gaussian exploration, and `record` receives (the first observation values, the camera's
+/// image, the controller's raw output on the clean observation) at every step — the data
+/// collection of the visuomotor stage.
 fn fly(
     env: &mut Env,
     controller: Controller,
@@ -93,7 +96,6 @@ fn fly(
     mut record: Option<(&DepthCamera, &mut DistillData, usize)>,
 ) -> Result<Flight, MlpError> {
     let mut ws = ControllerWorkspace::default();
-    let na = env.dims().action;
     let mut out = Flight {
         ret: 0.0,
         min_distance: f64::INFINITY,
@@ -108,25 +110,19 @@ fn fly(
     let mut obs = Vec::new();
     for _ in 0..env.horizon {
         env.observe(&mut obs);
-        let mut a = controller.act(env, &obs, &mut ws)?;
+        let raw = controller.output(env, &obs, &mut ws)?;
         if let Some((camera, data, n_other)) = record.as_mut() {
-            let raw = match controller {
-                Controller::Motor(p) => p.forward(&obs, 1, &mut ws.mlp)?.to_vec(),
-                Controller::Visuomotor(..) => {
-                    return Err(MlpError::Spec("data comes from the motor policy".into()));
-                }
-            };
             data.other
                 .extend_from_slice(&obs[..(*n_other).min(obs.len())]);
             data.images.extend(camera_image(env, camera));
-            data.targets.extend(raw);
+            data.targets.extend_from_slice(&raw);
         }
+        let mut a = output_actions(&raw, controller.bounded());
         if let Some((rng, sigma)) = noise.as_mut() {
             for x in a.iter_mut() {
                 *x += *sigma * normal(*rng);
             }
         }
-        a.truncate(na);
         for x in a.iter_mut() {
             *x = x.clamp(-ACTION_BOUND, ACTION_BOUND);
         }
@@ -162,7 +158,8 @@ pub fn collect(
     sigma: f32,
     seed: u64,
 ) -> Result<DistillData, MlpError> {
-    let na = env.dims().action.max(1);
+    let d = env.dims();
+    let na = d.action.max(1);
     let mut all = DistillData::default();
     let mut next = 0u64;
     let round = 4 * rayon::current_num_threads().max(1) as u64;
@@ -194,7 +191,7 @@ pub fn collect(
         }
     }
     let dims = (
-        n_other.min(env.dims().dynamic + env.dims().task),
+        n_other.min(d.dynamic + d.task),
         camera.width * camera.height,
         na,
     );
@@ -253,6 +250,14 @@ mod tests {
         )
         .unwrap();
         Env::flight(model, &kf, horizon)
+    }
+
+    /// A policy of `env`'s shape that outputs 0 (plays the keyframes).
+    fn zero_policy(env: &Env) -> Mlp {
+        let (pi, _) = network_specs(env, 16);
+        let mut net = Mlp::new(&pi, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+        net.params.fill(0.0);
+        net
     }
 
     fn small_camera() -> DepthCamera {
@@ -316,12 +321,7 @@ mod tests {
     fn collisions_are_counted_on_the_flight_path_only() {
         let mut env = flight_env("dragon", "energetic", 8);
         let dims_before = env.dims();
-        let keyframes = {
-            let (pi, _) = network_specs(&env, 16);
-            let mut net = Mlp::new(&pi, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
-            net.params.fill(0.0);
-            net
-        };
+        let keyframes = zero_policy(&env);
         let start = root_position(&env.sim);
         let goals = [start + Vector3::new(20.0, 2.0, 0.0)];
         let free = evaluate(&env, Controller::Motor(&keyframes), &goals, 2.0).unwrap();
@@ -338,9 +338,7 @@ mod tests {
             1,
         ));
         // The zero policy ignores its inputs, so the wider observation changes nothing else.
-        let (pi, _) = network_specs(&env, 16);
-        let mut zero = Mlp::new(&pi, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
-        zero.params.fill(0.0);
+        let zero = zero_policy(&env);
         let hit = evaluate(&env, Controller::Motor(&zero), &goals, 2.0).unwrap();
         assert_eq!(hit.collision_rate, 1.0);
         assert!(env.dims().task > dims_before.task);
