@@ -13,7 +13,6 @@ use rl::dql::{DqlOptions, Learner, Method, Strategy, evaluate_policy};
 use rl::env::{Env, TaskKind};
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, write_png};
-use rl::replay::Transition;
 use rl::trajopt::{self, TrajOptOptions};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -104,6 +103,22 @@ pub struct TrainArgs {
     /// Flight: neighbours of the robust initial trajectory optimization.
     #[arg(long, default_value_t = 4)]
     pub init_robust: usize,
+    /// Flight: also optimize this many random targets of the task region before learning
+    /// (CMA-ES over one offset pose held all flight, --init-target-generations × 8 rollouts
+    /// each): every flight goes into the replay memory, the ones that reach their targets also
+    /// into the memory of successes (--imitate-success), and π is fitted to those. Their
+    /// simulations count against --budget-steps. 0 = none.
+    #[arg(long, default_value_t = 0)]
+    #[serde(default)]
+    pub init_targets: usize,
+    /// Flight: CMA-ES generations per target of --init-targets.
+    #[arg(long, default_value_t = 10)]
+    #[serde(default = "default_init_target_generations")]
+    pub init_target_generations: usize,
+    /// Flight: epochs (minibatches of 32) of fitting π to the reached flights of --init-targets.
+    #[arg(long, default_value_t = 200)]
+    #[serde(default = "default_init_epochs")]
+    pub init_epochs: usize,
     /// Stop after this many evaluations without improvement (0 = never).
     #[arg(long, default_value_t = 0)]
     pub patience: u32,
@@ -134,6 +149,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0.0)]
     #[serde(default)]
     pub cacla_sigmas: f32,
+    /// Flight: π learns from the tuples of episodes that reached their targets instead of
+    /// CACLA's δ > 0 rule (a memory of successes sampled every update; Q learns as before).
+    #[arg(long)]
+    #[serde(default)]
+    pub imitate_success: bool,
     /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
     #[arg(long, default_value_t = 50)]
     #[serde(default = "default_updates")]
@@ -144,7 +164,8 @@ pub struct TrainArgs {
     pub checkpoint_every: u64,
     #[arg(long)]
     pub out: PathBuf,
-    /// Continue the run in --out from its checkpoint (its saved settings are used).
+    /// Continue the run in --out from its checkpoint (its saved settings are used; an
+    /// --episodes, --budget-steps or --budget-minutes given with it sets a new budget).
     #[arg(long)]
     pub resume: bool,
     #[arg(long)]
@@ -467,20 +488,12 @@ fn replay_pictures(
     let every = ((1.0 / 30.0) / e.sim.config.dt).round().max(1.0) as usize;
     let na = e.dims().action.max(1);
     for a in actions.chunks_exact(na) {
-        let target = e.target_pose(a);
-        e.sim.set_action(&target)?;
-        let mut done = false;
-        for k in 1..=e.substeps {
-            e.sim.step()?;
-            let d = (rl::env::root_position(&e.sim) - goal).norm();
-            e.min_distance = e.min_distance.min(d);
+        let r = e.step_observed(a, &mut |k, sim| {
             if k % every == 0 {
-                rec.record(&mut e.sim);
+                rec.record(sim);
             }
-            done |= e.min_distance <= e.reach_radius;
-        }
-        e.t += 1;
-        if done {
+        })?;
+        if r.done {
             break;
         }
     }
@@ -551,11 +564,23 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     let ck = args.out.join("checkpoint.bin");
     let (cfg, mut learner) = if args.resume {
         let mut cfg = load_config(&args.out)?;
-        // A new wall-clock budget may be given for the continuation.
+        // A new wall-clock budget may be given for the continuation, and a larger episode or
+        // step budget extends the run.
         if args.budget_minutes.is_some() {
             cfg.budget_minutes = args.budget_minutes;
         }
-        let l = checkpoint::load(&ck)?;
+        let mut l = checkpoint::load(&ck)?;
+        if args.episodes.is_some() {
+            cfg.episodes = args.episodes;
+            l.opts.max_episodes = args.episodes;
+        }
+        if args.budget_steps.is_some() {
+            cfg.budget_steps = args.budget_steps;
+            l.opts.max_steps = args.budget_steps;
+        }
+        if args.episodes.is_some() || args.budget_steps.is_some() {
+            write_json(&args.out.join("config.json"), &cfg)?;
+        }
         (cfg, l)
     } else {
         if ck.exists() {
@@ -593,6 +618,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             evo_sigma: args.evo_sigma,
             updates_per_episode: args.updates_per_episode,
             cacla_sigmas: args.cacla_sigmas,
+            imitate_success: args.imitate_success,
             ..DqlOptions::default()
         };
         let mut l = Learner::new(&env, method, opts, args.seed)?;
@@ -611,16 +637,12 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             })?;
             pb.finish_and_clear();
             save_trajectory(&args.out, "initial", &r)?;
-            let scaled: Vec<Transition> = r
-                .tuples
-                .iter()
-                .map(|t| Transition {
-                    r: t.r * l.opts.reward_scale,
-                    ..t.clone()
-                })
-                .collect();
-            l.pretrain(&scaled, 300)?;
+            l.add_experience(&r.tuples, r.reached());
+            l.fit_policy(&r.tuples, 300)?;
             l.steps += r.simulations * env.horizon as u64;
+        }
+        if env.kind == TaskKind::Flight && args.init_targets > 0 {
+            initial_targets(&env, args, &mut l)?;
         }
         // Absolute paths so that eval and resume work from any directory.
         let mut saved = args.clone();
@@ -701,6 +723,78 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+fn default_init_target_generations() -> usize {
+    10
+}
+
+fn default_init_epochs() -> usize {
+    200
+}
+
+/// What `--init-targets` did (`initial_targets.json`).
+#[derive(Serialize)]
+struct InitialTargets {
+    targets: usize,
+    reached: usize,
+    fell: usize,
+    simulations: u64,
+    /// Tuples put into the replay memory, and those π was fitted to.
+    tuples: usize,
+    fitted_tuples: usize,
+    seconds: f64,
+}
+
+/// `--init-targets`: trajectory optimization over random targets of the task region; all
+/// flights into the replay memory, π fitted to the ones that reach their targets.
+fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let mut rng = ChaCha8Rng::seed_from_u64(args.seed ^ 0x1a17_7a26);
+    let goals: Vec<Vector3<f64>> = (0..args.init_targets)
+        .map(|_| env.sample_goal(&mut rng))
+        .collect();
+    let topts = TrajOptOptions {
+        generations: args.init_target_generations.max(1),
+        robust_k: 0,
+        slots: Some(1),
+        seed: args.seed,
+        ..TrajOptOptions::default()
+    };
+    let pb = bar(goals.len() as u64, "target trajectories");
+    let mut reached = 0;
+    let results = trajopt::optimize_goals(env, &goals, &topts, |_, r| {
+        reached += usize::from(r.reached());
+        pb.set_message(format!("{reached} reached"));
+        pb.inc(1);
+    })?;
+    pb.finish_and_clear();
+    let mut success = Vec::new();
+    let mut tuples = 0;
+    for r in &results {
+        tuples += r.tuples.len();
+        l.add_experience(&r.tuples, r.reached());
+        if r.reached() {
+            success.extend_from_slice(&r.tuples);
+        }
+    }
+    l.fit_policy(&success, args.init_epochs)?;
+    let simulations: u64 = results.iter().map(|r| r.simulations).sum();
+    l.steps += simulations * env.horizon as u64;
+    let report = InitialTargets {
+        targets: goals.len(),
+        reached,
+        fell: results.iter().filter(|r| r.fell).count(),
+        simulations,
+        tuples,
+        fitted_tuples: success.len(),
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    eprintln!(
+        "initial targets: {} of {} reached ({} simulations, {:.0} s)",
+        report.reached, report.targets, report.simulations, report.seconds
+    );
+    write_json(&args.out.join("initial_targets.json"), &report)
 }
 
 fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {

@@ -114,6 +114,16 @@ fn train_resume_eval_compare_on_the_swimmer() {
     resume.push("--resume");
     let r2 = ok(&resume);
     assert_eq!(r2["episodes"], 4);
+    // A larger episode budget given with --resume extends the run.
+    let extend: Vec<&str> = resume
+        .iter()
+        .map(|a| if *a == "4" { "6" } else { a })
+        .collect();
+    let r3 = ok(&extend);
+    assert_eq!(r3["episodes"], 6);
+    let cfg: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["episodes"], 6);
     for f in [
         "checkpoint.bin",
         "curve.csv",
@@ -136,7 +146,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         "--json",
     ]);
     assert_eq!(c["methods"][0]["method"], "evo-cacla");
-    assert_eq!(c["methods"][0]["mean_return"].as_array().unwrap().len(), 2);
+    assert_eq!(c["methods"][0]["mean_return"].as_array().unwrap().len(), 3);
     assert!(png.is_file());
 }
 
@@ -180,6 +190,46 @@ fn bench_mlp_runs_the_scalar_reference_and_rejects_unknown_isas() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--isa sse9"));
+}
+
+/// `--init-targets`: trajectory optimization over random targets before learning; its
+/// simulations are counted in the run's steps.
+#[test]
+fn initial_targets_are_optimized_and_counted() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let creature = creatures().join("spore.json");
+    let r = ok(&[
+        "flight",
+        "train",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--keyframes",
+        "flap",
+        "--init-generations",
+        "0",
+        "--init-targets",
+        "2",
+        "--init-target-generations",
+        "1",
+        "--episodes",
+        "0",
+        "--horizon",
+        "3",
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ]);
+    let init: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("initial_targets.json")).unwrap())
+            .unwrap();
+    assert_eq!(init["targets"], 2);
+    // Per target: one generation of 8, the keyframes, the final nominal rollout.
+    assert_eq!(init["simulations"], 2 * (8 + 1 + 1));
+    assert_eq!(r["steps"], 2 * (8 + 1 + 1) * 3);
+    assert_eq!(r["episodes"], 0);
+    let tuples = init["tuples"].as_u64().unwrap();
+    assert!((2..=6).contains(&tuples), "{tuples}");
 }
 
 #[test]

@@ -8,6 +8,11 @@
 //! - `cma HOLD GENERATIONS POPSIZE SIGMA`: CMA-ES per target over offsets held HOLD steps, best
 //!   of the run, over 40 targets — what an optimizer that knows the target can reach.
 //!
+//! - `distil TARGETS GENERATIONS EPOCHS`: CMA-ES (one offset held all flight, × 8, σ 0.5) per
+//!   training target; the best flights that reach their targets become (observation, action)
+//!   samples; a policy network of the learner's shape is fitted to them (Adam, MSE) and flown
+//!   greedily to 100 other targets — whether optimized flights generalise into a policy.
+//!
 //! `cargo run --release -p rl --example steer_probe -- CREATURE.json KEYFRAMES STEPS MODE [ARGS]`
 //! (e.g. `assets/creatures/dragon.json energetic 25 steer 1,10,8,-3`). `REGION=dmin,dmax,az,hmin,hmax`
 //! replaces the target region.
@@ -187,7 +192,139 @@ fn main() -> Res<()> {
                 &outs,
             );
         }
-        m => return Err(format!("unknown mode `{m}` (authority | steer | cma)").into()),
+        "distil" => {
+            let n_targets: usize = arg(5, "100").parse()?;
+            let gens: usize = arg(6, "10").parse()?;
+            let epochs: usize = arg(7, "200").parse()?;
+            distil(&env, n_targets, gens, epochs)?;
+        }
+        m => return Err(format!("unknown mode `{m}` (authority | steer | cma | distil)").into()),
+    }
+    Ok(())
+}
+
+/// The `distil` mode (see the module documentation).
+fn distil(env: &Env, n_targets: usize, gens: usize, epochs: usize) -> Res<()> {
+    use rl::episode::{self, Perturbation};
+    let na = env.dims().action;
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let goals: Vec<_> = (0..n_targets).map(|_| env.sample_goal(&mut rng)).collect();
+    let t0 = std::time::Instant::now();
+    let flights: Vec<rl::episode::Episode> = goals
+        .par_iter()
+        .enumerate()
+        .map(|(gi, goal)| -> Res<rl::episode::Episode> {
+            let mut e = env.clone();
+            let opts = cma::CmaOptions {
+                popsize: Some(8),
+                seed: gi as u64 + 1,
+                parallel: false,
+                ..Default::default()
+            };
+            let mut es = cma::Cma::new(&vec![0.0; na], 0.5, &opts)?;
+            let mut best: Option<rl::episode::Episode> = None;
+            for _ in 0..gens {
+                let xs: Vec<Vec<f32>> = es
+                    .ask()
+                    .iter()
+                    .map(|x| x.iter().map(|v| *v as f32).collect())
+                    .collect();
+                let mut fit = Vec::with_capacity(xs.len());
+                for x in &xs {
+                    let held = |_: usize, _: &Env, _: &[f32]| Res::Ok(x.clone());
+                    let ep = episode::run(&mut e, *goal, held, Perturbation::none())?;
+                    fit.push(-ep.ret);
+                    if best.as_ref().is_none_or(|b| ep.ret > b.ret) {
+                        best = Some(ep);
+                    }
+                }
+                es.tell(&fit)?;
+            }
+            best.ok_or_else(|| "no generation ran".into())
+        })
+        .collect::<Res<_>>()?;
+    let reached = flights
+        .iter()
+        .filter(|f| !f.fell && f.min_distance <= env.reach_radius)
+        .count();
+    println!(
+        "optimized {} targets in {:.0} s: {reached} reached",
+        goals.len(),
+        t0.elapsed().as_secs_f64(),
+    );
+    let eval_goals: Vec<_> = {
+        let mut r = ChaCha8Rng::seed_from_u64(7);
+        (0..100).map(|_| env.sample_goal(&mut r)).collect()
+    };
+    for (what, keep) in [
+        ("reached flights", true),
+        ("every flight that does not fall", false),
+    ] {
+        let kept: Vec<_> = flights
+            .iter()
+            .filter(|f| !f.fell && (!keep || f.min_distance <= env.reach_radius))
+            .collect();
+        println!("fit on {what} ({})", kept.len());
+        fit_and_fly(env, &kept, epochs, &eval_goals)?;
+    }
+    Ok(())
+}
+
+/// Fits a policy of the learner's shape to the flights' (observation, action) pairs and flies
+/// it greedily to `eval_goals` every quarter of the epochs.
+fn fit_and_fly(
+    env: &Env,
+    flights: &[&rl::episode::Episode],
+    epochs: usize,
+    eval_goals: &[Vector3<f64>],
+) -> Res<()> {
+    use rl::mlp::{Adam, Mlp, Workspace};
+    let na = env.dims().action;
+    let ns = env.dims().dynamic + env.dims().task;
+    let x: Vec<f32> = flights
+        .iter()
+        .flat_map(|f| f.transitions.iter().flat_map(|t| t.s.iter().copied()))
+        .collect();
+    let y: Vec<f32> = flights
+        .iter()
+        .flat_map(|f| f.transitions.iter().flat_map(|t| t.a.iter().copied()))
+        .collect();
+    let n = x.len() / ns.max(1);
+    let (spec, _) = rl::dql::network_specs(env, 64);
+    let mut net = Mlp::new(&spec, &mut ChaCha8Rng::seed_from_u64(3))?;
+    let mut adam = Adam::new(net.n_params(), 1e-3);
+    let (mut ws, mut d, mut g) = (Workspace::default(), Vec::new(), Vec::new());
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut brng = ChaCha8Rng::seed_from_u64(5);
+    for epoch in 0..epochs {
+        use rand::seq::SliceRandom;
+        order.shuffle(&mut brng);
+        let mut loss = 0.0;
+        for chunk in order.chunks(32) {
+            let xb: Vec<f32> = chunk
+                .iter()
+                .flat_map(|&i| x[i * ns..(i + 1) * ns].iter().copied())
+                .collect();
+            let yb: Vec<f32> = chunk
+                .iter()
+                .flat_map(|&i| y[i * na..(i + 1) * na].iter().copied())
+                .collect();
+            net.forward(&xb, chunk.len(), &mut ws)?;
+            loss += Mlp::mse_grad(&ws, &yb, &mut d)? * chunk.len() as f64;
+            net.backward(&mut ws, &d, &mut g, None)?;
+            adam.step(&mut net.params, &g)?;
+        }
+        if (epoch + 1) % (epochs / 4).max(1) == 0 {
+            let s = rl::dql::evaluate_policy(&net, env, eval_goals, 2.0);
+            println!(
+                "epoch {:4}: fit MSE {:.4}, held-out targets reached {:.0} %, falls {}, mean closest {:.2} m",
+                epoch + 1,
+                loss / n.max(1) as f64,
+                100.0 * s.success_rate,
+                s.falls,
+                s.mean_min_distance
+            );
+        }
     }
     Ok(())
 }

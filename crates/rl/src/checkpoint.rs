@@ -6,7 +6,7 @@ use crate::dql::{Learner, Strategy};
 use crate::env::Env;
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"CHRLCK01";
+const MAGIC: &[u8; 8] = b"CHRLCK02";
 
 /// Checkpoint errors, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -75,13 +75,13 @@ pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
             message: format!("{name}: {message}"),
         })?;
     }
-    l.replay
-        .validate()
-        .map_err(|message| CheckpointError::Decode {
+    for (name, m) in [("replay", &l.replay), ("successes", &l.successes)] {
+        m.validate().map_err(|message| CheckpointError::Decode {
             file: file.into(),
             offset: MAGIC.len(),
-            message,
+            message: format!("{name}: {message}"),
         })?;
+    }
     Ok(l)
 }
 

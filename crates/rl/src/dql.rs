@@ -15,11 +15,12 @@
 //! keep a linear output regressed onto actions.
 
 use crate::env::{Env, TaskKind};
+use crate::episode::{self, Episode, Perturbation};
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
 use crate::replay::{Batch, ReplayMemory, Transition};
-use crate::trajopt::normal;
 use cma::{Cma, CmaOptions, StopOptions};
 use nalgebra::Vector3;
+use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -68,8 +69,7 @@ impl Method {
     }
 }
 
-/// Bound of every action component in normalized action units (what [`Env::step`] clips to).
-pub const ACTION_BOUND: f32 = 2.0;
+pub use crate::env::ACTION_BOUND;
 
 /// Whether a policy network squashes its output (tanh output stage, a = A tanh(u)).
 pub fn is_bounded(policy: &Mlp) -> bool {
@@ -181,6 +181,12 @@ pub struct DqlOptions {
     /// the spirit of van Hasselt's CACLA+Var).
     #[serde(default)]
     pub cacla_sigmas: f32,
+    /// Flight: π learns from the tuples of episodes that reached their targets (kept in a
+    /// memory of their own, sampled every update) instead of CACLA's δ > 0 rule, whose sign an
+    /// inaccurate critic decides by chance — "learning from success" (§5.3.3) taken literally,
+    /// as in self-imitation learning. Q still learns on every tuple.
+    #[serde(default)]
+    pub imitate_success: bool,
 }
 
 impl Default for DqlOptions {
@@ -209,6 +215,7 @@ impl Default for DqlOptions {
             critic_warmup: 0,
             explore_hold: 1,
             cacla_sigmas: 0.0,
+            imitate_success: false,
         }
     }
 }
@@ -242,6 +249,27 @@ pub struct EvalSummary {
     pub mean_min_distance: f64,
     pub falls: usize,
     pub episodes: usize,
+}
+
+impl EvalSummary {
+    /// Summary of greedy episodes; success (flight only) = closest approach within
+    /// `success_radius`.
+    pub fn of(episodes: &[Episode], success_radius: f64, flight: bool) -> EvalSummary {
+        let n = episodes.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&Episode) -> f64| episodes.iter().map(f).sum::<f64>() / n;
+        EvalSummary {
+            mean_return: mean(&|e| e.ret),
+            success_rate: if flight {
+                mean(&|e| f64::from(u8::from(e.min_distance <= success_radius)))
+            } else {
+                0.0
+            },
+            mean_final_distance: mean(&|e| e.final_distance),
+            mean_min_distance: mean(&|e| e.min_distance),
+            falls: episodes.iter().filter(|e| e.fell).count(),
+            episodes: episodes.len(),
+        }
+    }
 }
 
 /// Serialisable ChaCha8 position.
@@ -294,6 +322,8 @@ pub struct Learner {
     pub eval_goals: Vec<[f64; 3]>,
     /// Running mean of the squared CACLA TD error (for [`DqlOptions::cacla_sigmas`]).
     pub td_sq: f64,
+    /// Tuples of the episodes that reached their targets ([`DqlOptions::imitate_success`]).
+    pub successes: ReplayMemory,
 }
 
 /// Network shapes for an environment: π(s) and Q(s, a) with the two-branch input (Fig. 5.12).
@@ -330,15 +360,6 @@ pub fn network_specs(env: &Env, hidden: usize) -> (MlpSpec, MlpSpec) {
 /// Index of π's obstacle-coordinate branch in flight with obstacles (after dynamic, target).
 pub const OBSTACLE_BRANCH: usize = 2;
 
-/// Trajectory of one episode.
-#[derive(Debug, Clone)]
-pub struct Episode {
-    pub transitions: Vec<Transition>,
-    pub ret: f64,
-    /// The episode ended in a fall (or a diverged simulation).
-    pub fell: bool,
-}
-
 /// Control steps one exploration perturbation is held in `env` (see
 /// [`DqlOptions::explore_hold`]).
 pub fn hold_steps(opts: &DqlOptions, env: &Env) -> usize {
@@ -349,8 +370,9 @@ pub fn hold_steps(opts: &DqlOptions, env: &Env) -> usize {
     }
 }
 
-/// Runs one closed-loop episode: a_t = π(s_t) + offset_⌊t/hold⌋ + noise_⌊t/hold⌋ (offsets and
-/// noise held for `hold` control steps).
+/// Runs one closed-loop episode of `policy`: a_t = π(s_t) + offset_⌊t/hold⌋ + noise_⌊t/hold⌋
+/// (offsets and noise held for `hold` control steps). A policy that does not fit the
+/// environment gives a failed episode.
 fn rollout(
     env: &mut Env,
     policy: &Mlp,
@@ -360,74 +382,13 @@ fn rollout(
     noise: Option<(&mut ChaCha8Rng, f32)>,
     hold: usize,
 ) -> Episode {
-    let mut transitions = Vec::new();
-    let mut ret = 0.0;
-    if env.reset(goal).is_err() {
-        return Episode {
-            transitions,
-            ret: -1e6,
-            fell: true,
-        };
-    }
-    let na = env.dims().action;
-    let hold = hold.max(1);
-    let mut noise = noise;
-    let mut held = vec![0.0f32; na];
-    let mut fell = false;
-    let mut s = Vec::new();
-    env.observe(&mut s);
-    for t in 0..env.horizon {
-        let mut a = policy_actions(policy, &s, 1, ws).unwrap_or_else(|_| vec![0.0; na]);
-        let segment = t / hold;
-        if let Some(off) = offsets.and_then(|o| o.get(segment * na..(segment + 1) * na)) {
-            for (x, o) in a.iter_mut().zip(off) {
-                *x += o;
-            }
-        }
-        if let Some((rng, sigma)) = noise.as_mut() {
-            if t % hold == 0 {
-                for h in held.iter_mut() {
-                    *h = *sigma * normal(*rng);
-                }
-            }
-            for (x, h) in a.iter_mut().zip(&held) {
-                *x += h;
-            }
-        }
-        for x in a.iter_mut() {
-            *x = x.clamp(-ACTION_BOUND, ACTION_BOUND);
-        }
-        let r = match env.step(&a) {
-            Ok(r) => r,
-            Err(_) => crate::env::StepResult {
-                reward: -1e3,
-                done: true,
-                fell: true,
-                reached: false,
-            },
-        };
-        let mut s2 = Vec::new();
-        env.observe(&mut s2);
-        ret += r.reward;
-        transitions.push(Transition {
-            s: std::mem::take(&mut s),
-            a,
-            r: r.reward as f32,
-            s2: s2.clone(),
-            // Terminal (no bootstrap) on a fall or on reaching the target.
-            done: r.fell || r.reached,
-        });
-        s = s2;
-        if r.done {
-            fell = r.fell;
-            break;
-        }
-    }
-    Episode {
-        transitions,
-        ret,
-        fell,
-    }
+    let perturbation = Perturbation {
+        offsets,
+        noise,
+        hold,
+    };
+    let actor = |_: usize, _: &Env, s: &[f32]| policy_actions(policy, s, 1, ws);
+    episode::run(env, goal, actor, perturbation).unwrap_or_else(|_| Episode::failed())
 }
 
 /// Sets the weights and biases of the last stage to zero (the network then outputs 0).
@@ -488,6 +449,7 @@ impl Learner {
             policy,
             q,
             replay: ReplayMemory::new(d.dynamic + d.task, d.action, opts.replay_capacity),
+            successes: ReplayMemory::new(d.dynamic + d.task, d.action, opts.replay_capacity),
             rng: RngState::of(&rng),
             episode: 0,
             steps: 0,
@@ -502,30 +464,56 @@ impl Learner {
         })
     }
 
-    /// Adds initial experience (e.g. from trajectory optimization) and fits π to its actions.
-    pub fn pretrain(&mut self, tuples: &[Transition], iterations: usize) -> Result<(), MlpError> {
+    /// Puts tuples (rewards as the environment gives them; stored × [`DqlOptions::reward_scale`])
+    /// into the replay memory, and into the memory of successes too when they come from an
+    /// episode that reached its target.
+    pub fn add_experience(&mut self, tuples: &[Transition], reached: bool) {
         for t in tuples {
-            self.replay.push(t);
+            let t = Transition {
+                r: t.r * self.opts.reward_scale,
+                ..t.clone()
+            };
+            self.replay.push(&t);
+            if reached {
+                self.successes.push(&t);
+            }
         }
+    }
+
+    /// Regresses π onto the tuples' actions (MSE, Adam): `epochs` passes in minibatches of
+    /// [`DqlOptions::batch`], shuffled by a generator of their own (the learner's stays put);
+    /// a set no larger than a batch is one full batch per epoch.
+    pub fn fit_policy(&mut self, tuples: &[Transition], epochs: usize) -> Result<(), MlpError> {
         if tuples.is_empty() {
             return Ok(());
         }
-        let ns = self.replay.state_dim;
-        let x: Vec<f32> = tuples.iter().flat_map(|t| t.s.iter().copied()).collect();
-        let mut y: Vec<f32> = tuples.iter().flat_map(|t| t.a.iter().copied()).collect();
-        if is_bounded(&self.policy) {
-            // Regress the squashed output onto a / A, kept inside tanh's open range.
-            for v in &mut y {
-                *v = (*v / ACTION_BOUND).clamp(-0.995, 0.995);
-            }
-        }
-        let n = x.len() / ns.max(1);
+        let bounded = is_bounded(&self.policy);
+        let batch = self.opts.batch.max(1);
+        let mut order: Vec<usize> = (0..tuples.len()).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0xf17_9011c7);
         let (mut ws, mut d, mut g) = (Workspace::default(), Vec::new(), Vec::new());
-        for _ in 0..iterations {
-            self.policy.forward(&x, n, &mut ws)?;
-            Mlp::mse_grad(&ws, &y, &mut d)?;
-            self.policy.backward(&mut ws, &d, &mut g, None)?;
-            self.adam_policy.step(&mut self.policy.params, &g)?;
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for _ in 0..epochs {
+            if tuples.len() > batch {
+                order.shuffle(&mut rng);
+            }
+            for chunk in order.chunks(batch) {
+                x.clear();
+                y.clear();
+                for t in chunk.iter().filter_map(|&i| tuples.get(i)) {
+                    x.extend_from_slice(&t.s);
+                    if bounded {
+                        // Regress the squashed output onto a / A, inside tanh's open range.
+                        y.extend(t.a.iter().map(|v| (*v / ACTION_BOUND).clamp(-0.995, 0.995)));
+                    } else {
+                        y.extend_from_slice(&t.a);
+                    }
+                }
+                self.policy.forward(&x, chunk.len(), &mut ws)?;
+                Mlp::mse_grad(&ws, &y, &mut d)?;
+                self.policy.backward(&mut ws, &d, &mut g, None)?;
+                self.adam_policy.step(&mut self.policy.params, &g)?;
+            }
         }
         self.policy_target = self.policy.clone();
         Ok(())
@@ -596,11 +584,7 @@ impl Learner {
                 .sum::<u64>();
         }
         for ep in &episodes {
-            for t in &ep.transitions {
-                let mut t = t.clone();
-                t.r *= self.opts.reward_scale;
-                self.replay.push(&t);
-            }
+            self.add_experience(&ep.transitions, ep.reached());
         }
         for _ in 0..self.opts.updates_per_episode {
             self.update(&mut rng)?;
@@ -721,7 +705,23 @@ impl Learner {
         if self.episode < self.opts.critic_warmup {
             return Ok(());
         }
-        if self.method.cacla() {
+        if self.opts.imitate_success {
+            if self.successes.len() < self.opts.batch {
+                return Ok(());
+            }
+            let mut sb = Batch::default();
+            self.successes.sample(self.opts.batch, rng, &mut sb);
+            let y: Vec<f32> = if is_bounded(&self.policy) {
+                sb.a.iter()
+                    .map(|v| (*v / ACTION_BOUND).clamp(-0.995, 0.995))
+                    .collect()
+            } else {
+                sb.a.clone()
+            };
+            self.policy.forward(&sb.s, sb.len, &mut ws)?;
+            Mlp::mse_grad(&ws, &y, &mut d)?;
+            self.policy.backward(&mut ws, &d, &mut g, None)?;
+        } else if self.method.cacla() {
             let a_pi = policy_actions(&self.policy, &b.s, n, &mut ws)?;
             // π towards a where the TD error y − Q(s, π(s)) is positive.
             let qpi = self
@@ -779,32 +779,14 @@ pub fn evaluate_policy(
     goals: &[Vector3<f64>],
     success_radius: f64,
 ) -> EvalSummary {
-    let res: Vec<(f64, f64, f64, bool)> = goals
+    let episodes: Vec<Episode> = goals
         .par_iter()
         .map_init(
             || (env.clone(), Workspace::default()),
-            |(e, ws), g| {
-                let ep = rollout(e, policy, ws, *g, None, None, 1);
-                let fell = ep.fell;
-                let fin = (crate::env::root_position(&e.sim) - g).norm();
-                (ep.ret, fin, e.min_distance, fell)
-            },
+            |(e, ws), g| rollout(e, policy, ws, *g, None, None, 1),
         )
         .collect();
-    let n = res.len().max(1) as f64;
-    let flight = env.kind == crate::env::TaskKind::Flight;
-    EvalSummary {
-        mean_return: res.iter().map(|r| r.0).sum::<f64>() / n,
-        success_rate: if flight {
-            res.iter().filter(|r| r.2 <= success_radius).count() as f64 / n
-        } else {
-            0.0
-        },
-        mean_final_distance: res.iter().map(|r| r.1).sum::<f64>() / n,
-        mean_min_distance: res.iter().map(|r| r.2).sum::<f64>() / n,
-        falls: res.iter().filter(|r| r.3).count(),
-        episodes: res.len(),
-    }
+    EvalSummary::of(&episodes, success_radius, env.kind == TaskKind::Flight)
 }
 
 fn concat(s: &[f32], ns: usize, a: &[f32], na: usize, n: usize) -> Vec<f32> {
@@ -862,9 +844,9 @@ mod tests {
         for _ in 0..200 {
             let eps: Vec<Episode> = (0..10)
                 .map(|i| Episode {
-                    transitions: Vec::new(),
                     ret: i as f64,
                     fell: false,
+                    ..Episode::failed()
                 })
                 .collect();
             let kept = boltzmann_subsample(eps, 2, &mut rng);
@@ -925,6 +907,49 @@ mod tests {
         assert!(pi_moved && q_moved && td > 0.0, "{pi_moved} {q_moved} {td}");
         let (pi_moved, q_moved, _) = run(1e9);
         assert!(!pi_moved && q_moved);
+    }
+
+    /// Fitting π to demonstrations in minibatches: it reproduces a state-dependent action
+    /// rule it was shown, puts nothing into the replay memory (only `add_experience` does),
+    /// and the same seed gives the same network.
+    #[test]
+    fn fitted_policies_reproduce_their_demonstrations() {
+        let env = swimmer();
+        let d = env.dims();
+        let (ns, na) = (d.dynamic + d.task, d.action);
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let states = random_states(&mut rng, 200, ns, 1.0);
+        // The demonstrated rule: every action component is 0.5 × the first state value.
+        let tuples: Vec<Transition> = states
+            .chunks(ns)
+            .map(|s| Transition {
+                s: s.to_vec(),
+                a: vec![0.5 * s[0]; na],
+                r: 0.0,
+                s2: s.to_vec(),
+                done: true,
+            })
+            .collect();
+        let fit = || {
+            let mut l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 9).unwrap();
+            l.fit_policy(&tuples, 60).unwrap();
+            l
+        };
+        let l = fit();
+        assert_eq!(l.replay.len(), 0);
+        assert_eq!(l.successes.len(), 0);
+        let mut ws = Workspace::default();
+        let a = policy_actions(&l.policy, &states, tuples.len(), &mut ws).unwrap();
+        let mse = a
+            .iter()
+            .zip(tuples.iter().flat_map(|t| t.a.iter()))
+            .map(|(x, y)| f64::from(x - y).powi(2))
+            .sum::<f64>()
+            / a.len() as f64;
+        // The rule's own variance is 0.25 / 3 ≈ 0.083 per component.
+        assert!(mse < 0.002, "{mse}");
+        assert_eq!(fit().policy.params, l.policy.params);
+        assert_eq!(l.policy_target.params, l.policy.params);
     }
 
     fn swimmer() -> Env {

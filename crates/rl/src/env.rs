@@ -321,20 +321,31 @@ impl Env {
             .iter()
             .zip(&self.scale)
             .zip(a)
-            .map(|((b, s), x)| b + s * (*x as f64).clamp(-2.0, 2.0))
+            .map(|((b, s), x)| b + s * f64::from(x.clamp(-ACTION_BOUND, ACTION_BOUND)))
             .collect()
     }
 
     /// Applies normalized action `a` for one control step.
     pub fn step(&mut self, a: &[f32]) -> Result<StepResult, SimError> {
+        self.step_observed(a, &mut |_, _| {})
+    }
+
+    /// [`Env::step`], calling `after_substep(k, sim)` after each simulation substep k = 1, 2, …
+    /// (recording an animation, for one).
+    pub fn step_observed(
+        &mut self,
+        a: &[f32],
+        after_substep: &mut dyn FnMut(usize, &mut Simulator),
+    ) -> Result<StepResult, SimError> {
         let target = self.target_pose(a);
         self.sim.set_action(&target)?;
         let mut torque_sq = 0.0;
         let mut penetration: f64 = 0.0;
         let x0 = root_position(&self.sim);
         let h0 = self.sim.center_of_mass().y;
-        for _ in 0..self.substeps {
+        for k in 1..=self.substeps {
             self.sim.step()?;
+            after_substep(k, &mut self.sim);
             torque_sq += self.sim.servo_torque.norm_squared();
             penetration = penetration.max(self.sim.obstacle_depth);
             if self.kind == TaskKind::Flight {
@@ -398,6 +409,9 @@ impl Env {
         })
     }
 }
+
+/// Bound of every action component in normalized action units ([`Env::step`] clips to it).
+pub const ACTION_BOUND: f32 = 2.0;
 
 /// Root (free joint) position.
 pub fn root_position(sim: &Simulator) -> Vector3<f64> {

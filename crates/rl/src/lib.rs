@@ -6,6 +6,7 @@ pub mod checkpoint;
 pub mod conv;
 pub mod dql;
 pub mod env;
+pub mod episode;
 pub mod mlp;
 pub mod obstacles;
 pub mod plot;

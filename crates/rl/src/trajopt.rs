@@ -27,6 +27,9 @@ pub struct TrajOptOptions {
     /// Initial CMA step size (normalized action units).
     pub sigma0: f64,
     pub seed: u64,
+    /// Offset poses cycled through, one per control step ([`expand`]); `None` = one per
+    /// keyframe slot (repeated every wingbeat), `Some(1)` = one offset held all episode.
+    pub slots: Option<usize>,
 }
 
 impl Default for TrajOptOptions {
@@ -38,6 +41,7 @@ impl Default for TrajOptOptions {
             robust_sigma: 0.3,
             sigma0: 0.5,
             seed: 1,
+            slots: None,
         }
     }
 }
@@ -77,10 +81,16 @@ pub fn straight_goal(env: &Env, distance: f64) -> Vector3<f64> {
     root_position(&e.sim) + Vector3::new(distance, 0.0, 0.0)
 }
 
-/// Expands compact parameters to per-step normalized actions.
+/// Offset poses of the compact parametrization: `slots`, or one per keyframe slot.
+pub fn slot_count(env: &Env, slots: Option<usize>) -> usize {
+    slots.unwrap_or(env.base.len()).max(1)
+}
+
+/// Expands compact parameters (offset poses, cycled one per control step) to per-step
+/// normalized actions.
 pub fn expand(env: &Env, theta: &[f64]) -> Vec<f32> {
     let na = env.dims().action;
-    let slots = env.base.len().max(1);
+    let slots = (theta.len() / na.max(1)).max(1);
     let mut out = Vec::with_capacity(env.horizon * na);
     for t in 0..env.horizon {
         let k = t % slots;
@@ -113,7 +123,7 @@ pub fn optimize(
     mut progress: impl FnMut(&Generation),
 ) -> Result<TrajOptResult, cma::CmaError> {
     let na = env.dims().action;
-    let dim = env.base.len().max(1) * na;
+    let dim = slot_count(env, opts.slots) * na;
     let copts = CmaOptions {
         popsize: Some(opts.popsize.max(2)),
         seed: opts.seed,
@@ -222,42 +232,42 @@ pub fn optimize(
     })
 }
 
+/// Alg. 5 for each of `goals` (seeds `opts.seed + i`), one after another, the rollouts of a
+/// generation in parallel: a set of physically valid trajectories over the task region, the
+/// initial experience of a learner that must fly to any target (§5.2.2 likewise optimizes a
+/// set of tasks before regressing a controller over them). `progress` gets each result.
+pub fn optimize_goals(
+    env: &Env,
+    goals: &[Vector3<f64>],
+    opts: &TrajOptOptions,
+    mut progress: impl FnMut(usize, &TrajOptResult),
+) -> Result<Vec<TrajOptResult>, cma::CmaError> {
+    let mut out = Vec::with_capacity(goals.len());
+    for (i, goal) in goals.iter().enumerate() {
+        let o = TrajOptOptions {
+            seed: opts.seed.wrapping_add(i as u64),
+            ..opts.clone()
+        };
+        let r = optimize(env, *goal, &o, |_| {})?;
+        progress(i, &r);
+        out.push(r);
+    }
+    Ok(out)
+}
+
+impl TrajOptResult {
+    /// Whether the nominal rollout ended on its target (a terminal success, not a fall).
+    pub fn reached(&self) -> bool {
+        !self.fell && self.tuples.last().is_some_and(|t| t.done)
+    }
+}
+
 type Recorded = (Vec<Transition>, Vec<[f64; 3]>, f64, bool);
 
 /// Nominal rollout of `actions` with its experience tuples and root path.
 pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
-    let mut e = env.clone();
-    let mut tuples = Vec::new();
-    let mut path = Vec::new();
-    let mut total = 0.0;
-    if e.reset(goal).is_err() {
-        return (tuples, path, -1e6, true);
-    }
-    let na = e.dims().action.max(1);
-    let mut s = Vec::new();
-    e.observe(&mut s);
-    for a in actions.chunks_exact(na) {
-        let Ok(r) = e.step(a) else {
-            return (tuples, path, -1e6, true);
-        };
-        let mut s2 = Vec::new();
-        e.observe(&mut s2);
-        total += r.reward;
-        let p = root_position(&e.sim);
-        path.push([p.x, p.y, p.z]);
-        tuples.push(Transition {
-            s: std::mem::take(&mut s),
-            a: a.to_vec(),
-            r: r.reward as f32,
-            s2: s2.clone(),
-            done: r.fell || r.reached,
-        });
-        s = s2;
-        if r.done {
-            return (tuples, path, total, r.fell);
-        }
-    }
-    (tuples, path, total, false)
+    let ep = crate::episode::open_loop(&mut env.clone(), goal, actions);
+    (ep.transitions, ep.root_path, ep.ret, ep.fell)
 }
 
 /// Fraction of `trials` rollouts of `actions`, every per-step action perturbed by N(0, σ²),
@@ -354,5 +364,47 @@ mod tests {
         let rr = optimize(&env, goal, &robust, |_| {}).unwrap();
         assert_eq!(rr.simulations, 2 * 4 * (3 + 1) + (3 + 1) + 1);
         assert!(!rr.fell);
+    }
+
+    /// A set of targets, each optimized with one offset pose held all flight: the actions are
+    /// the same at every step, no result is worse than the keyframes (the first candidate), and
+    /// a target on the keyframes' own path is reached where one far off it is not.
+    #[test]
+    fn goal_sets_are_optimized_with_a_held_offset() {
+        let dir = skeleton::data::workspace_root().join("assets/creatures");
+        let model = flight_sim::Model::load(&dir.join("dragon.json")).unwrap();
+        let kf = flight_sim::Keyframes::load(&dir.join("dragon.energetic.keyframes.json"), &model)
+            .unwrap();
+        let env = Env::flight(model, &kf, 4);
+        let na = env.dims().action;
+        // Where the keyframes take the root after two control steps (0.4 s).
+        let on_path = {
+            let mut e = env.clone();
+            let (_, fell) = episode_reward(&mut e, Vector3::zeros(), &vec![0.0; 2 * na]);
+            assert!(!fell);
+            root_position(&e.sim)
+        };
+        let far = straight_goal(&env, 0.0) + Vector3::new(0.0, 30.0, 40.0);
+        let opts = TrajOptOptions {
+            generations: 2,
+            popsize: 4,
+            robust_k: 0,
+            slots: Some(1),
+            ..TrajOptOptions::default()
+        };
+        let goals = [on_path, far];
+        let mut seen = Vec::new();
+        let rs = optimize_goals(&env, &goals, &opts, |i, _| seen.push(i)).unwrap();
+        assert_eq!(seen, [0, 1]);
+        for (r, g) in rs.iter().zip(&goals) {
+            assert_eq!(r.theta.len(), na);
+            assert_eq!(r.actions.len(), env.horizon * na);
+            assert!(r.actions.chunks(na).all(|a| a == &r.actions[..na]));
+            assert_eq!(r.simulations, 2 * 4 + 1 + 1);
+            let keyframes = episode_reward(&mut env.clone(), *g, &vec![0.0; env.horizon * na]).0;
+            assert!(r.reward >= keyframes - 1e-9, "{} < {keyframes}", r.reward);
+        }
+        assert!(rs[0].reached());
+        assert!(!rs[1].reached());
     }
 }

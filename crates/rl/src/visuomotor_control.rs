@@ -5,10 +5,10 @@
 //! and more obstacles — the motor policy still sees only its fixed number of closest ones, the
 //! student sees whatever the camera sees.
 
-use crate::dql::{ACTION_BOUND, EvalSummary, is_bounded, output_actions};
+use crate::dql::{EvalSummary, is_bounded, output_actions};
 use crate::env::{Env, root_position};
+use crate::episode::{self, Episode, Perturbation};
 use crate::mlp::{Mlp, MlpError, Workspace};
-use crate::trajopt::normal;
 use crate::vision::DepthCamera;
 use crate::visuomotor::{DistillData, VisuomotorNet, VisuomotorWorkspace};
 use flight_sim::aba::quat_at;
@@ -73,17 +73,6 @@ impl Controller<'_> {
     }
 }
 
-/// One episode's outcome.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Flight {
-    pub ret: f64,
-    pub min_distance: f64,
-    pub final_distance: f64,
-    pub fell: bool,
-    /// Some body's contact points entered an obstacle (Eq. 5.17 charged).
-    pub collided: bool,
-}
-
 /// Flies `controller` from the reset state to `goal` for one episode; `noise` adds per-step
 /// Gaussian exploration, and `record` receives (the first observation values, the camera's
 /// image, the controller's raw output on the clean observation) at every step — the data
@@ -92,54 +81,25 @@ fn fly(
     env: &mut Env,
     controller: Controller,
     goal: Vector3<f64>,
-    mut noise: Option<(&mut ChaCha8Rng, f32)>,
+    noise: Option<(&mut ChaCha8Rng, f32)>,
     mut record: Option<(&DepthCamera, &mut DistillData, usize)>,
-) -> Result<Flight, MlpError> {
+) -> Result<Episode, MlpError> {
     let mut ws = ControllerWorkspace::default();
-    let mut out = Flight {
-        ret: 0.0,
-        min_distance: f64::INFINITY,
-        final_distance: f64::INFINITY,
-        fell: false,
-        collided: false,
-    };
-    if env.reset(goal).is_err() {
-        out.fell = true;
-        return Ok(out);
-    }
-    let mut obs = Vec::new();
-    for _ in 0..env.horizon {
-        env.observe(&mut obs);
-        let raw = controller.output(env, &obs, &mut ws)?;
+    let actor = |_: usize, env: &Env, obs: &[f32]| {
+        let raw = controller.output(env, obs, &mut ws)?;
         if let Some((camera, data, n_other)) = record.as_mut() {
             data.other
                 .extend_from_slice(&obs[..(*n_other).min(obs.len())]);
             data.images.extend(camera_image(env, camera));
             data.targets.extend_from_slice(&raw);
         }
-        let mut a = output_actions(&raw, controller.bounded());
-        if let Some((rng, sigma)) = noise.as_mut() {
-            for x in a.iter_mut() {
-                *x += *sigma * normal(*rng);
-            }
-        }
-        for x in a.iter_mut() {
-            *x = x.clamp(-ACTION_BOUND, ACTION_BOUND);
-        }
-        let Ok(r) = env.step(&a) else {
-            out.fell = true;
-            break;
-        };
-        out.ret += r.reward;
-        out.collided |= env.last_penetration > 0.0;
-        if r.done {
-            out.fell = r.fell;
-            break;
-        }
-    }
-    out.min_distance = env.min_distance;
-    out.final_distance = (root_position(&env.sim) - goal).norm();
-    Ok(out)
+        Ok(output_actions(&raw, controller.bounded()))
+    };
+    let perturbation = Perturbation {
+        noise,
+        ..Perturbation::none()
+    };
+    episode::run(env, goal, actor, perturbation)
 }
 
 /// Data collection (thesis: the pre-trained policy flown in randomly initialised environments):
@@ -215,23 +175,15 @@ pub fn evaluate(
     goals: &[Vector3<f64>],
     success_radius: f64,
 ) -> Result<ObstacleEval, MlpError> {
-    let flights: Vec<Result<Flight, MlpError>> = goals
+    let flights: Vec<Result<Episode, MlpError>> = goals
         .par_iter()
         .map_init(|| env.clone(), |e, g| fly(e, controller, *g, None, None))
         .collect();
-    let flights: Vec<Flight> = flights.into_iter().collect::<Result<_, _>>()?;
-    let n = flights.len().max(1) as f64;
-    let mean = |f: &dyn Fn(&Flight) -> f64| flights.iter().map(f).sum::<f64>() / n;
+    let flights: Vec<Episode> = flights.into_iter().collect::<Result<_, _>>()?;
+    let collisions = flights.iter().filter(|f| f.collided).count();
     Ok(ObstacleEval {
-        summary: EvalSummary {
-            mean_return: mean(&|f| f.ret),
-            success_rate: mean(&|f| (f.min_distance <= success_radius) as u8 as f64),
-            mean_final_distance: mean(&|f| f.final_distance),
-            mean_min_distance: mean(&|f| f.min_distance),
-            falls: flights.iter().filter(|f| f.fell).count(),
-            episodes: flights.len(),
-        },
-        collision_rate: mean(&|f| f.collided as u8 as f64),
+        summary: EvalSummary::of(&flights, success_radius, true),
+        collision_rate: collisions as f64 / flights.len().max(1) as f64,
     })
 }
 
