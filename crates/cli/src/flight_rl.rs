@@ -598,6 +598,15 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             )
         })?;
         let env = train_env(args)?;
+        if env.kind != TaskKind::Flight {
+            let flight_only = [
+                ("--init-targets", args.init_targets > 0),
+                ("--imitate-success", args.imitate_success),
+            ];
+            if let Some((flag, _)) = flight_only.iter().find(|(_, set)| *set) {
+                bail!("{flag}: only for flight to targets (--creature), not a planar --task");
+            }
+        }
         let opts = DqlOptions {
             max_episodes: args.episodes,
             max_steps: args.budget_steps,

@@ -105,6 +105,15 @@ fn train_resume_eval_compare_on_the_swimmer() {
         rs,
         "--json",
     ];
+    // The target-reaching options are refused on a planar task, before any file is written.
+    for flag in [&["--init-targets", "2"][..], &["--imitate-success"][..]] {
+        let mut bad = base.to_vec();
+        bad.extend_from_slice(flag);
+        let run = choreo(&bad);
+        assert!(!run.status.success());
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(err.contains(flag[0]) && err.contains("planar"), "{err}");
+    }
     let r = ok(&base);
     assert_eq!(r["episodes"], 4);
     assert_eq!(r["finished_by"], "budget");
