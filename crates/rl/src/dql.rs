@@ -98,6 +98,19 @@ pub fn output_actions(y: &[f32], bounded: bool) -> Vec<f32> {
     }
 }
 
+/// Regression targets for a policy's raw outputs that give `actions` (the inverse of
+/// [`output_actions`]): a / A for a bounded network, kept inside tanh's open range.
+pub fn output_targets(actions: &[f32], bounded: bool) -> Vec<f32> {
+    if bounded {
+        actions
+            .iter()
+            .map(|v| (*v / ACTION_BOUND).clamp(-0.995, 0.995))
+            .collect()
+    } else {
+        actions.to_vec()
+    }
+}
+
 /// The DDPG actor gradient: writes into `g` the gradient with respect to π's parameters of
 /// L = −(1/n) Σᵢ Q(sᵢ, π(sᵢ)) (so that descending it ascends Q), chaining ∂Q/∂a through the
 /// squash da/du = A (1 − tanh² u) of a bounded policy; returns L.
@@ -502,12 +515,7 @@ impl Learner {
                 y.clear();
                 for t in chunk.iter().filter_map(|&i| tuples.get(i)) {
                     x.extend_from_slice(&t.s);
-                    if bounded {
-                        // Regress the squashed output onto a / A, inside tanh's open range.
-                        y.extend(t.a.iter().map(|v| (*v / ACTION_BOUND).clamp(-0.995, 0.995)));
-                    } else {
-                        y.extend_from_slice(&t.a);
-                    }
+                    y.extend(output_targets(&t.a, bounded));
                 }
                 self.policy.forward(&x, chunk.len(), &mut ws)?;
                 Mlp::mse_grad(&ws, &y, &mut d)?;
@@ -711,13 +719,7 @@ impl Learner {
             }
             let mut sb = Batch::default();
             self.successes.sample(self.opts.batch, rng, &mut sb);
-            let y: Vec<f32> = if is_bounded(&self.policy) {
-                sb.a.iter()
-                    .map(|v| (*v / ACTION_BOUND).clamp(-0.995, 0.995))
-                    .collect()
-            } else {
-                sb.a.clone()
-            };
+            let y = output_targets(&sb.a, is_bounded(&self.policy));
             self.policy.forward(&sb.s, sb.len, &mut ws)?;
             Mlp::mse_grad(&ws, &y, &mut d)?;
             self.policy.backward(&mut ws, &d, &mut g, None)?;

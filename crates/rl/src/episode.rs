@@ -30,7 +30,7 @@ pub struct Episode {
 impl Episode {
     /// Whether the episode ended on its target (a terminal success, not a fall).
     pub fn reached(&self) -> bool {
-        !self.fell && self.transitions.last().is_some_and(|t| t.done)
+        ended_on_target(self.fell, &self.transitions)
     }
 
     /// An episode that could not run (the reset state or the actor was rejected).
@@ -45,6 +45,12 @@ impl Episode {
             collided: false,
         }
     }
+}
+
+/// Whether a trajectory that `fell` (or not) ended on its target: its last tuple is terminal
+/// and not by a fall.
+pub fn ended_on_target(fell: bool, transitions: &[Transition]) -> bool {
+    !fell && transitions.last().is_some_and(|t| t.done)
 }
 
 /// What is added to the actor's actions: per-segment offsets (the evolutionary exploration's
@@ -85,13 +91,9 @@ pub fn run<E>(
     let na = env.dims().action;
     let mut held = vec![0.0f32; na];
     let mut ep = Episode {
-        transitions: Vec::new(),
-        root_path: Vec::new(),
         ret: 0.0,
         fell: false,
-        min_distance: f64::INFINITY,
-        final_distance: f64::INFINITY,
-        collided: false,
+        ..Episode::failed()
     };
     let mut s = Vec::new();
     env.observe(&mut s);

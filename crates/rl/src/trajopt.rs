@@ -258,7 +258,7 @@ pub fn optimize_goals(
 impl TrajOptResult {
     /// Whether the nominal rollout ended on its target (a terminal success, not a fall).
     pub fn reached(&self) -> bool {
-        !self.fell && self.tuples.last().is_some_and(|t| t.done)
+        crate::episode::ended_on_target(self.fell, &self.tuples)
     }
 }
 
