@@ -1,5 +1,6 @@
 //! Penalty contact with the ground plane y = height and with static spheres (obstacles):
-//! a spring-damper normal force on each contact point and regularized Coulomb friction.
+//! a spring-damper normal force on each contact point and regularized Coulomb friction
+//! (viscous below slip μ·F_n/damping, with the normal damper's coefficient, Coulomb above).
 
 use crate::aba::BodyScratch;
 use crate::model::{Body, Shape};
@@ -134,10 +135,15 @@ pub fn obstacle_depth(points: &[ContactPoint], sc: &BodyScratch, obstacles: &[Sp
     deepest
 }
 
+/// Normal spring-damper plus friction −v_t·min(μ·F_n/|v_t|, damping): Coulomb at speed,
+/// viscous near sticking. The viscous slope is capped at the normal damping coefficient
+/// because the penalty is explicit: an uncapped μ·F_n/ε slope (ε → 0) is far stiffer than
+/// damping·dt/m < 1 allows on a light body pressed into the ground, and blew up the
+/// stand-up humanoid's forearms under random actions.
 fn penalty(depth: f64, n: &Vector3<f64>, v: &Vector3<f64>, g: &Ground) -> Vector3<f64> {
     let vn = v.dot(n);
     let fn_ = (g.stiffness * depth - g.damping * vn).max(0.0);
     let vt = v - n * vn;
     let vt_norm = (vt.norm_squared() + 1e-4).sqrt();
-    n * fn_ - vt * (g.friction * fn_ / vt_norm)
+    n * fn_ - vt * (g.friction * fn_ / vt_norm).min(g.damping)
 }

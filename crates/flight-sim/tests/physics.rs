@@ -380,6 +380,47 @@ fn a_box_dropped_on_a_spherical_obstacle_comes_to_rest_on_top() {
 }
 
 #[test]
+fn a_box_sliding_on_the_ground_stops_after_the_coulomb_distance() {
+    // Kinetic friction μ·m·g decelerates it at μ·g: it stops after v²/(2μg). The viscous
+    // regime near sticking (slope capped at the normal damping) only starts below
+    // μ·(m g / 4)/damping ≈ 0.01 m/s per corner and adds no visible distance.
+    let json = r#"{"name": "crate", "bodies": [
+      {"name": "crate", "joint": {"type": "free"}, "offset": [0, 0.2, 0], "mass": 1,
+       "shape": {"box": [0.4, 0.4, 0.4]}}]}"#;
+    let model = Model::from_json(json, "crate.json").unwrap();
+    let ground = flight_sim::contact::Ground {
+        friction: 0.5,
+        ..flight_sim::contact::Ground::default()
+    };
+    let config = SimConfig {
+        environment: Environment {
+            aerodynamics: false,
+            ground: Some(ground),
+            ..Environment::air()
+        },
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(model, config);
+    sim.run(1000).unwrap();
+    let x0 = sim.state.q[0];
+    let v0 = 3.0;
+    // Free-joint velocity is in the body frame (ω, v); the box is unrotated.
+    sim.state.v[3] = v0;
+    sim.run(2000).unwrap();
+    let slid = sim.state.q[0] - x0;
+    let expect = v0 * v0 / (2.0 * 0.5 * 9.81);
+    assert!(
+        (slid - expect).abs() < 0.03 * expect,
+        "slid {slid:.3} m, Coulomb {expect:.3} m"
+    );
+    assert!(
+        sim.state.v[3].abs() < 0.02,
+        "still sliding at {}",
+        sim.state.v[3]
+    );
+}
+
+#[test]
 fn wrongly_sized_targets_are_an_error_not_a_panic() {
     let mut sim = tree_sim(Integrator::SemiImplicitEuler);
     sim.target = DVector::zeros(3);

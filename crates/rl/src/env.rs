@@ -480,6 +480,28 @@ pub fn rollout_open_loop(
 mod tests {
     use super::*;
 
+    /// Random bang-bang actions (each DoF ±1 at every control step) on the stand-up humanoid
+    /// lying on the ground: with friction's viscous slope uncapped, 18 of 20 such episodes
+    /// diverged within 0.2 s (a forearm pressed into the ground); now none does.
+    #[test]
+    fn the_standup_humanoid_survives_random_bang_bang_actions() {
+        use rand::{Rng, SeedableRng};
+        let mut env = Env::planar(TaskKind::Standup).unwrap();
+        let na = env.dims().action;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for episode in 0..10 {
+            env.reset(Vector3::zeros()).unwrap();
+            for t in 0..40 {
+                let a: Vec<f32> = (0..na)
+                    .map(|_| if rng.random::<bool>() { 1.0 } else { -1.0 })
+                    .collect();
+                if let Err(e) = env.step(&a) {
+                    panic!("episode {episode}, control step {t}: {e}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn swimmer_observation_and_reward_shapes() {
         let mut env = Env::planar(TaskKind::Swimmer).unwrap();
