@@ -158,6 +158,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 50)]
     #[serde(default = "default_updates")]
     pub updates_per_episode: usize,
+    /// Scale each iteration's updates by the control steps it simulated (per horizon), so
+    /// that methods compared on one step budget make the same updates per simulated step.
+    #[arg(long)]
+    #[serde(default)]
+    pub updates_follow_steps: bool,
     #[arg(long, default_value_t = 10)]
     pub eval_every: u64,
     #[arg(long, default_value_t = 10)]
@@ -626,6 +631,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             explore_sigma: args.explore_sigma,
             evo_sigma: args.evo_sigma,
             updates_per_episode: args.updates_per_episode,
+            updates_follow_steps: args.updates_follow_steps,
             cacla_sigmas: args.cacla_sigmas,
             imitate_success: args.imitate_success,
             ..DqlOptions::default()

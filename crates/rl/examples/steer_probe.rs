@@ -35,6 +35,8 @@ struct Outcome {
     reached: bool,
     ret: f64,
     min_distance: f64,
+    /// The goal relative to the start.
+    goal: Vector3<f64>,
 }
 
 /// Flies `env` to `goal` with `policy(env, t)` as the normalized action of step t.
@@ -64,6 +66,7 @@ fn fly(
         reached,
         ret,
         min_distance: env.min_distance,
+        goal: goal - p0,
     })
 }
 
@@ -339,4 +342,23 @@ fn report(what: &str, outs: &[Outcome]) {
         outs.len(),
         100.0 * ok as f64 / n
     );
+    // Reached / all by the goal's bearing (|azimuth|) and height.
+    let band = |lo: f64, hi: f64, h: fn(f64) -> bool| {
+        let inside: Vec<&Outcome> = outs
+            .iter()
+            .filter(|o| {
+                let az = o.goal.z.atan2(o.goal.x).abs();
+                az >= lo && az < hi && h(o.goal.y)
+            })
+            .collect();
+        let ok = inside.iter().filter(|o| o.reached).count();
+        format!("{ok}/{}", inside.len())
+    };
+    for (lo, hi) in [(0.0, 0.2), (0.2, 0.4), (0.4, 10.0)] {
+        println!(
+            "  |azimuth| {lo:.1}–{hi:.1} rad: below {} above {}",
+            band(lo, hi, |y| y < 0.0),
+            band(lo, hi, |y| y >= 0.0)
+        );
+    }
 }

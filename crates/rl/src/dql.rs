@@ -200,6 +200,14 @@ pub struct DqlOptions {
     /// as in self-imitation learning. Q still learns on every tuple.
     #[serde(default)]
     pub imitate_success: bool,
+    /// Minibatch updates follow the simulation budget: an iteration does
+    /// `updates_per_episode × (control steps it simulated) / horizon` updates, so every
+    /// method makes the same number of updates per simulated step and an equal-budget
+    /// comparison differs only in the experience it gathers. Off = Alg. 7's fixed count per
+    /// iteration, which gives an evolutionary iteration (evo_generations × evo_popsize
+    /// rollouts) the updates of one episode.
+    #[serde(default)]
+    pub updates_follow_steps: bool,
 }
 
 impl Default for DqlOptions {
@@ -229,6 +237,7 @@ impl Default for DqlOptions {
             explore_hold: 1,
             cacla_sigmas: 0.0,
             imitate_success: false,
+            updates_follow_steps: false,
         }
     }
 }
@@ -561,6 +570,7 @@ impl Learner {
         let strategy = self.strategy(&mut rng);
         let mut e = env.clone();
         let mut ws = Workspace::default();
+        let steps_before = self.steps;
         let episodes = match strategy {
             Strategy::Exploitation => {
                 vec![rollout(&mut e, &self.policy, &mut ws, goal, None, None, 1)]
@@ -594,7 +604,7 @@ impl Learner {
         for ep in &episodes {
             self.add_experience(&ep.transitions, ep.reached());
         }
-        for _ in 0..self.opts.updates_per_episode {
+        for _ in 0..self.update_count(self.steps - steps_before, env.horizon) {
             self.update(&mut rng)?;
         }
         self.episode += 1;
@@ -624,6 +634,17 @@ impl Learner {
             }
         }
         Ok(strategy)
+    }
+
+    /// Minibatch updates after an iteration that simulated `steps` control steps
+    /// ([`DqlOptions::updates_follow_steps`]).
+    fn update_count(&self, steps: u64, horizon: usize) -> usize {
+        let per_episode = self.opts.updates_per_episode;
+        if !self.opts.updates_follow_steps {
+            return per_episode;
+        }
+        let episodes = steps as f64 / horizon.max(1) as f64;
+        (per_episode as f64 * episodes).round() as usize
     }
 
     /// Alg. 6 lines 17–29: CMA-ES over per-step offsets around π, all intermediate
@@ -884,6 +905,34 @@ mod tests {
         e.observe(&mut s);
         let b = policy_actions(&lb.policy, &s, 1, &mut Workspace::default()).unwrap();
         assert!(b.iter().any(|x| *x != 0.0));
+    }
+
+    /// With `updates_follow_steps` an evolutionary iteration (4 generations × 8 rollouts of
+    /// the horizon) makes 32 episodes' worth of updates; an exploitation episode makes one
+    /// episode's worth either way, and without the option every iteration makes the fixed count.
+    #[test]
+    fn updates_can_follow_the_simulated_steps() {
+        let mut env = swimmer();
+        env.horizon = 10;
+        let updates = |ratio: [f64; 3], follow: bool| {
+            let opts = DqlOptions {
+                ratio,
+                updates_follow_steps: follow,
+                updates_per_episode: 4,
+                batch: 8,
+                eval_every: 0,
+                ..DqlOptions::default()
+            };
+            let mut l = Learner::new(&env, Method::EvoCacla, opts, 4).unwrap();
+            let strategy = l.iterate(&env).unwrap();
+            (strategy, l.steps, l.adam_q.t)
+        };
+        let evo = [0.0, 0.0, 1.0];
+        assert_eq!(updates(evo, false), (Strategy::EvoExploration, 320, 4));
+        assert_eq!(updates(evo, true), (Strategy::EvoExploration, 320, 4 * 32));
+        let exploit = [1.0, 0.0, 0.0];
+        assert_eq!(updates(exploit, false), (Strategy::Exploitation, 10, 4));
+        assert_eq!(updates(exploit, true), (Strategy::Exploitation, 10, 4));
     }
 
     /// CACLA's threshold: with an unreachable one π never learns while Q does; with the thesis'
