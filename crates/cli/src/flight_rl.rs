@@ -10,7 +10,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
 use rl::dql::{DqlOptions, Learner, Method, Strategy, evaluate_policy};
-use rl::env::{Env, TaskKind};
+use rl::env::{Env, TargetRegion, TaskKind};
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, write_png};
 use rl::trajopt::{self, TrajOptOptions};
@@ -111,6 +111,13 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0)]
     #[serde(default)]
     pub init_targets: usize,
+    /// Flight: where random targets are drawn, relative to the start and heading:
+    /// "DMIN,DMAX,AZIMUTH,HMIN,HMAX" (distance ahead in metres, azimuth half-range in radians,
+    /// height offset in metres); default 15,25,0.6,-4,4. Kept in the run, so `flight eval`
+    /// draws from the same region.
+    #[arg(long, value_parser = parse_target_region)]
+    #[serde(default)]
+    pub target_region: Option<TargetRegion>,
     /// Flight: CMA-ES generations per target of --init-targets.
     #[arg(long, default_value_t = 10)]
     #[serde(default = "default_init_target_generations")]
@@ -237,6 +244,31 @@ pub struct BenchMlpArgs {
     pub isa: Option<String>,
     #[arg(long)]
     pub json: bool,
+}
+
+/// Parses `--target-region` ("DMIN,DMAX,AZIMUTH,HMIN,HMAX").
+pub(crate) fn parse_target_region(text: &str) -> Result<TargetRegion, String> {
+    let values: Result<Vec<f64>, _> = text.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    let expected = "expected five finite numbers \"DMIN,DMAX,AZIMUTH,HMIN,HMAX\"";
+    let v = match values {
+        Ok(v) if v.len() == 5 && v.iter().all(|x| x.is_finite()) => v,
+        _ => return Err(format!("{expected}, got `{text}`")),
+    };
+    let [d0, d1, az, h0, h1] = [v[0], v[1], v[2], v[3], v[4]];
+    if !(0.0 <= d0 && d0 <= d1) {
+        return Err(format!("{expected} with 0 ≤ DMIN ≤ DMAX, got `{text}`"));
+    }
+    if !(0.0..=std::f64::consts::PI).contains(&az) {
+        return Err(format!("{expected} with 0 ≤ AZIMUTH ≤ π, got `{text}`"));
+    }
+    if h0 > h1 {
+        return Err(format!("{expected} with HMIN ≤ HMAX, got `{text}`"));
+    }
+    Ok(TargetRegion {
+        distance: (d0, d1),
+        azimuth: az,
+        height: (h0, h1),
+    })
 }
 
 fn flight_env(creature: &Path, keyframes: &str, horizon: usize) -> anyhow::Result<Env> {
@@ -529,6 +561,9 @@ pub(crate) fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
                 .as_deref()
                 .context("--keyframes is required with --creature")?;
             let mut env = flight_env(c, k, a.horizon)?;
+            if let Some(region) = a.target_region {
+                env.region = region;
+            }
             if a.obstacles > 0 {
                 let region = rl::obstacles::ObstacleRegion {
                     count: a.obstacles,
@@ -607,6 +642,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             let flight_only = [
                 ("--init-targets", args.init_targets > 0),
                 ("--imitate-success", args.imitate_success),
+                ("--target-region", args.target_region.is_some()),
             ];
             if let Some((flag, _)) = flight_only.iter().find(|(_, set)| *set) {
                 bail!("{flag}: only for flight to targets (--creature), not a planar --task");

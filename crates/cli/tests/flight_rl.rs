@@ -106,7 +106,11 @@ fn train_resume_eval_compare_on_the_swimmer() {
         "--json",
     ];
     // The target-reaching options are refused on a planar task, before any file is written.
-    for flag in [&["--init-targets", "2"][..], &["--imitate-success"][..]] {
+    for flag in [
+        &["--init-targets", "2"][..],
+        &["--imitate-success"][..],
+        &["--target-region", "4,8,1,-2,4"][..],
+    ] {
         let mut bad = base.to_vec();
         bad.extend_from_slice(flag);
         let run = choreo(&bad);
@@ -239,6 +243,56 @@ fn initial_targets_are_optimized_and_counted() {
     assert_eq!(r["episodes"], 0);
     let tuples = init["tuples"].as_u64().unwrap();
     assert!((2..=6).contains(&tuples), "{tuples}");
+}
+
+/// `--target-region` is checked, kept in the run and used by `flight eval`: with every
+/// target on the start, every evaluation flight starts on its target.
+#[test]
+fn target_regions_are_validated_and_kept_through_eval() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let rs = run.to_str().unwrap();
+    let creature = creatures().join("spore.json");
+    let train = |region: &str| {
+        choreo(&[
+            "flight",
+            "train",
+            "--creature",
+            creature.to_str().unwrap(),
+            "--keyframes",
+            "flap",
+            "--init-generations",
+            "0",
+            "--episodes",
+            "0",
+            "--horizon",
+            "3",
+            "--target-region",
+            region,
+            "--out",
+            rs,
+            "--json",
+        ])
+    };
+    for (bad, why) in [
+        ("1,2,3", "five finite numbers"),
+        ("5,4,0,0,0", "DMIN ≤ DMAX"),
+        ("4,8,4,0,0", "AZIMUTH ≤ π"),
+        ("4,8,1,2,-2", "HMIN ≤ HMAX"),
+    ] {
+        let r = train(bad);
+        assert!(!r.status.success());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains("--target-region") && err.contains(why),
+            "{err}"
+        );
+        assert!(!run.exists(), "nothing is written for a bad region");
+    }
+    assert!(train("0,0,0,0,0").status.success());
+    let e = ok(&["flight", "eval", rs, "--targets", "5", "--json"]);
+    assert_eq!(e["success_rate"], 1.0);
+    assert!(e["mean_min_distance"].as_f64().unwrap() < 1e-9, "{e}");
 }
 
 #[test]
