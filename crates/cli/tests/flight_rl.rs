@@ -20,6 +20,38 @@ fn ok(args: &[&str]) -> Value {
     serde_json::from_slice(&run.stdout).unwrap()
 }
 
+/// `choreo flight train` of the spore on its flap keyframes without the initial trajectory
+/// optimization, into `run`, with `extra` arguments.
+fn train_spore(run: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let creature = creatures().join("spore.json");
+    let mut args = vec![
+        "flight",
+        "train",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--keyframes",
+        "flap",
+        "--init-generations",
+        "0",
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    choreo(&args)
+}
+
+/// [`train_spore`] that must succeed; its JSON report.
+fn train_spore_ok(run: &std::path::Path, extra: &[&str]) -> Value {
+    let out = train_spore(run, extra);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 #[test]
 fn optimize_writes_both_trajectories_and_the_robustness_curve() {
     let out = tempfile::tempdir().unwrap();
@@ -211,28 +243,19 @@ fn bench_mlp_runs_the_scalar_reference_and_rejects_unknown_isas() {
 fn initial_targets_are_optimized_and_counted() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
-    let creature = creatures().join("spore.json");
-    let r = ok(&[
-        "flight",
-        "train",
-        "--creature",
-        creature.to_str().unwrap(),
-        "--keyframes",
-        "flap",
-        "--init-generations",
-        "0",
-        "--init-targets",
-        "2",
-        "--init-target-generations",
-        "1",
-        "--episodes",
-        "0",
-        "--horizon",
-        "3",
-        "--out",
-        run.to_str().unwrap(),
-        "--json",
-    ]);
+    let r = train_spore_ok(
+        &run,
+        &[
+            "--init-targets",
+            "2",
+            "--init-target-generations",
+            "1",
+            "--episodes",
+            "0",
+            "--horizon",
+            "3",
+        ],
+    );
     let init: Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("initial_targets.json")).unwrap())
             .unwrap();
@@ -252,27 +275,18 @@ fn target_regions_are_validated_and_kept_through_eval() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
     let rs = run.to_str().unwrap();
-    let creature = creatures().join("spore.json");
     let train = |region: &str| {
-        choreo(&[
-            "flight",
-            "train",
-            "--creature",
-            creature.to_str().unwrap(),
-            "--keyframes",
-            "flap",
-            "--init-generations",
-            "0",
-            "--episodes",
-            "0",
-            "--horizon",
-            "3",
-            "--target-region",
-            region,
-            "--out",
-            rs,
-            "--json",
-        ])
+        train_spore(
+            &run,
+            &[
+                "--episodes",
+                "0",
+                "--horizon",
+                "3",
+                "--target-region",
+                region,
+            ],
+        )
     };
     for (bad, why) in [
         ("1,2,3", "five finite numbers"),
@@ -300,28 +314,19 @@ fn obstacle_runs_keep_their_fields_through_eval() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
     let rs = run.to_str().unwrap();
-    let creature = creatures().join("spore.json");
-    let r = ok(&[
-        "flight",
-        "train",
-        "--creature",
-        creature.to_str().unwrap(),
-        "--keyframes",
-        "flap",
-        "--obstacles",
-        "3",
-        "--init-generations",
-        "0",
-        "--episodes",
-        "2",
-        "--horizon",
-        "4",
-        "--seed",
-        "5",
-        "--out",
-        rs,
-        "--json",
-    ]);
+    let r = train_spore_ok(
+        &run,
+        &[
+            "--obstacles",
+            "3",
+            "--episodes",
+            "2",
+            "--horizon",
+            "4",
+            "--seed",
+            "5",
+        ],
+    );
     assert_eq!(r["episodes"], 2);
     let cfg: Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
@@ -379,24 +384,7 @@ fn visuomotor_needs_a_run_trained_with_obstacles() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
     let rs = run.to_str().unwrap();
-    let creature = creatures().join("spore.json");
-    ok(&[
-        "flight",
-        "train",
-        "--creature",
-        creature.to_str().unwrap(),
-        "--keyframes",
-        "flap",
-        "--init-generations",
-        "0",
-        "--episodes",
-        "1",
-        "--horizon",
-        "2",
-        "--out",
-        rs,
-        "--json",
-    ]);
+    train_spore_ok(&run, &["--episodes", "1", "--horizon", "2"]);
     let r = choreo(&[
         "flight",
         "visuomotor",
