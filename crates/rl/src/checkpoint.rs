@@ -6,7 +6,7 @@ use crate::dql::{Learner, Strategy};
 use crate::env::Env;
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"CHRLCK02";
+const MAGIC: &[u8; 8] = b"CHRLCK03";
 
 /// Checkpoint errors, naming the file.
 #[derive(Debug, thiserror::Error)]
