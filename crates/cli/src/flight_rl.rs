@@ -115,7 +115,7 @@ pub struct TrainArgs {
     /// "DMIN,DMAX,AZIMUTH,HMIN,HMAX" (distance ahead in metres, azimuth half-range in radians,
     /// height offset in metres); default 15,25,0.6,-4,4. Kept in the run, so `flight eval`
     /// draws from the same region.
-    #[arg(long, value_parser = parse_target_region)]
+    #[arg(long, value_parser = str::parse::<TargetRegion>)]
     #[serde(default)]
     pub target_region: Option<TargetRegion>,
     /// Flight: CMA-ES generations per target of --init-targets.
@@ -244,31 +244,6 @@ pub struct BenchMlpArgs {
     pub isa: Option<String>,
     #[arg(long)]
     pub json: bool,
-}
-
-/// Parses `--target-region` ("DMIN,DMAX,AZIMUTH,HMIN,HMAX").
-pub(crate) fn parse_target_region(text: &str) -> Result<TargetRegion, String> {
-    let values: Result<Vec<f64>, _> = text.split(',').map(|p| p.trim().parse::<f64>()).collect();
-    let expected = "expected five finite numbers \"DMIN,DMAX,AZIMUTH,HMIN,HMAX\"";
-    let v = match values {
-        Ok(v) if v.len() == 5 && v.iter().all(|x| x.is_finite()) => v,
-        _ => return Err(format!("{expected}, got `{text}`")),
-    };
-    let [d0, d1, az, h0, h1] = [v[0], v[1], v[2], v[3], v[4]];
-    if !(0.0 <= d0 && d0 <= d1) {
-        return Err(format!("{expected} with 0 ≤ DMIN ≤ DMAX, got `{text}`"));
-    }
-    if !(0.0..=std::f64::consts::PI).contains(&az) {
-        return Err(format!("{expected} with 0 ≤ AZIMUTH ≤ π, got `{text}`"));
-    }
-    if h0 > h1 {
-        return Err(format!("{expected} with HMIN ≤ HMAX, got `{text}`"));
-    }
-    Ok(TargetRegion {
-        distance: (d0, d1),
-        azimuth: az,
-        height: (h0, h1),
-    })
 }
 
 fn flight_env(creature: &Path, keyframes: &str, horizon: usize) -> anyhow::Result<Env> {

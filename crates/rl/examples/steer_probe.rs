@@ -85,15 +85,9 @@ fn main() -> Res<()> {
     let kf = flight_sim::Keyframes::load(&kf_path, &model)?;
     let mut env = Env::flight(model, &kf, steps);
     if let Ok(r) = std::env::var("REGION") {
-        let v = numbers(&r)?;
-        let [d0, d1, az, h0, h1] = v[..] else {
-            return Err("REGION: expected dmin,dmax,azimuth,hmin,hmax".into());
-        };
-        env.region = TargetRegion {
-            distance: (d0, d1),
-            azimuth: az,
-            height: (h0, h1),
-        };
+        env.region = r
+            .parse::<TargetRegion>()
+            .map_err(|e| format!("REGION: {e}"))?;
     }
     let na = env.dims().action;
     let far = Vector3::new(1e3, 0.0, 0.0);

@@ -68,6 +68,38 @@ pub struct TargetRegion {
     pub height: (f64, f64),
 }
 
+/// "DMIN,DMAX,AZIMUTH,HMIN,HMAX": distance ahead (m), azimuth half-range (rad), height
+/// offset (m); 0 ≤ DMIN ≤ DMAX, 0 ≤ AZIMUTH ≤ π, HMIN ≤ HMAX.
+impl std::str::FromStr for TargetRegion {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let values: Result<Vec<f64>, _> =
+            text.split(',').map(|p| p.trim().parse::<f64>()).collect();
+        let expected = "expected five finite numbers \"DMIN,DMAX,AZIMUTH,HMIN,HMAX\"";
+        let [d0, d1, az, h0, h1] = match values.as_deref() {
+            Ok(&[d0, d1, az, h0, h1]) if [d0, d1, az, h0, h1].iter().all(|x| x.is_finite()) => {
+                [d0, d1, az, h0, h1]
+            }
+            _ => return Err(format!("{expected}, got `{text}`")),
+        };
+        if !(0.0 <= d0 && d0 <= d1) {
+            return Err(format!("{expected} with 0 ≤ DMIN ≤ DMAX, got `{text}`"));
+        }
+        if !(0.0..=std::f64::consts::PI).contains(&az) {
+            return Err(format!("{expected} with 0 ≤ AZIMUTH ≤ π, got `{text}`"));
+        }
+        if h0 > h1 {
+            return Err(format!("{expected} with HMIN ≤ HMAX, got `{text}`"));
+        }
+        Ok(TargetRegion {
+            distance: (d0, d1),
+            azimuth: az,
+            height: (h0, h1),
+        })
+    }
+}
+
 impl Default for TargetRegion {
     fn default() -> Self {
         TargetRegion {
@@ -479,6 +511,25 @@ pub fn rollout_open_loop(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn target_regions_parse_from_text() {
+        assert_eq!(
+            "15, 25,0.6,-4,4".parse::<TargetRegion>(),
+            Ok(TargetRegion::default())
+        );
+        for (bad, why) in [
+            ("15,25,0.6,-4", "five finite"),
+            ("15,25,0.6,-4,inf", "five finite"),
+            ("25,15,0.6,-4,4", "DMIN ≤ DMAX"),
+            ("-1,15,0.6,-4,4", "DMIN ≤ DMAX"),
+            ("15,25,3.5,-4,4", "AZIMUTH ≤ π"),
+            ("15,25,0.6,4,-4", "HMIN ≤ HMAX"),
+        ] {
+            let e = bad.parse::<TargetRegion>().unwrap_err();
+            assert!(e.contains(why) && e.contains(bad), "{bad}: {e}");
+        }
+    }
 
     /// Random bang-bang actions (each DoF ±1 at every control step) on the stand-up humanoid
     /// lying on the ground: with friction's viscous slope uncapped, 18 of 20 such episodes
