@@ -89,6 +89,7 @@ fn shadow_triangle(args: &DemoArgs) -> Result<()> {
             stage: None,
             settings: None,
             actors: "auto".to_owned(),
+            max_actors: shadow_theatre::solver::SolveOptions::default().max_actors,
             trials: 2,
             seed: 1,
             generations: 250,

@@ -41,6 +41,9 @@ pub struct SearchArgs {
     /// Actor count, or `auto` (Strategy 5: from the target's size).
     #[arg(long, default_value = "auto")]
     pub actors: String,
+    /// Most actors Strategy 5, the cast and the added-actor refinement may use.
+    #[arg(long, default_value_t = SolveOptions::default().max_actors)]
+    pub max_actors: usize,
     /// CMA-ES trials with different seeds; the best is kept.
     #[arg(long, default_value_t = 2)]
     pub trials: usize,
@@ -117,10 +120,18 @@ impl SearchArgs {
                     .with_context(|| format!("--actors {n}: expected a positive count or auto"))?,
             ),
         };
+        if self.max_actors == 0 || actors.is_some_and(|n| n > self.max_actors) {
+            anyhow::bail!(
+                "--max-actors {}: expected at least 1 and at least --actors {}",
+                self.max_actors,
+                self.actors
+            );
+        }
         let body = load_body(self.body.as_deref())?;
         let lod = shadow_raster::decimate(&body, self.lod)?;
         let opts = SolveOptions {
             actors,
+            max_actors: self.max_actors,
             trials: self.trials,
             seed: self.seed,
             generations: self.generations,

@@ -93,6 +93,41 @@ fn render_names_the_bad_input() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("actors: expected at least one actor"));
 }
 
+/// Actor counts the search cannot honour are refused before anything is loaded or written.
+#[test]
+fn solve_refuses_impossible_actor_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let target = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/targets/triangle_filled.png");
+    for (actors, max, expect) in [
+        ("auto", "0", "--max-actors 0: expected at least 1"),
+        (
+            "9",
+            "8",
+            "--max-actors 8: expected at least 1 and at least --actors 9",
+        ),
+        ("0", "8", "--actors 0: expected a positive count or auto"),
+    ] {
+        let o = choreo(&[
+            "shadow",
+            "solve",
+            "--target",
+            target.to_str().unwrap(),
+            "--actors",
+            actors,
+            "--max-actors",
+            max,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success());
+        assert!(err.contains(expect), "{err}");
+    }
+    assert!(!out.exists(), "nothing is written on bad input");
+}
+
 #[test]
 fn bench_is_deterministic_across_threads_and_backends() {
     let run = |extra: &[&str]| {

@@ -42,7 +42,7 @@ impl Default for SolveOptions {
     fn default() -> Self {
         Self {
             actors: None,
-            max_actors: 6,
+            max_actors: 8,
             trials: 2,
             seed: 1,
             generations: 250,
@@ -749,6 +749,24 @@ pub fn optimize_from(
     Ok((x, e, search.evaluations))
 }
 
+/// Block coordinate descent on its own (the trials of a cast or of a grown cast): `sweeps`
+/// passes of CMA-ES over one actor's coordinates at a time, then one run over all at a small
+/// step; returns the best point, its energy and the evaluations spent.
+pub fn block_sweeps(
+    problem: &Problem,
+    backend: &mut dyn ShadowBackend,
+    x0: &[f64],
+    actors: usize,
+    generations: u64,
+    sweeps: usize,
+    seed: u64,
+) -> Result<(Vec<f64>, f64, u64), SolveError> {
+    let mut quiet = |_: &Progress<'_>| {};
+    let mut search = Search::new(problem, backend, &mut quiet, None, None);
+    let (x, e) = search.block_sweeps(x0, actors, generations, sweeps, seed)?;
+    Ok((x, e, search.evaluations))
+}
+
 /// The third refinement on its own: `x` (with `actors` actors, scored as `eval`) plus one actor
 /// placed where the target is most uncovered; returns the grown coordinates.
 pub fn add_actor(
@@ -837,9 +855,6 @@ pub fn solve(
         None => None,
     };
     let mut x0 = search.initial(actors);
-    // Step size of the full runs: wide from the row of rest poses, narrower from a cast or once
-    // an actor was added to a solved cast (its new actor is placed by a reduced run first).
-    let mut sigma = 1.0;
     let mut first = true;
     loop {
         let free = vec![true; x0.len()];
@@ -868,9 +883,13 @@ pub fn solve(
                     }
                     search.block_sweeps(&start, actors, opts.generations, 2, seed)?
                 }
+                // An actor was just added to a solved cast: one sweep actor by actor (a run over
+                // all actors' coordinates at once barely moves from its start at this size).
+                None if !first => search.block_sweeps(&x0, actors, opts.generations, 1, seed)?,
+                // The row of rest poses (Fig. 3.5a): a wide run over all actors.
                 None => {
                     let run = Run {
-                        sigma,
+                        sigma: 1.0,
                         generations: opts.generations,
                         seed,
                     };
@@ -965,7 +984,8 @@ pub fn solve(
         let with = stamps.as_ref().map(|(set, c, _)| (set, *c));
         x0 = search.add_actor(&x, &eval, actors, opts.refine_generations, seed, with)?;
         actors += 1;
-        sigma = 0.5;
+        let placed = search.evaluate_one(&x0, actors, &full)?;
+        steps.push(step("new actor", actors, &placed, search.evaluations));
         best = None;
     }
 }

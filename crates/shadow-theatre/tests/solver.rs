@@ -7,7 +7,8 @@ use shadow_raster::stage::Stage;
 use shadow_raster::target::{Mask, Target, TargetOptions};
 use shadow_theatre::energy::{EnergyWeights, Problem};
 use shadow_theatre::solver::{
-    add_actor, mismatch_parts, occluded_chains, reduced_cma, strategy5_actor_count,
+    add_actor, block_sweeps, mismatch_parts, occluded_chains, optimize_from, reduced_cma,
+    strategy5_actor_count,
 };
 use skeleton::ForwardKinematics;
 use skeleton::mesh::SkinnedMesh;
@@ -193,5 +194,65 @@ fn an_added_actor_fills_the_target_part_no_one_covers() {
         grown[p.space.dims()] > 0.0,
         "new actor at x = {}",
         grown[p.space.dims()]
+    );
+}
+
+/// After an actor joins, the search goes on actor by actor: from the grown cast, one sweep of
+/// block coordinate descent ends lower than a run over every coordinate at once with as many
+/// evaluations (the old trial of a grown cast).
+#[test]
+fn a_grown_cast_is_settled_actor_by_actor() {
+    let body = body();
+    let lod = shadow_raster::decimate(&body, 1500).unwrap();
+    let stage = small_stage();
+    let mut cpu = CpuBackend::new();
+    let pi = std::f64::consts::PI;
+    let empty = problem_for(Mask::new(96, 96), &stage, &body, &lod);
+    let space = &empty.space;
+    let dims = space.dims();
+    let arm = space
+        .joint_offset(space.skeleton.find("RightArm").unwrap())
+        .unwrap();
+    let raise = DQuat::from_axis_angle(DVec3::Z, -1.2)
+        .to_scaled_axis()
+        .to_array();
+    // Target: two actors, each with the right arm raised sideways.
+    let mut both = space.rest_params(-0.6, 1.5, pi);
+    both.extend(space.rest_params(0.6, 1.5, pi));
+    for a in 0..2 {
+        both[a * dims + arm..a * dims + arm + 3].copy_from_slice(&raise);
+    }
+    let target = shadow_of_cast(&empty, &mut cpu, &both, 2);
+    let p = problem_for(target, &stage, &body, &lod);
+    // The cast so far: one actor in the left shadow with its arm down; a second joins.
+    let one = p.space.rest_params(-0.6, 1.5, pi);
+    let before = p.evaluate(&mut cpu, &[&one], 1, &ALL).unwrap().remove(0);
+    let grown = add_actor(&p, &mut cpu, &one, &before, 1, 30, 5).unwrap();
+    let start = p.evaluate(&mut cpu, &[&grown], 2, &ALL).unwrap().remove(0);
+    let (xs, es, spent) = block_sweeps(&p, &mut cpu, &grown, 2, 60, 1, 7).unwrap();
+    // The same number of λ = 40 generations over all coordinates at σ 0.5.
+    let generations = spent / 40;
+    let zero = |_: &[shadow_theatre::actor::PlacedActor]| 0.0;
+    let mut quiet = |_: &shadow_theatre::solver::Progress<'_>| {};
+    let (_, ef, _) = optimize_from(
+        &p,
+        &mut cpu,
+        &grown,
+        2,
+        0.5,
+        generations,
+        7,
+        &zero,
+        &mut quiet,
+    )
+    .unwrap();
+    assert!(es < start.energy, "{es} vs start {}", start.energy);
+    assert!(es < ef, "sweep {es} vs one run over all {ef}");
+    let after = p.evaluate(&mut cpu, &[&xs], 2, &ALL).unwrap().remove(0);
+    assert!(
+        after.terms.iou > start.terms.iou,
+        "IoU {} → {}",
+        start.terms.iou,
+        after.terms.iou
     );
 }
