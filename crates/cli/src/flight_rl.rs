@@ -49,7 +49,8 @@ pub struct OptimizeArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Also optimize the other variant (plain vs robust) with the same budget and write the
-    /// survival-vs-perturbation curves of both (robustness.csv / robustness.png).
+    /// survival-vs-perturbation curves of both (robustness.csv / robustness.png, and the share
+    /// that does not fall: robustness_upright.png).
     #[arg(long)]
     pub robustness_curve: bool,
     /// Perturbed rollouts per perturbation size for the curve.
@@ -290,6 +291,8 @@ struct RobustnessRow {
     sigma: f32,
     survival_plain: f64,
     survival_robust: f64,
+    upright_plain: f64,
+    upright_robust: f64,
 }
 
 fn optimize_once(
@@ -401,55 +404,60 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
         let pb = bar(sigmas.len() as u64, "robustness");
         for (i, &s) in sigmas.iter().enumerate() {
             let seed = args.seed.wrapping_add(1000 + i as u64);
+            let rate = |actions: &[f32]| {
+                trajopt::survival_rate(&env, goal, actions, s, args.trials, args.radius, seed)
+            };
+            let (p, r) = (rate(&plain.actions), rate(&robust.actions));
             rows.push(RobustnessRow {
                 sigma: s,
-                survival_plain: trajopt::survival_rate(
-                    &env,
-                    goal,
-                    &plain.actions,
-                    s,
-                    args.trials,
-                    args.radius,
-                    seed,
-                ),
-                survival_robust: trajopt::survival_rate(
-                    &env,
-                    goal,
-                    &robust.actions,
-                    s,
-                    args.trials,
-                    args.radius,
-                    seed,
-                ),
+                survival_plain: p.survived,
+                survival_robust: r.survived,
+                upright_plain: p.upright,
+                upright_robust: r.upright,
             });
             pb.inc(1);
         }
         pb.finish_and_clear();
-        let mut csv = String::from("sigma,survival_plain,survival_robust\n");
+        let mut csv =
+            String::from("sigma,survival_plain,survival_robust,upright_plain,upright_robust\n");
         for r in &rows {
             csv.push_str(&format!(
-                "{},{},{}\n",
-                r.sigma, r.survival_plain, r.survival_robust
+                "{},{},{},{},{}\n",
+                r.sigma, r.survival_plain, r.survival_robust, r.upright_plain, r.upright_robust
             ));
         }
         skeleton::atomic::write_atomic(&args.out.join("robustness.csv"), csv.as_bytes())?;
-        let series = vec![
-            Series {
-                points: rows
-                    .iter()
-                    .map(|r| (r.sigma as f64, r.survival_plain))
-                    .collect(),
-                color: PALETTE[1],
-            },
-            Series {
-                points: rows
-                    .iter()
-                    .map(|r| (r.sigma as f64, r.survival_robust))
-                    .collect(),
-                color: PALETTE[0],
-            },
-        ];
-        write_png(&args.out.join("robustness.png"), &series).map_err(anyhow::Error::msg)?;
+        // Red = plain, blue = robust; survival, then the share that does not fall.
+        let curves = |pick: fn(&RobustnessRow) -> (f64, f64)| {
+            let points = |k: usize| -> Vec<(f64, f64)> {
+                rows.iter()
+                    .map(|r| {
+                        let (p, q) = pick(r);
+                        (r.sigma as f64, if k == 0 { p } else { q })
+                    })
+                    .collect()
+            };
+            vec![
+                Series {
+                    points: points(0),
+                    color: PALETTE[1],
+                },
+                Series {
+                    points: points(1),
+                    color: PALETTE[0],
+                },
+            ]
+        };
+        write_png(
+            &args.out.join("robustness.png"),
+            &curves(|r| (r.survival_plain, r.survival_robust)),
+        )
+        .map_err(anyhow::Error::msg)?;
+        write_png(
+            &args.out.join("robustness_upright.png"),
+            &curves(|r| (r.upright_plain, r.upright_robust)),
+        )
+        .map_err(anyhow::Error::msg)?;
         robustness = Some(rows);
     }
     let last = main.root_path.last().copied().unwrap_or([0.0; 3]);

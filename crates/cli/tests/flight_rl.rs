@@ -81,8 +81,9 @@ fn optimize_writes_both_trajectories_and_the_robustness_curve() {
     ]);
     assert_eq!(r["creature"], "spore");
     // 2 generations × 4 samples × (2 neighbours + 1 unperturbed), the keyframes likewise, the
+    // 4 finalists and the final mean re-estimated over 4 × 2 neighbours and unperturbed, the
     // final nominal rollout.
-    assert_eq!(r["simulations"], 28);
+    assert_eq!(r["simulations"], 27 + 5 * 9 + 1);
     // The goal is 20 m straight ahead of the start; 3 control steps (0.6 s) of a hovering
     // spore do not get there.
     assert_eq!(r["goal"][0], 20.0);
@@ -91,9 +92,11 @@ fn optimize_writes_both_trajectories_and_the_robustness_curve() {
     let rows = r["robustness"].as_array().unwrap();
     assert_eq!(rows[0]["sigma"], 0.0);
     for row in rows {
-        for k in ["survival_plain", "survival_robust"] {
-            let v = row[k].as_f64().unwrap();
-            assert!((0.0..=1.0).contains(&v));
+        for variant in ["plain", "robust"] {
+            let survived = row[format!("survival_{variant}")].as_f64().unwrap();
+            let upright = row[format!("upright_{variant}")].as_f64().unwrap();
+            // A rollout that survives did not fall.
+            assert!((0.0..=upright).contains(&survived) && upright <= 1.0);
         }
     }
     for f in [
@@ -101,6 +104,7 @@ fn optimize_writes_both_trajectories_and_the_robustness_curve() {
         "plain.json",
         "robust.tuples.bin",
         "robustness.png",
+        "robustness_upright.png",
         "robustness.csv",
         "trajectory.png",
         "trajectory_top.png",

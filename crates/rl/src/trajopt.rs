@@ -2,9 +2,13 @@
 //! initial action sequence; CMA-ES maximises the episode reward (Eq. 5.14) over a compact
 //! parametrization of it — one offset pose per keyframe slot, repeated every wingbeat — and,
 //! for optimization under uncertainty, each candidate's reward is the mean over K neighbours
-//! whose per-step actions are perturbed by N(0, diag σ²) (Alg. 5 line 6 replaced). Rollouts of
-//! a generation run in parallel (rayon). The result is a physically valid trajectory and its
-//! experience tuples.
+//! whose per-step actions are perturbed by N(0, diag σ²) (Alg. 5 line 6 replaced). Two
+//! variance controls not in the thesis: the K perturbations of a generation are shared by all
+//! its candidates (common random numbers, so candidates are ranked on the same noise), and the
+//! result is chosen among the best candidates seen and the final mean by a fresh estimate over
+//! [`FINAL_NEIGHBOURS`] × K neighbours (the best-ever K-sample estimate is biased upward by
+//! the luckiest draw). Rollouts of a generation run in parallel (rayon). The result is a
+//! physically valid trajectory and its experience tuples.
 
 use crate::env::{Env, root_position};
 use crate::replay::Transition;
@@ -14,6 +18,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
+
+/// Candidates kept for the final choice under uncertainty (besides the final CMA-ES mean).
+pub const FINALISTS: usize = 4;
+/// The final choice estimates each finalist's expected reward over this many × K neighbours.
+pub const FINAL_NEIGHBOURS: usize = 4;
 
 /// Trajectory optimization settings (thesis: 100 generations × 8 samples × 10 neighbours).
 #[derive(Debug, Clone, PartialEq)]
@@ -142,49 +151,16 @@ pub fn optimize(
     let k = opts.robust_k.max(1);
     let mut history = Vec::new();
     let mut simulations = 0u64;
-    // The keyframes themselves (the initial mean) are the first candidate: the result is never
-    // worse than the user's animation. Under uncertainty each candidate also gets one
-    // unperturbed rollout: its expected reward stays the mean over the K neighbours, but the
-    // result is the best candidate whose own (nominal) trajectory does not fall, if any does.
-    let mut best: Option<(bool, f64, Vec<f64>)> = None;
+    // Best first: (nominal rollout stands, estimated reward, θ).
+    let mut finalists: Vec<(bool, f64, Vec<f64>)> = Vec::new();
     for generation in 0..opts.generations {
         let mut pop: Vec<Vec<f64>> = es.ask().iter().map(|x| x.to_vec()).collect();
         if generation == 0 {
             pop.push(vec![0.0; dim]);
         }
-        // Perturbed neighbours drawn on this thread (deterministic), evaluated in parallel;
-        // the flag marks the nominal rollout.
-        let mut jobs: Vec<(usize, Vec<f32>, bool)> = Vec::with_capacity(pop.len() * (k + 1));
-        for (j, x) in pop.iter().enumerate() {
-            let base = expand(env, x);
-            if opts.robust_k > 0 {
-                jobs.push((j, base.clone(), true));
-            }
-            for _ in 0..k {
-                let mut a = base.clone();
-                if opts.robust_k > 0 {
-                    for v in &mut a {
-                        *v += opts.robust_sigma * normal(&mut rng);
-                    }
-                }
-                jobs.push((j, a, opts.robust_k == 0));
-            }
-        }
-        let rewards: Vec<(f64, bool)> = jobs
-            .par_iter()
-            .map_init(|| env.clone(), |e, (_, a, _)| episode_reward(e, goal, a))
-            .collect();
-        simulations += jobs.len() as u64;
-        let mut expected = vec![0.0; pop.len()];
-        let mut nominal_ok = vec![false; pop.len()];
-        for ((j, _, nominal), (r, fell)) in jobs.iter().zip(&rewards) {
-            if *nominal {
-                nominal_ok[*j] = !fell;
-            }
-            if opts.robust_k == 0 || !nominal {
-                expected[*j] += r / k as f64;
-            }
-        }
+        let noise = perturbations(&mut rng, opts, env.horizon * env.dims().action, k);
+        let (expected, nominal_ok) = estimate(env, goal, &pop, &noise);
+        simulations += (pop.len() * (noise.len() + usize::from(opts.robust_k > 0))) as u64;
         let n_ask = if generation == 0 {
             pop.len() - 1
         } else {
@@ -192,22 +168,13 @@ pub fn optimize(
         };
         let fitness: Vec<f64> = expected[..n_ask].iter().map(|r| -r).collect();
         es.tell(&fitness)?;
-        let better = |a: (bool, f64), b: (bool, f64)| a.0 && !b.0 || (a.0 == b.0 && a.1 > b.1);
-        let mut gbest_j = 0;
-        for j in 1..pop.len() {
-            if better(
-                (nominal_ok[j], expected[j]),
-                (nominal_ok[gbest_j], expected[gbest_j]),
-            ) {
-                gbest_j = j;
+        for (j, x) in pop.iter().enumerate() {
+            let c = (nominal_ok[j], expected[j], x.clone());
+            let at = finalists.partition_point(|f| better((f.0, f.1), (c.0, c.1)));
+            if at < FINALISTS.max(1) {
+                finalists.insert(at, c);
+                finalists.truncate(FINALISTS.max(1));
             }
-        }
-        let gbest = (nominal_ok[gbest_j], expected[gbest_j]);
-        if best
-            .as_ref()
-            .is_none_or(|(ok, r, _)| better(gbest, (*ok, *r)))
-        {
-            best = Some((gbest.0, gbest.1, pop[gbest_j].clone()));
         }
         let g = Generation {
             generation,
@@ -217,7 +184,32 @@ pub fn optimize(
         progress(&g);
         history.push(g);
     }
-    let theta = best.map(|b| b.2).unwrap_or_else(|| vec![0.0; dim]);
+    let best = if opts.robust_k > 0 {
+        // A fresh, larger estimate for the finalists and the final mean, on shared noise.
+        let mut pool: Vec<Vec<f64>> = finalists.into_iter().map(|f| f.2).collect();
+        pool.push(es.mean());
+        let noise = perturbations(
+            &mut rng,
+            opts,
+            env.horizon * env.dims().action,
+            k * FINAL_NEIGHBOURS,
+        );
+        let (expected, nominal_ok) = estimate(env, goal, &pool, &noise);
+        simulations += (pool.len() * (noise.len() + 1)) as u64;
+        let mut pick = 0;
+        for j in 1..pool.len() {
+            if better(
+                (nominal_ok[j], expected[j]),
+                (nominal_ok[pick], expected[pick]),
+            ) {
+                pick = j;
+            }
+        }
+        pool.into_iter().nth(pick)
+    } else {
+        finalists.into_iter().next().map(|f| f.2)
+    };
+    let theta = best.unwrap_or_else(|| vec![0.0; dim]);
     let actions = expand(env, &theta);
     let (tuples, root_path, reward, fell) = record(env, goal, &actions);
     Ok(TrajOptResult {
@@ -236,6 +228,73 @@ pub fn optimize(
 /// generation in parallel: a set of physically valid trajectories over the task region, the
 /// initial experience of a learner that must fly to any target (§5.2.2 likewise optimizes a
 /// set of tasks before regressing a controller over them). `progress` gets each result.
+/// Whether `a` = (nominal rollout stands, estimated reward) ranks above `b`.
+fn better(a: (bool, f64), b: (bool, f64)) -> bool {
+    a.0 && !b.0 || (a.0 == b.0 && a.1 > b.1)
+}
+
+/// The per-step action perturbations of the neighbours, shared by every candidate they are
+/// applied to: `k` draws of N(0, σ²) per action entry, or one zero perturbation for plain
+/// CMA-ES.
+fn perturbations(
+    rng: &mut ChaCha8Rng,
+    opts: &TrajOptOptions,
+    len: usize,
+    k: usize,
+) -> Vec<Vec<f32>> {
+    if opts.robust_k == 0 {
+        return vec![vec![0.0; len]];
+    }
+    (0..k)
+        .map(|_| (0..len).map(|_| opts.robust_sigma * normal(rng)).collect())
+        .collect()
+}
+
+/// Each candidate's mean reward over `noise` (Alg. 5 line 6 replaced) and whether its
+/// unperturbed rollout stands (with a single zero perturbation, the nominal rollout is that
+/// one).
+fn estimate(
+    env: &Env,
+    goal: Vector3<f64>,
+    pop: &[Vec<f64>],
+    noise: &[Vec<f32>],
+) -> (Vec<f64>, Vec<bool>) {
+    let plain = noise.len() == 1 && noise.iter().flatten().all(|v| *v == 0.0);
+    let mut jobs: Vec<(usize, Option<&[f32]>)> = Vec::new();
+    for j in 0..pop.len() {
+        if !plain {
+            jobs.push((j, None));
+        }
+        jobs.extend(noise.iter().map(|n| (j, Some(n.as_slice()))));
+    }
+    let rewards: Vec<(f64, bool)> = jobs
+        .par_iter()
+        .map_init(
+            || env.clone(),
+            |e, (j, n)| {
+                let mut a = pop.get(*j).map_or_else(Vec::new, |x| expand(e, x));
+                if let Some(n) = n {
+                    for (v, d) in a.iter_mut().zip(n.iter()) {
+                        *v += d;
+                    }
+                }
+                episode_reward(e, goal, &a)
+            },
+        )
+        .collect();
+    let mut expected = vec![0.0; pop.len()];
+    let mut nominal_ok = vec![false; pop.len()];
+    for ((j, n), (r, fell)) in jobs.iter().zip(&rewards) {
+        if n.is_none() || plain {
+            nominal_ok[*j] = !fell;
+        }
+        if n.is_some() {
+            expected[*j] += r / noise.len().max(1) as f64;
+        }
+    }
+    (expected, nominal_ok)
+}
+
 pub fn optimize_goals(
     env: &Env,
     goals: &[Vector3<f64>],
@@ -270,10 +329,18 @@ pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
     (ep.transitions, ep.root_path, ep.ret, ep.fell)
 }
 
-/// Fraction of `trials` rollouts of `actions`, every per-step action perturbed by N(0, σ²),
-/// that neither fall nor end farther than `radius` from the unperturbed end point (or, in
-/// flight, reach the target): the deviation of the trajectory stays bounded (§5.3.2's
-/// secondary goal, Fig. 5.16).
+/// How `trials` rollouts of `actions`, every per-step action perturbed by N(0, σ²), end.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Survival {
+    /// Fraction that neither fall nor end farther than `radius` from the unperturbed end point
+    /// (or, in flight, reach the target): the deviation stays bounded (§5.3.2's secondary goal).
+    pub survived: f64,
+    /// Fraction that do not fall (Fig. 5.16's "loses its balance and falls down").
+    pub upright: f64,
+}
+
+/// [`Survival`] of `actions` under per-step perturbations of size `sigma` (Fig. 5.16); a
+/// nominal rollout that falls survives nothing.
 pub fn survival_rate(
     env: &Env,
     goal: Vector3<f64>,
@@ -282,11 +349,14 @@ pub fn survival_rate(
     trials: usize,
     radius: f64,
     seed: u64,
-) -> f64 {
+) -> Survival {
     let mut e = env.clone();
     let (_, nominal_fell) = episode_reward(&mut e, goal, actions);
     if nominal_fell {
-        return 0.0;
+        return Survival {
+            survived: 0.0,
+            upright: 0.0,
+        };
     }
     let nominal = root_position(&e.sim);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -298,7 +368,7 @@ pub fn survival_rate(
                 .collect()
         })
         .collect();
-    let ok: usize = jobs
+    let (ok, upright) = jobs
         .par_iter()
         .map_init(
             || env.clone(),
@@ -307,13 +377,16 @@ pub fn survival_rate(
                 // Reaching the target (a terminal success in flight) also counts.
                 let reached =
                     e.kind == crate::env::TaskKind::Flight && e.min_distance <= e.reach_radius;
-                usize::from(
-                    !fell && (reached || (root_position(&e.sim) - nominal).norm() <= radius),
-                )
+                let near = (root_position(&e.sim) - nominal).norm() <= radius;
+                (usize::from(!fell && (reached || near)), usize::from(!fell))
             },
         )
-        .sum();
-    ok as f64 / trials.max(1) as f64
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let n = trials.max(1) as f64;
+    Survival {
+        survived: ok as f64 / n,
+        upright: upright as f64 / n,
+    }
 }
 
 #[cfg(test)]
@@ -351,9 +424,17 @@ mod tests {
         let sum: f64 = r.tuples.iter().map(|t| t.r as f64).sum();
         assert!((sum - r.reward).abs() < 1e-3 * r.reward.abs().max(1.0));
         // Without perturbation every rollout ends where the nominal one does.
-        assert_eq!(survival_rate(&env, goal, &r.actions, 0.0, 3, 0.01, 1), 1.0);
+        assert_eq!(
+            survival_rate(&env, goal, &r.actions, 0.0, 3, 0.01, 1),
+            Survival {
+                survived: 1.0,
+                upright: 1.0
+            }
+        );
         // Huge noise scatters the end points beyond a centimetre.
-        assert!(survival_rate(&env, goal, &r.actions, 2.0, 3, 0.01, 1) < 1.0);
+        let shaken = survival_rate(&env, goal, &r.actions, 2.0, 3, 0.01, 1);
+        assert!(shaken.survived < 1.0);
+        assert!(shaken.survived <= shaken.upright);
         // Under uncertainty: K neighbours plus one unperturbed rollout per candidate.
         let robust = TrajOptOptions {
             generations: 2,
@@ -362,8 +443,60 @@ mod tests {
             ..opts
         };
         let rr = optimize(&env, goal, &robust, |_| {}).unwrap();
-        assert_eq!(rr.simulations, 2 * 4 * (3 + 1) + (3 + 1) + 1);
+        // …, then the finalists and the final mean re-estimated over 4 × K neighbours each.
+        let last = (FINALISTS + 1) * (FINAL_NEIGHBOURS * 3 + 1);
+        assert_eq!(
+            rr.simulations,
+            (2 * 4 * (3 + 1) + (3 + 1) + last + 1) as u64
+        );
         assert!(!rr.fell);
+    }
+
+    /// Under uncertainty the candidates of a generation share their perturbations: two copies
+    /// of one candidate get the same estimate, a different candidate a different one, and the
+    /// estimate is the mean reward of the perturbed rollouts.
+    #[test]
+    fn candidates_are_ranked_on_shared_noise() {
+        let mut env = Env::planar(TaskKind::Swimmer).unwrap();
+        env.horizon = 6;
+        let goal = Vector3::zeros();
+        let opts = TrajOptOptions {
+            robust_k: 3,
+            robust_sigma: 0.5,
+            ..TrajOptOptions::default()
+        };
+        let na = env.dims().action;
+        let dim = slot_count(&env, None) * na;
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let noise = perturbations(&mut rng, &opts, env.horizon * na, 3);
+        assert_eq!(noise.len(), 3);
+        let a = vec![0.3; dim];
+        let b = vec![-0.3; dim];
+        let (expected, ok) = estimate(&env, goal, &[a.clone(), b, a.clone()], &noise);
+        assert_eq!(expected[0], expected[2]);
+        assert_ne!(expected[0], expected[1]);
+        assert!(ok.iter().all(|s| *s));
+        let by_hand: f64 = noise
+            .iter()
+            .map(|n| {
+                let mut act = expand(&env, &a);
+                for (v, d) in act.iter_mut().zip(n) {
+                    *v += d;
+                }
+                episode_reward(&mut env.clone(), goal, &act).0
+            })
+            .sum::<f64>()
+            / 3.0;
+        assert!((expected[0] - by_hand).abs() < 1e-12);
+        // Plain CMA-ES: one unperturbed rollout per candidate.
+        let plain = TrajOptOptions {
+            robust_k: 0,
+            ..opts
+        };
+        let zero = perturbations(&mut rng, &plain, env.horizon * na, 1);
+        let (nominal, _) = estimate(&env, goal, std::slice::from_ref(&a), &zero);
+        let direct = episode_reward(&mut env.clone(), goal, &expand(&env, &a)).0;
+        assert_eq!(nominal[0], direct);
     }
 
     /// A set of targets, each optimized with one offset pose held all flight: the actions are
