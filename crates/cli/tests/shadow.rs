@@ -1,7 +1,7 @@
 //! `choreo shadow render` and `choreo bench shadow` end to end.
 
 mod common;
-use common::{choreo, ok_json, repo};
+use common::{choreo, fails_with, ok_json, repo};
 
 fn gpu_available(what: &str) -> bool {
     shadow_raster::test_context(what).is_some()
@@ -65,19 +65,19 @@ fn render_names_the_bad_input() {
         (&bad, "cpu", "bad.json"),
         (&bad, "tpu", "expected gpu or cpu"),
     ] {
-        let o = choreo(&[
-            "shadow",
-            "render",
-            "--poses",
-            poses.to_str().unwrap(),
-            "--backend",
-            backend,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success());
-        assert!(err.contains(expect), "{err}");
+        fails_with(
+            &[
+                "shadow",
+                "render",
+                "--poses",
+                poses.to_str().unwrap(),
+                "--backend",
+                backend,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            expect,
+        );
     }
     assert!(!out.exists(), "nothing is written on bad input");
     let empty = dir.path().join("empty.json");
@@ -98,8 +98,7 @@ fn render_names_the_bad_input() {
 fn solve_refuses_impossible_actor_counts() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let target = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../assets/targets/triangle_filled.png");
+    let target = repo().join("assets/targets/triangle_filled.png");
     for (actors, max, expect) in [
         ("auto", "0", "--max-actors 0: expected at least 1"),
         (
@@ -109,21 +108,21 @@ fn solve_refuses_impossible_actor_counts() {
         ),
         ("0", "8", "--actors 0: expected a positive count or auto"),
     ] {
-        let o = choreo(&[
-            "shadow",
-            "solve",
-            "--target",
-            target.to_str().unwrap(),
-            "--actors",
-            actors,
-            "--max-actors",
-            max,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success());
-        assert!(err.contains(expect), "{err}");
+        fails_with(
+            &[
+                "shadow",
+                "solve",
+                "--target",
+                target.to_str().unwrap(),
+                "--actors",
+                actors,
+                "--max-actors",
+                max,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            expect,
+        );
     }
     assert!(!out.exists(), "nothing is written on bad input");
 }

@@ -33,6 +33,15 @@ pub fn ok(args: &[&str]) -> String {
     String::from_utf8(out.stdout).expect("UTF-8 on stdout")
 }
 
+/// Stderr of a run that must fail with a message containing `expect`.
+pub fn fails_with(args: &[&str], expect: &str) -> String {
+    let out = choreo(args);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "choreo {args:?} succeeded");
+    assert!(err.contains(expect), "choreo {args:?}: {err}");
+    err
+}
+
 /// JSON stdout of a run that must succeed.
 pub fn ok_json(args: &[&str]) -> Value {
     serde_json::from_str(&ok(args)).expect("JSON on stdout")
