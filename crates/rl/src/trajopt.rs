@@ -151,6 +151,9 @@ pub fn optimize(
     let k = opts.robust_k.max(1);
     let mut history = Vec::new();
     let mut simulations = 0u64;
+    // The keyframes themselves (the initial mean) are the first candidate, so the result is
+    // never worse than the user's animation. Under uncertainty each candidate also gets one
+    // unperturbed rollout, and the result stands on its own if any candidate does.
     // Best first: (nominal rollout stands, estimated reward, θ).
     let mut finalists: Vec<(bool, f64, Vec<f64>)> = Vec::new();
     for generation in 0..opts.generations {
@@ -159,8 +162,9 @@ pub fn optimize(
             pop.push(vec![0.0; dim]);
         }
         let noise = perturbations(&mut rng, opts, env.horizon * env.dims().action, k);
-        let (expected, nominal_ok) = estimate(env, goal, &pop, &noise);
-        simulations += (pop.len() * (noise.len() + usize::from(opts.robust_k > 0))) as u64;
+        let nominal = opts.robust_k > 0;
+        let (expected, nominal_ok) = estimate(env, goal, &pop, &noise, nominal);
+        simulations += (pop.len() * (noise.len() + usize::from(nominal))) as u64;
         let n_ask = if generation == 0 {
             pop.len() - 1
         } else {
@@ -194,7 +198,7 @@ pub fn optimize(
             env.horizon * env.dims().action,
             k * FINAL_NEIGHBOURS,
         );
-        let (expected, nominal_ok) = estimate(env, goal, &pool, &noise);
+        let (expected, nominal_ok) = estimate(env, goal, &pool, &noise, true);
         simulations += (pool.len() * (noise.len() + 1)) as u64;
         let mut pick = 0;
         for j in 1..pool.len() {
@@ -251,18 +255,18 @@ fn perturbations(
 }
 
 /// Each candidate's mean reward over `noise` (Alg. 5 line 6 replaced) and whether its
-/// unperturbed rollout stands (with a single zero perturbation, the nominal rollout is that
-/// one).
+/// unperturbed rollout stands: an extra rollout with `nominal`, else the perturbed ones (plain
+/// CMA-ES, whose one perturbation is zero).
 fn estimate(
     env: &Env,
     goal: Vector3<f64>,
     pop: &[Vec<f64>],
     noise: &[Vec<f32>],
+    nominal: bool,
 ) -> (Vec<f64>, Vec<bool>) {
-    let plain = noise.len() == 1 && noise.iter().flatten().all(|v| *v == 0.0);
     let mut jobs: Vec<(usize, Option<&[f32]>)> = Vec::new();
     for j in 0..pop.len() {
-        if !plain {
+        if nominal {
             jobs.push((j, None));
         }
         jobs.extend(noise.iter().map(|n| (j, Some(n.as_slice()))));
@@ -285,7 +289,7 @@ fn estimate(
     let mut expected = vec![0.0; pop.len()];
     let mut nominal_ok = vec![false; pop.len()];
     for ((j, n), (r, fell)) in jobs.iter().zip(&rewards) {
-        if n.is_none() || plain {
+        if n.is_none() || !nominal {
             nominal_ok[*j] = !fell;
         }
         if n.is_some() {
@@ -472,7 +476,7 @@ mod tests {
         assert_eq!(noise.len(), 3);
         let a = vec![0.3; dim];
         let b = vec![-0.3; dim];
-        let (expected, ok) = estimate(&env, goal, &[a.clone(), b, a.clone()], &noise);
+        let (expected, ok) = estimate(&env, goal, &[a.clone(), b, a.clone()], &noise, true);
         assert_eq!(expected[0], expected[2]);
         assert_ne!(expected[0], expected[1]);
         assert!(ok.iter().all(|s| *s));
@@ -494,7 +498,7 @@ mod tests {
             ..opts
         };
         let zero = perturbations(&mut rng, &plain, env.horizon * na, 1);
-        let (nominal, _) = estimate(&env, goal, std::slice::from_ref(&a), &zero);
+        let (nominal, _) = estimate(&env, goal, std::slice::from_ref(&a), &zero, false);
         let direct = episode_reward(&mut env.clone(), goal, &expand(&env, &a)).0;
         assert_eq!(nominal[0], direct);
     }
