@@ -222,3 +222,60 @@ fn solve_writes_a_solution_that_export_reads() {
     let bvhs = std::fs::read_dir(&bvh_dir).unwrap().count();
     assert_eq!(bvhs, 2);
 }
+
+const STAGE: &str = r#"{"light": [0, 1.3, 7], "screen": {"normal": [0, 0, 1], "offset": -1,
+    "center": [0, 2, -1], "up": [0, 1, 0], "width": 4, "height": 4, "resolution": [128, 128]},
+    "floor_region": REGION}"#;
+
+/// The stage's `floor_region` bounds where the search puts actors; a bad one is named.
+#[test]
+fn solve_keeps_actors_in_the_stage_floor_region() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = repo().join("assets/targets/triangle_filled.png");
+    let stage = dir.path().join("stage.json");
+    let solve = |out: &std::path::Path| {
+        choreo(&[
+            "shadow",
+            "solve",
+            "--target",
+            target.to_str().unwrap(),
+            "--stage",
+            stage.to_str().unwrap(),
+            "--actors",
+            "3",
+            "--trials",
+            "1",
+            "--generations",
+            "4",
+            "--no-refine",
+            "--no-cast",
+            "--lod",
+            "1000",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    std::fs::write(&stage, STAGE.replace("REGION", "[1.0, 1.5]")).unwrap();
+    let out = dir.path().join("solve");
+    let o = solve(&out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("solution.json")).unwrap();
+    let solution: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let actors = solution["actors"].as_array().unwrap();
+    assert_eq!(actors.len(), 3);
+    // 1.0–1.5 m in front of the screen at z = −1.
+    for a in actors {
+        let z = a["world_from_root"]["translation"][2].as_f64().unwrap();
+        assert!((0.0 - 1e-6..=0.5 + 1e-6).contains(&z), "{z}");
+    }
+    std::fs::write(&stage, STAGE.replace("REGION", "[3.0, 9.0]")).unwrap();
+    let bad = dir.path().join("bad");
+    let o = solve(&bad);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("stage.json: floor_region:"),
+        "{err}"
+    );
+    assert!(!bad.exists(), "nothing is written on bad input");
+}

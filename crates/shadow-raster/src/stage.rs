@@ -45,6 +45,10 @@ pub struct Stage {
     pub floor_height: f32,
     #[serde(default)]
     pub props: Vec<BoxProp>,
+    /// Where actors may stand: `[near, far]`, metres in front of the screen (along its normal).
+    /// Omitted: [`Stage::DEFAULT_NEAR`] m to [`Stage::DEFAULT_FAR_SHARE`] of the way to the light.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_region: Option<[f32; 2]>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -83,6 +87,7 @@ impl Default for Stage {
             },
             floor_height: 0.0,
             props: Vec::new(),
+            floor_region: None,
         }
     }
 }
@@ -167,6 +172,18 @@ impl Stage {
                  line shadows fall on the floor, not on the screen",
             ));
         }
+        if let Some([near, far]) = self.floor_region {
+            let light = s.normal.dot(self.light) - s.offset;
+            if !(near.is_finite() && far.is_finite() && 0.0 <= near && near < far && far < light) {
+                return Err(invalid(
+                    "floor_region",
+                    &format!(
+                        "[near, far] metres in front of the screen with 0 ≤ near < far < {light} \
+                         (the light's distance)"
+                    ),
+                ));
+            }
+        }
         for p in &self.props {
             if !(p.center.is_finite()
                 && p.half_extents.is_finite()
@@ -176,6 +193,22 @@ impl Stage {
             }
         }
         Ok(())
+    }
+
+    /// Nearest distance in front of the screen an actor stands at when the stage leaves
+    /// `floor_region` out.
+    pub const DEFAULT_NEAR: f32 = 0.6;
+    /// How far from `DEFAULT_NEAR` towards the light actors may stand by default: close to the
+    /// light a standing body casts a shadow several times its size.
+    pub const DEFAULT_FAR_SHARE: f32 = 0.75;
+
+    /// The floor region `[near, far]` (metres in front of the screen) actors stand in.
+    pub fn floor_region(&self) -> [f32; 2] {
+        self.floor_region.unwrap_or_else(|| {
+            let light = self.screen.normal.dot(self.light) - self.screen.offset;
+            let near = Self::DEFAULT_NEAR.min(0.5 * light);
+            [near, near + Self::DEFAULT_FAR_SHARE * (light - near)]
+        })
     }
 
     /// In-plane image axes (right, up), orthonormal.
@@ -269,5 +302,26 @@ mod tests {
         assert!(e.to_string().starts_with("s.json: light:"), "{e}");
         let e = Stage::parse_json("{\"light\": [0, 1]}", "s.json").unwrap_err();
         assert!(matches!(e, StageError::Syntax { line: 1, .. }), "{e}");
+        for region in [[2.0, 1.0], [-0.5, 3.0], [1.0, 8.0], [0.5, f32::NAN]] {
+            let mut bad = stage.clone();
+            bad.floor_region = Some(region);
+            let e = bad.validate("s.json").unwrap_err();
+            assert!(e.to_string().starts_with("s.json: floor_region:"), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_floor_region_defaults_towards_the_light_and_can_be_set() {
+        let mut stage = Stage::default();
+        // The light is 8 m in front of the screen: 0.6 m to 0.6 + 0.75 × 7.4 m.
+        let [near, far] = stage.floor_region();
+        assert!(
+            (near - 0.6).abs() < 1e-6 && (far - 6.15).abs() < 1e-5,
+            "{near} {far}"
+        );
+        stage.floor_region = Some([1.0, 3.0]);
+        let text = serde_json::to_string(&stage).unwrap();
+        let back = Stage::parse_json(&text, "s.json").unwrap();
+        assert_eq!(back.floor_region(), [1.0, 3.0]);
     }
 }

@@ -76,6 +76,7 @@ fn exact_stage() -> Stage {
         },
         floor_height: -100.0,
         props: Vec::new(),
+        floor_region: None,
     }
 }
 

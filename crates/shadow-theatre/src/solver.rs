@@ -458,7 +458,7 @@ impl<'a> Search<'a> {
             f64::from(stage.light.z),
             f64::from(stage.screen.center.z),
         );
-        let z = standing_depth(p);
+        let z = standing_depth(p, f64::INFINITY);
         let mag = (lz - sz) / (lz - z);
         let (left, tw) = (extent.left_m, extent.width_m);
         (0..actors)
@@ -516,10 +516,10 @@ impl TargetExtent {
     }
 }
 
-/// Depth (z) in the floor region where a standing actor's shadow reaches the target's top:
-/// with the light at height `l`, a head at height `H` casts at `l + (H − l)·m` for the
-/// magnification `m = (z_l − z_s)/(z_l − z)`.
-fn standing_depth(p: &Problem) -> f64 {
+/// Depth (z) in the floor region, no deeper than `far`, where a standing actor's shadow reaches
+/// the target's top: with the light at height `l`, a head at height `H` casts at `l + (H − l)·m`
+/// for the magnification `m = (z_l − z_s)/(z_l − z)`.
+fn standing_depth(p: &Problem, far: f64) -> f64 {
     let stage = &p.stage;
     let (z0, z1) = floor_region(stage);
     let (ly, lz, sz) = (
@@ -534,12 +534,17 @@ fn standing_depth(p: &Problem) -> f64 {
     } else {
         (top / HEAD).max(1.05)
     };
-    (lz - (lz - sz) / mag).clamp(z0, z1)
+    (lz - (lz - sz) / mag).clamp(z0, z1.min(far).max(z0))
 }
+
+/// How far towards the light (a share of the way from the floor region's near edge) Strategy 5's
+/// reference actor may stand: the stage is "limited" for it there, so a larger target needs more
+/// actors (Fig. 3.7) even though single actors may stand deeper to cast large parts.
+const STRATEGY5_REACH: f64 = 0.55;
 
 /// Strategy 5: actors from the target's area relative to what one actor can cover — the
 /// shadow of an actor with arms spread (±70°) at the depth where its shadow is as tall as the
-/// target (so a larger target on the same stage needs more actors).
+/// target, within [`STRATEGY5_REACH`] (so a larger target on the same stage needs more actors).
 pub fn strategy5_actor_count(
     problem: &Problem,
     backend: &mut dyn ShadowBackend,
@@ -556,7 +561,9 @@ pub fn strategy5_actor_count(
             *q = glam::DQuat::from_axis_angle(glam::DVec3::Z, deg.to_radians());
         }
     }
-    let z = standing_depth(problem);
+    let (z0, _) = floor_region(&problem.stage);
+    let light_z = f64::from(problem.stage.light.z);
+    let z = standing_depth(problem, z0 + STRATEGY5_REACH * (light_z - z0));
     let mut fk = ForwardKinematics::default();
     let placed = space.place_pose(pose, 0.0, z, std::f64::consts::PI, &mut fk);
     let mut batch = PoseBatch::new(&problem.scene.rig, 1).map_err(EnergyError::from)?;
@@ -576,12 +583,12 @@ pub fn strategy5_actor_count(
     Ok(n.clamp(1, max_actors.max(1)))
 }
 
-/// Depth range `(z_near_screen, z_near_light)` of the floor region actors stand in.
+/// Depth range `(z_near_screen, z_near_light)` of the floor region actors stand in: the stage's
+/// `floor_region` measured along the screen normal (the actors' floor coordinates are world x, z).
 pub fn floor_region(stage: &shadow_raster::stage::Stage) -> (f64, f64) {
-    let screen_z = f64::from(stage.screen.center.z);
-    let light_z = f64::from(stage.light.z);
-    let z0 = screen_z + 0.6;
-    (z0, z0 + 0.55 * (light_z - z0))
+    let [near, far] = stage.floor_region();
+    let at = |d: f32| f64::from((stage.screen.center + stage.screen.normal * d).z);
+    (at(near), at(far))
 }
 
 /// Occluded chains (first refinement): free joints on the way up from each hand and the head
