@@ -1,7 +1,7 @@
 //! `choreo shadow render` and `choreo bench shadow` end to end.
 
 mod common;
-use common::{choreo, fails_with, ok_json, repo};
+use common::{choreo, fails_with, ok, ok_json, repo};
 
 fn gpu_available(what: &str) -> bool {
     shadow_raster::test_context(what).is_some()
@@ -233,14 +233,15 @@ fn solve_keeps_actors_in_the_stage_floor_region() {
     let dir = tempfile::tempdir().unwrap();
     let target = repo().join("assets/targets/triangle_filled.png");
     let stage = dir.path().join("stage.json");
-    let solve = |out: &std::path::Path| {
-        choreo(&[
+    let (target, stage_arg) = (target.to_str().unwrap(), stage.to_str().unwrap());
+    fn args<'a>(target: &'a str, stage: &'a str, out: &'a str) -> Vec<&'a str> {
+        vec![
             "shadow",
             "solve",
             "--target",
-            target.to_str().unwrap(),
+            target,
             "--stage",
-            stage.to_str().unwrap(),
+            stage,
             "--actors",
             "3",
             "--trials",
@@ -252,14 +253,13 @@ fn solve_keeps_actors_in_the_stage_floor_region() {
             "--lod",
             "1000",
             "--out",
-            out.to_str().unwrap(),
+            out,
             "--json",
-        ])
-    };
+        ]
+    }
     std::fs::write(&stage, STAGE.replace("REGION", "[1.0, 1.5]")).unwrap();
     let out = dir.path().join("solve");
-    let o = solve(&out);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(&args(target, stage_arg, out.to_str().unwrap()));
     let text = std::fs::read_to_string(out.join("solution.json")).unwrap();
     let solution: serde_json::Value = serde_json::from_str(&text).unwrap();
     let actors = solution["actors"].as_array().unwrap();
@@ -271,11 +271,9 @@ fn solve_keeps_actors_in_the_stage_floor_region() {
     }
     std::fs::write(&stage, STAGE.replace("REGION", "[3.0, 9.0]")).unwrap();
     let bad = dir.path().join("bad");
-    let o = solve(&bad);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && err.contains("stage.json: floor_region:"),
-        "{err}"
+    fails_with(
+        &args(target, stage_arg, bad.to_str().unwrap()),
+        "stage.json: floor_region:",
     );
     assert!(!bad.exists(), "nothing is written on bad input");
 }
