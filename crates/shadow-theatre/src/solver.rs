@@ -1,7 +1,7 @@
 //! Principal poses (§3.3.2): CMA-ES (λ = 40) over all actors at once, several seeded trials,
-//! then the refinements of Fig. 3.5 — re-optimize completely occluded chains, else only the
-//! parts whose shadows touch mismatches, else add an actor — and Strategy 5 for the initial
-//! actor count.
+//! then the refinements of Fig. 3.5 — limb swaps near the mismatches, re-optimize completely
+//! occluded chains, else only the parts whose shadows touch mismatches, else add an actor — and
+//! Strategy 5 for the initial actor count.
 
 use std::time::Instant;
 
@@ -11,11 +11,14 @@ use shadow_raster::scene::{MAX_PARTS, PoseBatch};
 use skeleton::ForwardKinematics;
 
 use crate::actor::{PlacedActor, ROOT_DIMS};
+use crate::casting::limbs::{LimbChoices, ranked_by_mismatch};
 use crate::casting::{Cast, CastingOptions, StampSet, casts, greedy, newcomer};
 use crate::energy::{EnergyError, Evaluation, Problem};
 
 /// Population size of the thesis.
 pub const LAMBDA: usize = 40;
+/// Most sweeps of limb swaps over all actors.
+const SWAP_SWEEPS: usize = 3;
 
 #[derive(Clone, Debug)]
 pub struct SolveOptions {
@@ -217,7 +220,7 @@ impl<'a> Search<'a> {
         let request = EvalRequest::default();
         // Elitist: the start is kept unless a sample beats it.
         let e = self.evaluate_one(x0, actors, &request)?;
-        let f = e.energy + self.extra.map_or(0.0, |g| g(&e.actors));
+        let f = self.fitness(&e);
         let mut best = (x0.to_vec(), f, e.terms.iou);
         for generation in 0..generations {
             if self.out_of_time() {
@@ -227,10 +230,7 @@ impl<'a> Search<'a> {
             let xs: Vec<&[f64]> = pop.iter().collect();
             let evals = self.problem.evaluate(self.backend, &xs, actors, &request)?;
             self.evaluations += evals.len() as u64;
-            let fitness: Vec<f64> = evals
-                .iter()
-                .map(|e| e.energy + self.extra.map_or(0.0, |f| f(&e.actors)))
-                .collect();
+            let fitness: Vec<f64> = evals.iter().map(|e| self.fitness(e)).collect();
             if let Some((k, &f)) = fitness.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))
                 && f < best.1
                 && let (Some(x), Some(e)) = (xs.get(k), evals.get(k))
@@ -382,6 +382,63 @@ impl<'a> Search<'a> {
             }
         }
         Ok((x, eval))
+    }
+
+    /// Limb swaps ([`LimbChoices`]): for each actor's limb near the mismatches of `eval`'s
+    /// map (most mismatch pixels first, [`ranked_by_mismatch`]), the library configuration of
+    /// that limb that lowers the energy most takes its place. Sweeps repeat while one changes
+    /// something (at most [`SWAP_SWEEPS`]), within the budget and below the IoU goal.
+    fn limb_swaps(
+        &mut self,
+        x: Vec<f64>,
+        eval: Evaluation,
+        actors: usize,
+        opts: &SolveOptions,
+        request: &EvalRequest,
+        steps: &mut Vec<Step>,
+    ) -> Result<(Vec<f64>, Evaluation), SolveError> {
+        let dims = self.problem.space.dims();
+        let limbs = LimbChoices::of(&crate::casting::library::canonical_poses());
+        let (mut x, mut eval) = (x, eval);
+        let plain = EvalRequest::default();
+        let now = self.evaluate_one(&x, actors, &plain)?;
+        let mut f = self.fitness(&now);
+        for _ in 0..SWAP_SWEEPS {
+            let mut changed = false;
+            let order =
+                ranked_by_mismatch(&self.problem.space.skeleton, &eval.raw.mismatch, actors);
+            for (a, l) in order {
+                if eval.terms.iou >= opts.iou_goal || self.out_of_time() {
+                    break;
+                }
+                let Some(limb) = limbs.get(l) else { continue };
+                let candidates: Vec<Vec<f64>> = (0..limb.configurations.len())
+                    .filter_map(|k| limb.swapped(&x, a, dims, k))
+                    .collect();
+                for chunk in candidates.chunks(LAMBDA) {
+                    let xs: Vec<&[f64]> = chunk.iter().map(Vec::as_slice).collect();
+                    let evals = self.problem.evaluate(self.backend, &xs, actors, &plain)?;
+                    self.evaluations += evals.len() as u64;
+                    for (y, e) in chunk.iter().zip(&evals) {
+                        let fy = self.fitness(e);
+                        if fy < f - 1e-9 {
+                            (x, f, changed) = (y.clone(), fy, true);
+                        }
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+            eval = self.evaluate_one(&x, actors, request)?;
+            steps.push(step("limb swap", actors, &eval, self.evaluations));
+        }
+        Ok((x, eval))
+    }
+
+    /// The energy the search minimizes: the problem's plus the extra terms.
+    fn fitness(&self, e: &Evaluation) -> f64 {
+        e.energy + self.extra.map_or(0.0, |g| g(&e.actors))
     }
 
     /// The actor count whose best cast scores the lowest energy among `casts` (entry `k` holds
@@ -927,6 +984,8 @@ pub fn solve(
         let mut eval = search.evaluate_one(&x, actors, &full)?;
         steps.push(step("cma", actors, &eval, search.evaluations));
         if opts.refine {
+            (x, eval) = search.limb_swaps(x, eval, actors, opts, &full, &mut steps)?;
+            e = e.min(eval.energy);
             for round in 0..2 {
                 if eval.terms.iou >= opts.iou_goal || search.out_of_time() {
                     break;
@@ -1027,14 +1086,20 @@ mod tests {
         Problem::new(&stage, body, lod, &t, EnergyWeights::default(), &[]).unwrap()
     }
 
+    /// The test body and its 1,500-triangle level of detail.
+    fn body_and_lod() -> (skeleton::mesh::SkinnedMesh, skeleton::mesh::SkinnedMesh) {
+        let path = skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb.glb");
+        let body = skeleton::mesh::load_gltf(&path).unwrap();
+        let lod = shadow_raster::decimate(&body, 1500).unwrap();
+        (body, lod)
+    }
+
     /// Re-casting (`Search::polish`) on a case the plain one-actor CMA-ES cannot solve: the
     /// target's second actor kneels, the search's stands in the same spot, and small steps
     /// from standing do not reach kneeling; the library stamp does.
     #[test]
     fn recasting_replaces_a_standing_actor_where_the_target_kneels() {
-        let path = skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb.glb");
-        let body = skeleton::mesh::load_gltf(&path).unwrap();
-        let lod = shadow_raster::decimate(&body, 1500).unwrap();
+        let (body, lod) = body_and_lod();
         let mut cpu = CpuBackend::new();
         let pi = std::f64::consts::PI;
         let all = EvalRequest {
@@ -1130,5 +1195,63 @@ mod tests {
         };
         let (h_plain, h_recast) = (hips(&xp, &mut fk), hips(&xr, &mut fk));
         assert!(h_recast < h_plain - 0.25, "hips {h_plain} → {h_recast} m");
+    }
+
+    /// Limb swaps (`Search::limb_swaps`) on a case the block sweep's one-actor CMA-ES leaves
+    /// wrong with more evaluations: the target's actor raises its left arm over its head, the
+    /// search's hangs it down; a swap takes the library's raised arm in one move.
+    #[test]
+    fn a_limb_swap_raises_the_arm_small_steps_leave_hanging() {
+        let (body, lod) = body_and_lod();
+        let mut cpu = CpuBackend::new();
+        let all = EvalRequest {
+            images: true,
+            mismatch: true,
+            ..EvalRequest::default()
+        };
+        let library = crate::casting::library::canonical_poses();
+        let pose = |name: &str| library.iter().find(|q| q.name == name).unwrap();
+        let blank = problem(Mask::new(96, 96), &body, &lod);
+        let z = 2.5;
+        let goal = pose("front Lup Rout").params(0.0, z);
+        let shadow = blank
+            .evaluate(&mut cpu, &[&goal], 1, &all)
+            .unwrap()
+            .remove(0);
+        let target = Mask::from_fn(96, 96, |i, j| shadow.raw.image[j * 96 + i] != 0);
+        let p = problem(target, &body, &lod);
+        let start = pose("front Ldown Rout").params(0.0, z);
+        let mut quiet = |_: &Progress<'_>| {};
+        let mut search = Search::new(&p, &mut cpu, &mut quiet, None, None);
+        let first = search.evaluate_one(&start, 1, &all).unwrap();
+        let run = Run {
+            sigma: 0.5,
+            generations: 20,
+            seed: 3,
+        };
+        // The block sweep's move: CMA-ES over the actor's coordinates.
+        let before = search.evaluations;
+        let (xp, _) = search.cma("actor", &start, &[true; 42], 1, run).unwrap();
+        let cma_evaluations = search.evaluations - before;
+        let plain = search.evaluate_one(&xp, 1, &all).unwrap();
+        let opts = SolveOptions::default();
+        let mut steps = Vec::new();
+        let before = search.evaluations;
+        let (_, swapped) = search
+            .limb_swaps(start, first.clone(), 1, &opts, &all, &mut steps)
+            .unwrap();
+        let swap_evaluations = search.evaluations - before;
+        assert!(
+            swap_evaluations < cma_evaluations,
+            "{swap_evaluations} ≥ {cma_evaluations}"
+        );
+        assert!(steps.iter().any(|s| s.phase == "limb swap"), "{steps:?}");
+        assert!(
+            swapped.terms.iou > 0.95 && swapped.terms.iou > plain.terms.iou + 0.05,
+            "IoU: start {}, plain CMA-ES {}, swapped {}",
+            first.terms.iou,
+            plain.terms.iou,
+            swapped.terms.iou
+        );
     }
 }

@@ -9,6 +9,7 @@
 
 mod beam;
 pub mod library;
+pub mod limbs;
 pub mod stamp;
 #[cfg(test)]
 mod tests;
