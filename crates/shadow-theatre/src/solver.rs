@@ -1069,37 +1069,17 @@ fn step(phase: &str, actors: usize, eval: &Evaluation, evaluations: u64) -> Step
 #[cfg(test)]
 mod tests {
     use shadow_raster::cpu::CpuBackend;
-    use shadow_raster::stage::Stage;
-    use shadow_raster::target::{Mask, Target, TargetOptions};
+    use shadow_raster::target::Mask;
 
     use super::*;
-    use crate::energy::EnergyWeights;
-
-    fn problem(
-        target: Mask,
-        body: &skeleton::mesh::SkinnedMesh,
-        lod: &skeleton::mesh::SkinnedMesh,
-    ) -> Problem {
-        let mut stage = Stage::default();
-        stage.screen.resolution = [96, 96];
-        let t = Target::from_mask(target, &TargetOptions::default());
-        Problem::new(&stage, body, lod, &t, EnergyWeights::default(), &[]).unwrap()
-    }
-
-    /// The test body and its 1,500-triangle level of detail.
-    fn body_and_lod() -> (skeleton::mesh::SkinnedMesh, skeleton::mesh::SkinnedMesh) {
-        let path = skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb.glb");
-        let body = skeleton::mesh::load_gltf(&path).unwrap();
-        let lod = shadow_raster::decimate(&body, 1500).unwrap();
-        (body, lod)
-    }
+    use crate::casting::tests::{body, problem, shadow_mask};
 
     /// Re-casting (`Search::polish`) on a case the plain one-actor CMA-ES cannot solve: the
     /// target's second actor kneels, the search's stands in the same spot, and small steps
     /// from standing do not reach kneeling; the library stamp does.
     #[test]
     fn recasting_replaces_a_standing_actor_where_the_target_kneels() {
-        let (body, lod) = body_and_lod();
+        let (body, lod) = body();
         let mut cpu = CpuBackend::new();
         let pi = std::f64::consts::PI;
         let all = EvalRequest {
@@ -1134,11 +1114,7 @@ mod tests {
         // The target: one actor standing with arms out, one kneeling beside.
         let mut both = set.poses[stand.pose].params(stand.x, stand.z);
         both.extend(set.poses[kneel.pose].params(kneel.x, kneel.z));
-        let shadow = blank
-            .evaluate(&mut cpu, &[&both], 2, &all)
-            .unwrap()
-            .remove(0);
-        let target = Mask::from_fn(96, 96, |i, j| shadow.raw.image[j * 96 + i] != 0);
+        let target = shadow_mask(&blank, &mut cpu, &both, 2);
         let p = problem(target, &body, &lod);
         // The search's second actor stands (arms down) where the target kneels.
         let dims = p.space.dims();
@@ -1202,7 +1178,7 @@ mod tests {
     /// search's hangs it down; a swap takes the library's raised arm in one move.
     #[test]
     fn a_limb_swap_raises_the_arm_small_steps_leave_hanging() {
-        let (body, lod) = body_and_lod();
+        let (body, lod) = body();
         let mut cpu = CpuBackend::new();
         let all = EvalRequest {
             images: true,
@@ -1214,11 +1190,7 @@ mod tests {
         let blank = problem(Mask::new(96, 96), &body, &lod);
         let z = 2.5;
         let goal = pose("front Lup Rout").params(0.0, z);
-        let shadow = blank
-            .evaluate(&mut cpu, &[&goal], 1, &all)
-            .unwrap()
-            .remove(0);
-        let target = Mask::from_fn(96, 96, |i, j| shadow.raw.image[j * 96 + i] != 0);
+        let target = shadow_mask(&blank, &mut cpu, &goal, 1);
         let p = problem(target, &body, &lod);
         let start = pose("front Ldown Rout").params(0.0, z);
         let mut quiet = |_: &Progress<'_>| {};

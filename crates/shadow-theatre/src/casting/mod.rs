@@ -12,7 +12,7 @@ pub mod library;
 pub mod limbs;
 pub mod stamp;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 use std::time::Instant;
 

@@ -9,7 +9,8 @@ use super::library::canonical_poses;
 use super::*;
 use crate::energy::{EnergyWeights, Problem};
 
-fn body() -> (SkinnedMesh, SkinnedMesh) {
+/// The test body and its 1,500-triangle level of detail (shared with the solver's tests).
+pub(crate) fn body() -> (SkinnedMesh, SkinnedMesh) {
     let path = skeleton::data::test_assets_dir().join("body/makehuman_cmu_mb.glb");
     let body = skeleton::mesh::load_gltf(&path).unwrap();
     let lod = shadow_raster::decimate(&body, 1500).unwrap();
@@ -34,11 +35,21 @@ fn steadied_at_centre(
     (a, world, t)
 }
 
-fn problem(target: Mask, body: &SkinnedMesh, lod: &SkinnedMesh) -> Problem {
+/// The default stage at 96² scoring `target`.
+pub(crate) fn problem(target: Mask, body: &SkinnedMesh, lod: &SkinnedMesh) -> Problem {
     let mut stage = Stage::default();
     stage.screen.resolution = [96, 96];
     let t = Target::from_mask(target, &TargetOptions::default());
     Problem::new(&stage, body, lod, &t, EnergyWeights::default(), &[]).unwrap()
+}
+
+/// The 96² shadow of `x` (`actors` actors) on `blank`'s stage, as a target mask.
+pub(crate) fn shadow_mask(blank: &Problem, cpu: &mut CpuBackend, x: &[f64], actors: usize) -> Mask {
+    let shadow = blank
+        .evaluate(cpu, &[x], actors, &IMAGES)
+        .unwrap()
+        .remove(0);
+    Mask::from_fn(96, 96, |i, j| shadow.raw.image[j * 96 + i] != 0)
 }
 
 const QUICK: CastingOptions = CastingOptions {
@@ -80,11 +91,7 @@ fn a_cast_of_stamps_recovers_a_shadow_made_of_stamps_exactly_as_rendered() {
     );
     let mut x = set.poses[a.pose].params(a.x, a.z);
     x.extend(set.poses[b.pose].params(b.x, b.z));
-    let shadow = blank
-        .evaluate(&mut cpu, &[&x], 2, &IMAGES)
-        .unwrap()
-        .remove(0);
-    let target = Mask::from_fn(96, 96, |i, j| shadow.raw.image[j * 96 + i] != 0);
+    let target = shadow_mask(&blank, &mut cpu, &x, 2);
     // Stamps do not depend on the target: the blank stage's set serves.
     let p = problem(target, &body, &lod);
     let c = cast(&p, &set, 2, 0, &QUICK);
