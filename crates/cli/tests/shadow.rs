@@ -194,6 +194,20 @@ fn solve_writes_a_solution_that_export_reads() {
     assert!(iou > 0.05 && iou < 1.0, "{iou}");
     // Three generations, the elitist start and the final full evaluation.
     assert_eq!(summary["evaluations"].as_u64(), Some(3 * 40 + 2));
+    // Each step says when it was taken: in order, within the solve's time.
+    let seconds: Vec<f64> = summary["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["seconds"].as_f64().unwrap())
+        .collect();
+    assert!(!seconds.is_empty());
+    assert!(seconds.windows(2).all(|w| w[0] <= w[1]), "{seconds:?}");
+    let total = summary["seconds"].as_f64().unwrap();
+    assert!(
+        seconds.iter().all(|&s| s >= 0.0 && s <= total),
+        "{seconds:?} > {total}"
+    );
     for f in [
         "overlay.png",
         "mismatch.png",

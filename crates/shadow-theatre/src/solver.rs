@@ -45,7 +45,7 @@ impl Default for SolveOptions {
     fn default() -> Self {
         Self {
             actors: None,
-            max_actors: 8,
+            max_actors: 12,
             trials: 2,
             seed: 1,
             generations: 250,
@@ -76,6 +76,8 @@ pub struct Step {
     pub energy: f64,
     pub iou: f64,
     pub evaluations: u64,
+    /// Seconds since the search began.
+    pub seconds: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -374,7 +376,7 @@ impl<'a> Search<'a> {
                 let er = self.evaluate_one(&xr, actors, request)?;
                 if er.energy < eval.energy {
                     (x, eval, changed) = (xr, er, true);
-                    steps.push(step("re-cast", actors, &eval, self.evaluations));
+                    steps.push(self.step("re-cast", actors, &eval));
                 }
             }
             if !changed {
@@ -384,10 +386,11 @@ impl<'a> Search<'a> {
         Ok((x, eval))
     }
 
-    /// Limb swaps ([`LimbChoices`]): for each actor's limb near the mismatches of `eval`'s
-    /// map (most mismatch pixels first, [`ranked_by_mismatch`]), the library configuration of
-    /// that limb that lowers the energy most takes its place. Sweeps repeat while one changes
-    /// something (at most [`SWAP_SWEEPS`]), within the budget and below the IoU goal.
+    /// Limb swaps ([`LimbChoices`]): for each actor's limb near the mismatches of `eval` (`x`'s
+    /// evaluation, with its mismatch map; most mismatch pixels first, [`ranked_by_mismatch`]),
+    /// the library configuration of that limb that lowers the energy most takes its place.
+    /// Sweeps repeat while one changes something (at most [`SWAP_SWEEPS`]), within the budget
+    /// and below the IoU goal.
     fn limb_swaps(
         &mut self,
         x: Vec<f64>,
@@ -401,8 +404,7 @@ impl<'a> Search<'a> {
         let limbs = LimbChoices::of(&crate::casting::library::canonical_poses());
         let (mut x, mut eval) = (x, eval);
         let plain = EvalRequest::default();
-        let now = self.evaluate_one(&x, actors, &plain)?;
-        let mut f = self.fitness(&now);
+        let mut f = self.fitness(&eval);
         for _ in 0..SWAP_SWEEPS {
             let mut changed = false;
             let order =
@@ -431,9 +433,21 @@ impl<'a> Search<'a> {
                 break;
             }
             eval = self.evaluate_one(&x, actors, request)?;
-            steps.push(step("limb swap", actors, &eval, self.evaluations));
+            steps.push(self.step("limb swap", actors, &eval));
         }
         Ok((x, eval))
+    }
+
+    /// `eval` recorded as an accepted step, with the evaluations and time spent so far.
+    fn step(&self, phase: &str, actors: usize, eval: &Evaluation) -> Step {
+        Step {
+            phase: phase.to_owned(),
+            actors,
+            energy: eval.energy,
+            iou: eval.terms.iou,
+            evaluations: self.evaluations,
+            seconds: self.start.elapsed().as_secs_f64(),
+        }
     }
 
     /// The energy the search minimizes: the problem's plus the extra terms.
@@ -458,7 +472,7 @@ impl<'a> Search<'a> {
                 break;
             };
             let e = self.evaluate_one(&c.params, n, request)?;
-            steps.push(step("casting", n, &e, self.evaluations));
+            steps.push(self.step("casting", n, &e));
             if e.energy < best.1 {
                 best = (n, e.energy);
             }
@@ -910,7 +924,7 @@ pub fn solve(
                 let g = greedy(problem, &set, actors, 0, c);
                 if g.entries.len() == actors {
                     let e = search.evaluate_one(&g.params, actors, &full)?;
-                    steps.push(step("greedy cast", actors, &e, search.evaluations));
+                    steps.push(search.step("greedy cast", actors, &e));
                 }
             }
             let mine = all.into_iter().nth(actors - lo).unwrap_or_default();
@@ -943,7 +957,7 @@ pub fn solve(
                 Some(start) => {
                     if trial > 0 {
                         let e = search.evaluate_one(&start, actors, &full)?;
-                        steps.push(step("casting", actors, &e, search.evaluations));
+                        steps.push(search.step("casting", actors, &e));
                     }
                     search.block_sweeps(&start, actors, opts.generations, 2, seed)?
                 }
@@ -962,12 +976,7 @@ pub fn solve(
             };
             if opts.trials > 1 && x.len() == actors * problem.space.dims() {
                 let ev = search.evaluate_one(&x, actors, &full)?;
-                steps.push(step(
-                    &format!("trial {}", trial + 1),
-                    actors,
-                    &ev,
-                    search.evaluations,
-                ));
+                steps.push(search.step(&format!("trial {}", trial + 1), actors, &ev));
             }
             if best.as_ref().is_none_or(|b| e < b.1) && x.len() == actors * problem.space.dims() {
                 best = Some((x, e));
@@ -982,7 +991,7 @@ pub fn solve(
             return Err(SolveError::Empty);
         };
         let mut eval = search.evaluate_one(&x, actors, &full)?;
-        steps.push(step("cma", actors, &eval, search.evaluations));
+        steps.push(search.step("cma", actors, &eval));
         if opts.refine {
             (x, eval) = search.limb_swaps(x, eval, actors, opts, &full, &mut steps)?;
             e = e.min(eval.energy);
@@ -1014,7 +1023,7 @@ pub fn solve(
                     x = xr;
                     e = er;
                     eval = search.evaluate_one(&x, actors, &full)?;
-                    steps.push(step(phase, actors, &eval, search.evaluations));
+                    steps.push(search.step(phase, actors, &eval));
                 }
             }
         }
@@ -1051,18 +1060,8 @@ pub fn solve(
         x0 = search.add_actor(&x, &eval, actors, opts.refine_generations, seed, with)?;
         actors += 1;
         let placed = search.evaluate_one(&x0, actors, &full)?;
-        steps.push(step("new actor", actors, &placed, search.evaluations));
+        steps.push(search.step("new actor", actors, &placed));
         best = None;
-    }
-}
-
-fn step(phase: &str, actors: usize, eval: &Evaluation, evaluations: u64) -> Step {
-    Step {
-        phase: phase.to_owned(),
-        actors,
-        energy: eval.energy,
-        iou: eval.terms.iou,
-        evaluations,
     }
 }
 
