@@ -79,6 +79,12 @@ pub const MISMATCH_NONE: u32 = 0;
 pub const MISMATCH_TARGET_ONLY: u32 = 1;
 pub const MISMATCH_SHADOW_ONLY: u32 = 2;
 
+/// A mismatch-map pixel's class ([`MISMATCH_NONE`], [`MISMATCH_TARGET_ONLY`] or
+/// [`MISMATCH_SHADOW_ONLY`]) and its nearest global part id (`actor × MAX_PARTS + part`), if any.
+pub fn decode_mismatch(pixel: u32) -> (u32, Option<usize>) {
+    (pixel & 3, (pixel >> 2).checked_sub(1).map(|g| g as usize))
+}
+
 /// One candidate's integer results.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RawEval {

@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use cma::{Cma, CmaOptions};
-use shadow_raster::eval::{EvalRequest, MISMATCH_TARGET_ONLY, ShadowBackend};
+use shadow_raster::eval::{EvalRequest, MISMATCH_TARGET_ONLY, ShadowBackend, decode_mismatch};
 use shadow_raster::scene::{MAX_PARTS, PoseBatch};
 use skeleton::ForwardKinematics;
 
@@ -391,17 +391,18 @@ impl<'a> Search<'a> {
     /// the library configuration of that limb that lowers the energy most takes its place.
     /// Sweeps repeat while one changes something (at most [`SWAP_SWEEPS`]), within the budget
     /// and below the IoU goal.
+    #[allow(clippy::too_many_arguments)]
     fn limb_swaps(
         &mut self,
         x: Vec<f64>,
         eval: Evaluation,
         actors: usize,
+        limbs: &[LimbChoices],
         opts: &SolveOptions,
         request: &EvalRequest,
         steps: &mut Vec<Step>,
     ) -> Result<(Vec<f64>, Evaluation), SolveError> {
         let dims = self.problem.space.dims();
-        let limbs = LimbChoices::of(&crate::casting::library::canonical_poses());
         let (mut x, mut eval) = (x, eval);
         let plain = EvalRequest::default();
         let mut f = self.fitness(&eval);
@@ -717,9 +718,8 @@ pub fn mismatch_parts(problem: &Problem, eval: &Evaluation, actors: usize) -> Ve
     let mut count = vec![0u32; actors * MAX_PARTS];
     let mut total = 0u32;
     for &m in &eval.raw.mismatch {
-        if m & 3 == MISMATCH_TARGET_ONLY
-            && m >> 2 > 0
-            && let Some(c) = count.get_mut((m >> 2) as usize - 1)
+        if let (MISMATCH_TARGET_ONLY, Some(g)) = decode_mismatch(m)
+            && let Some(c) = count.get_mut(g)
         {
             *c += 1;
             total += 1;
@@ -883,6 +883,9 @@ pub fn solve(
     let mut best: Option<(Vec<f64>, f64)> = None;
     // The best result over the actor counts tried (by IoU: energies of different counts differ).
     let mut kept: Option<(Vec<f64>, Evaluation, usize)> = None;
+    // The casting's library and the limb configurations it offers the swaps.
+    let library = crate::casting::library::canonical_poses();
+    let limbs = LimbChoices::of(&library);
     let stamps = match &opts.casting {
         Some(c) => {
             (search.progress)(&Progress {
@@ -892,7 +895,6 @@ pub fn solve(
                 best_iou: 0.0,
                 evaluations: search.evaluations,
             });
-            let library = crate::casting::library::canonical_poses();
             let deadline = opts
                 .time_budget
                 .map(|b| search.start + std::time::Duration::from_secs_f64(b * c.budget_share));
@@ -993,8 +995,8 @@ pub fn solve(
         let mut eval = search.evaluate_one(&x, actors, &full)?;
         steps.push(search.step("cma", actors, &eval));
         if opts.refine {
-            (x, eval) = search.limb_swaps(x, eval, actors, opts, &full, &mut steps)?;
-            e = e.min(eval.energy);
+            (x, eval) = search.limb_swaps(x, eval, actors, &limbs, opts, &full, &mut steps)?;
+            e = e.min(search.fitness(&eval));
             for round in 0..2 {
                 if eval.terms.iou >= opts.iou_goal || search.out_of_time() {
                     break;
@@ -1208,8 +1210,9 @@ mod tests {
         let opts = SolveOptions::default();
         let mut steps = Vec::new();
         let before = search.evaluations;
+        let limbs = LimbChoices::of(&library);
         let (_, swapped) = search
-            .limb_swaps(start, first.clone(), 1, &opts, &all, &mut steps)
+            .limb_swaps(start, first.clone(), 1, &limbs, &opts, &all, &mut steps)
             .unwrap();
         let swap_evaluations = search.evaluations - before;
         assert!(

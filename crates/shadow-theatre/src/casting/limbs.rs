@@ -4,7 +4,7 @@
 //! local, so an arm raised out of the target stays raised when every small move of it uncovers
 //! the target before the shadow fits again; a swap jumps there in one evaluation.
 
-use shadow_raster::eval::MISMATCH_NONE;
+use shadow_raster::eval::{MISMATCH_NONE, decode_mismatch};
 use shadow_raster::scene::MAX_PARTS;
 use skeleton::Skeleton;
 
@@ -146,11 +146,11 @@ pub fn ranked_by_mismatch(
 ) -> Vec<(usize, usize)> {
     let mut count = vec![0u32; actors * LIMBS.len()];
     for &m in mismatch {
-        let Some(g) = (m >> 2).checked_sub(1) else {
+        let (class, Some(g)) = decode_mismatch(m) else {
             continue;
         };
-        let (a, part) = (g as usize / MAX_PARTS, g as usize % MAX_PARTS);
-        if m & 3 == MISMATCH_NONE || a >= actors {
+        let (a, part) = (g / MAX_PARTS, g % MAX_PARTS);
+        if class == MISMATCH_NONE || a >= actors {
             continue;
         }
         if let Some(c) = limb_of(skeleton, part).and_then(|l| count.get_mut(a * LIMBS.len() + l)) {
