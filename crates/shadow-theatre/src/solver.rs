@@ -45,7 +45,7 @@ impl Default for SolveOptions {
     fn default() -> Self {
         Self {
             actors: None,
-            max_actors: 12,
+            max_actors: 16,
             trials: 2,
             seed: 1,
             generations: 250,
@@ -147,6 +147,12 @@ impl<'a> Search<'a> {
         self.budget
             .is_some_and(|b| self.start.elapsed().as_secs_f64() > b)
             || self.trial_end.is_some_and(|t| Instant::now() > t)
+    }
+
+    /// Whether less than `share` of the budget is used (false without a budget).
+    fn before_share(&self, share: f64) -> bool {
+        self.budget
+            .is_some_and(|b| self.start.elapsed().as_secs_f64() < share * b)
     }
 
     /// Ends the coming trial after `slot` seconds (with the overall budget still in force).
@@ -338,16 +344,15 @@ impl<'a> Search<'a> {
         request: &EvalRequest,
         steps: &mut Vec<Step>,
     ) -> Result<(Vec<f64>, Evaluation), SolveError> {
-        let (Some(budget), Some((set, copts))) = (self.budget, stamps) else {
+        let (Some(_), Some((set, copts))) = (self.budget, stamps) else {
             return Ok((x, eval));
         };
         let dims = self.problem.space.dims();
         let (mut x, mut eval) = (x, eval);
-        let time_left = |s: &Self| s.start.elapsed().as_secs_f64() < 0.9 * budget;
         for sweep in 0..actors as u64 {
             let mut changed = false;
             for a in 0..actors {
-                if eval.terms.iou >= opts.iou_goal || !time_left(self) || actors < 2 {
+                if eval.terms.iou >= opts.iou_goal || !self.before_share(0.9) || actors < 2 {
                     return Ok((x, eval));
                 }
                 let others: Vec<f64> = x
@@ -380,6 +385,88 @@ impl<'a> Search<'a> {
                 }
             }
             if !changed {
+                break;
+            }
+        }
+        Ok((x, eval))
+    }
+
+    /// The first two refinements of §3.3.2, two rounds: CMA-ES over the completely occluded
+    /// chains ([`occluded_chains`]) where there are some, else over the parts touching missing
+    /// shadow ([`mismatch_parts`]); a round's result is kept when it lowers the fitness. `pass`
+    /// varies the seeds between calls on the same solution.
+    #[allow(clippy::too_many_arguments)]
+    fn refine_rounds(
+        &mut self,
+        x: Vec<f64>,
+        eval: Evaluation,
+        actors: usize,
+        opts: &SolveOptions,
+        request: &EvalRequest,
+        pass: u64,
+        steps: &mut Vec<Step>,
+    ) -> Result<(Vec<f64>, Evaluation), SolveError> {
+        let problem = self.problem;
+        let (mut x, mut eval) = (x, eval);
+        let mut e = self.fitness(&eval);
+        for round in 0..2 {
+            if eval.terms.iou >= opts.iou_goal || self.out_of_time() {
+                break;
+            }
+            let (phase, coords) = match occluded_chains(problem, &eval, actors) {
+                c if !c.is_empty() => ("occluded chains", c),
+                _ => ("mismatch parts", mismatch_parts(problem, &eval, actors)),
+            };
+            if coords.is_empty() {
+                break;
+            }
+            let mut free = vec![false; x.len()];
+            for &c in &coords {
+                if let Some(f) = free.get_mut(c) {
+                    *f = true;
+                }
+            }
+            let run = Run {
+                sigma: 1.0,
+                generations: opts.refine_generations,
+                seed: opts.seed.wrapping_add(7919 * (round + 1) + 104_723 * pass),
+            };
+            let (xr, er) = self.cma(phase, &x, &free, actors, run)?;
+            if er < e {
+                (x, e) = (xr, er);
+                eval = self.evaluate_one(&x, actors, request)?;
+                steps.push(self.step(phase, actors, &eval));
+            }
+        }
+        Ok((x, eval))
+    }
+
+    /// The end of a search with time left: re-casting ([`Self::polish`]), then limb swaps and
+    /// the refinement rounds, in passes while one lowers the energy (a re-cast actor opens new
+    /// swaps and refinements, and these new re-casts) and 90 % of the budget is not used.
+    /// Without a budget only the re-casting's own checks apply (it returns at once).
+    #[allow(clippy::too_many_arguments)]
+    fn settle(
+        &mut self,
+        x: Vec<f64>,
+        eval: Evaluation,
+        actors: usize,
+        limbs: &[LimbChoices],
+        opts: &SolveOptions,
+        stamps: Option<(&StampSet, &CastingOptions)>,
+        request: &EvalRequest,
+        steps: &mut Vec<Step>,
+    ) -> Result<(Vec<f64>, Evaluation), SolveError> {
+        let (mut x, mut eval) = (x, eval);
+        for pass in 1.. {
+            let before = eval.energy;
+            (x, eval) = self.polish(x, eval, actors, opts, stamps, request, steps)?;
+            if !opts.refine || !self.before_share(0.9) || eval.terms.iou >= opts.iou_goal {
+                break;
+            }
+            (x, eval) = self.limb_swaps(x, eval, actors, limbs, opts, request, steps)?;
+            (x, eval) = self.refine_rounds(x, eval, actors, opts, request, pass, steps)?;
+            if eval.energy >= before - 1e-9 {
                 break;
             }
         }
@@ -986,7 +1073,7 @@ pub fn solve(
         }
         search.trial_end = None;
         first = false;
-        let Some((mut x, mut e)) = best
+        let Some((mut x, _)) = best
             .clone()
             .filter(|b| b.0.len() == actors * problem.space.dims())
         else {
@@ -996,38 +1083,7 @@ pub fn solve(
         steps.push(search.step("cma", actors, &eval));
         if opts.refine {
             (x, eval) = search.limb_swaps(x, eval, actors, &limbs, opts, &full, &mut steps)?;
-            e = e.min(search.fitness(&eval));
-            for round in 0..2 {
-                if eval.terms.iou >= opts.iou_goal || search.out_of_time() {
-                    break;
-                }
-                let (phase, coords) = match occluded_chains(problem, &eval, actors) {
-                    c if !c.is_empty() => ("occluded chains", c),
-                    _ => ("mismatch parts", mismatch_parts(problem, &eval, actors)),
-                };
-                if coords.is_empty() {
-                    break;
-                }
-                let mut free = vec![false; x.len()];
-                for &c in &coords {
-                    if let Some(f) = free.get_mut(c) {
-                        *f = true;
-                    }
-                }
-                let seed = opts.seed.wrapping_add(7919 * (round + 1));
-                let run = Run {
-                    sigma: 1.0,
-                    generations: opts.refine_generations,
-                    seed,
-                };
-                let (xr, er) = search.cma(phase, &x, &free, actors, run)?;
-                if er < e {
-                    x = xr;
-                    e = er;
-                    eval = search.evaluate_one(&x, actors, &full)?;
-                    steps.push(search.step(phase, actors, &eval));
-                }
-            }
+            (x, eval) = search.refine_rounds(x, eval, actors, opts, &full, 0, &mut steps)?;
         }
         // An added actor that did not raise the IoU ends the search (Fig. 3.5: actors are
         // added while they help).
@@ -1045,7 +1101,7 @@ pub fn solve(
             let (params, best, actors) = kept.unwrap_or((x, eval, actors));
             let with = stamps.as_ref().map(|(set, c, _)| (set, *c));
             let (params, best) =
-                search.polish(params, best, actors, opts, with, &full, &mut steps)?;
+                search.settle(params, best, actors, &limbs, opts, with, &full, &mut steps)?;
             let (params, best, actors) = search.without_idle_actors(params, best, actors, &full)?;
             return Ok(Solution {
                 actors,
@@ -1172,6 +1228,32 @@ mod tests {
         };
         let (h_plain, h_recast) = (hips(&xp, &mut fk), hips(&xr, &mut fk));
         assert!(h_recast < h_plain - 0.25, "hips {h_plain} → {h_recast} m");
+        // Settling starts with the same re-casting, then swaps and refines while time is
+        // left and a pass helps: it ends no higher.
+        let limbs = LimbChoices::of(&crate::casting::library::canonical_poses());
+        let mut settled_steps = Vec::new();
+        let (_, es) = search
+            .settle(
+                xp,
+                plain,
+                2,
+                &limbs,
+                &opts,
+                Some((&set, &copts)),
+                &all,
+                &mut settled_steps,
+            )
+            .unwrap();
+        assert_eq!(
+            settled_steps.first().map(|s| s.phase.as_str()),
+            Some("re-cast")
+        );
+        assert!(
+            es.energy <= er.energy + 1e-12,
+            "settled {} > re-cast {}",
+            es.energy,
+            er.energy
+        );
     }
 
     /// Limb swaps (`Search::limb_swaps`) on a case the block sweep's one-actor CMA-ES leaves
