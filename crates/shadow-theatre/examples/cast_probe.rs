@@ -1,7 +1,9 @@
 //! Scores a hand-made cast of library poses against a target, optionally refined by block
-//! sweeps: what a given arrangement of actors can reach.
+//! sweeps: what a given arrangement of actors can reach. Each entry is a library pose's name
+//! and the floor point (x, z) it stands on; overlays go to `OUT.cast.png` and, with
+//! `GENERATIONS` > 0, `OUT.swept.png`.
 //!
-//! `cargo run --release -p shadow-theatre --example cast_probe -- TARGET.png GENERATIONS OUT.png "POSE NAME|x|z" ...`
+//! `cargo run --release -p shadow-theatre --example cast_probe -- TARGET.png GENERATIONS OUT "POSE NAME|x|z" ...`
 
 use anyhow::{Context, Result, bail};
 use shadow_raster::cpu::CpuBackend;
@@ -16,7 +18,7 @@ use skeleton::ForwardKinematics;
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [target, generations, out, entries @ ..] = args.as_slice() else {
-        bail!("usage: cast_probe TARGET.png GENERATIONS OUT.png \"POSE|x|z\" ...");
+        bail!("usage: cast_probe TARGET.png GENERATIONS OUT \"POSE|x|z\" ...");
     };
     let generations: u64 = generations.parse()?;
     let stage = Stage::default();
