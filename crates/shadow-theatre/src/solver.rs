@@ -344,7 +344,7 @@ impl<'a> Search<'a> {
         request: &EvalRequest,
         steps: &mut Vec<Step>,
     ) -> Result<(Vec<f64>, Evaluation), SolveError> {
-        let (Some(_), Some((set, copts))) = (self.budget, stamps) else {
+        let Some((set, copts)) = stamps else {
             return Ok((x, eval));
         };
         let dims = self.problem.space.dims();
@@ -391,6 +391,31 @@ impl<'a> Search<'a> {
         Ok((x, eval))
     }
 
+    /// A refinement's CMA-ES (§3.3.2): from `x0` at full step over the coordinates `coords`
+    /// only; returns the best point and its fitness.
+    fn refinement(
+        &mut self,
+        phase: &str,
+        x0: &[f64],
+        coords: &[usize],
+        actors: usize,
+        generations: u64,
+        seed: u64,
+    ) -> Result<(Vec<f64>, f64), SolveError> {
+        let mut free = vec![false; x0.len()];
+        for &c in coords {
+            if let Some(f) = free.get_mut(c) {
+                *f = true;
+            }
+        }
+        let run = Run {
+            sigma: 1.0,
+            generations,
+            seed,
+        };
+        self.cma(phase, x0, &free, actors, run)
+    }
+
     /// The first two refinements of §3.3.2, two rounds: CMA-ES over the completely occluded
     /// chains ([`occluded_chains`]) where there are some, else over the parts touching missing
     /// shadow ([`mismatch_parts`]); a round's result is kept when it lowers the fitness. `pass`
@@ -420,18 +445,9 @@ impl<'a> Search<'a> {
             if coords.is_empty() {
                 break;
             }
-            let mut free = vec![false; x.len()];
-            for &c in &coords {
-                if let Some(f) = free.get_mut(c) {
-                    *f = true;
-                }
-            }
-            let run = Run {
-                sigma: 1.0,
-                generations: opts.refine_generations,
-                seed: opts.seed.wrapping_add(7919 * (round + 1) + 104_723 * pass),
-            };
-            let (xr, er) = self.cma(phase, &x, &free, actors, run)?;
+            let seed = opts.seed.wrapping_add(7919 * (round + 1) + 104_723 * pass);
+            let (xr, er) =
+                self.refinement(phase, &x, &coords, actors, opts.refine_generations, seed)?;
             if er < e {
                 (x, e) = (xr, er);
                 eval = self.evaluate_one(&x, actors, request)?;
@@ -874,18 +890,7 @@ pub fn reduced_cma(
 ) -> Result<(Vec<f64>, f64), SolveError> {
     let mut quiet = |_: &Progress<'_>| {};
     let mut search = Search::new(problem, backend, &mut quiet, None, None);
-    let mut free = vec![false; x0.len()];
-    for &c in coords {
-        if let Some(f) = free.get_mut(c) {
-            *f = true;
-        }
-    }
-    let run = Run {
-        sigma: 1.0,
-        generations,
-        seed,
-    };
-    search.cma("refine", x0, &free, actors, run)
+    search.refinement("refine", x0, coords, actors, generations, seed)
 }
 
 /// One CMA-ES run (λ = 40) over all coordinates from `x0` with step `sigma`, minimizing the
