@@ -152,6 +152,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0.3)]
     #[serde(default = "default_evo_sigma")]
     pub evo_sigma: f64,
+    /// Evolutionary exploration: trajectories kept of its generations × samples (Boltzmann
+    /// subsampling over returns, Alg. 6).
+    #[arg(long, default_value_t = 8)]
+    #[serde(default = "default_evo_keep")]
+    pub evo_keep: usize,
     /// CACLA: π learns from tuples whose TD error exceeds this many running standard
     /// deviations (0 = the thesis' δ > 0).
     #[arg(long, default_value_t = 0.0)]
@@ -171,6 +176,16 @@ pub struct TrainArgs {
     #[arg(long)]
     #[serde(default)]
     pub updates_follow_steps: bool,
+    /// Learning rate of π (default: Table 5.1's 1e-3 for CACLA; 1e-4 for DDPG, as in Duan et
+    /// al.'s implementation, which the thesis benchmarked).
+    #[arg(long)]
+    #[serde(default)]
+    pub lr_policy: Option<f32>,
+    /// Soft target updates θ′ ← τθ + (1 − τ)θ′ after every minibatch update; 0 = Alg. 7's copy
+    /// every 50 iterations (default: 0 for CACLA; 0.001 for DDPG, as in Duan et al.).
+    #[arg(long)]
+    #[serde(default)]
+    pub soft_target_tau: Option<f32>,
     #[arg(long, default_value_t = 10)]
     pub eval_every: u64,
     #[arg(long, default_value_t = 10)]
@@ -195,6 +210,10 @@ fn default_explore_sigma() -> f32 {
 
 fn default_evo_sigma() -> f64 {
     DqlOptions::default().evo_sigma
+}
+
+fn default_evo_keep() -> usize {
+    DqlOptions::default().evo_keep
 }
 
 fn default_updates() -> usize {
@@ -225,6 +244,15 @@ pub struct CompareArgs {
     /// Output PNG (mean evaluation return vs simulated steps per method).
     #[arg(long)]
     pub out: PathBuf,
+    /// The curves are compared on this many evenly spaced step counts, up to the shortest
+    /// run's last evaluation (each run's evaluations interpolated linearly).
+    #[arg(long, default_value_t = 30)]
+    pub points: usize,
+    /// Grid points averaged: a method's final return is the mean of its mean curve's last
+    /// WINDOW points, and the evolutionary curve reaches it where the mean of its last WINDOW
+    /// points does (1 = single points).
+    #[arg(long, default_value_t = 5)]
+    pub window: usize,
     #[arg(long)]
     pub json: bool,
 }
@@ -612,8 +640,6 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 ck.display()
             );
         }
-        std::fs::create_dir_all(&args.out)
-            .with_context(|| format!("{}: cannot create", args.out.display()))?;
         let method = Method::parse(&args.method).with_context(|| {
             format!(
                 "--method: unknown `{}` (expected evo-cacla, cacla, ddpg or evo-ddpg)",
@@ -649,12 +675,33 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             explore_hold: args.explore_hold,
             explore_sigma: args.explore_sigma,
             evo_sigma: args.evo_sigma,
+            evo_keep: args.evo_keep.max(1),
             updates_per_episode: args.updates_per_episode,
             updates_follow_steps: args.updates_follow_steps,
             cacla_sigmas: args.cacla_sigmas,
             imitate_success: args.imitate_success,
-            ..DqlOptions::default()
+            ..DqlOptions::for_method(method)
         };
+        let opts = DqlOptions {
+            lr_policy: args.lr_policy.unwrap_or(opts.lr_policy),
+            soft_target_tau: args.soft_target_tau.unwrap_or(opts.soft_target_tau),
+            ..opts
+        };
+        if !(opts.lr_policy > 0.0 && opts.lr_policy.is_finite()) {
+            bail!(
+                "--lr-policy: expected a positive learning rate, got {}",
+                opts.lr_policy
+            );
+        }
+        if !(0.0..=1.0).contains(&opts.soft_target_tau) {
+            bail!(
+                "--soft-target-tau: expected τ in [0, 1], got {}",
+                opts.soft_target_tau
+            );
+        }
+        // Only a valid request leaves a run directory behind.
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("{}: cannot create", args.out.display()))?;
         let mut l = Learner::new(&env, method, opts, args.seed)?;
         if env.kind == TaskKind::Flight && args.init_generations > 0 {
             let goal = trajopt::straight_goal(&env, 20.0);
@@ -900,26 +947,37 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
 struct MethodCurve {
     method: String,
     seeds: usize,
-    /// Mean over seeds of the evaluation return at each evaluation point (by index).
+    /// The common step grid, and the mean over seeds of each run's evaluation return there.
     steps: Vec<f64>,
     mean_return: Vec<f64>,
+    /// Trailing mean of `mean_return` over the comparison window.
+    smoothed_return: Vec<f64>,
+    /// Last point of `smoothed_return`.
     final_return: f64,
 }
 
 #[derive(Serialize)]
 struct CompareReport {
     methods: Vec<MethodCurve>,
-    /// For each evolutionary method: simulated steps at which its mean curve first reaches
-    /// the final mean return of its base method, and that as a fraction of the base's steps.
+    /// Evaluation points in each trailing mean.
+    window: usize,
+    /// For each evolutionary method: simulated steps at which its smoothed mean curve first
+    /// reaches the final return of its base method, and that as a fraction of the base's steps.
     steps_to_base_final: Vec<(String, Option<f64>, Option<f64>)>,
 }
 
 /// `choreo flight compare`: mean curves per method and steps to reach the base's final return.
 pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
+    if args.window == 0 || args.points == 0 {
+        bail!("--window and --points: expected at least 1 point");
+    }
     let mut by_method: std::collections::BTreeMap<String, Vec<Vec<(f64, f64)>>> =
         Default::default();
     for dir in &args.runs {
         let l = checkpoint::load(&dir.join("checkpoint.bin"))?;
+        if l.curve.is_empty() {
+            bail!("{}: the run has no evaluations yet", dir.display());
+        }
         by_method
             .entry(l.method.name().to_string())
             .or_default()
@@ -930,22 +988,32 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
                     .collect(),
             );
     }
+    // One step grid for all runs, up to the shortest run's last evaluation, so that the
+    // methods are compared at equal simulation budgets (evolutionary iterations simulate
+    // many episodes, so their evaluations are fewer and further apart).
+    let last = by_method
+        .values()
+        .flatten()
+        .filter_map(|r| r.last().map(|p| p.0))
+        .fold(f64::INFINITY, f64::min);
+    let steps: Vec<f64> = (1..=args.points)
+        .map(|k| last * k as f64 / args.points as f64)
+        .collect();
     let mut methods = Vec::new();
     for (m, runs) in &by_method {
-        let n = runs.iter().map(|r| r.len()).min().unwrap_or(0);
         let k = runs.len() as f64;
-        let steps: Vec<f64> = (0..n)
-            .map(|i| runs.iter().map(|r| r[i].0).sum::<f64>() / k)
+        let mean: Vec<f64> = steps
+            .iter()
+            .map(|&x| runs.iter().map(|r| interpolate(r, x)).sum::<f64>() / k)
             .collect();
-        let mean: Vec<f64> = (0..n)
-            .map(|i| runs.iter().map(|r| r[i].1).sum::<f64>() / k)
-            .collect();
+        let smoothed = trailing_mean(&mean, args.window);
         methods.push(MethodCurve {
             method: m.clone(),
             seeds: runs.len(),
-            final_return: mean.last().copied().unwrap_or(f64::NAN),
-            steps,
+            final_return: smoothed.last().copied().unwrap_or(f64::NAN),
+            steps: steps.clone(),
             mean_return: mean,
+            smoothed_return: smoothed,
         });
     }
     let mut reach = Vec::new();
@@ -959,7 +1027,7 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
         let hit = e
             .steps
             .iter()
-            .zip(&e.mean_return)
+            .zip(&e.smoothed_return)
             .find(|(_, r)| **r >= b.final_return)
             .map(|(s, _)| *s);
         let base_steps = b.steps.last().copied();
@@ -985,6 +1053,7 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     write_png(&args.out, &series).map_err(anyhow::Error::msg)?;
     let report = CompareReport {
         methods,
+        window: args.window,
         steps_to_base_final: reach,
     };
     if args.json {
@@ -992,8 +1061,8 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     } else {
         for m in &report.methods {
             println!(
-                "{}: {} seeds, final mean return {:.2}",
-                m.method, m.seeds, m.final_return
+                "{}: {} seeds, final return {:.2} (mean of the last {} evaluation points)",
+                m.method, m.seeds, m.final_return, report.window
             );
         }
         for (m, s, f) in &report.steps_to_base_final {
@@ -1001,6 +1070,28 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// A curve of (steps, return) points, sorted by steps, linearly interpolated at `x` (held at
+/// its first and last values outside them).
+fn interpolate(curve: &[(f64, f64)], x: f64) -> f64 {
+    let i = curve.partition_point(|p| p.0 < x);
+    match (i.checked_sub(1).and_then(|j| curve.get(j)), curve.get(i)) {
+        (Some(a), Some(b)) if b.0 > a.0 => a.1 + (b.1 - a.1) * (x - a.0) / (b.0 - a.0),
+        (_, Some(b)) => b.1,
+        (Some(a), None) => a.1,
+        (None, None) => f64::NAN,
+    }
+}
+
+/// Mean of each point and the `window − 1` before it (fewer at the start).
+fn trailing_mean(xs: &[f64], window: usize) -> Vec<f64> {
+    (0..xs.len())
+        .map(|i| {
+            let w = &xs[(i + 1).saturating_sub(window.max(1))..=i];
+            w.iter().sum::<f64>() / w.len() as f64
+        })
+        .collect()
 }
 
 /// `choreo bench mlp`: forward + MSE + backward + Adam on the 60→64→64→34 tanh net.
@@ -1032,4 +1123,30 @@ pub fn bench_mlp(args: &BenchMlpArgs) -> anyhow::Result<()> {
         isa,
     )
     .print(args.json)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{interpolate, trailing_mean};
+
+    #[test]
+    fn trailing_means_average_the_window_before_each_point() {
+        assert_eq!(
+            trailing_mean(&[1.0, 3.0, 5.0, 7.0], 2),
+            vec![1.0, 2.0, 4.0, 6.0]
+        );
+        assert_eq!(trailing_mean(&[1.0, 3.0], 1), vec![1.0, 3.0]);
+        assert_eq!(trailing_mean(&[2.0, 4.0, 9.0], 5), vec![2.0, 3.0, 5.0]);
+        assert!(trailing_mean(&[], 5).is_empty());
+    }
+
+    #[test]
+    fn curves_interpolate_between_evaluations_and_hold_outside() {
+        let c = [(100.0, 1.0), (300.0, 5.0), (400.0, 5.0)];
+        assert_eq!(interpolate(&c, 200.0), 3.0);
+        assert_eq!(interpolate(&c, 300.0), 5.0);
+        assert_eq!(interpolate(&c, 50.0), 1.0);
+        assert_eq!(interpolate(&c, 900.0), 5.0);
+        assert!(interpolate(&[], 1.0).is_nan());
+    }
 }

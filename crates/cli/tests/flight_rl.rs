@@ -195,7 +195,17 @@ fn train_resume_eval_compare_on_the_swimmer() {
         "--json",
     ]);
     assert_eq!(c["methods"][0]["method"], "evo-cacla");
-    assert_eq!(c["methods"][0]["mean_return"].as_array().unwrap().len(), 3);
+    let curve: Vec<f64> = c["methods"][0]["mean_return"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    // 30 grid points by default; the final return is the mean of the last five (the window).
+    assert_eq!(curve.len(), 30);
+    assert_eq!(c["window"], 5);
+    let final_return = c["methods"][0]["final_return"].as_f64().unwrap();
+    assert!((final_return - curve[25..].iter().sum::<f64>() / 5.0).abs() < 1e-9);
     assert!(png.is_file());
 }
 
@@ -274,6 +284,22 @@ fn initial_targets_are_optimized_and_counted() {
 
 /// `--target-region` is checked, kept in the run and used by `flight eval`: with every
 /// target on the start, every evaluation flight starts on its target.
+#[test]
+fn bad_learning_settings_are_refused_before_anything_is_written() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    for (flag, value, why) in [
+        ("--soft-target-tau", "1.5", "τ in [0, 1]"),
+        ("--lr-policy", "0", "positive learning rate"),
+    ] {
+        let r = train_spore(&run, &["--episodes", "0", "--horizon", "3", flag, value]);
+        assert!(!r.status.success());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(flag) && err.contains(why), "{err}");
+        assert!(!run.exists(), "nothing is written for a bad {flag}");
+    }
+}
+
 #[test]
 fn target_regions_are_validated_and_kept_through_eval() {
     let out = tempfile::tempdir().unwrap();

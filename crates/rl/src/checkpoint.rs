@@ -6,7 +6,9 @@ use crate::dql::{Learner, Strategy};
 use crate::env::Env;
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"CHRLCK03";
+/// Version 04: `DqlOptions::soft_target_tau` (session 17). Postcard is not self-describing, so
+/// every layout change bumps the version and older files are refused by their header.
+const MAGIC: &[u8; 8] = b"CHRLCK04";
 
 /// Checkpoint errors, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -23,6 +25,14 @@ pub enum CheckpointError {
     },
     #[error("{file}: not a choreo RL checkpoint (expected header {expected:?})")]
     Header { file: String, expected: String },
+    #[error(
+        "{file}: checkpoint format {found:?}, but this build reads {expected:?}: train the run again"
+    )]
+    Version {
+        file: String,
+        found: String,
+        expected: String,
+    },
     #[error("{file}: corrupt checkpoint at byte {offset}: {message}")]
     Decode {
         file: String,
@@ -53,9 +63,17 @@ pub fn save(path: &Path, l: &Learner) -> Result<(), CheckpointError> {
 /// Decodes bytes written by [`encode`]; `file` names the source in errors.
 pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
     let Some(body) = bytes.strip_prefix(MAGIC.as_slice()) else {
-        return Err(CheckpointError::Header {
-            file: file.into(),
-            expected: String::from_utf8_lossy(MAGIC).into(),
+        let expected = String::from_utf8_lossy(MAGIC).into_owned();
+        return Err(match bytes.get(..MAGIC.len()) {
+            Some(h) if h.starts_with(b"CHRLCK") => CheckpointError::Version {
+                file: file.into(),
+                found: String::from_utf8_lossy(h).into_owned(),
+                expected,
+            },
+            _ => CheckpointError::Header {
+                file: file.into(),
+                expected,
+            },
         });
     };
     let l: Learner = postcard::from_bytes(body).map_err(|e| CheckpointError::Decode {
@@ -186,5 +204,11 @@ mod tests {
             decode(b"nonsense", "x"),
             Err(CheckpointError::Header { .. })
         ));
+        // A file of an older layout is named as such.
+        let mut old = bytes.clone();
+        old[..8].copy_from_slice(b"CHRLCK03");
+        let e = decode(&old, "old.bin").unwrap_err();
+        assert!(matches!(e, CheckpointError::Version { .. }), "{e}");
+        assert!(e.to_string().contains("\"CHRLCK03\"") && e.to_string().contains("old.bin"));
     }
 }

@@ -156,8 +156,14 @@ pub struct DqlOptions {
     pub batch: usize,
     /// Minibatch updates per episode (Alg. 7 lines 12–25).
     pub updates_per_episode: usize,
-    /// Target networks are refreshed every this many iterations (episodes).
+    /// Target networks are refreshed every this many iterations (episodes), when
+    /// [`DqlOptions::soft_target_tau`] is 0.
     pub target_every: u64,
+    /// Soft target updates θ′ ← τθ + (1 − τ)θ′ after every minibatch update instead of the
+    /// periodic copy (Lillicrap et al.'s DDPG, as in Duan et al.'s implementation that the
+    /// thesis benchmarked; 0 = Alg. 7's copy every `target_every` iterations).
+    #[serde(default)]
+    pub soft_target_tau: f32,
     /// Random-exploration noise (normalized action units).
     pub explore_sigma: f32,
     /// Evolutionary exploration: generations, samples per generation, initial σ and the
@@ -219,6 +225,7 @@ impl Default for DqlOptions {
             batch: 32,
             updates_per_episode: 50,
             target_every: 50,
+            soft_target_tau: 0.0,
             explore_sigma: 0.3,
             evo_generations: 4,
             evo_popsize: 8,
@@ -238,6 +245,24 @@ impl Default for DqlOptions {
             cacla_sigmas: 0.0,
             imitate_success: false,
             updates_follow_steps: false,
+        }
+    }
+}
+
+impl DqlOptions {
+    /// The defaults for `method`: Table 5.1's for CACLA; for DDPG the actor rate 1e-4 and soft
+    /// target updates τ = 0.001 of Lillicrap et al., as in the implementation of Duan et al.
+    /// that the thesis benchmarked (§5.3.4).
+    pub fn for_method(method: Method) -> DqlOptions {
+        let base = DqlOptions::default();
+        if method.cacla() {
+            base
+        } else {
+            DqlOptions {
+                lr_policy: 1e-4,
+                soft_target_tau: 1e-3,
+                ..base
+            }
         }
     }
 }
@@ -605,10 +630,14 @@ impl Learner {
             self.add_experience(&ep.transitions, ep.reached());
         }
         for _ in 0..self.update_count(self.steps - steps_before, env.horizon) {
-            self.update(&mut rng)?;
+            if self.update(&mut rng)? {
+                self.soft_target_update();
+            }
         }
         self.episode += 1;
-        if self.episode.is_multiple_of(self.opts.target_every.max(1)) {
+        if self.opts.soft_target_tau <= 0.0
+            && self.episode.is_multiple_of(self.opts.target_every.max(1))
+        {
             self.policy_target
                 .params
                 .copy_from_slice(&self.policy.params);
@@ -699,10 +728,27 @@ impl Learner {
         boltzmann_subsample(all, self.opts.evo_keep, rng)
     }
 
-    /// One minibatch update of Q and π (Alg. 7 lines 12–25).
-    fn update(&mut self, rng: &mut ChaCha8Rng) -> Result<(), MlpError> {
+    /// θ′ ← τθ + (1 − τ)θ′ for both target networks ([`DqlOptions::soft_target_tau`] > 0).
+    fn soft_target_update(&mut self) {
+        let tau = self.opts.soft_target_tau;
+        if tau <= 0.0 {
+            return;
+        }
+        for (target, net) in [
+            (&mut self.policy_target, &self.policy),
+            (&mut self.q_target, &self.q),
+        ] {
+            for (t, p) in target.params.iter_mut().zip(&net.params) {
+                *t += tau * (p - *t);
+            }
+        }
+    }
+
+    /// One minibatch update of Q and π (Alg. 7 lines 12–25); false when the replay memory
+    /// holds less than a batch and nothing was updated.
+    fn update(&mut self, rng: &mut ChaCha8Rng) -> Result<bool, MlpError> {
         if self.replay.len() < self.opts.batch {
-            return Ok(());
+            return Ok(false);
         }
         let mut b = Batch::default();
         self.replay.sample(self.opts.batch, rng, &mut b);
@@ -732,11 +778,11 @@ impl Learner {
         self.q.backward(&mut ws, &d, &mut g, None)?;
         self.adam_q.step(&mut self.q.params, &g)?;
         if self.episode < self.opts.critic_warmup {
-            return Ok(());
+            return Ok(true);
         }
         if self.opts.imitate_success {
             if self.successes.len() < self.opts.batch {
-                return Ok(());
+                return Ok(true);
             }
             let mut sb = Batch::default();
             self.successes.sample(self.opts.batch, rng, &mut sb);
@@ -763,7 +809,7 @@ impl Learner {
             let threshold = self.opts.cacla_sigmas * self.td_sq.sqrt() as f32;
             let keep: Vec<usize> = (0..n).filter(|&i| y[i] - qpi[i] > threshold).collect();
             if keep.is_empty() {
-                return Ok(());
+                return Ok(true);
             }
             let xs: Vec<f32> = keep
                 .iter()
@@ -781,7 +827,7 @@ impl Learner {
             ddpg_actor_gradient(&self.policy, &self.q, &b.s, n, &mut g)?;
         }
         self.adam_policy.step(&mut self.policy.params, &g)?;
-        Ok(())
+        Ok(true)
     }
 
     /// Greedy rollouts on the fixed evaluation goals.
@@ -910,6 +956,45 @@ mod tests {
     /// With `updates_follow_steps` an evolutionary iteration (4 generations × 8 rollouts of
     /// the horizon) makes 32 episodes' worth of updates; an exploitation episode makes one
     /// episode's worth either way, and without the option every iteration makes the fixed count.
+    /// DDPG's defaults are Duan et al.'s (actor rate 1e-4, τ = 0.001); CACLA's are Table 5.1's
+    /// with the periodic copy. A soft update moves each target weight the fraction τ of the way.
+    #[test]
+    fn ddpg_targets_follow_softly_and_cacla_targets_by_copy() {
+        let cacla = DqlOptions::for_method(Method::Cacla);
+        assert_eq!(cacla, DqlOptions::for_method(Method::EvoCacla));
+        assert_eq!((cacla.lr_policy, cacla.soft_target_tau), (1e-3, 0.0));
+        for m in [Method::Ddpg, Method::EvoDdpg] {
+            let o = DqlOptions::for_method(m);
+            assert_eq!((o.lr_policy, o.soft_target_tau, o.lr_q), (1e-4, 1e-3, 1e-3));
+        }
+        let env = swimmer();
+        let opts = DqlOptions {
+            soft_target_tau: 0.25,
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, Method::Ddpg, opts, 3).unwrap();
+        l.policy_target.params.fill(0.0);
+        l.policy.params.fill(1.0);
+        l.q_target.params.fill(2.0);
+        l.q.params.fill(-2.0);
+        l.soft_target_update();
+        assert!(
+            l.policy_target
+                .params
+                .iter()
+                .all(|p| (p - 0.25).abs() < 1e-7)
+        );
+        assert!(l.q_target.params.iter().all(|p| (p - 1.0).abs() < 1e-7));
+        l.opts.soft_target_tau = 0.0;
+        l.soft_target_update();
+        assert!(
+            l.policy_target
+                .params
+                .iter()
+                .all(|p| (p - 0.25).abs() < 1e-7)
+        );
+    }
+
     #[test]
     fn updates_can_follow_the_simulated_steps() {
         let mut env = swimmer();

@@ -138,6 +138,11 @@ pub struct Env {
     /// Deepest obstacle penetration of any body's contact points during the last control step
     /// (Eq. 5.17's d; 0 without contact).
     pub last_penetration: f64,
+    /// Planar benchmarks: half-width of the uniform perturbation of every actuated joint's
+    /// angle and rate on reset, as in Gym's MuJoCo tasks, so that episodes (and the greedy
+    /// evaluations) start from different states; drawn from the episode's goal, so each reset
+    /// to one goal starts alike. 0 = the reference state (flight).
+    pub reset_noise: f64,
     start: Vector3<f64>,
 }
 
@@ -158,6 +163,28 @@ pub fn actuated_pose(model: &Model, q: &[f64]) -> Vec<f64> {
         }
     }
     out
+}
+
+/// Adds U(−w, w) to the angle of every actuated hinge and universal joint and to the rate of
+/// every actuated joint (ball joints keep their orientation).
+fn perturb_joints<R: Rng>(model: &Model, state: &mut State, w: f64, rng: &mut R) {
+    for b in model.bodies.iter().filter(|b| b.joint.actuated) {
+        if matches!(
+            b.joint.kind,
+            JointKind::Revolute { .. } | JointKind::Universal { .. }
+        ) {
+            for i in b.q_index..b.q_index + b.joint.kind.nq() {
+                if let Some(q) = state.q.get_mut(i) {
+                    *q += rng.random_range(-w..=w);
+                }
+            }
+        }
+        for i in b.v_index..b.v_index + b.joint.kind.nv() {
+            if let Some(v) = state.v.get_mut(i) {
+                *v += rng.random_range(-w..=w);
+            }
+        }
+    }
 }
 
 /// Joint velocities of the actuated joints in action layout.
@@ -211,7 +238,7 @@ impl Env {
         };
         let scale = joint_half_ranges(&model);
         let base = vec![joint_mid_ranges(&model)];
-        Ok(Env::build(
+        let mut env = Env::build(
             kind,
             model,
             environment,
@@ -220,7 +247,10 @@ impl Env {
             0.05,
             100,
             RewardWeights::for_creature(""),
-        ))
+        );
+        // Gym's reset noise: 0.1 for Swimmer and HalfCheetah, 0.01 for HumanoidStandup.
+        env.reset_noise = if kind == TaskKind::Standup { 0.01 } else { 0.1 };
+        Ok(env)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -261,6 +291,7 @@ impl Env {
             reach_radius: 2.0,
             obstacles: None,
             last_penetration: 0.0,
+            reset_noise: 0.0,
             start,
         }
     }
@@ -293,7 +324,12 @@ impl Env {
 
     /// Restarts from the reference initial state with `goal`.
     pub fn reset(&mut self, goal: Vector3<f64>) -> Result<(), SimError> {
-        self.sim.set_state(self.initial.clone())?;
+        let mut state = self.initial.clone();
+        if self.reset_noise > 0.0 {
+            let mut rng = obstacles::goal_rng(0x5eed_4e5e7, &goal);
+            perturb_joints(&self.sim.model, &mut state, self.reset_noise, &mut rng);
+        }
+        self.sim.set_state(state)?;
         if let Some((region, seed)) = &self.obstacles {
             self.sim.config.environment.obstacles =
                 obstacles::field_for_goal(region, *seed, &self.start, &goal);
@@ -419,7 +455,8 @@ impl Env {
                 (r, fell)
             }
             TaskKind::Swimmer => ((q[0] - x0.x) / dt - 1e-3 * a2, false),
-            TaskKind::Runner => ((q[0] - x0.x) / dt - 0.05 * a2, up_dot < -0.3),
+            // As Gym's HalfCheetah, a runner that flips over runs on: no fall ends its episode.
+            TaskKind::Runner => ((q[0] - x0.x) / dt - 0.05 * a2, false),
             TaskKind::Standup => {
                 let h = self.sim.center_of_mass().y;
                 (5.0 * h + (h - h0) / dt - 0.01 * a2, false)
@@ -553,9 +590,68 @@ mod tests {
         }
     }
 
+    /// Gym-style reset noise: each goal gives its own start, the same one on every reset to it,
+    /// every actuated angle and rate within the noise of the reference state; flight starts
+    /// where the keyframes do.
+    #[test]
+    fn planar_resets_are_perturbed_per_goal_within_the_noise() {
+        for kind in [TaskKind::Swimmer, TaskKind::Runner, TaskKind::Standup] {
+            let mut env = Env::planar(kind).unwrap();
+            let w = env.reset_noise;
+            assert!(w > 0.0, "{kind:?}");
+            let (g1, g2) = (Vector3::new(20.0, 1.0, 3.0), Vector3::new(18.0, -2.0, 0.5));
+            env.reset(g1).unwrap();
+            let s1 = env.sim.state.clone();
+            env.reset(g2).unwrap();
+            let s2 = env.sim.state.clone();
+            env.reset(g1).unwrap();
+            assert_eq!(env.sim.state.q, s1.q, "{kind:?}: same goal, same start");
+            assert_eq!(env.sim.state.v, s1.v, "{kind:?}");
+            assert_ne!(s1.v, s2.v, "{kind:?}: another goal, another start");
+            let dq = (&s1.q - &env.initial.q).amax();
+            let dv = (&s1.v - &env.initial.v).amax();
+            assert!(
+                dq <= w + 1e-12 && dv <= w + 1e-12,
+                "{kind:?}: {dq} {dv} > {w}"
+            );
+            assert!(dv > 0.2 * w, "{kind:?}: rates barely moved ({dv})");
+        }
+        let dir = skeleton::data::workspace_root().join("assets/creatures");
+        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
+        let kf =
+            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
+        let mut env = Env::flight(model, &kf, 5);
+        assert_eq!(env.reset_noise, 0.0);
+        env.reset(Vector3::new(5.0, 1.0, 2.0)).unwrap();
+        assert_eq!(env.sim.state.q, env.initial.q);
+        assert_eq!(env.sim.state.v, env.initial.v);
+    }
+
+    /// As in Gym's HalfCheetah, a runner on its back runs on: the step neither ends the episode
+    /// nor charges a fall.
+    #[test]
+    fn a_flipped_runner_is_not_a_fall() {
+        let mut env = Env::planar(TaskKind::Runner).unwrap();
+        let mut state = env.initial.clone();
+        // Root upside down: half a turn about the z axis (qw, qx, qy, qz = 0, 0, 0, 1).
+        state.q[3] = 0.0;
+        state.q[6] = 1.0;
+        state.q[1] += 1.0;
+        env.initial = state;
+        env.reset_noise = 0.0;
+        env.reset(Vector3::zeros()).unwrap();
+        let na = env.dims().action;
+        let r = env.step(&vec![0.0; na]).unwrap();
+        let up = (quat_at(env.sim.state.q.as_slice(), 3) * Vector3::y()).y;
+        assert!(up < -0.3, "still upside down: {up}");
+        assert!(!r.done && !r.fell, "{r:?}");
+        assert!(r.reward > -10.0, "no fall penalty: {}", r.reward);
+    }
+
     #[test]
     fn swimmer_observation_and_reward_shapes() {
         let mut env = Env::planar(TaskKind::Swimmer).unwrap();
+        env.reset_noise = 0.0;
         let d = env.dims();
         assert_eq!(d.action, 2);
         assert_eq!(d.task, 0);

@@ -111,6 +111,12 @@ pub fn field_for_goal(
     start: &Vector3<f64>,
     goal: &Vector3<f64>,
 ) -> Vec<Sphere> {
+    sample(&mut goal_rng(seed, goal), start, goal, region)
+}
+
+/// A generator seeded by `seed` and the bits of `goal`'s coordinates: whatever an episode
+/// draws from it is the same on every reset to the same goal.
+pub fn goal_rng(seed: u64, goal: &Vector3<f64>) -> rand_chacha::ChaCha8Rng {
     let mut h = seed ^ 0x9e37_79b9_7f4a_7c15;
     for c in goal.iter() {
         // splitmix64 step over each coordinate's bits.
@@ -119,12 +125,7 @@ pub fn field_for_goal(
         h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         h ^= h >> 31;
     }
-    sample(
-        &mut rand_chacha::ChaCha8Rng::seed_from_u64(h),
-        start,
-        goal,
-        region,
-    )
+    rand_chacha::ChaCha8Rng::seed_from_u64(h)
 }
 
 /// Appends, for each of exactly `count` slots, an obstacle's centre in the root frame and its

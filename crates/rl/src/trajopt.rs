@@ -402,6 +402,8 @@ mod tests {
     fn cma_improves_on_the_initial_sequence() {
         let mut env = Env::planar(TaskKind::Swimmer).unwrap();
         env.horizon = 20;
+        // From the reference state at rest, where the keyframes earn nothing.
+        env.reset_noise = 0.0;
         // Two "keyframe" slots: the swimmer must discover an undulation over them.
         env.base = vec![
             env.base[0].clone(),
