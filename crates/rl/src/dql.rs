@@ -977,22 +977,12 @@ mod tests {
         l.policy.params.fill(1.0);
         l.q_target.params.fill(2.0);
         l.q.params.fill(-2.0);
+        let all_at = |net: &Mlp, v: f32| net.params.iter().all(|p| (p - v).abs() < 1e-7);
         l.soft_target_update();
-        assert!(
-            l.policy_target
-                .params
-                .iter()
-                .all(|p| (p - 0.25).abs() < 1e-7)
-        );
-        assert!(l.q_target.params.iter().all(|p| (p - 1.0).abs() < 1e-7));
+        assert!(all_at(&l.policy_target, 0.25) && all_at(&l.q_target, 1.0));
         l.opts.soft_target_tau = 0.0;
         l.soft_target_update();
-        assert!(
-            l.policy_target
-                .params
-                .iter()
-                .all(|p| (p - 0.25).abs() < 1e-7)
-        );
+        assert!(all_at(&l.policy_target, 0.25) && all_at(&l.q_target, 1.0));
     }
 
     #[test]
