@@ -675,7 +675,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             explore_hold: args.explore_hold,
             explore_sigma: args.explore_sigma,
             evo_sigma: args.evo_sigma,
-            evo_keep: args.evo_keep.max(1),
+            evo_keep: args.evo_keep,
             updates_per_episode: args.updates_per_episode,
             updates_follow_steps: args.updates_follow_steps,
             cacla_sigmas: args.cacla_sigmas,
@@ -692,6 +692,9 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 "--lr-policy: expected a positive learning rate, got {}",
                 opts.lr_policy
             );
+        }
+        if opts.evo_keep == 0 {
+            bail!("--evo-keep: expected at least 1 trajectory kept");
         }
         if !(0.0..=1.0).contains(&opts.soft_target_tau) {
             bail!(
@@ -1061,7 +1064,7 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     } else {
         for m in &report.methods {
             println!(
-                "{}: {} seeds, final return {:.2} (mean of the last {} evaluation points)",
+                "{}: {} seeds, final return {:.2} (mean of the last {} grid points)",
                 m.method, m.seeds, m.final_return, report.window
             );
         }
