@@ -928,11 +928,7 @@ mod tests {
 
     #[test]
     fn an_untrained_flight_policy_plays_the_keyframes() {
-        let dir = skeleton::data::workspace_root().join("assets/creatures");
-        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
-        let kf =
-            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
-        let mut env = Env::flight(model, &kf, 3);
+        let mut env = crate::env::tests::spore_flight(3);
         let l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 3).unwrap();
         let goal = env.sample_goal(&mut ChaCha8Rng::seed_from_u64(1));
         env.reset(goal).unwrap();

@@ -322,7 +322,8 @@ impl Env {
         self.start + Vector3::new(d * az.cos(), h, d * az.sin())
     }
 
-    /// Restarts from the reference initial state with `goal`.
+    /// Restarts with `goal` from the reference initial state, perturbed by
+    /// [`Env::reset_noise`] where that is set (the planar benchmarks).
     pub fn reset(&mut self, goal: Vector3<f64>) -> Result<(), SimError> {
         let mut state = self.initial.clone();
         if self.reset_noise > 0.0 {
@@ -546,7 +547,7 @@ pub fn rollout_open_loop(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -590,6 +591,15 @@ mod tests {
         }
     }
 
+    /// The shipped spore flying its flap keyframes for `horizon` control steps.
+    pub(crate) fn spore_flight(horizon: usize) -> Env {
+        let dir = skeleton::data::workspace_root().join("assets/creatures");
+        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
+        let kf =
+            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
+        Env::flight(model, &kf, horizon)
+    }
+
     /// Gym-style reset noise: each goal gives its own start, the same one on every reset to it,
     /// every actuated angle and rate within the noise of the reference state; flight starts
     /// where the keyframes do.
@@ -616,11 +626,7 @@ mod tests {
             );
             assert!(dv > 0.2 * w, "{kind:?}: rates barely moved ({dv})");
         }
-        let dir = skeleton::data::workspace_root().join("assets/creatures");
-        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
-        let kf =
-            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
-        let mut env = Env::flight(model, &kf, 5);
+        let mut env = spore_flight(5);
         assert_eq!(env.reset_noise, 0.0);
         env.reset(Vector3::new(5.0, 1.0, 2.0)).unwrap();
         assert_eq!(env.sim.state.q, env.initial.q);
@@ -674,11 +680,7 @@ mod tests {
     #[test]
     fn flight_obstacles_enter_the_simulator_and_the_task_state() {
         use rand::SeedableRng;
-        let dir = skeleton::data::workspace_root().join("assets/creatures");
-        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
-        let kf =
-            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
-        let mut env = Env::flight(model, &kf, 3);
+        let mut env = spore_flight(3);
         let plain = env.dims();
         env.obstacles = Some((ObstacleRegion::default(), 4));
         let d = env.dims();
