@@ -6,8 +6,8 @@
 
 use crate::contact::Ground;
 use crate::model::{Model, ModelError};
-use crate::sim::Environment;
-use nalgebra::Vector3;
+use crate::sim::{Environment, State};
+use nalgebra::{UnitQuaternion, Vector3};
 use serde_json::{Value, json};
 
 fn body(
@@ -169,7 +169,8 @@ pub fn runner() -> Result<(Model, Environment), ModelError> {
 }
 
 /// A 3D humanoid (ball hips and shoulders, hinge knees and elbows, universal ankles; 20
-/// actuated DoF) lying on its back on the ground.
+/// actuated DoF), built standing (torso's long axis y, front +x); it starts lying on its back
+/// from [`humanoid_lying`].
 pub fn humanoid() -> Result<(Model, Environment), ModelError> {
     let ball = |kp: f64, limit: f64| json!({"type": "ball", "kp": kp, "kd": 0.05 * kp, "torque_limit": limit});
     let mut b = vec![body(
@@ -234,4 +235,22 @@ pub fn humanoid() -> Result<(Model, Environment), ModelError> {
         ..Environment::air()
     };
     Ok((build("humanoid", b)?, env))
+}
+
+/// Half the torso's depth along its x axis: its back's distance from the root.
+const TORSO_HALF_DEPTH: f64 = 0.175;
+
+/// The stand-up task's start (Gym's HumanoidStandup lies supine): [`humanoid`] at rest with
+/// its torso turned +90° about z, so that its front (+x) faces up and its head points along
+/// −x, the back resting on the ground.
+pub fn humanoid_lying(model: &Model) -> State {
+    let mut state = State::zero(model);
+    let world_from_torso =
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+    let q = world_from_torso.quaternion();
+    let i = model.bodies.first().map_or(0, |b| b.q_index);
+    if let Some(root) = state.q.as_mut_slice().get_mut(i..i + 7) {
+        root.copy_from_slice(&[0.0, TORSO_HALF_DEPTH, 0.0, q.w, q.i, q.j, q.k]);
+    }
+    state
 }

@@ -200,6 +200,8 @@ pub struct Simulator {
     /// Deepest penetration of any body's contact points into an obstacle in the last step (m).
     pub obstacle_depth: f64,
     scratch: Vec<BodyScratch>,
+    /// Kinematics at zero velocity for the joint stops' impulse responses.
+    impulse_scratch: Vec<BodyScratch>,
     tau: DVector<f64>,
     armature: DVector<f64>,
     servo_implicit: DVector<f64>,
@@ -234,6 +236,7 @@ impl Simulator {
             servo_torque: DVector::zeros(nv),
             obstacle_depth: 0.0,
             scratch: vec![BodyScratch::default(); model.bodies.len()],
+            impulse_scratch: Vec::new(),
             tau: DVector::zeros(nv),
             armature: DVector::zeros(nv),
             servo_implicit: DVector::zeros(nv),
@@ -398,17 +401,17 @@ impl Simulator {
                 r?;
                 let target = self.momentum_after_impulse(dt);
                 self.state.v.axpy(dt, &self.qdd, 1.0);
+                self.limit_impulses(dt);
                 integrate_positions(&self.model, &mut self.state.q, &self.state.v, dt);
-                // Joint stops first, so that the base absorbs their impulse and momentum is
-                // still balanced.
-                self.enforce_limits();
+                self.clamp_to_limits();
                 if let Some(h) = target {
                     self.project_base_velocity(&h);
                 }
             }
             Integrator::Rk4 => {
                 self.rk4_step(dt)?;
-                self.enforce_limits();
+                self.clamp_to_limits();
+                self.limit_impulses(0.0);
             }
         }
         self.state.time += dt;
@@ -728,25 +731,113 @@ impl Simulator {
         Ok(())
     }
 
-    /// Hard joint stops: a coordinate past its limit is put back on it and its outward
-    /// velocity removed (an inelastic stop).
-    fn enforce_limits(&mut self) {
+    /// Hard joint stops as inelastic impulses. With `dt` > 0 (semi-implicit Euler, before the
+    /// positions move) a coordinate whose step would carry it past a limit gets the velocity
+    /// that lands it there; with `dt` = 0 (after an RK4 step, positions clamped) a coordinate
+    /// on a limit loses its outward velocity. Each impulse acts through the joint-space
+    /// inertia (Δv = λ·M⁻¹eᵢ, λ ≥ 0, sequential impulses over the active stops), so the parent
+    /// takes the stop's reaction and the tree's momentum is kept. Zeroing only the joint's rate
+    /// left the reaction of a servo pushing into its stop on the parent, unbalanced, every
+    /// step; that spun up the stand-up humanoid's limbs until the simulation diverged.
+    fn limit_impulses(&mut self, dt: f64) {
+        // (velocity index, allowed direction, velocity bound): sign·(v − bound) ≥ 0.
+        let mut active: Vec<(usize, f64, f64)> = Vec::new();
+        for b in &self.model.bodies {
+            let Some((lo, hi)) = &b.joint.limits else {
+                continue;
+            };
+            for k in 0..b.joint.kind.nv() {
+                let (q, v) = (self.state.q[b.q_index + k], self.state.v[b.v_index + k]);
+                let next = q + dt * v;
+                if next < lo[k] && (dt > 0.0 || v < 0.0) {
+                    let bound = if dt > 0.0 { (lo[k] - q) / dt } else { 0.0 };
+                    active.push((b.v_index + k, 1.0, bound));
+                } else if next > hi[k] && (dt > 0.0 || v > 0.0) {
+                    let bound = if dt > 0.0 { (hi[k] - q) / dt } else { 0.0 };
+                    active.push((b.v_index + k, -1.0, bound));
+                }
+            }
+        }
+        if active.is_empty() {
+            return;
+        }
+        let Some(columns) = self.unit_impulse_responses(&active) else {
+            for &(vi, sign, bound) in &active {
+                self.state.v[vi] = bound + sign * (sign * (self.state.v[vi] - bound)).max(0.0);
+            }
+            return;
+        };
+        let mut lambda = vec![0.0; active.len()];
+        for _sweep in 0..STOP_SWEEPS {
+            for (j, &(vi, sign, bound)) in active.iter().enumerate() {
+                let d = columns[j][vi];
+                if d <= 0.0 {
+                    continue;
+                }
+                let next = (lambda[j] - sign * (self.state.v[vi] - bound) / d).max(0.0);
+                self.state
+                    .v
+                    .axpy(sign * (next - lambda[j]), &columns[j], 1.0);
+                lambda[j] = next;
+            }
+        }
+    }
+
+    /// Puts every coordinate past a joint limit back on it (positions only).
+    fn clamp_to_limits(&mut self) {
         for b in &self.model.bodies {
             if let Some((lo, hi)) = &b.joint.limits {
                 for k in 0..b.joint.kind.nv() {
-                    let (qi, vi) = (b.q_index + k, b.v_index + k);
-                    if self.state.q[qi] < lo[k] {
-                        self.state.q[qi] = lo[k];
-                        self.state.v[vi] = self.state.v[vi].max(0.0);
-                    } else if self.state.q[qi] > hi[k] {
-                        self.state.q[qi] = hi[k];
-                        self.state.v[vi] = self.state.v[vi].min(0.0);
-                    }
+                    let q = &mut self.state.q[b.q_index + k];
+                    *q = q.clamp(lo[k], hi[k]);
                 }
             }
         }
     }
+
+    /// M⁻¹eᵢ for each active stop's coordinate i at the current positions: the velocity change
+    /// of a unit impulse there (ABA with no velocity, no external force, τ = eᵢ, and the step's
+    /// joint armature, so that M is the inertia the step's servo accelerations saw). None when
+    /// an articulated inertia is singular.
+    fn unit_impulse_responses(
+        &mut self,
+        active: &[(usize, f64, f64)],
+    ) -> Option<Vec<DVector<f64>>> {
+        let model = &self.model;
+        let nv = model.nv;
+        self.impulse_scratch
+            .resize(model.bodies.len(), BodyScratch::default());
+        aba::kinematics(
+            model,
+            self.state.q.as_slice(),
+            &vec![0.0; nv],
+            &mut self.impulse_scratch,
+        );
+        for sc in &mut self.impulse_scratch {
+            sc.f_ext = Vector6::zeros();
+        }
+        let mut unit = vec![0.0; nv];
+        let mut out = Vec::with_capacity(active.len());
+        for &(vi, ..) in active {
+            unit.fill(0.0);
+            *unit.get_mut(vi)? = 1.0;
+            let mut col = DVector::zeros(nv);
+            aba::articulated_dynamics(
+                model,
+                &unit,
+                self.armature.as_slice(),
+                &mut self.impulse_scratch,
+                col.as_mut_slice(),
+            )
+            .ok()?;
+            out.push(col);
+        }
+        Some(out)
+    }
 }
+
+/// Gauss–Seidel sweeps over the active joint stops of one step.
+const STOP_SWEEPS: usize = 8;
 
 /// Spring deflection q − rest (rotation vector of rest⁻¹·q for ball joints).
 fn spring_deflection(kind: &JointKind, rest: &[f64; 3], q: &[f64], qi: usize) -> Vector3<f64> {

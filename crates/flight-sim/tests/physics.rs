@@ -549,3 +549,46 @@ fn a_joint_stop_on_a_floating_body_keeps_momentum() {
     let err = (sim.momentum() - h0).norm() / h0.norm();
     assert!(err < 1e-9, "momentum error {err}");
 }
+
+/// A servo holding its joint pressed into the stop on a floating body: parent and child press
+/// on each other through the stop, so nothing moves. Zeroing only the joint's rate left the
+/// servo's reaction on the base, unbalanced, and spun the pair up.
+#[test]
+fn a_servo_pressing_into_its_stop_moves_nothing() {
+    let json = r#"{"name": "stop", "bodies": [
+      {"name": "base", "joint": {"type": "free"}, "mass": 3, "shape": {"box": [0.6, 0.2, 0.2]}},
+      {"name": "arm", "parent": "base",
+       "joint": {"type": "revolute", "axis": [0, 0, 1], "lower": [-0.2], "upper": [0.2],
+                 "kp": 200, "kd": 10, "torque_limit": 50},
+       "offset": [0.3, 0, 0], "mass": 1, "com": [0.3, 0, 0], "shape": {"box": [0.6, 0.1, 0.1]}}]}"#;
+    let model = Model::from_json(json, "stop.json").unwrap();
+    for conserve_momentum in [true, false] {
+        let config = SimConfig {
+            environment: Environment::vacuum(),
+            conserve_momentum,
+            ..SimConfig::default()
+        };
+        let mut sim = Simulator::new(model.clone(), config);
+        sim.set_action(&[1.5]).unwrap();
+        let mut peak_ke: f64 = 0.0;
+        for step in 0..3000 {
+            sim.step().unwrap();
+            if step >= 1000 {
+                peak_ke = peak_ke.max(sim.energy().kinetic);
+            }
+        }
+        assert!(
+            (sim.state.q[7] - 0.2).abs() < 1e-9,
+            "arm at {}",
+            sim.state.q[7]
+        );
+        // The servo's 50 N·m would spin the base up at ~10 rad/s² if unbalanced.
+        assert!(
+            peak_ke < 1e-6,
+            "conserve_momentum {conserve_momentum}: kinetic energy {peak_ke:e} J at the stop"
+        );
+        if conserve_momentum {
+            assert!(sim.momentum().norm() < 1e-9, "{:?}", sim.momentum());
+        }
+    }
+}

@@ -1,6 +1,6 @@
 //! The RL benchmark bodies: swimmer, runner, humanoid.
 
-use flight_sim::planar::{humanoid, runner, swimmer};
+use flight_sim::planar::{humanoid, humanoid_lying, runner, swimmer};
 use flight_sim::{SimConfig, Simulator};
 
 #[test]
@@ -77,18 +77,18 @@ fn humanoid_lies_on_the_ground_at_rest() {
             ..SimConfig::default()
         },
     );
-    // On its back: rotate the torso by -90° about z so that its y axis points along +x.
-    let r = nalgebra::UnitQuaternion::from_axis_angle(
-        &nalgebra::Vector3::z_axis(),
-        -std::f64::consts::FRAC_PI_2,
-    );
-    sim.state.q[3] = r.w;
-    sim.state.q[4] = r.i;
-    sim.state.q[5] = r.j;
-    sim.state.q[6] = r.k;
+    sim.set_state(humanoid_lying(&sim.model)).unwrap();
+    let com0 = sim.center_of_mass();
+    // Supine: the front (+x of the torso) faces up.
+    sim.update_kinematics();
+    let front = sim.bodies()[0].world_from_body * nalgebra::Vector3::x();
+    assert!(front.y > 0.99, "front {front:?}");
     sim.run(3000).unwrap();
     let (lo, hi) = sim.bounding_box();
     eprintln!("humanoid box {lo:?} {hi:?}, KE {}", sim.energy().kinetic);
     assert!(lo.y > -0.05 && hi.y < 0.4, "{lo:?} {hi:?}");
     assert!(sim.energy().kinetic < 1.0);
+    // It settles where it lies: no launch, no sinking.
+    let com = sim.center_of_mass();
+    assert!((com - com0).norm() < 0.15, "{com0:?} → {com:?}");
 }

@@ -248,6 +248,13 @@ impl Env {
             100,
             RewardWeights::for_creature(""),
         );
+        if kind == TaskKind::Standup {
+            let lying = flight_sim::planar::humanoid_lying(&env.sim.model);
+            if env.sim.set_state(lying.clone()).is_ok() {
+                env.initial = lying;
+                env.start = root_position(&env.sim);
+            }
+        }
         // Gym's reset noise: 0.1 for Swimmer and HalfCheetah, 0.01 for HumanoidStandup.
         env.reset_noise = if kind == TaskKind::Standup { 0.01 } else { 0.1 };
         Ok(env)
@@ -569,9 +576,9 @@ pub(crate) mod tests {
         }
     }
 
-    /// Random bang-bang actions (each DoF ±1 at every control step) on the stand-up humanoid
-    /// lying on the ground: with friction's viscous slope uncapped, 18 of 20 such episodes
-    /// diverged within 0.2 s (a forearm pressed into the ground); now none does.
+    /// Random bang-bang actions (each DoF at ±[`ACTION_BOUND`], every control step, servo
+    /// targets far past the joint limits) on the stand-up humanoid lying on the ground. With
+    /// joint stops that only zeroed the joint's rate, 35 of 40 such 5 s episodes diverged.
     #[test]
     fn the_standup_humanoid_survives_random_bang_bang_actions() {
         use rand::{Rng, SeedableRng};
@@ -582,13 +589,42 @@ pub(crate) mod tests {
             env.reset(Vector3::zeros()).unwrap();
             for t in 0..40 {
                 let a: Vec<f32> = (0..na)
-                    .map(|_| if rng.random::<bool>() { 1.0 } else { -1.0 })
+                    .map(|_| {
+                        if rng.random::<bool>() {
+                            ACTION_BOUND
+                        } else {
+                            -ACTION_BOUND
+                        }
+                    })
                     .collect();
                 if let Err(e) = env.step(&a) {
                     panic!("episode {episode}, control step {t}: {e}");
                 }
             }
         }
+    }
+
+    /// The stand-up humanoid starts on its back (front up, centre of mass at lying height) and
+    /// stays down at its base pose, earning 5·h a step. It used to start upright with its legs
+    /// in the ground, and the ground launched it 200 m up.
+    #[test]
+    fn the_standup_humanoid_starts_lying_on_its_back() {
+        let mut env = Env::planar(TaskKind::Standup).unwrap();
+        env.reset(Vector3::zeros()).unwrap();
+        let front = (quat_at(env.sim.state.q.as_slice(), 3) * Vector3::x()).y;
+        assert!(front > 0.99, "front {front}");
+        let h0 = env.sim.center_of_mass().y;
+        assert!((0.1..0.3).contains(&h0), "lying centre of mass at {h0} m");
+        let na = env.dims().action;
+        let mut ret = 0.0;
+        for t in 0..40 {
+            let r = env.step(&vec![0.0; na]).unwrap();
+            ret += r.reward;
+            let h = env.sim.center_of_mass().y;
+            assert!(h < 0.4, "step {t}: centre of mass at {h} m");
+        }
+        // 5·h with h ≈ 0.2–0.3 m, plus the small rise as the knees bend.
+        assert!((40.0..70.0).contains(&ret), "return {ret}");
     }
 
     /// The shipped spore flying its flap keyframes for `horizon` control steps.
