@@ -734,7 +734,8 @@ impl Simulator {
     /// Hard joint stops as inelastic impulses. With `dt` > 0 (semi-implicit Euler, before the
     /// positions move) a coordinate whose step would carry it past a limit gets the velocity
     /// that lands it there; with `dt` = 0 (after an RK4 step, positions clamped) a coordinate
-    /// on a limit loses its outward velocity. Each impulse acts through the joint-space
+    /// on a limit loses its outward velocity. The RK4 stop comes after the base has turned
+    /// against the overshoot, so a servo held against it still leaks a little energy. Each impulse acts through the joint-space
     /// inertia (Δv = λ·M⁻¹eᵢ, λ ≥ 0, sequential impulses over the active stops), so the parent
     /// takes the stop's reaction and the tree's momentum is kept. Zeroing only the joint's rate
     /// left the reaction of a servo pushing into its stop on the parent, unbalanced, every
@@ -748,13 +749,18 @@ impl Simulator {
             };
             for k in 0..b.joint.kind.nv() {
                 let (q, v) = (self.state.q[b.q_index + k], self.state.v[b.v_index + k]);
-                let next = q + dt * v;
-                if next < lo[k] && (dt > 0.0 || v < 0.0) {
-                    let bound = if dt > 0.0 { (lo[k] - q) / dt } else { 0.0 };
-                    active.push((b.v_index + k, 1.0, bound));
-                } else if next > hi[k] && (dt > 0.0 || v > 0.0) {
-                    let bound = if dt > 0.0 { (hi[k] - q) / dt } else { 0.0 };
-                    active.push((b.v_index + k, -1.0, bound));
+                let vi = b.v_index + k;
+                if dt > 0.0 {
+                    let next = q + dt * v;
+                    if next < lo[k] {
+                        active.push((vi, 1.0, (lo[k] - q) / dt));
+                    } else if next > hi[k] {
+                        active.push((vi, -1.0, (hi[k] - q) / dt));
+                    }
+                } else if q <= lo[k] && v < 0.0 {
+                    active.push((vi, 1.0, 0.0));
+                } else if q >= hi[k] && v > 0.0 {
+                    active.push((vi, -1.0, 0.0));
                 }
             }
         }

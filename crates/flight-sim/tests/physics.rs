@@ -562,10 +562,15 @@ fn a_servo_pressing_into_its_stop_moves_nothing() {
                  "kp": 200, "kd": 10, "torque_limit": 50},
        "offset": [0.3, 0, 0], "mass": 1, "com": [0.3, 0, 0], "shape": {"box": [0.6, 0.1, 0.1]}}]}"#;
     let model = Model::from_json(json, "stop.json").unwrap();
-    for conserve_momentum in [true, false] {
+    for (integrator, conserve_momentum) in [
+        (Integrator::SemiImplicitEuler, true),
+        (Integrator::SemiImplicitEuler, false),
+        (Integrator::Rk4, false),
+    ] {
         let config = SimConfig {
             environment: Environment::vacuum(),
             conserve_momentum,
+            integrator,
             ..SimConfig::default()
         };
         let mut sim = Simulator::new(model.clone(), config);
@@ -582,10 +587,17 @@ fn a_servo_pressing_into_its_stop_moves_nothing() {
             "arm at {}",
             sim.state.q[7]
         );
-        // The servo's 50 N·m would spin the base up at ~10 rad/s² if unbalanced.
+        // The servo's 50 N·m would spin the base up at ~10 rad/s² if unbalanced (old stops:
+        // 3.3 MJ with semi-implicit Euler, 810 J with RK4). RK4's stop acts after the step,
+        // when the base has already turned against the overshooting arm, and still leaks
+        // (≈ 0.07 J by 3 s); the semi-implicit stop acts before the positions move.
+        let bound = match integrator {
+            Integrator::Rk4 => 0.5,
+            _ => 1e-6,
+        };
         assert!(
-            peak_ke < 1e-6,
-            "conserve_momentum {conserve_momentum}: kinetic energy {peak_ke:e} J at the stop"
+            peak_ke < bound,
+            "{integrator:?}, conserve_momentum {conserve_momentum}: kinetic energy {peak_ke:e} J"
         );
         if conserve_momentum {
             assert!(sim.momentum().norm() < 1e-9, "{:?}", sim.momentum());
