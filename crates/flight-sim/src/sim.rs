@@ -734,12 +734,13 @@ impl Simulator {
     /// Hard joint stops as inelastic impulses. With `dt` > 0 (semi-implicit Euler, before the
     /// positions move) a coordinate whose step would carry it past a limit gets the velocity
     /// that lands it there; with `dt` = 0 (after an RK4 step, positions clamped) a coordinate
-    /// on a limit loses its outward velocity. The RK4 stop comes after the base has turned
-    /// against the overshoot, so a servo held against it still leaks a little energy. Each impulse acts through the joint-space
+    /// on a limit loses its outward velocity. Each impulse acts through the joint-space
     /// inertia (Δv = λ·M⁻¹eᵢ, λ ≥ 0, sequential impulses over the active stops), so the parent
     /// takes the stop's reaction and the tree's momentum is kept. Zeroing only the joint's rate
     /// left the reaction of a servo pushing into its stop on the parent, unbalanced, every
-    /// step; that spun up the stand-up humanoid's limbs until the simulation diverged.
+    /// step; that spun up the stand-up humanoid's limbs until the simulation diverged. The RK4
+    /// stop comes after the base has turned against the overshoot, so a servo held against it
+    /// still leaks a little energy.
     fn limit_impulses(&mut self, dt: f64) {
         // (velocity index, allowed direction, velocity bound): sign·(v − bound) ≥ 0.
         let mut active: Vec<(usize, f64, f64)> = Vec::new();

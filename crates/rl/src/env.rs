@@ -578,7 +578,8 @@ pub(crate) mod tests {
 
     /// Random bang-bang actions (each DoF at ±[`ACTION_BOUND`], every control step, servo
     /// targets far past the joint limits) on the stand-up humanoid lying on the ground. With
-    /// joint stops that only zeroed the joint's rate, 35 of 40 such 5 s episodes diverged.
+    /// joint stops that only zeroed the joint's rate, 35 of 40 such 5 s episodes diverged (a
+    /// probe, dt = 1 ms), and 40 of 40 at dt = 0.5 ms.
     #[test]
     fn the_standup_humanoid_survives_random_bang_bang_actions() {
         use rand::{Rng, SeedableRng};
