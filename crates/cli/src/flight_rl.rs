@@ -144,6 +144,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 1)]
     #[serde(default = "default_explore_hold")]
     pub explore_hold: usize,
+    /// Control steps an evolutionary-exploration offset is held, when it should differ from
+    /// --explore-hold (0 = the same): CMA-ES searches horizon / N offsets per action.
+    #[arg(long, default_value_t = 0)]
+    #[serde(default)]
+    pub evo_hold: usize,
     /// Random-exploration noise σ (normalized action units).
     #[arg(long, default_value_t = 0.3)]
     #[serde(default = "default_explore_sigma")]
@@ -673,6 +678,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 0
             },
             explore_hold: args.explore_hold,
+            evo_hold: args.evo_hold,
             explore_sigma: args.explore_sigma,
             evo_sigma: args.evo_sigma,
             evo_keep: args.evo_keep,

@@ -195,6 +195,12 @@ pub struct DqlOptions {
     /// flight, one step on the benchmarks).
     #[serde(default)]
     pub explore_hold: usize,
+    /// Control steps an evolutionary offset is held when it differs from
+    /// [`DqlOptions::explore_hold`] (0 = the same): CMA-ES then searches `horizon / evo_hold`
+    /// offsets per action, a compact parametrization of the episode's actions (§5.3.2) instead
+    /// of one offset per control step.
+    #[serde(default)]
+    pub evo_hold: usize,
     /// CACLA keeps a tuple for π when its TD error exceeds this many running standard
     /// deviations of the TD error (0 = the thesis' δ > 0; ≈ 1 filters the critic's noise, in
     /// the spirit of van Hasselt's CACLA+Var).
@@ -242,6 +248,7 @@ impl Default for DqlOptions {
             hidden: 64,
             critic_warmup: 0,
             explore_hold: 1,
+            evo_hold: 0,
             cacla_sigmas: 0.0,
             imitate_success: false,
             updates_follow_steps: false,
@@ -414,6 +421,15 @@ pub fn hold_steps(opts: &DqlOptions, env: &Env) -> usize {
         opts.explore_hold
     } else {
         env.base.len().max(1)
+    }
+}
+
+/// Control steps one evolutionary offset is held in `env` (see [`DqlOptions::evo_hold`]).
+pub fn evo_hold_steps(opts: &DqlOptions, env: &Env) -> usize {
+    if opts.evo_hold > 0 {
+        opts.evo_hold
+    } else {
+        hold_steps(opts, env)
     }
 }
 
@@ -676,7 +692,7 @@ impl Learner {
         (per_episode as f64 * episodes).round() as usize
     }
 
-    /// Alg. 6 lines 17–29: CMA-ES over per-step offsets around π, all intermediate
+    /// Alg. 6 lines 17–29: CMA-ES over held offsets around π ([`evo_hold_steps`]), all intermediate
     /// trajectories kept, then `evo_keep` of them drawn by a Boltzmann distribution.
     fn evo_exploration(
         &mut self,
@@ -685,7 +701,7 @@ impl Learner {
         rng: &mut ChaCha8Rng,
     ) -> Vec<Episode> {
         let na = env.dims().action;
-        let hold = hold_steps(&self.opts, env);
+        let hold = evo_hold_steps(&self.opts, env);
         let dim = env.horizon.div_ceil(hold) * na;
         let copts = CmaOptions {
             popsize: Some(self.opts.evo_popsize.max(2)),
@@ -1004,6 +1020,35 @@ mod tests {
         let exploit = [1.0, 0.0, 0.0];
         assert_eq!(updates(exploit, false), (Strategy::Exploitation, 10, 4));
         assert_eq!(updates(exploit, true), (Strategy::Exploitation, 10, 4));
+    }
+
+    /// Evolutionary offsets are held `evo_hold` control steps: around a policy that outputs 0,
+    /// every action is one value per block of steps and changes from block to block.
+    #[test]
+    fn evolutionary_offsets_are_held_for_evo_hold_steps() {
+        let mut env = swimmer();
+        env.horizon = 12;
+        let opts = DqlOptions {
+            evo_hold: 4,
+            eval_every: 0,
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, Method::EvoDdpg, opts, 3).unwrap();
+        zero_output_layer(&mut l.policy);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let goal = env.sample_goal(&mut rng);
+        let episodes = l.evo_exploration(&env, goal, &mut rng);
+        assert_eq!(episodes.len(), l.opts.evo_keep);
+        assert_eq!(l.steps, 12 * 32);
+        let moved = |a: &[f32], b: &[f32]| a.iter().zip(b).any(|(x, y)| (x - y).abs() > 1e-3);
+        for ep in &episodes {
+            let a: Vec<&[f32]> = ep.transitions.iter().map(|t| t.a.as_slice()).collect();
+            assert_eq!(a.len(), 12);
+            for (t, at) in a.iter().enumerate() {
+                assert_eq!(*at, a[t - t % 4], "step {t}");
+            }
+            assert!(moved(a[0], a[4]) && moved(a[4], a[8]));
+        }
     }
 
     /// CACLA's threshold: with an unreachable one π never learns while Q does; with the thesis'
