@@ -6,8 +6,9 @@ use crate::dql::{Learner, Strategy};
 use crate::env::Env;
 use std::path::Path;
 
-/// Version 05: `DqlOptions::evo_hold` (session 19; 04 added `soft_target_tau`). Postcard is not self-describing, so
-/// every layout change bumps the version and older files are refused by their header.
+/// Version 05: `DqlOptions::evo_hold` (session 19; 04 added `soft_target_tau`). Postcard is
+/// not self-describing, so every layout change bumps the version and older files are refused
+/// by their header.
 const MAGIC: &[u8; 8] = b"CHRLCK05";
 
 /// Checkpoint errors, naming the file.

@@ -692,8 +692,9 @@ impl Learner {
         (per_episode as f64 * episodes).round() as usize
     }
 
-    /// Alg. 6 lines 17–29: CMA-ES over held offsets around π ([`evo_hold_steps`]), all intermediate
-    /// trajectories kept, then `evo_keep` of them drawn by a Boltzmann distribution.
+    /// Alg. 6 lines 17–29: CMA-ES over held offsets around π ([`evo_hold_steps`]), all
+    /// intermediate trajectories kept, then `evo_keep` of them drawn by a Boltzmann
+    /// distribution.
     fn evo_exploration(
         &mut self,
         env: &Env,
