@@ -21,7 +21,7 @@ pub enum FlightCommand {
     /// Trajectory optimization from keyframes (optionally under uncertainty, §5.3.2).
     Optimize(crate::flight_rl::OptimizeArgs),
     /// Evolutionary deep Q-learning (or CACLA / DDPG / Evo-DDPG) on targets or a benchmark.
-    Train(crate::flight_rl::TrainArgs),
+    Train(Box<crate::flight_rl::TrainArgs>),
     /// Evaluate a trained run on random targets.
     Eval(crate::flight_rl::EvalArgs),
     /// Mean learning curves per method over several runs (PNG) and steps to the base's return.

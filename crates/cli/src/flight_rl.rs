@@ -162,6 +162,12 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 8)]
     #[serde(default = "default_evo_keep")]
     pub evo_keep: usize,
+    /// Contribution ratio "E,R,V" of exploitation, random and evolutionary exploration (Alg.
+    /// 7's ρ0 and ρ1; an evolutionary episode contributes --evo-keep trajectories). Default
+    /// the thesis' 3,1,1.
+    #[arg(long, value_parser = rl::dql::parse_strategy_ratio)]
+    #[serde(default)]
+    pub strategy_ratio: Option<[f64; 3]>,
     /// CACLA: π learns from tuples whose TD error exceeds this many running standard
     /// deviations (0 = the thesis' δ > 0).
     #[arg(long, default_value_t = 0.0)]
@@ -690,6 +696,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         };
         let opts = DqlOptions {
             lr_policy: args.lr_policy.unwrap_or(opts.lr_policy),
+            ratio: args.strategy_ratio.unwrap_or(opts.ratio),
             soft_target_tau: args.soft_target_tau.unwrap_or(opts.soft_target_tau),
             ..opts
         };

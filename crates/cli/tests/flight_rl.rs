@@ -292,6 +292,8 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
         ("--soft-target-tau", "1.5", "τ in [0, 1]"),
         ("--lr-policy", "0", "positive learning rate"),
         ("--evo-keep", "0", "at least 1 trajectory"),
+        ("--strategy-ratio", "0,0,0", "not all zero"),
+        ("--strategy-ratio", "3,1", "three numbers"),
     ] {
         let r = train_spore(&run, &["--episodes", "0", "--horizon", "3", flag, value]);
         assert!(!r.status.success());

@@ -274,6 +274,24 @@ impl DqlOptions {
     }
 }
 
+/// Parses "E,R,V", the contribution ratio exploitation : random : evolutionary exploration
+/// ([`DqlOptions::ratio`]; Alg. 7's ρ0 and ρ1 follow from it): three finite numbers ≥ 0, not
+/// all zero.
+pub fn parse_strategy_ratio(text: &str) -> Result<[f64; 3], String> {
+    let values: Result<Vec<f64>, _> = text.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    match values.as_deref() {
+        Ok(&[e, r, v])
+            if [e, r, v].iter().all(|x| x.is_finite() && *x >= 0.0) && e + r + v > 0.0 =>
+        {
+            Ok([e, r, v])
+        }
+        _ => Err(format!(
+            "expected three numbers \"E,R,V\" ≥ 0, not all zero (exploitation, random and \
+             evolutionary exploration), got `{text}`"
+        )),
+    }
+}
+
 /// Exploration strategy of one episode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Strategy {
@@ -1025,6 +1043,52 @@ mod tests {
 
     /// Evolutionary offsets are held `evo_hold` control steps: around a policy that outputs 0,
     /// every action is one value per block of steps and changes from block to block.
+    #[test]
+    fn strategy_ratios_parse_and_reject_bad_text() {
+        assert_eq!(parse_strategy_ratio("3,1,1"), Ok([3.0, 1.0, 1.0]));
+        assert_eq!(parse_strategy_ratio(" 0, 1 ,0.5"), Ok([0.0, 1.0, 0.5]));
+        for bad in ["", "3,1", "3,1,1,1", "0,0,0", "-1,1,1", "a,1,1", "inf,1,1"] {
+            let err = parse_strategy_ratio(bad).unwrap_err();
+            assert!(err.contains(&format!("`{bad}`")), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn the_strategy_follows_the_ratio() {
+        let env = swimmer();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for (ratio, expect) in [
+            ([0.0, 1.0, 0.0], Strategy::RandomExploration),
+            ([1.0, 0.0, 0.0], Strategy::Exploitation),
+        ] {
+            let opts = DqlOptions {
+                ratio,
+                ..DqlOptions::default()
+            };
+            let l = Learner::new(&env, Method::Cacla, opts, 1).unwrap();
+            assert!(
+                (0..200).all(|_| l.strategy(&mut rng) == expect),
+                "{ratio:?}"
+            );
+        }
+        // Evolutionary episodes each contribute evo_keep trajectories: 1:1:1 with keep 8 puts
+        // one evolutionary episode against eight of each other kind.
+        let opts = DqlOptions {
+            ratio: [1.0, 1.0, 1.0],
+            ..DqlOptions::default()
+        };
+        let l = Learner::new(&env, Method::EvoDdpg, opts, 1).unwrap();
+        let n = 17_000;
+        let evo = (0..n)
+            .filter(|_| l.strategy(&mut rng) == Strategy::EvoExploration)
+            .count();
+        let expected = n as f64 / 17.0;
+        assert!(
+            (evo as f64 - expected).abs() < 4.0 * expected.sqrt(),
+            "{evo}"
+        );
+    }
+
     #[test]
     fn evolutionary_offsets_are_held_for_evo_hold_steps() {
         let mut env = swimmer();
