@@ -1041,8 +1041,6 @@ mod tests {
         assert_eq!(updates(exploit, true), (Strategy::Exploitation, 10, 4));
     }
 
-    /// Evolutionary offsets are held `evo_hold` control steps: around a policy that outputs 0,
-    /// every action is one value per block of steps and changes from block to block.
     #[test]
     fn strategy_ratios_parse_and_reject_bad_text() {
         assert_eq!(parse_strategy_ratio("3,1,1"), Ok([3.0, 1.0, 1.0]));
@@ -1053,6 +1051,8 @@ mod tests {
         }
     }
 
+    /// Alg. 7's draw of a strategy per episode follows `ratio`, counting an evolutionary
+    /// episode as `evo_keep` trajectories.
     #[test]
     fn the_strategy_follows_the_ratio() {
         let env = swimmer();
@@ -1089,6 +1089,8 @@ mod tests {
         );
     }
 
+    /// Evolutionary offsets are held `evo_hold` control steps: around a policy that outputs 0,
+    /// every action is one value per block of steps and changes from block to block.
     #[test]
     fn evolutionary_offsets_are_held_for_evo_hold_steps() {
         let mut env = swimmer();
