@@ -157,6 +157,14 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0.3)]
     #[serde(default = "default_evo_sigma")]
     pub evo_sigma: f64,
+    /// Evolutionary exploration: CMA-ES generations per episode (Alg. 6's Ng).
+    #[arg(long, default_value_t = 4)]
+    #[serde(default = "default_evo_generations")]
+    pub evo_generations: usize,
+    /// Evolutionary exploration: samples per generation (Alg. 6's Ns, at least 2).
+    #[arg(long, default_value_t = 8)]
+    #[serde(default = "default_evo_popsize")]
+    pub evo_popsize: usize,
     /// Evolutionary exploration: trajectories kept of its generations × samples (Boltzmann
     /// subsampling over returns, Alg. 6).
     #[arg(long, default_value_t = 8)]
@@ -221,6 +229,14 @@ fn default_explore_sigma() -> f32 {
 
 fn default_evo_sigma() -> f64 {
     DqlOptions::default().evo_sigma
+}
+
+fn default_evo_generations() -> usize {
+    DqlOptions::default().evo_generations
+}
+
+fn default_evo_popsize() -> usize {
+    DqlOptions::default().evo_popsize
 }
 
 fn default_evo_keep() -> usize {
@@ -688,6 +704,8 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             explore_sigma: args.explore_sigma,
             evo_sigma: args.evo_sigma,
             evo_keep: args.evo_keep,
+            evo_generations: args.evo_generations,
+            evo_popsize: args.evo_popsize,
             updates_per_episode: args.updates_per_episode,
             updates_follow_steps: args.updates_follow_steps,
             cacla_sigmas: args.cacla_sigmas,
@@ -708,6 +726,15 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         }
         if opts.evo_keep == 0 {
             bail!("--evo-keep: expected at least 1 trajectory kept");
+        }
+        if opts.evo_generations == 0 {
+            bail!("--evo-generations: expected at least 1 generation");
+        }
+        if opts.evo_popsize < 2 {
+            bail!(
+                "--evo-popsize: expected at least 2 samples per generation, got {}",
+                opts.evo_popsize
+            );
         }
         if !(0.0..=1.0).contains(&opts.soft_target_tau) {
             bail!(

@@ -294,6 +294,8 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
         ("--evo-keep", "0", "at least 1 trajectory"),
         ("--strategy-ratio", "0,0,0", "not all zero"),
         ("--strategy-ratio", "3,1", "three numbers"),
+        ("--evo-generations", "0", "at least 1 generation"),
+        ("--evo-popsize", "1", "at least 2 samples"),
     ] {
         let r = train_spore(&run, &["--episodes", "0", "--horizon", "3", flag, value]);
         assert!(!r.status.success());
