@@ -278,8 +278,7 @@ impl DqlOptions {
 /// ([`DqlOptions::ratio`]; Alg. 7's ρ0 and ρ1 follow from it): three finite numbers ≥ 0, not
 /// all zero.
 pub fn parse_strategy_ratio(text: &str) -> Result<[f64; 3], String> {
-    let values: Result<Vec<f64>, _> = text.split(',').map(|p| p.trim().parse::<f64>()).collect();
-    match values.as_deref() {
+    match crate::env::comma_separated_f64(text).as_deref() {
         Ok(&[e, r, v])
             if [e, r, v].iter().all(|x| x.is_finite() && *x >= 0.0) && e + r + v > 0.0 =>
         {

@@ -68,14 +68,18 @@ pub struct TargetRegion {
     pub height: (f64, f64),
 }
 
+/// The numbers of a comma-separated list such as "15,25,0.6" (spaces around each allowed).
+pub(crate) fn comma_separated_f64(text: &str) -> Result<Vec<f64>, std::num::ParseFloatError> {
+    text.split(',').map(|p| p.trim().parse::<f64>()).collect()
+}
+
 /// "DMIN,DMAX,AZIMUTH,HMIN,HMAX": distance ahead (m), azimuth half-range (rad), height
 /// offset (m); 0 ≤ DMIN ≤ DMAX, 0 ≤ AZIMUTH ≤ π, HMIN ≤ HMAX.
 impl std::str::FromStr for TargetRegion {
     type Err = String;
 
     fn from_str(text: &str) -> Result<Self, String> {
-        let values: Result<Vec<f64>, _> =
-            text.split(',').map(|p| p.trim().parse::<f64>()).collect();
+        let values = comma_separated_f64(text);
         let expected = "expected five finite numbers \"DMIN,DMAX,AZIMUTH,HMIN,HMAX\"";
         let [d0, d1, az, h0, h1] = match values.as_deref() {
             Ok(&[d0, d1, az, h0, h1]) if [d0, d1, az, h0, h1].iter().all(|x| x.is_finite()) => {
