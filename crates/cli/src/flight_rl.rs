@@ -141,7 +141,7 @@ pub struct TrainArgs {
     pub obstacles: usize,
     /// Control steps an exploration perturbation (random noise, evolutionary offset) is held;
     /// 1 = per step (Alg. 6), 0 = one keyframe loop (a wingbeat; one step on the benchmarks).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = default_explore_hold())]
     #[serde(default = "default_explore_hold")]
     pub explore_hold: usize,
     /// Control steps an evolutionary-exploration offset is held, when it should differ from
@@ -150,24 +150,24 @@ pub struct TrainArgs {
     #[serde(default)]
     pub evo_hold: usize,
     /// Random-exploration noise σ (normalized action units).
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = default_explore_sigma())]
     #[serde(default = "default_explore_sigma")]
     pub explore_sigma: f32,
     /// Evolutionary-exploration initial σ (normalized action units).
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = default_evo_sigma())]
     #[serde(default = "default_evo_sigma")]
     pub evo_sigma: f64,
     /// Evolutionary exploration: CMA-ES generations per episode (Alg. 6's Ng).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = default_evo_generations())]
     #[serde(default = "default_evo_generations")]
     pub evo_generations: usize,
     /// Evolutionary exploration: samples per generation (Alg. 6's Ns, at least 2).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = default_evo_popsize())]
     #[serde(default = "default_evo_popsize")]
     pub evo_popsize: usize,
     /// Evolutionary exploration: trajectories kept of its generations × samples (Boltzmann
     /// subsampling over returns, Alg. 6).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = default_evo_keep())]
     #[serde(default = "default_evo_keep")]
     pub evo_keep: usize,
     /// Contribution ratio "E,R,V" of exploitation, random and evolutionary exploration (Alg.
@@ -187,7 +187,7 @@ pub struct TrainArgs {
     #[serde(default)]
     pub imitate_success: bool,
     /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = default_updates())]
     #[serde(default = "default_updates")]
     pub updates_per_episode: usize,
     /// Scale each iteration's updates by the control steps it simulated (per horizon), so
