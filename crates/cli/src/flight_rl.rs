@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
-use rl::dql::{DqlOptions, Learner, Method, Strategy, evaluate_policy};
+use rl::dql::{CaclaAdvantage, DqlOptions, Learner, Method, Strategy, evaluate_policy};
 use rl::env::{Env, TargetRegion, TaskKind};
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, write_png};
@@ -181,6 +181,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0.0)]
     #[serde(default)]
     pub cacla_sigmas: f32,
+    /// CACLA: what π(s)'s value Q(s, π(s)) is compared with to keep a tuple for π: `td`, the
+    /// thesis' TD target y (Alg. 7 line 19), or `critic`, the critic's Q(s, a).
+    #[arg(long, default_value = "td", value_parser = parse_cacla_advantage)]
+    #[serde(default)]
+    pub cacla_advantage: CaclaAdvantage,
     /// Flight: π learns from the tuples of episodes that reached their targets instead of
     /// CACLA's δ > 0 rule (a memory of successes sampled every update; Q learns as before).
     #[arg(long)]
@@ -217,6 +222,10 @@ pub struct TrainArgs {
     pub resume: bool,
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_cacla_advantage(text: &str) -> Result<CaclaAdvantage, String> {
+    CaclaAdvantage::parse(text).ok_or_else(|| format!("expected `td` or `critic`, got `{text}`"))
 }
 
 fn default_explore_hold() -> usize {
@@ -709,6 +718,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             updates_per_episode: args.updates_per_episode,
             updates_follow_steps: args.updates_follow_steps,
             cacla_sigmas: args.cacla_sigmas,
+            cacla_advantage: args.cacla_advantage,
             imitate_success: args.imitate_success,
             ..DqlOptions::for_method(method)
         };
@@ -740,6 +750,12 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             bail!(
                 "--soft-target-tau: expected τ in [0, 1], got {}",
                 opts.soft_target_tau
+            );
+        }
+        if method.bounded_policy() && opts.cacla_advantage != CaclaAdvantage::TdTarget {
+            bail!(
+                "--cacla-advantage: only for the CACLA methods (cacla, evo-cacla), not {}",
+                method.name()
             );
         }
         // Only a valid request leaves a run directory behind.

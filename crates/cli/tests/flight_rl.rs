@@ -288,16 +288,36 @@ fn initial_targets_are_optimized_and_counted() {
 fn bad_learning_settings_are_refused_before_anything_is_written() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
-    for (flag, value, why) in [
-        ("--soft-target-tau", "1.5", "τ in [0, 1]"),
-        ("--lr-policy", "0", "positive learning rate"),
-        ("--evo-keep", "0", "at least 1 trajectory"),
-        ("--strategy-ratio", "0,0,0", "not all zero"),
-        ("--strategy-ratio", "3,1", "three numbers"),
-        ("--evo-generations", "0", "at least 1 generation"),
-        ("--evo-popsize", "1", "at least 2 samples"),
+    let evo_cacla = "evo-cacla";
+    for (method, flag, value, why) in [
+        (evo_cacla, "--soft-target-tau", "1.5", "τ in [0, 1]"),
+        (evo_cacla, "--lr-policy", "0", "positive learning rate"),
+        (evo_cacla, "--evo-keep", "0", "at least 1 trajectory"),
+        (evo_cacla, "--strategy-ratio", "0,0,0", "not all zero"),
+        (evo_cacla, "--strategy-ratio", "3,1", "three numbers"),
+        (evo_cacla, "--evo-generations", "0", "at least 1 generation"),
+        (evo_cacla, "--evo-popsize", "1", "at least 2 samples"),
+        (evo_cacla, "--cacla-advantage", "q", "`td` or `critic`"),
+        (
+            "ddpg",
+            "--cacla-advantage",
+            "critic",
+            "only for the CACLA methods",
+        ),
     ] {
-        let r = train_spore(&run, &["--episodes", "0", "--horizon", "3", flag, value]);
+        let r = train_spore(
+            &run,
+            &[
+                "--episodes",
+                "0",
+                "--horizon",
+                "3",
+                "--method",
+                method,
+                flag,
+                value,
+            ],
+        );
         assert!(!r.status.success());
         let err = String::from_utf8_lossy(&r.stderr);
         assert!(err.contains(flag) && err.contains(why), "{err}");

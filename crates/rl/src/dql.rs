@@ -7,8 +7,8 @@
 //! returns. Strategy probabilities are set so that the three contribute trajectories 3:1:1.
 //! Q is fitted to y = r + γ Q′(s′, π′(s′)) on every sampled tuple (Eq. 5.22, target networks
 //! π′, Q′ refreshed every 50 iterations); π is updated either CACLA-style — regressed onto the
-//! tuple's action only where the TD error y − Q(s, π(s)) is positive — or DDPG-style along
-//! ∂Q/∂a. Training stops on no improvement of the evaluation return or at the budget.
+//! tuple's action only where the TD error y − Q(s, π(s)) is positive (or, as an option, where
+//! the critic's Q(s, a) exceeds Q(s, π(s))) — or DDPG-style along ∂Q/∂a. Training stops on no improvement of the evaluation return or at the budget.
 //!
 //! DDPG policies are bounded: their output layer is tanh, scaled to ±[`ACTION_BOUND`]
 //! (a = A tanh(u)), and the actor gradient runs through that squash; the CACLA policies
@@ -70,6 +70,39 @@ impl Method {
 }
 
 pub use crate::env::ACTION_BOUND;
+
+/// What CACLA sets against Q(s, π(s)) to decide whether π learns a tuple's action (Alg. 7
+/// line 19).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CaclaAdvantage {
+    /// The thesis: the TD target y = r + γ Q′(s′, π′(s′)), so the test is the TD error's sign.
+    #[default]
+    #[serde(rename = "td")]
+    TdTarget,
+    /// The critic's own Q(s, a): π learns a where the current critic rates it above π(s),
+    /// the comparison of sampled-policy-gradient methods (Wiehe et al. 2018). It leaves out
+    /// the TD residual and the lag of the target networks, whose noise on y decides the sign
+    /// when the advantage of one exploratory action is small.
+    #[serde(rename = "critic")]
+    Critic,
+}
+
+impl CaclaAdvantage {
+    pub fn parse(s: &str) -> Option<CaclaAdvantage> {
+        match s {
+            "td" => Some(CaclaAdvantage::TdTarget),
+            "critic" => Some(CaclaAdvantage::Critic),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CaclaAdvantage::TdTarget => "td",
+            CaclaAdvantage::Critic => "critic",
+        }
+    }
+}
 
 /// Whether a policy network squashes its output (tanh output stage, a = A tanh(u)).
 pub fn is_bounded(policy: &Mlp) -> bool {
@@ -206,6 +239,9 @@ pub struct DqlOptions {
     /// the spirit of van Hasselt's CACLA+Var).
     #[serde(default)]
     pub cacla_sigmas: f32,
+    /// CACLA's comparison: the thesis' TD target, or the critic's Q(s, a).
+    #[serde(default)]
+    pub cacla_advantage: CaclaAdvantage,
     /// Flight: π learns from the tuples of episodes that reached their targets (kept in a
     /// memory of their own, sampled every update) instead of CACLA's δ > 0 rule, whose sign an
     /// inaccurate critic decides by chance — "learning from success" (§5.3.3) taken literally,
@@ -250,6 +286,7 @@ impl Default for DqlOptions {
             explore_hold: 1,
             evo_hold: 0,
             cacla_sigmas: 0.0,
+            cacla_advantage: CaclaAdvantage::TdTarget,
             imitate_success: false,
             updates_follow_steps: false,
         }
@@ -825,23 +862,7 @@ impl Learner {
             Mlp::mse_grad(&ws, &y, &mut d)?;
             self.policy.backward(&mut ws, &d, &mut g, None)?;
         } else if self.method.cacla() {
-            let a_pi = policy_actions(&self.policy, &b.s, n, &mut ws)?;
-            // π towards a where the TD error y − Q(s, π(s)) is positive.
-            let qpi = self
-                .q
-                .forward(&concat(&b.s, ns, &a_pi, na, n), n, &mut ws)?
-                .to_vec();
-            let batch_sq = (0..n)
-                .map(|i| f64::from(y[i] - qpi[i]).powi(2))
-                .sum::<f64>()
-                / n.max(1) as f64;
-            self.td_sq = if self.td_sq > 0.0 {
-                0.99 * self.td_sq + 0.01 * batch_sq
-            } else {
-                batch_sq
-            };
-            let threshold = self.opts.cacla_sigmas * self.td_sq.sqrt() as f32;
-            let keep: Vec<usize> = (0..n).filter(|&i| y[i] - qpi[i] > threshold).collect();
+            let keep = self.cacla_kept(&b, y, &mut ws)?;
             if keep.is_empty() {
                 return Ok(true);
             }
@@ -862,6 +883,39 @@ impl Learner {
         }
         self.adam_policy.step(&mut self.policy.params, &g)?;
         Ok(true)
+    }
+
+    /// Alg. 7 line 19: the batch tuples whose action π learns, those where y − Q(s, π(s))
+    /// (or, with [`CaclaAdvantage::Critic`], Q(s, a) − Q(s, π(s))) exceeds the threshold of
+    /// [`DqlOptions::cacla_sigmas`]; tracks the running scale of that difference.
+    fn cacla_kept(
+        &mut self,
+        b: &Batch,
+        y: Vec<f32>,
+        ws: &mut Workspace,
+    ) -> Result<Vec<usize>, MlpError> {
+        let (n, ns, na) = (b.len, self.replay.state_dim, self.replay.action_dim);
+        let a_pi = policy_actions(&self.policy, &b.s, n, ws)?;
+        let qpi = self
+            .q
+            .forward(&concat(&b.s, ns, &a_pi, na, n), n, ws)?
+            .to_vec();
+        let against = match self.opts.cacla_advantage {
+            CaclaAdvantage::TdTarget => y,
+            CaclaAdvantage::Critic => self
+                .q
+                .forward(&concat(&b.s, ns, &b.a, na, n), n, ws)?
+                .to_vec(),
+        };
+        let delta: Vec<f32> = against.iter().zip(&qpi).map(|(v, q)| v - q).collect();
+        let batch_sq = delta.iter().map(|d| f64::from(*d).powi(2)).sum::<f64>() / n.max(1) as f64;
+        self.td_sq = if self.td_sq > 0.0 {
+            0.99 * self.td_sq + 0.01 * batch_sq
+        } else {
+            batch_sq
+        };
+        let threshold = self.opts.cacla_sigmas * self.td_sq.sqrt() as f32;
+        Ok((0..n).filter(|&i| delta[i] > threshold).collect())
     }
 
     /// Greedy rollouts on the fixed evaluation goals.
@@ -1140,6 +1194,66 @@ mod tests {
         assert!(pi_moved && q_moved && td > 0.0, "{pi_moved} {q_moved} {td}");
         let (pi_moved, q_moved, _) = run(1e9);
         assert!(!pi_moved && q_moved);
+    }
+
+    /// Alg. 7 line 19 both ways, on one batch whose first half holds π's own actions and
+    /// second half perturbed ones: the critic comparison keeps exactly the perturbed tuples
+    /// the critic rates above π(s) and never π's own; the TD target keeps those with y above
+    /// Q(s, π(s)), whatever their action.
+    #[test]
+    fn the_critic_comparison_keeps_only_actions_the_critic_prefers() {
+        let env = swimmer();
+        let opts = |advantage| DqlOptions {
+            cacla_advantage: advantage,
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, Method::Cacla, opts(CaclaAdvantage::Critic), 5).unwrap();
+        let (ns, na, n) = (l.replay.state_dim, l.replay.action_dim, 24);
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let s = random_states(&mut rng, n, ns, 1.0);
+        let mut ws = Workspace::default();
+        let mut a = policy_actions(&l.policy, &s, n, &mut ws).unwrap();
+        for x in &mut a[n / 2 * na..] {
+            *x += rng.random_range(-1.0..1.0);
+        }
+        let b = Batch {
+            s: s.clone(),
+            a: a.clone(),
+            r: vec![0.0; n],
+            s2: s.clone(),
+            done: vec![false; n],
+            len: n,
+        };
+        let q_of = |l: &Learner, i: usize, act: &[f32]| {
+            let x = [&s[i * ns..(i + 1) * ns], act].concat();
+            l.q.forward(&x, 1, &mut Workspace::default()).unwrap()[0]
+        };
+        let kept = l.cacla_kept(&b, vec![0.0; n], &mut ws).unwrap();
+        assert!(kept.iter().all(|&i| i >= n / 2), "{kept:?}");
+        let mut decided = 0;
+        for i in n / 2..n {
+            let pi = policy_actions(&l.policy, &s[i * ns..(i + 1) * ns], 1, &mut ws).unwrap();
+            let gain = q_of(&l, i, &a[i * na..(i + 1) * na]) - q_of(&l, i, &pi);
+            if gain.abs() > 1e-5 {
+                assert_eq!(kept.contains(&i), gain > 0.0, "tuple {i}: gain {gain}");
+                decided += 1;
+            }
+        }
+        assert!(decided >= n / 3 && !kept.is_empty() && kept.len() < n / 2);
+        // The TD target: y one above or below Q(s, π(s)) in turn keeps every other tuple.
+        l.opts = opts(CaclaAdvantage::TdTarget);
+        let y: Vec<f32> = (0..n)
+            .map(|i| {
+                let pi = &policy_actions(&l.policy, &s, n, &mut ws).unwrap()[i * na..(i + 1) * na];
+                q_of(&l, i, pi) + if i % 2 == 0 { 1.0 } else { -1.0 }
+            })
+            .collect();
+        let kept = l.cacla_kept(&b, y, &mut ws).unwrap();
+        assert_eq!(kept, (0..n).step_by(2).collect::<Vec<_>>());
+        for adv in [CaclaAdvantage::TdTarget, CaclaAdvantage::Critic] {
+            assert_eq!(CaclaAdvantage::parse(adv.name()), Some(adv));
+        }
+        assert_eq!(CaclaAdvantage::parse("q"), None);
     }
 
     /// Fitting π to demonstrations in minibatches: it reproduces a state-dependent action
