@@ -758,6 +758,11 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 method.name()
             );
         }
+        if opts.imitate_success && opts.cacla_advantage != CaclaAdvantage::TdTarget {
+            bail!(
+                "--cacla-advantage: has no effect with --imitate-success, which replaces CACLA's rule"
+            );
+        }
         // Only a valid request leaves a run directory behind.
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("{}: cannot create", args.out.display()))?;

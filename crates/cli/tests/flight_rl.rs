@@ -323,6 +323,19 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
         assert!(err.contains(flag) && err.contains(why), "{err}");
         assert!(!run.exists(), "nothing is written for a bad {flag}");
     }
+    let r = train_spore(
+        &run,
+        &[
+            "--episodes",
+            "0",
+            "--imitate-success",
+            "--cacla-advantage",
+            "critic",
+        ],
+    );
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("no effect with --imitate-success"));
+    assert!(!run.exists());
 }
 
 #[test]
