@@ -8,7 +8,8 @@
 //! Q is fitted to y = r + γ Q′(s′, π′(s′)) on every sampled tuple (Eq. 5.22, target networks
 //! π′, Q′ refreshed every 50 iterations); π is updated either CACLA-style — regressed onto the
 //! tuple's action only where the TD error y − Q(s, π(s)) is positive (or, as an option, where
-//! the critic's Q(s, a) exceeds Q(s, π(s))) — or DDPG-style along ∂Q/∂a. Training stops on no improvement of the evaluation return or at the budget.
+//! the critic's Q(s, a) exceeds Q(s, π(s))) — or DDPG-style along ∂Q/∂a. Training stops on
+//! no improvement of the evaluation return or at the budget.
 //!
 //! DDPG policies are bounded: their output layer is tanh, scaled to ±[`ACTION_BOUND`]
 //! (a = A tanh(u)), and the actor gradient runs through that squash; the CACLA policies
@@ -1242,11 +1243,9 @@ mod tests {
         assert!(decided >= n / 3 && !kept.is_empty() && kept.len() < n / 2);
         // The TD target: y one above or below Q(s, π(s)) in turn keeps every other tuple.
         l.opts = opts(CaclaAdvantage::TdTarget);
+        let a_pi = policy_actions(&l.policy, &s, n, &mut ws).unwrap();
         let y: Vec<f32> = (0..n)
-            .map(|i| {
-                let pi = &policy_actions(&l.policy, &s, n, &mut ws).unwrap()[i * na..(i + 1) * na];
-                q_of(&l, i, pi) + if i % 2 == 0 { 1.0 } else { -1.0 }
-            })
+            .map(|i| q_of(&l, i, &a_pi[i * na..(i + 1) * na]) + if i % 2 == 0 { 1.0 } else { -1.0 })
             .collect();
         let kept = l.cacla_kept(&b, y, &mut ws).unwrap();
         assert_eq!(kept, (0..n).step_by(2).collect::<Vec<_>>());
