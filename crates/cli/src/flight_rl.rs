@@ -9,7 +9,9 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
-use rl::dql::{CaclaAdvantage, DqlOptions, Learner, Method, Strategy, evaluate_policy};
+use rl::dql::{
+    CaclaAdvantage, DqlOptions, IterationRow, Learner, Method, Strategy, evaluate_policy,
+};
 use rl::env::{Env, TargetRegion, TaskKind};
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, write_png};
@@ -640,10 +642,49 @@ struct TrainReport {
     episodes: u64,
     steps: u64,
     contributions: [u64; 3],
+    /// Per strategy, the mean return of the trajectories it put into the replay memory and of
+    /// every episode it simulated (`iterations.csv` has them per iteration).
+    returns_by_strategy: Vec<StrategyReturns>,
     best_eval: f64,
     final_eval: Option<f64>,
     seconds: f64,
     finished_by: String,
+}
+
+#[derive(Serialize)]
+struct StrategyReturns {
+    strategy: &'static str,
+    iterations: usize,
+    kept: u64,
+    kept_return: f64,
+    simulated: u64,
+    simulated_return: f64,
+}
+
+/// Means over the run's iterations of each strategy, weighted by trajectories.
+fn returns_by_strategy(l: &Learner) -> Vec<StrategyReturns> {
+    Strategy::ALL
+        .into_iter()
+        .filter_map(|s| {
+            let rows: Vec<_> = l.iterations.iter().filter(|r| r.strategy == s).collect();
+            let kept: u64 = rows.iter().map(|r| u64::from(r.kept)).sum();
+            let simulated: u64 = rows.iter().map(|r| u64::from(r.simulated)).sum();
+            let weighted = |f: &dyn Fn(&IterationRow) -> f64, n: u64| {
+                rows.iter().map(|r| f(r)).sum::<f64>() / n.max(1) as f64
+            };
+            (!rows.is_empty()).then(|| StrategyReturns {
+                strategy: s.name(),
+                iterations: rows.len(),
+                kept,
+                kept_return: weighted(&|r| r.kept_return * f64::from(r.kept), kept),
+                simulated,
+                simulated_return: weighted(
+                    &|r| r.simulated_return * f64::from(r.simulated),
+                    simulated,
+                ),
+            })
+        })
+        .collect()
 }
 
 /// `choreo flight train`.
@@ -821,11 +862,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         None,
         |l, s| {
             pb.set_position(l.episode);
-            let tag = match s {
-                Strategy::Exploitation => "exploit",
-                Strategy::RandomExploration => "random",
-                Strategy::EvoExploration => "evo",
-            };
+            let tag = s.name();
             let last = l.curve.last().map_or(f64::NAN, |c| c.eval_return);
             pb.set_message(format!("{tag}, steps {}, eval {last:.1}", l.steps));
             if limit.is_some_and(|lim| t0.elapsed().as_secs_f64() >= lim) {
@@ -849,6 +886,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         episodes: learner.episode,
         steps: learner.steps,
         contributions: learner.contributions,
+        returns_by_strategy: returns_by_strategy(&learner),
         best_eval: learner.best_eval,
         final_eval: learner.curve.last().map(|c| c.eval_return),
         seconds: t0.elapsed().as_secs_f64(),
@@ -951,6 +989,21 @@ fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
         ));
     }
     skeleton::atomic::write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
+    let mut csv =
+        String::from("episode,steps,strategy,simulated,kept,kept_return,simulated_return\n");
+    for r in &l.iterations {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{}\n",
+            r.episode,
+            r.steps,
+            r.strategy.name(),
+            r.simulated,
+            r.kept,
+            r.kept_return,
+            r.simulated_return
+        ));
+    }
+    skeleton::atomic::write_atomic(&dir.join("iterations.csv"), csv.as_bytes())?;
     let series = vec![Series {
         points: l
             .curve

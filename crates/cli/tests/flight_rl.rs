@@ -179,9 +179,23 @@ fn train_resume_eval_compare_on_the_swimmer() {
         "curve.png",
         "policy.bin",
         "config.json",
+        "iterations.csv",
     ] {
         assert!(run.join(f).is_file(), "{f}");
     }
+    // One row per iteration (6 after the extension); the summary's per-strategy trajectory
+    // counts are the contributions.
+    let rows = std::fs::read_to_string(run.join("iterations.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 6);
+    let by: &Vec<Value> = r3["returns_by_strategy"].as_array().unwrap();
+    let kept: u64 = by.iter().map(|s| s["kept"].as_u64().unwrap()).sum();
+    let contributed: u64 = r3["contributions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(kept, contributed);
     let e = ok(&["flight", "eval", rs, "--targets", "3", "--json"]);
     assert_eq!(e["targets"], 3);
     assert!(e["mean_return"].as_f64().unwrap().is_finite());

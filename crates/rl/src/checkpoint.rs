@@ -9,7 +9,7 @@ use std::path::Path;
 /// Version 06: `DqlOptions::cacla_advantage` (05 added `evo_hold`, 04 `soft_target_tau`).
 /// Postcard is not self-describing, so every layout change bumps the version and older files
 /// are refused by their header.
-const MAGIC: &[u8; 8] = b"CHRLCK06";
+const MAGIC: &[u8; 8] = b"CHRLCK07";
 
 /// Checkpoint errors, naming the file.
 #[derive(Debug, thiserror::Error)]

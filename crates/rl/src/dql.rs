@@ -337,6 +337,24 @@ pub enum Strategy {
     EvoExploration,
 }
 
+impl Strategy {
+    /// All three, in the order of [`DqlOptions::ratio`] and [`Learner::contributions`].
+    pub const ALL: [Strategy; 3] = [
+        Strategy::Exploitation,
+        Strategy::RandomExploration,
+        Strategy::EvoExploration,
+    ];
+
+    /// Short name for logs and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Exploitation => "exploit",
+            Strategy::RandomExploration => "random",
+            Strategy::EvoExploration => "evo",
+        }
+    }
+}
+
 /// One row of the learning curve.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CurveRow {
@@ -346,6 +364,38 @@ pub struct CurveRow {
     /// Mean greedy return over the evaluation tasks.
     pub eval_return: f64,
     pub success_rate: f64,
+}
+
+/// What one iteration's exploration brought (Alg. 7 lines 2–11): how many episodes it
+/// simulated, how many trajectories it put into the replay memory and their returns. An
+/// evolutionary iteration simulates Ng × Ns episodes and keeps a Boltzmann subsample of them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct IterationRow {
+    pub episode: u64,
+    /// Simulated control steps after the iteration (all strategies).
+    pub steps: u64,
+    pub strategy: Strategy,
+    pub simulated: u32,
+    pub kept: u32,
+    /// Mean return of the kept trajectories.
+    pub kept_return: f64,
+    /// Mean return of every simulated episode.
+    pub simulated_return: f64,
+}
+
+impl IterationRow {
+    fn of(episode: u64, steps: u64, strategy: Strategy, simulated: &[f64], kept: &[f64]) -> Self {
+        let mean = |r: &[f64]| r.iter().sum::<f64>() / r.len().max(1) as f64;
+        IterationRow {
+            episode,
+            steps,
+            strategy,
+            simulated: simulated.len() as u32,
+            kept: kept.len() as u32,
+            kept_return: mean(kept),
+            simulated_return: mean(simulated),
+        }
+    }
 }
 
 /// Greedy-policy evaluation summary.
@@ -423,6 +473,8 @@ pub struct Learner {
     pub steps: u64,
     /// Trajectories contributed per strategy.
     pub contributions: [u64; 3],
+    /// One row per iteration: what each strategy simulated and kept ([`IterationRow`]).
+    pub iterations: Vec<IterationRow>,
     pub curve: Vec<CurveRow>,
     pub best_eval: f64,
     pub evals_since_best: u32,
@@ -572,6 +624,7 @@ impl Learner {
             episode: 0,
             steps: 0,
             contributions: [0; 3],
+            iterations: Vec::new(),
             curve: Vec::new(),
             best_eval: f64::NEG_INFINITY,
             evals_since_best: 0,
@@ -667,6 +720,7 @@ impl Learner {
         let mut e = env.clone();
         let mut ws = Workspace::default();
         let steps_before = self.steps;
+        let mut simulated = Vec::new();
         let episodes = match strategy {
             Strategy::Exploitation => {
                 vec![rollout(&mut e, &self.policy, &mut ws, goal, None, None, 1)]
@@ -683,7 +737,7 @@ impl Learner {
                     hold_steps(&self.opts, env),
                 )]
             }
-            Strategy::EvoExploration => self.evo_exploration(env, goal, &mut rng),
+            Strategy::EvoExploration => self.evo_exploration(env, goal, &mut rng, &mut simulated),
         };
         let k = match strategy {
             Strategy::Exploitation => 0,
@@ -697,6 +751,17 @@ impl Learner {
                 .map(|e| e.transitions.len() as u64)
                 .sum::<u64>();
         }
+        let kept: Vec<f64> = episodes.iter().map(|e| e.ret).collect();
+        if simulated.is_empty() {
+            simulated.clone_from(&kept);
+        }
+        self.iterations.push(IterationRow::of(
+            self.episode + 1,
+            self.steps,
+            strategy,
+            &simulated,
+            &kept,
+        ));
         for ep in &episodes {
             self.add_experience(&ep.transitions, ep.reached());
         }
@@ -749,12 +814,13 @@ impl Learner {
 
     /// Alg. 6 lines 17–29: CMA-ES over held offsets around π ([`evo_hold_steps`]), all
     /// intermediate trajectories kept, then `evo_keep` of them drawn by a Boltzmann
-    /// distribution.
+    /// distribution. The returns of every simulated episode go to `returns`.
     fn evo_exploration(
         &mut self,
         env: &Env,
         goal: Vector3<f64>,
         rng: &mut ChaCha8Rng,
+        returns: &mut Vec<f64>,
     ) -> Vec<Episode> {
         let na = env.dims().action;
         let hold = evo_hold_steps(&self.opts, env);
@@ -797,6 +863,7 @@ impl Learner {
             all.extend(eps);
         }
         self.steps += all.iter().map(|e| e.transitions.len() as u64).sum::<u64>();
+        returns.extend(all.iter().map(|e| e.ret));
         boltzmann_subsample(all, self.opts.evo_keep, rng)
     }
 
@@ -1158,9 +1225,13 @@ mod tests {
         zero_output_layer(&mut l.policy);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let goal = env.sample_goal(&mut rng);
-        let episodes = l.evo_exploration(&env, goal, &mut rng);
+        let mut returns = Vec::new();
+        let episodes = l.evo_exploration(&env, goal, &mut rng, &mut returns);
         assert_eq!(episodes.len(), l.opts.evo_keep);
         assert_eq!(l.steps, 12 * 32);
+        // Every simulated episode's return is reported; the kept ones are among them.
+        assert_eq!(returns.len(), 32);
+        assert!(episodes.iter().all(|e| returns.contains(&e.ret)));
         let moved = |a: &[f32], b: &[f32]| a.iter().zip(b).any(|(x, y)| (x - y).abs() > 1e-3);
         for ep in &episodes {
             let a: Vec<&[f32]> = ep.transitions.iter().map(|t| t.a.as_slice()).collect();
@@ -1169,6 +1240,77 @@ mod tests {
                 assert_eq!(*at, a[t - t % 4], "step {t}");
             }
             assert!(moved(a[0], a[4]) && moved(a[4], a[8]));
+        }
+    }
+
+    /// One iteration row per episode of Alg. 7: an exploitation row holds the return of π's own
+    /// rollout on the iteration's goal; evolutionary rows simulate Ng × Ns episodes and keep
+    /// `evo_keep`; the kept counts add up to the contributions.
+    #[test]
+    fn iteration_rows_record_what_each_strategy_simulated_and_kept() {
+        let mut env = swimmer();
+        env.horizon = 10;
+        let exploit = DqlOptions {
+            ratio: [1.0, 0.0, 0.0],
+            eval_every: 0,
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, Method::Cacla, exploit, 4).unwrap();
+        let before = l.clone();
+        l.iterate(&env).unwrap();
+        let mut rng = before.rng.restore();
+        let goal = env.sample_goal(&mut rng);
+        let own = rollout(
+            &mut env.clone(),
+            &before.policy,
+            &mut Workspace::default(),
+            goal,
+            None,
+            None,
+            1,
+        );
+        let row = l.iterations[0];
+        assert_eq!(row.strategy, Strategy::Exploitation);
+        assert_eq!(
+            (row.episode, row.steps, row.simulated, row.kept),
+            (1, 10, 1, 1)
+        );
+        assert_eq!(row.kept_return, own.ret);
+        assert_eq!(row.simulated_return, own.ret);
+
+        let mixed = DqlOptions {
+            ratio: [1.0, 1.0, 8.0],
+            eval_every: 0,
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, Method::EvoDdpg, mixed, 4).unwrap();
+        let mut seen = [false; 3];
+        for _ in 0..12 {
+            let steps = l.steps;
+            let s = l.iterate(&env).unwrap();
+            let row = *l.iterations.last().unwrap();
+            assert_eq!((row.strategy, row.steps), (s, l.steps));
+            assert_eq!(u64::from(row.simulated) * 10, l.steps - steps);
+            let (simulated, kept) = match s {
+                Strategy::EvoExploration => (32, 8),
+                _ => (1, 1),
+            };
+            assert_eq!((row.simulated, row.kept), (simulated, kept), "{s:?}");
+            if s != Strategy::EvoExploration {
+                assert_eq!(row.kept_return, row.simulated_return);
+            }
+            seen[s as usize] = true;
+        }
+        assert_eq!(seen, [true; 3]);
+        assert_eq!(l.iterations.len(), 12);
+        for (k, strategy) in Strategy::ALL.into_iter().enumerate() {
+            let kept: u64 = l
+                .iterations
+                .iter()
+                .filter(|r| r.strategy == strategy)
+                .map(|r| u64::from(r.kept))
+                .sum();
+            assert_eq!(kept, l.contributions[k], "{strategy:?}");
         }
     }
 
