@@ -17,4 +17,5 @@ run gltf & run pose_json & wait
 run stage_json & run solution_json & wait
 run morph_handles & run creature_json & wait
 run labels_json & run networks & wait
+run curve_csv & wait
 cat fuzz-summary.log

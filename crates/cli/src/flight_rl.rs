@@ -507,10 +507,12 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                 Series {
                     points: points(0),
                     color: PALETTE[1],
+                    label: "plain CMA-ES".into(),
                 },
                 Series {
                     points: points(1),
                     color: PALETTE[0],
+                    label: "under uncertainty".into(),
                 },
             ]
         };
@@ -981,13 +983,7 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
 }
 
 fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
-    let mut csv = String::from("episode,steps,eval_return,success_rate\n");
-    for c in &l.curve {
-        csv.push_str(&format!(
-            "{},{},{},{}\n",
-            c.episode, c.steps, c.eval_return, c.success_rate
-        ));
-    }
+    let csv = rl::curve::to_csv(&l.curve);
     skeleton::atomic::write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
     let mut csv =
         String::from("episode,steps,strategy,simulated,kept,kept_return,simulated_return\n");
@@ -1011,6 +1007,7 @@ fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
             .map(|c| (c.steps as f64, c.eval_return))
             .collect(),
         color: PALETTE[0],
+        label: l.method.name().into(),
     }];
     write_png(&dir.join("curve.png"), &series).map_err(anyhow::Error::msg)?;
     skeleton::atomic::write_atomic(&dir.join("policy.bin"), &l.policy.to_bytes())?;
@@ -1084,6 +1081,44 @@ struct CompareReport {
 }
 
 /// `choreo flight compare`: mean curves per method and steps to reach the base's final return.
+/// A run's method and learning curve (simulated steps, evaluation return): from its checkpoint,
+/// or, where the checkpoint is of another build's format, from the `curve.csv` and
+/// `config.json` it wrote when it ended (curves keep their meaning across formats).
+fn run_curve(dir: &Path) -> anyhow::Result<(Method, Vec<(f64, f64)>)> {
+    match checkpoint::load(&dir.join("checkpoint.bin")) {
+        Ok(l) => Ok((
+            l.method,
+            l.curve
+                .iter()
+                .map(|c| (c.steps as f64, c.eval_return))
+                .collect(),
+        )),
+        Err(checkpoint::CheckpointError::Version { .. }) => {
+            let cfg = dir.join("config.json");
+            let text = std::fs::read_to_string(&cfg)
+                .with_context(|| format!("{}: cannot read run settings", cfg.display()))?;
+            let value: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a run settings file", cfg.display()))?;
+            let method = value["method"]
+                .as_str()
+                .and_then(Method::parse)
+                .with_context(|| format!("{}: expected a \"method\" name", cfg.display()))?;
+            let path = dir.join("curve.csv");
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("{}: cannot read the learning curve", path.display()))?;
+            let rows = rl::curve::parse_csv(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            Ok((
+                method,
+                rows.iter()
+                    .map(|c| (c.steps as f64, c.eval_return))
+                    .collect(),
+            ))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
 pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     if args.window == 0 || args.points == 0 {
         bail!("--window and --points: expected at least 1 point");
@@ -1091,19 +1126,14 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     let mut by_method: std::collections::BTreeMap<String, Vec<Vec<(f64, f64)>>> =
         Default::default();
     for dir in &args.runs {
-        let l = checkpoint::load(&dir.join("checkpoint.bin"))?;
-        if l.curve.is_empty() {
+        let (method, curve) = run_curve(dir)?;
+        if curve.is_empty() {
             bail!("{}: the run has no evaluations yet", dir.display());
         }
         by_method
-            .entry(l.method.name().to_string())
+            .entry(method.name().to_string())
             .or_default()
-            .push(
-                l.curve
-                    .iter()
-                    .map(|c| (c.steps as f64, c.eval_return))
-                    .collect(),
-            );
+            .push(curve);
     }
     // One step grid for all runs, up to the shortest run's last evaluation, so that the
     // methods are compared at equal simulation budgets (evolutionary iterations simulate
@@ -1165,6 +1195,7 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
                 .zip(m.mean_return.iter().copied())
                 .collect(),
             color: PALETTE[order.iter().position(|o| *o == m.method).unwrap_or(4)],
+            label: format!("{} ({} seeds)", m.method, m.seeds),
         })
         .collect();
     write_png(&args.out, &series).map_err(anyhow::Error::msg)?;

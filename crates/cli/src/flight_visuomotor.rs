@@ -183,10 +183,12 @@ pub fn run(args: &VisuomotorArgs) -> anyhow::Result<()> {
             Series {
                 points: a,
                 color: PALETTE[0],
+                label: "coordinates".into(),
             },
             Series {
                 points: b,
                 color: PALETTE[2],
+                label: "depth images".into(),
             },
         ]
     };

@@ -221,6 +221,30 @@ fn train_resume_eval_compare_on_the_swimmer() {
     let final_return = c["methods"][0]["final_return"].as_f64().unwrap();
     assert!((final_return - curve[25..].iter().sum::<f64>() / 5.0).abs() < 1e-9);
     assert!(png.is_file());
+    // A run from another build's checkpoint format is compared from its curve.csv and
+    // config.json, to the same figures; a damaged curve is named by file and line.
+    let ck = run.join("checkpoint.bin");
+    let mut bytes = std::fs::read(&ck).unwrap();
+    bytes[..8].copy_from_slice(b"CHRLCK01");
+    std::fs::write(&ck, &bytes).unwrap();
+    let old = ok(&[
+        "flight",
+        "compare",
+        rs,
+        "--out",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(old["methods"], c["methods"]);
+    let csv = run.join("curve.csv");
+    let mut text = std::fs::read_to_string(&csv).unwrap();
+    let line = format!("line {}", text.lines().count() + 1);
+    text.push_str("70,seven,1.0,0\n");
+    std::fs::write(&csv, text).unwrap();
+    let bad = choreo(&["flight", "compare", rs, "--out", png.to_str().unwrap()]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("curve.csv") && err.contains(&line), "{err}");
 }
 
 #[test]

@@ -4,6 +4,7 @@
 
 pub mod checkpoint;
 pub mod conv;
+pub mod curve;
 pub mod dql;
 pub mod env;
 pub mod episode;

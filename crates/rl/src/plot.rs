@@ -1,5 +1,5 @@
 //! Line charts as PNG (learning curves, robustness curves): axes with numeric tick labels in a
-//! small built-in bitmap font, one colour per series (the legend order is the series order).
+//! 3 × 5 bitmap font (`skeleton::font`), one colour per series and a legend of the labelled ones.
 
 use image::{Rgb, RgbImage};
 use std::path::Path;
@@ -9,6 +9,8 @@ use std::path::Path;
 pub struct Series {
     pub points: Vec<(f64, f64)>,
     pub color: [u8; 3],
+    /// Legend entry; series with an empty label are left out of the legend.
+    pub label: String,
 }
 
 /// Series colours in legend order.
@@ -28,50 +30,9 @@ const R: i64 = 20;
 const T: i64 = 20;
 const B: i64 = 40;
 
-// 3×5 glyphs for digits and a few signs, rows top to bottom, 3 bits each.
-fn glyph(c: char) -> Option<[u8; 5]> {
-    Some(match c {
-        '0' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 1, 1],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        '-' => [0, 0, 7, 0, 0],
-        '.' => [0, 0, 0, 0, 2],
-        'e' => [0, 7, 7, 4, 7],
-        'k' => [4, 5, 6, 5, 5],
-        _ => return None,
-    })
-}
-
 fn text(img: &mut RgbImage, s: &str, x: i64, y: i64, scale: i64) {
-    let mut cx = x;
-    for c in s.chars() {
-        if let Some(g) = glyph(c) {
-            for (row, bits) in g.iter().enumerate() {
-                for col in 0..3 {
-                    if bits & (4 >> col) != 0 {
-                        for dy in 0..scale {
-                            for dx in 0..scale {
-                                put(
-                                    img,
-                                    cx + col * scale + dx,
-                                    y + row as i64 * scale + dy,
-                                    [0, 0, 0],
-                                );
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        cx += 4 * scale;
-    }
+    let (x, y, scale) = (x.max(0) as u32, y.max(0) as u32, scale.max(1) as u32);
+    skeleton::font::draw_text(img, (x, y), img.width(), s, scale, [0, 0, 0]);
 }
 
 fn put(img: &mut RgbImage, x: i64, y: i64, c: [u8; 3]) {
@@ -172,6 +133,7 @@ pub fn render(series: &[Series]) -> RgbImage {
         [0, 0, 0],
         1,
     );
+    legend(&mut img, series);
     for s in series {
         for w in s.points.windows(2) {
             line(
@@ -194,6 +156,47 @@ pub fn render(series: &[Series]) -> RgbImage {
     img
 }
 
+/// A box in the plot's top-left corner: a swatch and the label of each labelled series.
+fn legend(img: &mut RgbImage, series: &[Series]) {
+    let entries: Vec<&Series> = series.iter().filter(|s| !s.label.is_empty()).collect();
+    if entries.is_empty() {
+        return;
+    }
+    let (scale, row) = (2, 16);
+    let width = entries
+        .iter()
+        .map(|s| skeleton::font::text_width(&s.label, scale))
+        .max()
+        .unwrap_or(0) as i64
+        + 34;
+    let (x0, y0) = (L + 8, T + 6);
+    let height = row * entries.len() as i64 + 6;
+    for y in y0..y0 + height {
+        for x in x0..x0 + width {
+            let edge = y == y0 || y == y0 + height - 1 || x == x0 || x == x0 + width - 1;
+            put(
+                img,
+                x,
+                y,
+                if edge {
+                    [160, 160, 160]
+                } else {
+                    [255, 255, 255]
+                },
+            );
+        }
+    }
+    for (k, s) in entries.iter().enumerate() {
+        let y = y0 + 5 + row * k as i64;
+        for dy in 2..8 {
+            for dx in 6..22 {
+                put(img, x0 + dx, y + dy, s.color);
+            }
+        }
+        text(img, &s.label, x0 + 28, y, scale as i64);
+    }
+}
+
 /// Renders and writes a PNG atomically.
 pub fn write_png(path: &Path, series: &[Series]) -> Result<(), String> {
     skeleton::atomic::write_png_atomic(path, &render(series))
@@ -210,10 +213,12 @@ mod tests {
             Series {
                 points: vec![(0.0, 0.0), (1.0, 1.0)],
                 color: PALETTE[0],
+                label: String::new(),
             },
             Series {
                 points: vec![(0.0, 1.0), (1.0, 0.0)],
                 color: PALETTE[1],
+                label: String::new(),
             },
         ];
         let img = render(&s);
@@ -229,5 +234,31 @@ mod tests {
             ys.iter().sum::<u32>() as f64 / ys.len().max(1) as f64
         };
         assert!(mean_y(PALETTE[0]) > mean_y(PALETTE[1]) + 200.0);
+    }
+
+    /// Labelled series get a swatch each in the legend box, in series order; unlabelled ones
+    /// none.
+    #[test]
+    fn the_legend_shows_a_swatch_per_labelled_series() {
+        let flat = |color, label: &str| Series {
+            points: vec![(0.0, 0.0), (1.0, 0.0)],
+            color,
+            label: label.into(),
+        };
+        let img = render(&[
+            flat(PALETTE[0], "ddpg"),
+            flat(PALETTE[2], ""),
+            flat(PALETTE[1], "evo-ddpg"),
+        ]);
+        let swatch = |k: i64, c: [u8; 3]| {
+            let (x0, y0) = (L + 8 + 6, T + 6 + 5 + 16 * k + 2);
+            (x0..x0 + 16)
+                .flat_map(|x| (y0..y0 + 6).map(move |y| (x, y)))
+                .filter(|&(x, y)| img.get_pixel(x as u32, y as u32).0 == c)
+                .count()
+        };
+        assert_eq!(swatch(0, PALETTE[0]), 96);
+        assert_eq!(swatch(1, PALETTE[1]), 96);
+        assert_eq!(swatch(2, PALETTE[2]), 0);
     }
 }

@@ -137,10 +137,9 @@ pub fn contact_sheet(tiles: &[RgbImage], columns: usize, captions: &[String]) ->
             sheet.put_pixel(x0 + x, y0 + y, *p);
         }
         if let Some(caption) = captions.get(i).filter(|_| band > 0) {
-            draw_text(
+            skeleton::font::draw_text(
                 &mut sheet,
-                x0,
-                y0 + cell_h + 2,
+                (x0, y0 + cell_h + 2),
                 x0 + cell_w,
                 caption,
                 CAPTION_SCALE,
@@ -208,97 +207,6 @@ fn draw_line(img: &mut RgbImage, a: [i64; 2], b: [i64; 2], colour: [u8; 3]) {
         if e2 <= dx {
             err += dx;
             y += sy;
-        }
-    }
-}
-
-/// Rows of a 3 × 5 glyph, three bits each (most significant = left), top row first.
-fn glyph(c: char) -> [u8; 5] {
-    match c.to_ascii_uppercase() {
-        '0' => [0b111, 0b101, 0b101, 0b101, 0b111],
-        '1' => [0b010, 0b110, 0b010, 0b010, 0b111],
-        '2' => [0b110, 0b001, 0b010, 0b100, 0b111],
-        '3' => [0b110, 0b001, 0b010, 0b001, 0b110],
-        '4' => [0b101, 0b101, 0b111, 0b001, 0b001],
-        '5' => [0b111, 0b100, 0b110, 0b001, 0b110],
-        '6' => [0b011, 0b100, 0b111, 0b101, 0b111],
-        '7' => [0b111, 0b001, 0b010, 0b010, 0b010],
-        '8' => [0b111, 0b101, 0b111, 0b101, 0b111],
-        '9' => [0b111, 0b101, 0b111, 0b001, 0b110],
-        'A' => [0b010, 0b101, 0b111, 0b101, 0b101],
-        'B' => [0b110, 0b101, 0b110, 0b101, 0b110],
-        'C' => [0b011, 0b100, 0b100, 0b100, 0b011],
-        'D' => [0b110, 0b101, 0b101, 0b101, 0b110],
-        'E' => [0b111, 0b100, 0b110, 0b100, 0b111],
-        'F' => [0b111, 0b100, 0b110, 0b100, 0b100],
-        'G' => [0b011, 0b100, 0b101, 0b101, 0b011],
-        'H' => [0b101, 0b101, 0b111, 0b101, 0b101],
-        'I' => [0b111, 0b010, 0b010, 0b010, 0b111],
-        'J' => [0b001, 0b001, 0b001, 0b101, 0b010],
-        'K' => [0b101, 0b101, 0b110, 0b101, 0b101],
-        'L' => [0b100, 0b100, 0b100, 0b100, 0b111],
-        'M' => [0b101, 0b111, 0b111, 0b101, 0b101],
-        'N' => [0b110, 0b101, 0b101, 0b101, 0b101],
-        'O' => [0b010, 0b101, 0b101, 0b101, 0b010],
-        'P' => [0b110, 0b101, 0b110, 0b100, 0b100],
-        'Q' => [0b010, 0b101, 0b101, 0b110, 0b011],
-        'R' => [0b110, 0b101, 0b110, 0b101, 0b101],
-        'S' => [0b011, 0b100, 0b010, 0b001, 0b110],
-        'T' => [0b111, 0b010, 0b010, 0b010, 0b010],
-        'U' => [0b101, 0b101, 0b101, 0b101, 0b111],
-        'V' => [0b101, 0b101, 0b101, 0b101, 0b010],
-        'W' => [0b101, 0b101, 0b111, 0b111, 0b101],
-        'X' => [0b101, 0b101, 0b010, 0b101, 0b101],
-        'Y' => [0b101, 0b101, 0b010, 0b010, 0b010],
-        'Z' => [0b111, 0b001, 0b010, 0b100, 0b111],
-        ' ' => [0; 5],
-        '.' => [0b000, 0b000, 0b000, 0b000, 0b010],
-        ',' => [0b000, 0b000, 0b000, 0b010, 0b100],
-        ':' => [0b000, 0b010, 0b000, 0b010, 0b000],
-        ';' => [0b000, 0b010, 0b000, 0b010, 0b100],
-        '-' => [0b000, 0b000, 0b111, 0b000, 0b000],
-        '+' => [0b000, 0b010, 0b111, 0b010, 0b000],
-        '=' => [0b000, 0b111, 0b000, 0b111, 0b000],
-        '/' => [0b001, 0b001, 0b010, 0b100, 0b100],
-        '%' => [0b101, 0b001, 0b010, 0b100, 0b101],
-        '(' => [0b010, 0b100, 0b100, 0b100, 0b010],
-        ')' => [0b010, 0b001, 0b001, 0b001, 0b010],
-        '_' => [0b000, 0b000, 0b000, 0b000, 0b111],
-        '#' => [0b101, 0b111, 0b101, 0b111, 0b101],
-        _ => [0b110, 0b001, 0b010, 0b000, 0b010],
-    }
-}
-
-/// Writes `text` from `(x, y)` (glyph top left) in `scale`-sized 3 × 5 glyphs with a one-column
-/// gap, stopping at column `x_end`.
-fn draw_text(
-    img: &mut RgbImage,
-    x: u32,
-    y: u32,
-    x_end: u32,
-    text: &str,
-    scale: u32,
-    colour: [u8; 3],
-) {
-    let advance = 4 * scale;
-    for (k, c) in text.chars().enumerate() {
-        let gx = x + k as u32 * advance;
-        if gx + 3 * scale > x_end {
-            break;
-        }
-        for (row, bits) in glyph(c).into_iter().enumerate() {
-            for col in 0..3u32 {
-                if bits & (0b100 >> col) != 0 {
-                    fill_block(
-                        img,
-                        gx + col * scale,
-                        y + row as u32 * scale,
-                        scale,
-                        scale,
-                        colour,
-                    );
-                }
-            }
         }
     }
 }

@@ -16,6 +16,7 @@ pub mod data;
 pub mod distance;
 pub mod euler;
 mod fk;
+pub mod font;
 pub mod gltf_export;
 pub mod ik;
 pub mod isa;
