@@ -1080,7 +1080,6 @@ struct CompareReport {
     steps_to_base_final: Vec<(String, Option<f64>, Option<f64>)>,
 }
 
-/// `choreo flight compare`: mean curves per method and steps to reach the base's final return.
 /// A run's method and learning curve (simulated steps, evaluation return): from its checkpoint,
 /// or, where the checkpoint is of another build's format, from the `curve.csv` and
 /// `config.json` it wrote when it ended (curves keep their meaning across formats).
@@ -1119,6 +1118,7 @@ fn run_curve(dir: &Path) -> anyhow::Result<(Method, Vec<(f64, f64)>)> {
     }
 }
 
+/// `choreo flight compare`: mean curves per method and steps to reach the base's final return.
 pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     if args.window == 0 || args.points == 0 {
         bail!("--window and --points: expected at least 1 point");
