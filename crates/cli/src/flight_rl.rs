@@ -856,6 +856,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     let pb = bar(total, learner.method.name());
     pb.set_position(learner.episode);
     let mut stopped_by_clock = false;
+    let mut write_error = None;
     checkpoint::train(
         &mut learner,
         &env,
@@ -867,6 +868,15 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             let tag = s.name();
             let last = l.curve.last().map_or(f64::NAN, |c| c.eval_return);
             pb.set_message(format!("{tag}, steps {}, eval {last:.1}", l.steps));
+            // With each checkpoint the curves, the plot and the policy too, so that a long
+            // run can be watched (and compared) while it goes on.
+            if cfg.checkpoint_every > 0
+                && l.episode.is_multiple_of(cfg.checkpoint_every)
+                && let Err(e) = write_outputs(&args.out, l)
+            {
+                write_error = Some(e);
+                return false;
+            }
             if limit.is_some_and(|lim| t0.elapsed().as_secs_f64() >= lim) {
                 stopped_by_clock = true;
                 return false;
@@ -874,6 +884,9 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             true
         },
     )?;
+    if let Some(e) = write_error {
+        return Err(e);
+    }
     pb.finish_and_clear();
     write_outputs(&args.out, &learner)?;
     let finished_by = if stopped_by_clock {
