@@ -200,14 +200,17 @@ fn train_resume_eval_compare_on_the_swimmer() {
     assert_eq!(e["targets"], 3);
     assert!(e["mean_return"].as_f64().unwrap().is_finite());
     let png = out.path().join("cmp.png");
-    let c = ok(&[
-        "flight",
-        "compare",
-        rs,
-        "--out",
-        png.to_str().unwrap(),
-        "--json",
-    ]);
+    let compare = || {
+        ok(&[
+            "flight",
+            "compare",
+            rs,
+            "--out",
+            png.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let c = compare();
     assert_eq!(c["methods"][0]["method"], "evo-cacla");
     let curve: Vec<f64> = c["methods"][0]["mean_return"]
         .as_array()
@@ -227,14 +230,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
     let mut bytes = std::fs::read(&ck).unwrap();
     bytes[..8].copy_from_slice(b"CHRLCK01");
     std::fs::write(&ck, &bytes).unwrap();
-    let old = ok(&[
-        "flight",
-        "compare",
-        rs,
-        "--out",
-        png.to_str().unwrap(),
-        "--json",
-    ]);
+    let old = compare();
     assert_eq!(old["methods"], c["methods"]);
     let csv = run.join("curve.csv");
     let mut text = std::fs::read_to_string(&csv).unwrap();
