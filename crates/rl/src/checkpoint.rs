@@ -6,7 +6,8 @@ use crate::dql::{Learner, Strategy};
 use crate::env::Env;
 use std::path::Path;
 
-/// Version 06: `DqlOptions::cacla_advantage` (05 added `evo_hold`, 04 `soft_target_tau`).
+/// Version 07: `Learner::iterations` (06 added `DqlOptions::cacla_advantage`, 05 `evo_hold`,
+/// 04 `soft_target_tau`).
 /// Postcard is not self-describing, so every layout change bumps the version and older files
 /// are refused by their header.
 const MAGIC: &[u8; 8] = b"CHRLCK07";

@@ -1,5 +1,6 @@
-//! The learning curve as text: `curve.csv`, one row per evaluation ([`CurveRow`]), written when a
-//! run ends and read back by `choreo flight compare` for runs of other checkpoint formats.
+//! The learning curve as text: `curve.csv`, one row per evaluation ([`CurveRow`]), written with
+//! every checkpoint and when a run ends, and read back by `choreo flight compare` for runs of
+//! other checkpoint formats.
 
 use crate::dql::CurveRow;
 

@@ -739,12 +739,8 @@ impl Learner {
             }
             Strategy::EvoExploration => self.evo_exploration(env, goal, &mut rng, &mut simulated),
         };
-        let k = match strategy {
-            Strategy::Exploitation => 0,
-            Strategy::RandomExploration => 1,
-            Strategy::EvoExploration => 2,
-        };
-        self.contributions[k] += episodes.len() as u64;
+        // The enum's order is that of `contributions` (and of `Strategy::ALL`).
+        self.contributions[strategy as usize] += episodes.len() as u64;
         if strategy != Strategy::EvoExploration {
             self.steps += episodes
                 .iter()
