@@ -243,6 +243,93 @@ fn train_resume_eval_compare_on_the_swimmer() {
     assert!(err.contains("curve.csv") && err.contains(&line), "{err}");
 }
 
+/// `choreo flight train` of DDPG on the swimmer into `run`: short episodes, a checkpoint (and
+/// with it the curves) every two episodes.
+fn swimmer_ddpg_args(run: &std::path::Path, episodes: &str) -> Vec<String> {
+    [
+        "flight",
+        "train",
+        "--task",
+        "swimmer",
+        "--method",
+        "ddpg",
+        "--horizon",
+        "10",
+        "--episodes",
+        episodes,
+        "--eval-every",
+        "4",
+        "--checkpoint-every",
+        "2",
+        "--seed",
+        "5",
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+#[test]
+fn a_killed_run_writes_its_curves_as_it_goes_and_resumes_to_the_uninterrupted_result() {
+    let out = tempfile::tempdir().unwrap();
+    let whole = out.path().join("whole");
+    let whole_args = swimmer_ddpg_args(&whole, "60");
+    ok(&whole_args.iter().map(String::as_str).collect::<Vec<_>>());
+    // The same run with a budget it will not live to finish, killed (SIGKILL, no clean-up)
+    // once its iteration log shows six episodes.
+    let killed = out.path().join("killed");
+    let long = swimmer_ddpg_args(&killed, "1000000");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .args(&long)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let log = killed.join("iterations.csv");
+    let rows = || {
+        std::fs::read_to_string(&log)
+            .map(|t| t.lines().count().saturating_sub(1))
+            .unwrap_or(0)
+    };
+    let t0 = std::time::Instant::now();
+    while rows() < 6 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it was killed"
+        );
+        assert!(t0.elapsed().as_secs() < 600, "no iteration log after 600 s");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // What it had written mid-run: every episode up to a checkpoint, the curve and its plot.
+    let logged = rows();
+    assert!(
+        (6..60).contains(&logged) && logged % 2 == 0,
+        "{logged} rows"
+    );
+    for f in ["checkpoint.bin", "curve.csv", "curve.png", "policy.bin"] {
+        assert!(killed.join(f).is_file(), "{f}");
+    }
+    // Resumed with the uninterrupted run's budget, it ends where that run ended, byte for byte.
+    let mut resume = swimmer_ddpg_args(&killed, "60");
+    resume.push("--resume".into());
+    let r = ok(&resume.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(r["episodes"], 60);
+    for f in [
+        "checkpoint.bin",
+        "curve.csv",
+        "iterations.csv",
+        "policy.bin",
+    ] {
+        let a = std::fs::read(whole.join(f)).unwrap();
+        let b = std::fs::read(killed.join(f)).unwrap();
+        assert!(a == b, "{f} differs after the resume");
+    }
+}
+
 #[test]
 fn bench_mlp_reports_the_ten_thousand_parameter_net() {
     let r = ok(&[
