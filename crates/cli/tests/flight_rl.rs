@@ -281,12 +281,20 @@ fn a_killed_run_writes_its_curves_as_it_goes_and_resumes_to_the_uninterrupted_re
     // once its iteration log shows six episodes.
     let killed = out.path().join("killed");
     let long = swimmer_ddpg_args(&killed, "1000000");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_choreo"))
+    /// Kills the run however the test ends, so that a failed assertion leaves nothing behind.
+    struct Run(std::process::Child);
+    impl Drop for Run {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut run = Run(std::process::Command::new(env!("CARGO_BIN_EXE_choreo"))
         .args(&long)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
-        .unwrap();
+        .unwrap());
     let log = killed.join("iterations.csv");
     let rows = || {
         std::fs::read_to_string(&log)
@@ -296,14 +304,14 @@ fn a_killed_run_writes_its_curves_as_it_goes_and_resumes_to_the_uninterrupted_re
     let t0 = std::time::Instant::now();
     while rows() < 6 {
         assert!(
-            child.try_wait().unwrap().is_none(),
+            run.0.try_wait().unwrap().is_none(),
             "the run ended before it was killed"
         );
         assert!(t0.elapsed().as_secs() < 600, "no iteration log after 600 s");
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
-    child.kill().unwrap();
-    child.wait().unwrap();
+    run.0.kill().unwrap();
+    run.0.wait().unwrap();
     // What it had written mid-run: every episode up to a checkpoint, the curve and its plot.
     let logged = rows();
     assert!(
