@@ -1093,18 +1093,12 @@ struct CompareReport {
     steps_to_base_final: Vec<(String, Option<f64>, Option<f64>)>,
 }
 
-/// A run's method and learning curve (simulated steps, evaluation return): from its checkpoint,
-/// or, where the checkpoint is of another build's format, from the `curve.csv` and
-/// `config.json` it wrote when it ended (curves keep their meaning across formats).
-fn run_curve(dir: &Path) -> anyhow::Result<(Method, Vec<(f64, f64)>)> {
+/// A run's method and learning curve: from its checkpoint, or, where the checkpoint is of
+/// another build's format, from the `curve.csv` and `config.json` it wrote when it ended
+/// (curves keep their meaning across formats).
+fn run_curve(dir: &Path) -> anyhow::Result<(Method, Vec<rl::dql::CurveRow>)> {
     match checkpoint::load(&dir.join("checkpoint.bin")) {
-        Ok(l) => Ok((
-            l.method,
-            l.curve
-                .iter()
-                .map(|c| (c.steps as f64, c.eval_return))
-                .collect(),
-        )),
+        Ok(l) => Ok((l.method, l.curve)),
         Err(checkpoint::CheckpointError::Version { .. }) => {
             let cfg = dir.join("config.json");
             let text = std::fs::read_to_string(&cfg)
@@ -1120,12 +1114,7 @@ fn run_curve(dir: &Path) -> anyhow::Result<(Method, Vec<(f64, f64)>)> {
                 .with_context(|| format!("{}: cannot read the learning curve", path.display()))?;
             let rows = rl::curve::parse_csv(&text)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-            Ok((
-                method,
-                rows.iter()
-                    .map(|c| (c.steps as f64, c.eval_return))
-                    .collect(),
-            ))
+            Ok((method, rows))
         }
         Err(e) => Err(e.into()),
     }
@@ -1146,7 +1135,12 @@ pub fn compare(args: &CompareArgs) -> anyhow::Result<()> {
         by_method
             .entry(method.name().to_string())
             .or_default()
-            .push(curve);
+            .push(
+                curve
+                    .iter()
+                    .map(|c| (c.steps as f64, c.eval_return))
+                    .collect(),
+            );
     }
     // One step grid for all runs, up to the shortest run's last evaluation, so that the
     // methods are compared at equal simulation budgets (evolutionary iterations simulate

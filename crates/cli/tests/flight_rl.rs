@@ -245,8 +245,8 @@ fn train_resume_eval_compare_on_the_swimmer() {
 
 /// `choreo flight train` of DDPG on the swimmer into `run`: short episodes, a checkpoint (and
 /// with it the curves) every two episodes.
-fn swimmer_ddpg_args(run: &std::path::Path, episodes: &str) -> Vec<String> {
-    [
+fn swimmer_ddpg_args<'a>(run: &'a str, episodes: &'a str) -> Vec<&'a str> {
+    vec![
         "flight",
         "train",
         "--task",
@@ -264,23 +264,21 @@ fn swimmer_ddpg_args(run: &std::path::Path, episodes: &str) -> Vec<String> {
         "--seed",
         "5",
         "--out",
-        run.to_str().unwrap(),
+        run,
         "--json",
     ]
-    .map(String::from)
-    .to_vec()
 }
 
 #[test]
 fn a_killed_run_writes_its_curves_as_it_goes_and_resumes_to_the_uninterrupted_result() {
     let out = tempfile::tempdir().unwrap();
     let whole = out.path().join("whole");
-    let whole_args = swimmer_ddpg_args(&whole, "60");
-    ok(&whole_args.iter().map(String::as_str).collect::<Vec<_>>());
+    ok(&swimmer_ddpg_args(whole.to_str().unwrap(), "60"));
     // The same run with a budget it will not live to finish, killed (SIGKILL, no clean-up)
     // once its iteration log shows six episodes.
     let killed = out.path().join("killed");
-    let long = swimmer_ddpg_args(&killed, "1000000");
+    let ks = killed.to_str().unwrap();
+    let long = swimmer_ddpg_args(ks, "1000000");
     /// Kills the run however the test ends, so that a failed assertion leaves nothing behind.
     struct Run(std::process::Child);
     impl Drop for Run {
@@ -322,9 +320,9 @@ fn a_killed_run_writes_its_curves_as_it_goes_and_resumes_to_the_uninterrupted_re
         assert!(killed.join(f).is_file(), "{f}");
     }
     // Resumed with the uninterrupted run's budget, it ends where that run ended, byte for byte.
-    let mut resume = swimmer_ddpg_args(&killed, "60");
-    resume.push("--resume".into());
-    let r = ok(&resume.iter().map(String::as_str).collect::<Vec<_>>());
+    let mut resume = swimmer_ddpg_args(ks, "60");
+    resume.push("--resume");
+    let r = ok(&resume);
     assert_eq!(r["episodes"], 60);
     for f in [
         "checkpoint.bin",
