@@ -299,8 +299,9 @@ def luxo():
 
 
 def luxo_keys():
-    # Eqs. 5.1-5.2 with phi = 0.3, psi = 0.5 over a 1 s cycle, sampled every 0.05 s.
-    a1, c1, a2, c2, a3, c3, phi, psi = 0.8, -0.6, 0.5, 0.3, 0.0, 0.0, 0.3, 0.5
+    # Eqs. 5.1-5.2 with phi = 0.3, psi = 0.5 over a 1 s cycle, sampled every 0.05 s; A2 = 0.3
+    # hops in place (the base controller of Fig. 5.3), 0.5 topples the luxo on its second hop.
+    a1, c1, a2, c2, a3, c3, phi, psi = 0.8, -0.6, 0.3, 0.3, 0.0, 0.0, 0.3, 0.5
     poses = []
     for k in range(20):
         t = k / 20

@@ -29,6 +29,9 @@ pub enum FlightCommand {
     /// Visuomotor stage (§5.3.3) on a run trained with obstacles: collect depth images with the
     /// motor policy, train the image path, compare both in denser fields (Fig. 5.14).
     Visuomotor(crate::flight_visuomotor::VisuomotorArgs),
+    /// Parameterized motor skill (§5.2) of the luxo or the turtle: control adaptation over a grid
+    /// of targets by recollective CMA, then steering to random goals by differential k-NN.
+    Skill(crate::flight_skill::SkillArgs),
 }
 
 /// Options shared by simulation and benchmark.
@@ -189,6 +192,7 @@ pub fn run(cmd: &FlightCommand) -> anyhow::Result<()> {
         FlightCommand::Eval(args) => crate::flight_rl::eval(args),
         FlightCommand::Compare(args) => crate::flight_rl::compare(args),
         FlightCommand::Visuomotor(args) => crate::flight_visuomotor::run(args),
+        FlightCommand::Skill(args) => crate::flight_skill::run(args),
     }
 }
 

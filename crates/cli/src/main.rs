@@ -8,6 +8,7 @@ mod convert;
 mod demo;
 mod flight;
 mod flight_rl;
+mod flight_skill;
 mod flight_visuomotor;
 mod info;
 mod motion;

@@ -149,7 +149,7 @@ fn every_creature_tracks_its_keyframes_for_five_seconds() {
 }
 
 #[test]
-fn luxo_hops_off_the_ground_and_does_not_sink_into_it() {
+fn luxo_hops_off_the_ground_upright_and_does_not_sink_into_it() {
     let model = load("luxo");
     let kf = Keyframes::load(&dir().join("luxo.hop.keyframes.json"), &model).unwrap();
     let env = Environment::for_habitat(model.habitat);
@@ -161,17 +161,28 @@ fn luxo_hops_off_the_ground_and_does_not_sink_into_it() {
             ..SimConfig::default()
         },
     );
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut lowest, mut airborne, mut tilt) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
     for _ in 0..3000 {
         sim.target.copy_from(kf.target_at(sim.state.time));
         sim.step().unwrap();
         let (blo, _) = sim.bounding_box();
-        lo = lo.min(blo.y);
-        hi = hi.max(sim.state.q[1]);
+        lowest = lowest.min(blo.y);
+        airborne = airborne.max(blo.y);
+        let up = quat_at(sim.state.q.as_slice(), 3) * nalgebra::Vector3::y();
+        tilt = tilt.max(up.angle(&nalgebra::Vector3::y()));
     }
-    // The base box is 0.1 m tall and starts resting at y ≈ 0.05.
-    assert!(hi > 0.15, "never left the ground: base peak {hi}");
-    assert!(lo > -0.01, "sank into the ground: lowest point {lo}");
+    // The hop in place (Fig. 5.3's base controller) lifts the whole lamp off the floor and
+    // lands it upright: it rocks (≈ 0.4 rad) but never lies down (≈ 2 rad on its side, where
+    // the old A2 = 0.5 keyframes left it).
+    assert!(
+        airborne > 0.01,
+        "never left the ground: lowest point at most {airborne}"
+    );
+    assert!(
+        lowest > -0.01,
+        "sank into the ground: lowest point {lowest}"
+    );
+    assert!(tilt < 0.6, "tipped over: tilt {tilt}");
 }
 
 #[test]
