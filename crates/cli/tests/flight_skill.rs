@@ -95,48 +95,30 @@ fn a_small_luxo_skill_is_built_steered_and_written_the_same_twice() {
     );
 }
 
+/// Runs `choreo flight skill --creature CREATURE EXTRA… --out OUT`, which must fail; its stderr.
+fn refused(creature: &Path, extra: &[&str], out: &Path) -> String {
+    let mut args = vec!["flight", "skill", "--creature", creature.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    args.extend(["--out", out.to_str().unwrap()]);
+    let run = choreo(&args);
+    assert!(!run.status.success(), "{args:?} was accepted");
+    String::from_utf8_lossy(&run.stderr).into_owned()
+}
+
 #[test]
 fn creatures_without_a_skill_reference_and_bad_options_are_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o");
-    let dragon = creature("dragon");
-    let run = choreo(&[
-        "flight",
-        "skill",
-        "--creature",
-        dragon.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(!run.status.success());
-    let err = String::from_utf8_lossy(&run.stderr);
+    let err = refused(&creature("dragon"), &[], &out);
     assert!(
         err.contains("dragon.json") && err.contains("the luxo or the turtle"),
         "{err}"
     );
-    let missing = dir.path().join("nope.json");
-    let run = choreo(&[
-        "flight",
-        "skill",
-        "--creature",
-        missing.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(!run.status.success());
-    assert!(String::from_utf8_lossy(&run.stderr).contains("nope.json"));
-    let luxo = creature("luxo");
-    let run = choreo(&[
-        "flight",
-        "skill",
-        "--creature",
-        luxo.to_str().unwrap(),
-        "--alpha",
-        "0",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(!run.status.success());
-    assert!(String::from_utf8_lossy(&run.stderr).contains("--alpha"));
+    let err = refused(&dir.path().join("nope.json"), &[], &out);
+    assert!(err.contains("nope.json"), "{err}");
+    let err = refused(&creature("luxo"), &["--alpha", "0"], &out);
+    assert!(err.contains("--alpha"), "{err}");
+    let err = refused(&creature("turtle"), &["--grid-strokes", "1,-2"], &out);
+    assert!(err.contains("--grid-strokes"), "{err}");
     assert!(!out.exists(), "nothing is written for refused options");
 }
