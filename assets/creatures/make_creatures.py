@@ -87,7 +87,8 @@ def r6(x):
 
 
 # ---------------------------------------------------------------- dragon
-def dragon():
+def dragon(mass_scale=1.0):
+    """The dragon; `mass_scale` scales every segment's mass (the thesis flew it at 25-104 kg)."""
     wing, body = 1e5, 5e4
     b = [box("trunk2", None, {"type": "free"}, [0, 20, 0], 22, [0, 0, 0], [0.8, 0.6, 0.5])]
     b.append(box("trunk1", "trunk2", servo("universal", body, 3000, axes=[[0, 0, 1], [0, 1, 0]]),
@@ -116,9 +117,22 @@ def dragon():
                      [0, 0, s * 1.5], 2, [0, 0, s * 0.45], [0.2, 0.06, 0.9],
                      [quad(f"hand_{side}_in", 0.2, -0.9, 0.0, s * 0.45, x0b=0.15, x1b=-0.7),
                       quad(f"hand_{side}_out", 0.15, -0.7, s * 0.45, s * 0.9, x0b=0.1, x1b=-0.3)]))
+    if mass_scale != 1.0:
+        for body_ in b:
+            body_["mass"] = r6(body_["mass"] * mass_scale)
     return {"name": "dragon", "description": "Thesis dragon (Table 5.1, Fig. 5.11): five trunk "
             "segments, two side wings, a tail wing; 22 actuated DoF, 104 kg, 5.0 x 9.1 x 0.6 m.",
             "bodies": b}
+
+
+def dragon_light():
+    """The thesis' light dragon (§5.3.4: 25 kg, energetic wingbeats, rapid maneuvers): the same
+    body with every mass scaled by 25/104."""
+    c = dragon(25.0 / 104.0)
+    c["name"] = "dragon_light"
+    c["description"] = ("Thesis light dragon (section 5.3.4): the dragon's body and wings with every "
+                        "mass scaled by 25/104; 22 actuated DoF, 25 kg, 5.0 x 9.1 x 0.6 m.")
+    return c
 
 
 def wing_pose(flap, side_sign, sweep=0.0, twist=0.0):
@@ -126,13 +140,15 @@ def wing_pose(flap, side_sign, sweep=0.0, twist=0.0):
     return ball(-side_sign * flap, side_sign * sweep, twist)
 
 
-def dragon_keys():
-    # Wing twist about the span (ball-joint twist): INCIDENCE on average, PRONATION less
+def dragon_keys(trim=None):
+    # Wing twist about the span (ball-joint twist): the incidence on average, the pronation less
     # (leading edge down) on the downstroke and more on the upstroke, so that the downstroke's
     # lift tilts forward (thrust) and the upstroke meets the air edge-on instead of pulling the
-    # dragon down and back. The tail wing is held at TAIL_TRIM (trailing edge down) so that its
+    # dragon down and back. The tail wing is held at the tail trim (trailing edge down) so that its
     # lift balances the nose-up pitching moment of the flapping wings. Without the twist the
     # keyframes give no thrust and the dragon, started at cruise speed, stalls and falls.
+    incidence, pronation, tail_trim = trim or DRAGON_TRIM
+
     def pose(flap, elbow, wrist, tail=0.0, sweep=0.0, neck=0.0, twist=0.0):
         p = {"tail_wing": [r6(tail), 0.0], "trunk0": [r6(neck), 0.0]}
         for side, s in (("r", 1), ("l", -1)):
@@ -147,14 +163,14 @@ def dragon_keys():
             ph = 2 * math.pi * k / n
             poses.append(pose(amp * math.cos(ph), elbow * max(0.0, math.sin(ph)),
                               0.5 * amp * math.cos(ph + 0.5),
-                              tail=TAIL_TRIM + 0.1 * math.sin(ph),
-                              twist=INCIDENCE - PRONATION * math.sin(ph)))
+                              tail=tail_trim + 0.1 * math.sin(ph),
+                              twist=incidence - pronation * math.sin(ph)))
         return poses
 
     return {
         "energetic": flapping(0.9, 0.4),
         "gentle": flapping(0.4, 0.15),
-        "glide": [pose(0.1, 0.0, 0.0, tail=TAIL_TRIM, twist=INCIDENCE)],
+        "glide": [pose(0.1, 0.0, 0.0, tail=tail_trim, twist=incidence)],
         "dive": [pose(0.2, 0.9, 0.6, sweep=0.9, tail=0.2)],
     }
 
@@ -162,8 +178,11 @@ def dragon_keys():
 # Wing twist and tail trim of the dragon keyframes (radians; see dragon_keys), tuned with
 # `choreo flight simulate` so that the open-loop energetic wingbeats hold height for ~8 s, and
 # the forward speed the flying creatures start with (the animation's initial state s0, m/s).
-INCIDENCE, PRONATION, TAIL_TRIM = 0.0, 0.2, 0.12
-CRUISE = {"dragon": 12.0, "worm": 12.0}
+DRAGON_TRIM = (0.0, 0.2, 0.12)  # incidence, pronation, tail trim
+# The light dragon's wings carry four times its weight, so the heavy trim loops it over; with the
+# tail at 0.22 the open-loop wingbeats climb ~25 m and level out over 8 s instead.
+DRAGON_LIGHT_TRIM = (0.0, 0.2, 0.22)
+CRUISE = {"dragon": 12.0, "dragon_light": 12.0, "worm": 12.0}
 WORM_PRONATION, WORM_ROW_INCIDENCE, WORM_AMPLITUDE = 0.6, (0.2, 0.0, -0.1), 1.0
 # Chord scale of the worm's wing membranes.
 WORM_CHORD = 1.5
@@ -434,7 +453,8 @@ def keyframes(creature, name, poses, frame_time=0.2):
 
 
 if __name__ == "__main__":
-    for make, keys, ft in ((dragon, dragon_keys, 0.2), (worm, worm_keys, 0.2), (spore, spore_keys, 0.2),
+    for make, keys, ft in ((dragon, dragon_keys, 0.2),
+                           (dragon_light, lambda: dragon_keys(DRAGON_LIGHT_TRIM), 0.2), (worm, worm_keys, 0.2), (spore, spore_keys, 0.2),
                            (luxo, luxo_keys, 0.05), (turtle, turtle_keys, 0.05), (bird, bird_keys, 0.05)):
         c = make()
         write(f"{c['name']}.json", c)

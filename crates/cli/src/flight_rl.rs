@@ -10,9 +10,11 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
 use rl::dql::{
-    CaclaAdvantage, DqlOptions, IterationRow, Learner, Method, Strategy, evaluate_policy,
+    CaclaAdvantage, DqlOptions, EvalSummary, IterationRow, Learner, Method, Strategy,
+    evaluation_episodes,
 };
 use rl::env::{Env, TargetRegion, TaskKind};
+use rl::episode::Episode;
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, write_png};
 use rl::trajopt::{self, TrajOptOptions};
@@ -107,8 +109,8 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 4)]
     pub init_robust: usize,
     /// Flight: also optimize this many random targets of the task region before learning
-    /// (CMA-ES over one offset pose held all flight, --init-target-generations × 8 rollouts
-    /// each): every flight goes into the replay memory, the ones that reach their targets also
+    /// (CMA-ES over --init-target-holds offset poses held one after another over the flight,
+    /// --init-target-generations × 8 rollouts each): every flight goes into the replay memory, the ones that reach their targets also
     /// into the memory of successes (--imitate-success), and π is fitted to those. Their
     /// simulations count against --budget-steps. 0 = none.
     #[arg(long, default_value_t = 0)]
@@ -125,6 +127,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 10)]
     #[serde(default = "default_init_target_generations")]
     pub init_target_generations: usize,
+    /// Flight: offset poses of each --init-targets trajectory, each held an equal share of the
+    /// flight (1 = one offset all flight).
+    #[arg(long, default_value_t = 1)]
+    #[serde(default = "default_init_target_holds")]
+    pub init_target_holds: usize,
     /// Flight: epochs (minibatches of 32) of fitting π to the reached flights of --init-targets.
     #[arg(long, default_value_t = 200)]
     #[serde(default = "default_init_epochs")]
@@ -270,6 +277,11 @@ pub struct EvalArgs {
     /// Success radius (m).
     #[arg(long, default_value_t = 2.0)]
     pub radius: f64,
+    /// Also draw every evaluation flight from above (x, z) into this PNG: root paths blue
+    /// where they reach their targets, red where they miss, orange where they fall; each target
+    /// a cross in its flight's colour.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -729,6 +741,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         if env.kind != TaskKind::Flight {
             let flight_only = [
                 ("--init-targets", args.init_targets > 0),
+                ("--init-target-holds", args.init_target_holds != 1),
                 ("--imitate-success", args.imitate_success),
                 ("--target-region", args.target_region.is_some()),
             ];
@@ -927,6 +940,10 @@ fn default_init_target_generations() -> usize {
     10
 }
 
+fn default_init_target_holds() -> usize {
+    1
+}
+
 fn default_init_epochs() -> usize {
     200
 }
@@ -935,6 +952,8 @@ fn default_init_epochs() -> usize {
 #[derive(Serialize)]
 struct InitialTargets {
     targets: usize,
+    /// Offset poses per trajectory, each held an equal share of the flight.
+    holds: usize,
     reached: usize,
     fell: usize,
     simulations: u64,
@@ -952,10 +971,12 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     let goals: Vec<Vector3<f64>> = (0..args.init_targets)
         .map(|_| env.sample_goal(&mut rng))
         .collect();
+    let pieces = args.init_target_holds.clamp(1, env.horizon.max(1));
     let topts = TrajOptOptions {
         generations: args.init_target_generations.max(1),
         robust_k: 0,
-        slots: Some(1),
+        slots: Some(pieces),
+        hold: env.horizon.div_ceil(pieces),
         seed: args.seed,
         ..TrajOptOptions::default()
     };
@@ -981,6 +1002,7 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     l.steps += simulations * env.horizon as u64;
     let report = InitialTargets {
         targets: goals.len(),
+        holds: pieces,
         reached,
         fell: results.iter().filter(|r| r.fell).count(),
         simulations,
@@ -1046,7 +1068,12 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let goals: Vec<Vector3<f64>> = (0..args.targets)
         .map(|_| env.sample_goal(&mut rng))
         .collect();
-    let s = evaluate_policy(&l.policy, &env, &goals, args.radius);
+    let episodes = evaluation_episodes(&l.policy, &env, &goals);
+    let s = EvalSummary::of(&episodes, args.radius, env.kind == TaskKind::Flight);
+    if let Some(path) = &args.plot {
+        write_png(path, &flights_from_above(&goals, &episodes, args.radius))
+            .map_err(anyhow::Error::msg)?;
+    }
     let r = EvalReport {
         targets: s.episodes,
         success_rate: s.success_rate,
@@ -1068,6 +1095,46 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Top view (x, z) of evaluation flights: each root path and a cross on its target, coloured
+/// by outcome (reached, missed, fell).
+fn flights_from_above(goals: &[Vector3<f64>], episodes: &[Episode], radius: f64) -> Vec<Series> {
+    let outcomes = [
+        ("reached", PALETTE[0]),
+        ("missed", PALETTE[1]),
+        ("fell", PALETTE[3]),
+    ];
+    let mut labelled = [false; 3];
+    let mut out = Vec::new();
+    for (g, e) in goals.iter().zip(episodes) {
+        let k = if e.fell {
+            2
+        } else if e.min_distance <= radius {
+            0
+        } else {
+            1
+        };
+        let (name, color) = outcomes[k];
+        let label = if std::mem::replace(&mut labelled[k], true) {
+            String::new()
+        } else {
+            name.to_string()
+        };
+        out.push(Series {
+            points: e.root_path.iter().map(|p| (p[0], p[2])).collect(),
+            color,
+            label,
+        });
+        for (dx, dz) in [(0.4, 0.4), (0.4, -0.4)] {
+            out.push(Series {
+                points: vec![(g.x - dx, g.z - dz), (g.x + dx, g.z + dz)],
+                color,
+                label: String::new(),
+            });
+        }
+    }
+    out
 }
 
 #[derive(Serialize)]

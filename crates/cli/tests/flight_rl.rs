@@ -144,6 +144,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
     // The target-reaching options are refused on a planar task, before any file is written.
     for flag in [
         &["--init-targets", "2"][..],
+        &["--init-target-holds", "3"][..],
         &["--imitate-success"][..],
         &["--target-region", "4,8,1,-2,4"][..],
     ] {
@@ -391,6 +392,8 @@ fn initial_targets_are_optimized_and_counted() {
             "2",
             "--init-target-generations",
             "1",
+            "--init-target-holds",
+            "2",
             "--episodes",
             "0",
             "--horizon",
@@ -401,6 +404,7 @@ fn initial_targets_are_optimized_and_counted() {
         serde_json::from_str(&std::fs::read_to_string(run.join("initial_targets.json")).unwrap())
             .unwrap();
     assert_eq!(init["targets"], 2);
+    assert_eq!(init["holds"], 2);
     // Per target: one generation of 8, the keyframes, the final nominal rollout.
     assert_eq!(init["simulations"], 2 * (8 + 1 + 1));
     assert_eq!(r["steps"], 2 * (8 + 1 + 1) * 3);
@@ -499,9 +503,23 @@ fn target_regions_are_validated_and_kept_through_eval() {
         assert!(!run.exists(), "nothing is written for a bad region");
     }
     assert!(train("0,0,0,0,0").status.success());
-    let e = ok(&["flight", "eval", rs, "--targets", "5", "--json"]);
+    let png = out.path().join("flights.png");
+    let e = ok(&[
+        "flight",
+        "eval",
+        rs,
+        "--targets",
+        "5",
+        "--plot",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
     assert_eq!(e["success_rate"], 1.0);
     assert!(e["mean_min_distance"].as_f64().unwrap() < 1e-9, "{e}");
+    // Every flight reached: the picture has the reached colour and not the missed one.
+    let img = image::open(&png).unwrap().to_rgb8();
+    let has = |c: [u8; 3]| img.pixels().any(|p| p.0 == c);
+    assert!(has(rl::plot::PALETTE[0]) && !has(rl::plot::PALETTE[1]));
 }
 
 #[test]

@@ -19,8 +19,10 @@ type Row = (&'static str, usize, Option<f64>, Option<[f64; 3]>);
 #[test]
 fn creatures_have_the_thesis_masses_sizes_and_degrees_of_freedom() {
     // name, actuated DoF, mass, (length x, height y, width z) where the thesis gives them.
-    let table: [Row; 6] = [
+    let table: [Row; 7] = [
         ("dragon", 22, Some(104.0), Some([5.0, 0.6, 9.1])),
+        // §5.3.4: the same dragon flown at 25 kg.
+        ("dragon_light", 22, Some(25.0), Some([5.0, 0.6, 9.1])),
         ("worm", 34, Some(92.0), Some([5.2, 0.4, 5.3])),
         ("spore", 18, Some(24.0), Some([7.4, 8.6, 7.4])),
         ("luxo", 3, None, None),
@@ -32,7 +34,7 @@ fn creatures_have_the_thesis_masses_sizes_and_degrees_of_freedom() {
         assert_eq!(model.actuated_dof(), dof, "{name} DoF");
         if let Some(m) = mass {
             assert!(
-                (model.mass() - m).abs() < 1e-9,
+                (model.mass() - m).abs() < 1e-5,
                 "{name} mass {}",
                 model.mass()
             );
@@ -120,6 +122,8 @@ fn every_creature_tracks_its_keyframes_for_five_seconds() {
         ("dragon", "gentle"),
         ("dragon", "glide"),
         ("dragon", "dive"),
+        ("dragon_light", "energetic"),
+        ("dragon_light", "glide"),
         ("worm", "synchronous"),
         ("worm", "alternating"),
         ("worm", "twisting"),
@@ -268,6 +272,32 @@ fn flying_creatures_hold_their_height_under_open_loop_keyframes() {
         assert!(q[0] >= ahead - 1e-6, "{c} {k}: only {} m forward", q[0]);
         assert!(up > 0.5, "{c} {k}: tipped over, up·y = {up}");
     }
+}
+
+#[test]
+fn the_light_dragon_soars_up_on_the_wingbeats_that_hold_the_heavy_one_level() {
+    // §5.3.4: at a quarter of the weight the same energetic wingbeats carry the dragon upwards
+    // ("soar up easily"), still upright and flying forward.
+    let (heavy, _) = track("dragon", "energetic", 5.0);
+    let (light, _) = track("dragon_light", "energetic", 5.0);
+    let (qh, ql) = (heavy.state.q.as_slice(), light.state.q.as_slice());
+    let up = (quat_at(ql, 3) * nalgebra::Vector3::y()).y;
+    eprintln!(
+        "heavy root {:?}, light root {:?}, light up·y {up:.3}",
+        &qh[..3],
+        &ql[..3]
+    );
+    assert!(
+        ql[1] > qh[1] + 10.0,
+        "light {} vs heavy {} m high",
+        ql[1],
+        qh[1]
+    );
+    assert!(
+        ql[0] > 30.0 && up > 0.5,
+        "light dragon at {:?}, up·y {up}",
+        &ql[..3]
+    );
 }
 
 #[test]

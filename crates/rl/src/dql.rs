@@ -1000,14 +1000,20 @@ pub fn evaluate_policy(
     goals: &[Vector3<f64>],
     success_radius: f64,
 ) -> EvalSummary {
-    let episodes: Vec<Episode> = goals
+    let episodes = evaluation_episodes(policy, env, goals);
+    EvalSummary::of(&episodes, success_radius, env.kind == TaskKind::Flight)
+}
+
+/// The greedy episodes of `policy` to each of `goals`, in order (what [`evaluate_policy`]
+/// summarizes).
+pub fn evaluation_episodes(policy: &Mlp, env: &Env, goals: &[Vector3<f64>]) -> Vec<Episode> {
+    goals
         .par_iter()
         .map_init(
             || (env.clone(), Workspace::default()),
             |(e, ws), g| rollout(e, policy, ws, *g, None, None, 1),
         )
-        .collect();
-    EvalSummary::of(&episodes, success_radius, env.kind == TaskKind::Flight)
+        .collect()
 }
 
 fn concat(s: &[f32], ns: usize, a: &[f32], na: usize, n: usize) -> Vec<f32> {

@@ -36,9 +36,12 @@ pub struct TrajOptOptions {
     /// Initial CMA step size (normalized action units).
     pub sigma0: f64,
     pub seed: u64,
-    /// Offset poses cycled through, one per control step ([`expand`]); `None` = one per
-    /// keyframe slot (repeated every wingbeat), `Some(1)` = one offset held all episode.
+    /// Offset poses cycled through ([`expand`]); `None` = one per keyframe slot (repeated
+    /// every wingbeat), `Some(1)` = one offset held all episode.
     pub slots: Option<usize>,
+    /// Control steps each offset pose is held before the next one: 1 = one per step (the
+    /// keyframe slots); ⌈horizon / slots⌉ = piecewise-constant offsets over the flight.
+    pub hold: usize,
 }
 
 impl Default for TrajOptOptions {
@@ -51,6 +54,7 @@ impl Default for TrajOptOptions {
             sigma0: 0.5,
             seed: 1,
             slots: None,
+            hold: 1,
         }
     }
 }
@@ -95,14 +99,14 @@ pub fn slot_count(env: &Env, slots: Option<usize>) -> usize {
     slots.unwrap_or(env.base.len()).max(1)
 }
 
-/// Expands compact parameters (offset poses, cycled one per control step) to per-step
-/// normalized actions.
-pub fn expand(env: &Env, theta: &[f64]) -> Vec<f32> {
+/// Expands compact parameters (offset poses, each held `hold` control steps, cycled) to
+/// per-step normalized actions.
+pub fn expand(env: &Env, theta: &[f64], hold: usize) -> Vec<f32> {
     let na = env.dims().action;
     let slots = (theta.len() / na.max(1)).max(1);
     let mut out = Vec::with_capacity(env.horizon * na);
     for t in 0..env.horizon {
-        let k = t % slots;
+        let k = (t / hold.max(1)) % slots;
         out.extend(theta[k * na..(k + 1) * na].iter().map(|x| *x as f32));
     }
     out
@@ -163,7 +167,7 @@ pub fn optimize(
         }
         let noise = perturbations(&mut rng, opts, env.horizon * env.dims().action, k);
         let nominal = opts.robust_k > 0;
-        let (expected, nominal_ok) = estimate(env, goal, &pop, &noise, nominal);
+        let (expected, nominal_ok) = estimate(env, goal, &pop, &noise, nominal, opts.hold);
         simulations += (pop.len() * (noise.len() + usize::from(nominal))) as u64;
         let n_ask = if generation == 0 {
             pop.len() - 1
@@ -198,7 +202,7 @@ pub fn optimize(
             env.horizon * env.dims().action,
             k * FINAL_NEIGHBOURS,
         );
-        let (expected, nominal_ok) = estimate(env, goal, &pool, &noise, true);
+        let (expected, nominal_ok) = estimate(env, goal, &pool, &noise, true, opts.hold);
         simulations += (pool.len() * (noise.len() + 1)) as u64;
         let mut pick = 0;
         for j in 1..pool.len() {
@@ -214,7 +218,7 @@ pub fn optimize(
         finalists.into_iter().next().map(|f| f.2)
     };
     let theta = best.unwrap_or_else(|| vec![0.0; dim]);
-    let actions = expand(env, &theta);
+    let actions = expand(env, &theta, opts.hold);
     let (tuples, root_path, reward, fell) = record(env, goal, &actions);
     Ok(TrajOptResult {
         theta,
@@ -263,6 +267,7 @@ fn estimate(
     pop: &[Vec<f64>],
     noise: &[Vec<f32>],
     nominal: bool,
+    hold: usize,
 ) -> (Vec<f64>, Vec<bool>) {
     let mut jobs: Vec<(usize, Option<&[f32]>)> = Vec::new();
     for j in 0..pop.len() {
@@ -276,7 +281,7 @@ fn estimate(
         .map_init(
             || env.clone(),
             |e, (j, n)| {
-                let mut a = pop.get(*j).map_or_else(Vec::new, |x| expand(e, x));
+                let mut a = pop.get(*j).map_or_else(Vec::new, |x| expand(e, x, hold));
                 if let Some(n) = n {
                     for (v, d) in a.iter_mut().zip(n.iter()) {
                         *v += d;
@@ -419,7 +424,7 @@ mod tests {
             ..TrajOptOptions::default()
         };
         let r = optimize(&env, goal, &opts, |_| {}).unwrap();
-        let initial = episode_reward(&mut env.clone(), goal, &expand(&env, &[0.0; 6])).0;
+        let initial = episode_reward(&mut env.clone(), goal, &expand(&env, &[0.0; 6], 1)).0;
         assert!(initial.abs() < 1e-6);
         assert!(r.reward > initial + 0.05, "{} vs {initial}", r.reward);
         assert_eq!(r.tuples.len(), 20);
@@ -478,14 +483,14 @@ mod tests {
         assert_eq!(noise.len(), 3);
         let a = vec![0.3; dim];
         let b = vec![-0.3; dim];
-        let (expected, ok) = estimate(&env, goal, &[a.clone(), b, a.clone()], &noise, true);
+        let (expected, ok) = estimate(&env, goal, &[a.clone(), b, a.clone()], &noise, true, 1);
         assert_eq!(expected[0], expected[2]);
         assert_ne!(expected[0], expected[1]);
         assert!(ok.iter().all(|s| *s));
         let by_hand: f64 = noise
             .iter()
             .map(|n| {
-                let mut act = expand(&env, &a);
+                let mut act = expand(&env, &a, 1);
                 for (v, d) in act.iter_mut().zip(n) {
                     *v += d;
                 }
@@ -500,9 +505,26 @@ mod tests {
             ..opts
         };
         let zero = perturbations(&mut rng, &plain, env.horizon * na, 1);
-        let (nominal, _) = estimate(&env, goal, std::slice::from_ref(&a), &zero, false);
-        let direct = episode_reward(&mut env.clone(), goal, &expand(&env, &a)).0;
+        let (nominal, _) = estimate(&env, goal, std::slice::from_ref(&a), &zero, false, 1);
+        let direct = episode_reward(&mut env.clone(), goal, &expand(&env, &a, 1)).0;
         assert_eq!(nominal[0], direct);
+    }
+
+    /// Offset poses expand cycled one per step, or held for `hold` steps each.
+    #[test]
+    fn offsets_expand_cycled_or_held() {
+        let mut env = Env::planar(crate::env::TaskKind::Swimmer).unwrap();
+        env.horizon = 5;
+        let na = env.dims().action;
+        let theta: Vec<f64> = (0..2).flat_map(|k| vec![k as f64; na]).collect();
+        let slot_of = |a: &[f32]| a.chunks(na).map(|c| c[0] as usize).collect::<Vec<_>>();
+        assert_eq!(slot_of(&expand(&env, &theta, 1)), [0, 1, 0, 1, 0]);
+        assert_eq!(slot_of(&expand(&env, &theta, 3)), [0, 0, 0, 1, 1]);
+        assert!(
+            expand(&env, &theta, 2)
+                .chunks(na)
+                .all(|c| c.iter().all(|v| *v == c[0]))
+        );
     }
 
     /// A set of targets, each optimized with one offset pose held all flight: the actions are
@@ -545,5 +567,57 @@ mod tests {
         }
         assert!(rs[0].reached());
         assert!(!rs[1].reached());
+    }
+
+    /// §5.3.4: the light (25 kg) dragon maneuvers where the heavy one cannot. Targets 20 m out
+    /// and 0.5 rad to either side, beyond every bearing the 104 kg dragon reached in
+    /// BENCHMARKS.md's reachability probe: with the same optimization (one held offset, 10 × 8)
+    /// the light dragon reaches more of them and ends closer on average.
+    #[test]
+    fn the_light_dragon_turns_toward_targets_the_heavy_one_cannot_reach() {
+        let dir = skeleton::data::workspace_root().join("assets/creatures");
+        let opts = TrajOptOptions {
+            generations: 10,
+            popsize: 8,
+            robust_k: 0,
+            slots: Some(1),
+            ..TrajOptOptions::default()
+        };
+        let fly = |name: &str| {
+            let model = flight_sim::Model::load(&dir.join(format!("{name}.json"))).unwrap();
+            let kf = flight_sim::Keyframes::load(
+                &dir.join(format!("{name}.energetic.keyframes.json")),
+                &model,
+            )
+            .unwrap();
+            let env = Env::flight(model, &kf, 25);
+            let start = straight_goal(&env, 0.0);
+            let goals: Vec<_> = [-0.5f64, 0.5]
+                .iter()
+                .flat_map(|az| {
+                    [-2.0, 2.0].map(|h| start + Vector3::new(20.0 * az.cos(), h, 20.0 * az.sin()))
+                })
+                .collect();
+            let rs = optimize_goals(&env, &goals, &opts, |_, _| {}).unwrap();
+            let closest: Vec<f64> = rs
+                .iter()
+                .zip(&goals)
+                .map(|(r, g)| {
+                    let mut e = env.clone();
+                    let _ = episode_reward(&mut e, *g, &r.actions);
+                    e.min_distance
+                })
+                .collect();
+            let reached = rs.iter().filter(|r| r.reached()).count();
+            eprintln!("{name}: reached {reached} of 4, closest {closest:.2?}");
+            (reached, closest.iter().sum::<f64>() / 4.0)
+        };
+        let (heavy_reached, heavy_mean) = fly("dragon");
+        let (light_reached, light_mean) = fly("dragon_light");
+        assert!(
+            light_reached > heavy_reached,
+            "{light_reached} vs {heavy_reached}"
+        );
+        assert!(light_mean < heavy_mean, "{light_mean} vs {heavy_mean}");
     }
 }
