@@ -16,7 +16,7 @@ use rl::dql::{
 use rl::env::{Env, TargetRegion, TaskKind};
 use rl::episode::Episode;
 use rl::mlp::{Adam, Mlp, Workspace};
-use rl::plot::{PALETTE, Series, write_png};
+use rl::plot::{PALETTE, Series, cross, write_png};
 use rl::trajopt::{self, TrajOptOptions};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -1126,13 +1126,7 @@ fn flights_from_above(goals: &[Vector3<f64>], episodes: &[Episode], radius: f64)
             color,
             label,
         });
-        for (dx, dz) in [(0.4, 0.4), (0.4, -0.4)] {
-            out.push(Series {
-                points: vec![(g.x - dx, g.z - dz), (g.x + dx, g.z + dz)],
-                color,
-                label: String::new(),
-            });
-        }
+        out.extend(cross(g.x, g.z, 0.4, color));
     }
     out
 }

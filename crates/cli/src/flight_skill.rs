@@ -20,7 +20,7 @@ use rl::skill::cycle::{AdaptationWeights, Egocentric, Frame, SkillTarget};
 use rl::skill::{CreatureSkill, habitat_simulator};
 use serde::Serialize;
 
-use rl::plot::{PALETTE, Series};
+use rl::plot::{PALETTE, Series, cross};
 
 use crate::flight_rl::{bar, write_json};
 
@@ -344,13 +344,7 @@ fn paths_picture(reaches: &[(Vector3<f64>, Reach)]) -> Vec<Series> {
             color,
             label: String::new(),
         });
-        for (dx, dz) in [(0.05, 0.05), (0.05, -0.05)] {
-            out.push(Series {
-                points: vec![(g.x - dx, g.z - dz), (g.x + dx, g.z + dz)],
-                color,
-                label: String::new(),
-            });
-        }
+        out.extend(cross(g.x, g.z, 0.05, color));
     }
     out
 }

@@ -13,6 +13,16 @@ pub struct Series {
     pub label: String,
 }
 
+/// A cross of half-width `half` centred on (x, y): two unlabelled diagonal strokes (a target
+/// marked on a path plot).
+pub fn cross(x: f64, y: f64, half: f64, color: [u8; 3]) -> [Series; 2] {
+    [half, -half].map(|d| Series {
+        points: vec![(x - half, y - d), (x + half, y + d)],
+        color,
+        label: String::new(),
+    })
+}
+
 /// Series colours in legend order.
 pub const PALETTE: [[u8; 3]; 6] = [
     [31, 119, 180],
@@ -206,6 +216,14 @@ pub fn write_png(path: &Path, series: &[Series]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cross_is_two_diagonals_through_its_centre() {
+        let [a, b] = cross(1.0, 2.0, 0.5, PALETTE[2]);
+        assert_eq!(a.points, [(0.5, 1.5), (1.5, 2.5)]);
+        assert_eq!(b.points, [(0.5, 2.5), (1.5, 1.5)]);
+        assert!(a.label.is_empty() && b.color == PALETTE[2]);
+    }
 
     #[test]
     fn series_are_drawn_in_their_colours_inside_the_frame() {
