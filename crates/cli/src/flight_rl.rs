@@ -278,7 +278,7 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 2.0)]
     pub radius: f64,
     /// Also draw every evaluation flight from above (x, z) into this PNG: root paths blue
-    /// where they reach their targets, red where they miss, orange where they fall; each target
+    /// where they reach their targets, red where they miss upright, orange where they fall; each target
     /// a cross in its flight's colour.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -1108,10 +1108,11 @@ fn flights_from_above(goals: &[Vector3<f64>], episodes: &[Episode], radius: f64)
     let mut labelled = [false; 3];
     let mut out = Vec::new();
     for (g, e) in goals.iter().zip(episodes) {
-        let k = if e.fell {
-            2
-        } else if e.min_distance <= radius {
+        // Reached as `EvalSummary::success_rate` counts it, whatever followed.
+        let k = if e.min_distance <= radius {
             0
+        } else if e.fell {
+            2
         } else {
             1
         };

@@ -16,6 +16,16 @@ fn load(name: &str) -> Model {
 /// name, actuated DoF, mass, extent (x, y, z).
 type Row = (&'static str, usize, Option<f64>, Option<[f64; 3]>);
 
+/// How far a creature's total mass may be from the thesis': exact, except for the light
+/// dragon, whose twelve scaled masses are written to six decimals each.
+fn mass_tolerance(name: &str) -> f64 {
+    if name == "dragon_light" {
+        12.0 * 5e-7
+    } else {
+        1e-9
+    }
+}
+
 #[test]
 fn creatures_have_the_thesis_masses_sizes_and_degrees_of_freedom() {
     // name, actuated DoF, mass, (length x, height y, width z) where the thesis gives them.
@@ -34,7 +44,7 @@ fn creatures_have_the_thesis_masses_sizes_and_degrees_of_freedom() {
         assert_eq!(model.actuated_dof(), dof, "{name} DoF");
         if let Some(m) = mass {
             assert!(
-                (model.mass() - m).abs() < 1e-5,
+                (model.mass() - m).abs() < mass_tolerance(name),
                 "{name} mass {}",
                 model.mass()
             );
