@@ -200,6 +200,12 @@ pub struct TrainArgs {
     #[arg(long)]
     #[serde(default)]
     pub imitate_success: bool,
+    /// Flight with --imitate-success: π also imitates every flight (learning episodes and
+    /// --init-targets alike) relabelled with up to N points of its own path in the target
+    /// region as targets, the hindsight successes of `rl::hindsight` (0 = none).
+    #[arg(long, default_value_t = 0)]
+    #[serde(default)]
+    pub hindsight: usize,
     /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
     #[arg(long, default_value_t = default_updates())]
     #[serde(default = "default_updates")]
@@ -743,6 +749,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 ("--init-targets", args.init_targets > 0),
                 ("--init-target-holds", args.init_target_holds != 1),
                 ("--imitate-success", args.imitate_success),
+                ("--hindsight", args.hindsight > 0),
                 ("--target-region", args.target_region.is_some()),
             ];
             if let Some((flag, _)) = flight_only.iter().find(|(_, set)| *set) {
@@ -776,6 +783,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             cacla_sigmas: args.cacla_sigmas,
             cacla_advantage: args.cacla_advantage,
             imitate_success: args.imitate_success,
+            hindsight: args.hindsight,
             ..DqlOptions::for_method(method)
         };
         let opts = DqlOptions {
@@ -817,6 +825,14 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         if opts.imitate_success && opts.cacla_advantage != CaclaAdvantage::TdTarget {
             bail!(
                 "--cacla-advantage: has no effect with --imitate-success, which replaces CACLA's rule"
+            );
+        }
+        if opts.hindsight > 0 && !opts.imitate_success {
+            bail!("--hindsight: relabelled flights are imitated; pass --imitate-success too");
+        }
+        if opts.hindsight > 0 && args.obstacles > 0 {
+            bail!(
+                "--hindsight: not with --obstacles (each target brings its own obstacle field, so a relabelled flight is not a flight to its new target)"
             );
         }
         // Only a valid request leaves a run directory behind.
@@ -957,9 +973,11 @@ struct InitialTargets {
     reached: usize,
     fell: usize,
     simulations: u64,
-    /// Tuples put into the replay memory, and those π was fitted to.
+    /// Tuples put into the replay memory, and those π was fitted to (of them, the hindsight
+    /// successes of --hindsight).
     tuples: usize,
     fitted_tuples: usize,
+    hindsight_tuples: usize,
     seconds: f64,
 }
 
@@ -989,12 +1007,19 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     })?;
     pb.finish_and_clear();
     let mut success = Vec::new();
-    let mut tuples = 0;
+    let (mut tuples, mut hindsight_tuples) = (0, 0);
     for r in &results {
         tuples += r.tuples.len();
         l.add_experience(&r.tuples, r.reached());
         if r.reached() {
             success.extend_from_slice(&r.tuples);
+        }
+        if l.opts.imitate_success {
+            for relabelled in rl::hindsight::relabel(env, &r.flight(), l.opts.hindsight) {
+                hindsight_tuples += relabelled.tuples.len();
+                l.add_successes(&relabelled.tuples);
+                success.extend(relabelled.tuples);
+            }
         }
     }
     l.fit_policy(&success, args.init_epochs)?;
@@ -1008,6 +1033,7 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
         simulations,
         tuples,
         fitted_tuples: success.len(),
+        hindsight_tuples,
         seconds: t0.elapsed().as_secs_f64(),
     };
     eprintln!(

@@ -146,6 +146,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         &["--init-targets", "2"][..],
         &["--init-target-holds", "3"][..],
         &["--imitate-success"][..],
+        &["--hindsight", "2"][..],
         &["--target-region", "4,8,1,-2,4"][..],
     ] {
         let mut bad = base.to_vec();
@@ -411,6 +412,44 @@ fn initial_targets_are_optimized_and_counted() {
     assert_eq!(r["episodes"], 0);
     let tuples = init["tuples"].as_u64().unwrap();
     assert!((2..=6).contains(&tuples), "{tuples}");
+    assert_eq!(init["hindsight_tuples"], 0, "no --hindsight");
+}
+
+/// `--hindsight`: the hovering spore's optimized flights, relabelled with points of their own
+/// paths inside a region around the start, are fitted too.
+#[test]
+fn initial_targets_give_hindsight_successes() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    train_spore_ok(
+        &run,
+        &[
+            "--init-targets",
+            "2",
+            "--init-target-generations",
+            "1",
+            "--episodes",
+            "0",
+            "--horizon",
+            "4",
+            "--target-region",
+            "0,3,3.1,-6,6",
+            "--imitate-success",
+            "--hindsight",
+            "2",
+        ],
+    );
+    let init: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("initial_targets.json")).unwrap())
+            .unwrap();
+    let hindsight = init["hindsight_tuples"].as_u64().unwrap();
+    let fitted = init["fitted_tuples"].as_u64().unwrap();
+    // Two flights of at most 4 steps, two relabelled prefixes each.
+    assert!((2..=16).contains(&hindsight), "{hindsight}");
+    assert!(
+        fitted >= hindsight,
+        "{fitted} fitted, {hindsight} in hindsight"
+    );
 }
 
 /// `--target-region` is checked, kept in the run and used by `flight eval`: with every
@@ -467,6 +506,20 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(!r.status.success() && err.contains("no effect with --imitate-success"));
     assert!(!run.exists());
+    for (extra, why) in [
+        (&["--hindsight", "2"][..], "pass --imitate-success"),
+        (
+            &["--hindsight", "2", "--imitate-success", "--obstacles", "3"][..],
+            "not with --obstacles",
+        ),
+    ] {
+        let mut args = vec!["--episodes", "0"];
+        args.extend_from_slice(extra);
+        let r = train_spore(&run, &args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success() && err.contains(why), "{err}");
+        assert!(!run.exists());
+    }
 }
 
 #[test]

@@ -17,6 +17,7 @@
 
 use crate::env::{Env, TaskKind};
 use crate::episode::{self, Episode, Perturbation};
+use crate::hindsight;
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
 use crate::replay::{Batch, ReplayMemory, Transition};
 use cma::{Cma, CmaOptions, StopOptions};
@@ -249,6 +250,11 @@ pub struct DqlOptions {
     /// as in self-imitation learning. Q still learns on every tuple.
     #[serde(default)]
     pub imitate_success: bool,
+    /// Flight with [`DqlOptions::imitate_success`]: every episode also gives π up to this many
+    /// hindsight successes, itself relabelled with points of its path as targets
+    /// ([`crate::hindsight`]; 0 = none).
+    #[serde(default)]
+    pub hindsight: usize,
     /// Minibatch updates follow the simulation budget: an iteration does
     /// `updates_per_episode × (control steps it simulated) / horizon` updates, so every
     /// method makes the same number of updates per simulated step and an equal-budget
@@ -289,6 +295,7 @@ impl Default for DqlOptions {
             cacla_sigmas: 0.0,
             cacla_advantage: CaclaAdvantage::TdTarget,
             imitate_success: false,
+            hindsight: 0,
             updates_follow_steps: false,
         }
     }
@@ -651,6 +658,18 @@ impl Learner {
         }
     }
 
+    /// Puts tuples (rewards scaled as in [`Learner::add_experience`]) into the memory of
+    /// successes only: hindsight successes ([`crate::hindsight`]), whose relabelled targets
+    /// were never the episode's own.
+    pub fn add_successes(&mut self, tuples: &[Transition]) {
+        for t in tuples {
+            self.successes.push(&Transition {
+                r: t.r * self.opts.reward_scale,
+                ..t.clone()
+            });
+        }
+    }
+
     /// Regresses π onto the tuples' actions (MSE, Adam): `epochs` passes in minibatches of
     /// [`DqlOptions::batch`], shuffled by a generator of their own (the learner's stays put);
     /// a set no larger than a batch is one full batch per epoch.
@@ -760,6 +779,11 @@ impl Learner {
         ));
         for ep in &episodes {
             self.add_experience(&ep.transitions, ep.reached());
+            if self.opts.imitate_success {
+                for r in hindsight::relabel(env, &ep.flight(), self.opts.hindsight) {
+                    self.add_successes(&r.tuples);
+                }
+            }
         }
         for _ in 0..self.update_count(self.steps - steps_before, env.horizon) {
             if self.update(&mut rng)? {

@@ -9,7 +9,7 @@ use crate::obstacles::{self, ObstacleRegion};
 use crate::reward::{RewardInputs, RewardTerms, RewardWeights};
 use flight_sim::aba::quat_at;
 use flight_sim::{Environment, JointKind, Keyframes, Model, SimConfig, SimError, Simulator, State};
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -101,6 +101,18 @@ impl std::str::FromStr for TargetRegion {
             azimuth: az,
             height: (h0, h1),
         })
+    }
+}
+
+impl TargetRegion {
+    /// Whether `point` lies in the region around `start` (as [`Env::sample_goal`] draws).
+    pub fn contains(&self, start: &Vector3<f64>, point: &Vector3<f64>) -> bool {
+        let rel = point - start;
+        let d = rel.x.hypot(rel.z);
+        let az = rel.z.atan2(rel.x);
+        (self.distance.0..=self.distance.1).contains(&d)
+            && az.abs() <= self.azimuth
+            && (self.height.0..=self.height.1).contains(&rel.y)
     }
 }
 
@@ -353,6 +365,19 @@ impl Env {
         Ok(())
     }
 
+    /// Root position of the reference initial state (targets are drawn around it).
+    pub fn start(&self) -> Vector3<f64> {
+        self.start
+    }
+
+    /// The root's frame now.
+    pub fn root_frame(&self) -> RootFrame {
+        RootFrame {
+            position: root_position(&self.sim),
+            world_from_root: quat_at(self.sim.state.q.as_slice(), 3),
+        }
+    }
+
     /// The base action of the current control step.
     pub fn base_action(&self) -> &[f64] {
         let n = self.base.len().max(1);
@@ -381,8 +406,7 @@ impl Env {
         out.push(phase.cos() as f32);
         if self.kind == TaskKind::Flight {
             let root = root_position(&self.sim);
-            let p = root_from_world * (self.goal - root);
-            out.extend(p.iter().map(|x| (*x * 0.05) as f32));
+            out.extend(encode_target(&self.root_frame(), &self.goal));
             if let Some((region, _)) = &self.obstacles {
                 obstacles::encode(
                     &self.sim.config.environment.obstacles,
@@ -493,6 +517,20 @@ impl Env {
 
 /// Bound of every action component in normalized action units ([`Env::step`] clips to it).
 pub const ACTION_BOUND: f32 = 2.0;
+
+/// Where the root is and how it is turned: `world_from_root`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RootFrame {
+    pub position: Vector3<f64>,
+    pub world_from_root: UnitQuaternion<f64>,
+}
+
+/// The flight task state's target: `goal` in the root frame, × 0.05 (roughly unit scale over
+/// the task region).
+pub fn encode_target(frame: &RootFrame, goal: &Vector3<f64>) -> [f32; 3] {
+    let p = frame.world_from_root.inverse() * (goal - frame.position);
+    [p.x, p.y, p.z].map(|x| (x * 0.05) as f32)
+}
 
 /// Root (free joint) position.
 pub fn root_position(sim: &Simulator) -> Vector3<f64> {

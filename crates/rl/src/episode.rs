@@ -4,7 +4,7 @@
 //! the greedy evaluations, the visuomotor data collection and the open-loop replay of an
 //! optimized trajectory all run here.
 
-use crate::env::{ACTION_BOUND, Env, StepResult, root_position};
+use crate::env::{ACTION_BOUND, Env, RootFrame, StepResult, root_position};
 use crate::replay::Transition;
 use crate::trajopt::normal;
 use nalgebra::Vector3;
@@ -13,9 +13,14 @@ use rand_chacha::ChaCha8Rng;
 /// Trajectory and outcome of one episode.
 #[derive(Debug, Clone)]
 pub struct Episode {
+    /// The target flown to (flight; the benchmarks' goal is unused).
+    pub goal: Vector3<f64>,
     pub transitions: Vec<Transition>,
     /// Root position after every control step.
     pub root_path: Vec<[f64; 3]>,
+    /// Root frame of every observed state: before each control step and after the last
+    /// (one more than the transitions; what [`crate::hindsight`] relabels with).
+    pub root_frames: Vec<RootFrame>,
     pub ret: f64,
     /// The episode ended in a fall (or a diverged simulation).
     pub fell: bool,
@@ -33,11 +38,23 @@ impl Episode {
         ended_on_target(self.fell, &self.transitions)
     }
 
+    /// The episode as [`crate::hindsight::relabel`] reads it.
+    pub fn flight(&self) -> crate::hindsight::Flight<'_> {
+        crate::hindsight::Flight {
+            goal: self.goal,
+            transitions: &self.transitions,
+            frames: &self.root_frames,
+            fell: self.fell,
+        }
+    }
+
     /// An episode that could not run (the reset state or the actor was rejected).
     pub fn failed() -> Episode {
         Episode {
+            goal: Vector3::zeros(),
             transitions: Vec::new(),
             root_path: Vec::new(),
+            root_frames: Vec::new(),
             ret: -1e6,
             fell: true,
             min_distance: f64::INFINITY,
@@ -91,12 +108,14 @@ pub fn run<E>(
     let na = env.dims().action;
     let mut held = vec![0.0f32; na];
     let mut ep = Episode {
+        goal,
         ret: 0.0,
         fell: false,
         ..Episode::failed()
     };
     let mut s = Vec::new();
     env.observe(&mut s);
+    ep.root_frames.push(env.root_frame());
     for t in 0..env.horizon {
         let mut a = actor(t, env, &s)?;
         a.resize(na, 0.0);
@@ -129,6 +148,7 @@ pub fn run<E>(
         env.observe(&mut s2);
         let p = root_position(&env.sim);
         ep.root_path.push([p.x, p.y, p.z]);
+        ep.root_frames.push(env.root_frame());
         ep.ret += r.reward;
         ep.collided |= env.last_penetration > 0.0;
         ep.transitions.push(Transition {

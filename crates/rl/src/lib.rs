@@ -10,6 +10,7 @@ pub mod curve;
 pub mod dql;
 pub mod env;
 pub mod episode;
+pub mod hindsight;
 pub mod mlp;
 pub mod obstacles;
 pub mod plot;

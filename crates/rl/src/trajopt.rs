@@ -10,7 +10,7 @@
 //! the luckiest draw). Rollouts of a generation run in parallel (rayon). The result is a
 //! physically valid trajectory and its experience tuples.
 
-use crate::env::{Env, root_position};
+use crate::env::{Env, RootFrame, root_position};
 use crate::replay::Transition;
 use cma::{Cma, CmaOptions, StopOptions};
 use nalgebra::Vector3;
@@ -84,6 +84,12 @@ pub struct TrajOptResult {
     /// Experience tuples (s, a, r, s′) of the nominal rollout.
     #[serde(skip)]
     pub tuples: Vec<Transition>,
+    /// The target flown to.
+    #[serde(skip)]
+    pub goal: Vector3<f64>,
+    /// Root frames of the nominal rollout's states ([`crate::episode::Episode::root_frames`]).
+    #[serde(skip)]
+    pub root_frames: Vec<RootFrame>,
     pub simulations: u64,
 }
 
@@ -219,15 +225,17 @@ pub fn optimize(
     };
     let theta = best.unwrap_or_else(|| vec![0.0; dim]);
     let actions = expand(env, &theta, opts.hold);
-    let (tuples, root_path, reward, fell) = record(env, goal, &actions);
+    let nominal = crate::episode::open_loop(&mut env.clone(), goal, &actions);
     Ok(TrajOptResult {
         theta,
         actions,
-        reward,
-        fell,
-        root_path,
+        reward: nominal.ret,
+        fell: nominal.fell,
+        root_path: nominal.root_path,
         history,
-        tuples,
+        tuples: nominal.transitions,
+        root_frames: nominal.root_frames,
+        goal,
         simulations: simulations + 1,
     })
 }
@@ -328,14 +336,16 @@ impl TrajOptResult {
     pub fn reached(&self) -> bool {
         crate::episode::ended_on_target(self.fell, &self.tuples)
     }
-}
 
-type Recorded = (Vec<Transition>, Vec<[f64; 3]>, f64, bool);
-
-/// Nominal rollout of `actions` with its experience tuples and root path.
-pub fn record(env: &Env, goal: Vector3<f64>, actions: &[f32]) -> Recorded {
-    let ep = crate::episode::open_loop(&mut env.clone(), goal, actions);
-    (ep.transitions, ep.root_path, ep.ret, ep.fell)
+    /// The nominal rollout as [`crate::hindsight::relabel`] reads it.
+    pub fn flight(&self) -> crate::hindsight::Flight<'_> {
+        crate::hindsight::Flight {
+            goal: self.goal,
+            transitions: &self.tuples,
+            frames: &self.root_frames,
+            fell: self.fell,
+        }
+    }
 }
 
 /// How `trials` rollouts of `actions`, every per-step action perturbed by N(0, σ²), end.
