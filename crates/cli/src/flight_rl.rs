@@ -206,6 +206,11 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0)]
     #[serde(default)]
     pub hindsight: usize,
+    /// Flight with --imitate-success: π also imitates the left–right mirror image of every
+    /// success (and hindsight success) — the creature turns both ways alike (`rl::mirror`).
+    #[arg(long)]
+    #[serde(default)]
+    pub mirror: bool,
     /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
     #[arg(long, default_value_t = default_updates())]
     #[serde(default = "default_updates")]
@@ -750,6 +755,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 ("--init-target-holds", args.init_target_holds != 1),
                 ("--imitate-success", args.imitate_success),
                 ("--hindsight", args.hindsight > 0),
+                ("--mirror", args.mirror),
                 ("--target-region", args.target_region.is_some()),
             ];
             if let Some((flag, _)) = flight_only.iter().find(|(_, set)| *set) {
@@ -784,6 +790,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             cacla_advantage: args.cacla_advantage,
             imitate_success: args.imitate_success,
             hindsight: args.hindsight,
+            mirror: args.mirror,
             ..DqlOptions::for_method(method)
         };
         let opts = DqlOptions {
@@ -829,6 +836,12 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         }
         if opts.hindsight > 0 && !opts.imitate_success {
             bail!("--hindsight: relabelled flights are imitated; pass --imitate-success too");
+        }
+        if opts.mirror {
+            if !opts.imitate_success {
+                bail!("--mirror: mirror images are imitated; pass --imitate-success too");
+            }
+            rl::mirror::Mirror::of(&env).map_err(|e| anyhow::anyhow!("--{e}"))?;
         }
         if opts.hindsight > 0 && args.obstacles > 0 {
             bail!(
@@ -974,10 +987,11 @@ struct InitialTargets {
     fell: usize,
     simulations: u64,
     /// Tuples put into the replay memory, and those π was fitted to (of them, the hindsight
-    /// successes of --hindsight).
+    /// successes of --hindsight and the mirror images of --mirror).
     tuples: usize,
     fitted_tuples: usize,
     hindsight_tuples: usize,
+    mirrored_tuples: usize,
     seconds: f64,
 }
 
@@ -1007,20 +1021,18 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     })?;
     pb.finish_and_clear();
     let mut success = Vec::new();
-    let (mut tuples, mut hindsight_tuples) = (0, 0);
+    let (mut tuples, mut hindsight_tuples, mut mirrored_tuples) = (0, 0, 0);
+    let mirror = l.mirror(env);
     for r in &results {
         tuples += r.tuples.len();
         l.add_experience(&r.tuples, r.reached());
         if r.reached() {
             success.extend_from_slice(&r.tuples);
         }
-        if l.opts.imitate_success {
-            for relabelled in rl::hindsight::relabel(env, &r.flight(), l.opts.hindsight) {
-                hindsight_tuples += relabelled.tuples.len();
-                l.add_successes(&relabelled.tuples);
-                success.extend(relabelled.tuples);
-            }
-        }
+        let extras = l.add_imitation_extras(env, &r.flight(), mirror.as_ref());
+        hindsight_tuples += extras.hindsight;
+        mirrored_tuples += extras.mirrored;
+        success.extend(extras.tuples);
     }
     l.fit_policy(&success, args.init_epochs)?;
     let simulations: u64 = results.iter().map(|r| r.simulations).sum();
@@ -1034,6 +1046,7 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
         tuples,
         fitted_tuples: success.len(),
         hindsight_tuples,
+        mirrored_tuples,
         seconds: t0.elapsed().as_secs_f64(),
     };
     eprintln!(

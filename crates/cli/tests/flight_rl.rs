@@ -147,6 +147,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         &["--init-target-holds", "3"][..],
         &["--imitate-success"][..],
         &["--hindsight", "2"][..],
+        &["--mirror"][..],
         &["--target-region", "4,8,1,-2,4"][..],
     ] {
         let mut bad = base.to_vec();
@@ -415,6 +416,56 @@ fn initial_targets_are_optimized_and_counted() {
     assert_eq!(init["hindsight_tuples"], 0, "no --hindsight");
 }
 
+/// `--mirror`: the light dragon's optimized flights and their hindsight successes are fitted
+/// with their mirror images, one image per tuple.
+#[test]
+fn initial_targets_give_mirror_images() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let creature = creatures().join("dragon_light.json");
+    ok(&[
+        "flight",
+        "train",
+        "--creature",
+        creature.to_str().unwrap(),
+        "--keyframes",
+        "energetic",
+        "--init-generations",
+        "0",
+        "--init-targets",
+        "2",
+        "--init-target-generations",
+        "1",
+        "--episodes",
+        "0",
+        "--horizon",
+        "6",
+        "--target-region",
+        "5,15,0.6,-4,4",
+        "--imitate-success",
+        "--hindsight",
+        "2",
+        "--mirror",
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ]);
+    let init: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("initial_targets.json")).unwrap())
+            .unwrap();
+    let count = |k: &str| init[k].as_u64().unwrap();
+    let reached = count("reached");
+    let hindsight = count("hindsight_tuples");
+    assert!(hindsight > 0, "{init}");
+    // Own tuples of reached flights (at most 6 each) and hindsight tuples, each mirrored once.
+    let mirrored = count("mirrored_tuples");
+    assert!(
+        (hindsight..=hindsight + 6 * reached).contains(&mirrored),
+        "{init}"
+    );
+    assert!(count("fitted_tuples") >= hindsight + mirrored, "{init}");
+}
+
 /// `--hindsight`: the hovering spore's optimized flights, relabelled with points of their own
 /// paths inside a region around the start, are fitted too.
 #[test]
@@ -511,6 +562,12 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
         (
             &["--hindsight", "2", "--imitate-success", "--obstacles", "3"][..],
             "not with --obstacles",
+        ),
+        (&["--mirror"][..], "pass --imitate-success"),
+        // The spore's four wings are named by direction, not by side.
+        (
+            &["--mirror", "--imitate-success"][..],
+            "--mirror: the keyframes are not left–right symmetric",
         ),
     ] {
         let mut args = vec!["--episodes", "0"];

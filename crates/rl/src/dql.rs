@@ -18,6 +18,7 @@
 use crate::env::{Env, TaskKind};
 use crate::episode::{self, Episode, Perturbation};
 use crate::hindsight;
+use crate::mirror::Mirror;
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
 use crate::replay::{Batch, ReplayMemory, Transition};
 use cma::{Cma, CmaOptions, StopOptions};
@@ -255,6 +256,10 @@ pub struct DqlOptions {
     /// ([`crate::hindsight`]; 0 = none).
     #[serde(default)]
     pub hindsight: usize,
+    /// Flight with [`DqlOptions::imitate_success`]: π also imitates the left–right mirror image
+    /// of every success ([`crate::mirror`]).
+    #[serde(default)]
+    pub mirror: bool,
     /// Minibatch updates follow the simulation budget: an iteration does
     /// `updates_per_episode × (control steps it simulated) / horizon` updates, so every
     /// method makes the same number of updates per simulated step and an equal-budget
@@ -296,6 +301,7 @@ impl Default for DqlOptions {
             cacla_advantage: CaclaAdvantage::TdTarget,
             imitate_success: false,
             hindsight: 0,
+            mirror: false,
             updates_follow_steps: false,
         }
     }
@@ -494,6 +500,14 @@ pub struct Learner {
     pub successes: ReplayMemory,
 }
 
+/// What [`Learner::add_imitation_extras`] added: tuple counts and the tuples.
+#[derive(Debug, Default)]
+pub struct ImitationExtras {
+    pub hindsight: usize,
+    pub mirrored: usize,
+    pub tuples: Vec<Transition>,
+}
+
 /// Network shapes for an environment: π(s) and Q(s, a) with the two-branch input (Fig. 5.12).
 /// With obstacles, π reads the target and the obstacle coordinates through separate first
 /// layers, so that the visuomotor stage can replace the obstacle branch by the image path
@@ -670,6 +684,43 @@ impl Learner {
         }
     }
 
+    /// The mirror of `env` when [`DqlOptions::mirror`] asks for one (and it has one).
+    pub fn mirror(&self, env: &Env) -> Option<Mirror> {
+        self.opts.mirror.then(|| Mirror::of(env).ok()).flatten()
+    }
+
+    /// With [`DqlOptions::imitate_success`]: the hindsight successes of `flight`
+    /// ([`DqlOptions::hindsight`]) and, with `mirror`, the mirror images of those and of the
+    /// flight itself when it reached its target, put into the memory of successes.
+    pub fn add_imitation_extras(
+        &mut self,
+        env: &Env,
+        flight: &hindsight::Flight,
+        mirror: Option<&Mirror>,
+    ) -> ImitationExtras {
+        let mut extras = ImitationExtras::default();
+        if !self.opts.imitate_success {
+            return extras;
+        }
+        for r in hindsight::relabel(env, flight, self.opts.hindsight) {
+            extras.hindsight += r.tuples.len();
+            extras.tuples.extend(r.tuples);
+        }
+        if let Some(m) = mirror {
+            let reached = episode::ended_on_target(flight.fell, flight.transitions);
+            let own = if reached { flight.transitions } else { &[] };
+            let images: Vec<Transition> = own
+                .iter()
+                .chain(&extras.tuples)
+                .map(|t| m.transition(t))
+                .collect();
+            extras.mirrored = images.len();
+            extras.tuples.extend(images);
+        }
+        self.add_successes(&extras.tuples);
+        extras
+    }
+
     /// Regresses π onto the tuples' actions (MSE, Adam): `epochs` passes in minibatches of
     /// [`DqlOptions::batch`], shuffled by a generator of their own (the learner's stays put);
     /// a set no larger than a batch is one full batch per epoch.
@@ -777,13 +828,10 @@ impl Learner {
             &simulated,
             &kept,
         ));
+        let mirror = self.mirror(env);
         for ep in &episodes {
             self.add_experience(&ep.transitions, ep.reached());
-            if self.opts.imitate_success {
-                for r in hindsight::relabel(env, &ep.flight(), self.opts.hindsight) {
-                    self.add_successes(&r.tuples);
-                }
-            }
+            self.add_imitation_extras(env, &ep.flight(), mirror.as_ref());
         }
         for _ in 0..self.update_count(self.steps - steps_before, env.horizon) {
             if self.update(&mut rng)? {

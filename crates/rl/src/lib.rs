@@ -11,6 +11,7 @@ pub mod dql;
 pub mod env;
 pub mod episode;
 pub mod hindsight;
+pub mod mirror;
 pub mod mlp;
 pub mod obstacles;
 pub mod plot;
