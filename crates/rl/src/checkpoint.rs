@@ -10,7 +10,7 @@ use std::path::Path;
 /// 04 `soft_target_tau`).
 /// Postcard is not self-describing, so every layout change bumps the version and older files
 /// are refused by their header.
-const MAGIC: &[u8; 8] = b"CHRLCK08";
+const MAGIC: &[u8; 8] = b"CHRLCK09";
 
 /// Checkpoint errors, naming the file.
 #[derive(Debug, thiserror::Error)]
