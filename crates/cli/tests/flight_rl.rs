@@ -41,6 +41,12 @@ fn train_spore(run: &std::path::Path, extra: &[&str]) -> std::process::Output {
     choreo(&args)
 }
 
+/// A run's `initial_targets.json`.
+fn initial_targets(run: &std::path::Path) -> Value {
+    let text = std::fs::read_to_string(run.join("initial_targets.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
 /// [`train_spore`] that must succeed; its JSON report.
 fn train_spore_ok(run: &std::path::Path, extra: &[&str]) -> Value {
     let out = train_spore(run, extra);
@@ -402,9 +408,7 @@ fn initial_targets_are_optimized_and_counted() {
             "3",
         ],
     );
-    let init: Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("initial_targets.json")).unwrap())
-            .unwrap();
+    let init = initial_targets(&run);
     assert_eq!(init["targets"], 2);
     assert_eq!(init["holds"], 2);
     // Per target: one generation of 8, the keyframes, the final nominal rollout.
@@ -450,9 +454,7 @@ fn initial_targets_give_mirror_images() {
         run.to_str().unwrap(),
         "--json",
     ]);
-    let init: Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("initial_targets.json")).unwrap())
-            .unwrap();
+    let init = initial_targets(&run);
     let count = |k: &str| init[k].as_u64().unwrap();
     let reached = count("reached");
     let hindsight = count("hindsight_tuples");
@@ -490,9 +492,7 @@ fn initial_targets_give_hindsight_successes() {
             "2",
         ],
     );
-    let init: Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("initial_targets.json")).unwrap())
-            .unwrap();
+    let init = initial_targets(&run);
     let hindsight = init["hindsight_tuples"].as_u64().unwrap();
     let fitted = init["fitted_tuples"].as_u64().unwrap();
     // Two flights of at most 4 steps, two relabelled prefixes each.

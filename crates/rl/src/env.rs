@@ -670,13 +670,21 @@ pub(crate) mod tests {
         assert!((40.0..70.0).contains(&ret), "return {ret}");
     }
 
+    /// A shipped creature flying its `keyframes` set for `horizon` control steps.
+    pub(crate) fn flight_env(creature: &str, keyframes: &str, horizon: usize) -> Env {
+        let dir = skeleton::data::workspace_root().join("assets/creatures");
+        let model = flight_sim::Model::load(&dir.join(format!("{creature}.json"))).unwrap();
+        let kf = flight_sim::Keyframes::load(
+            &dir.join(format!("{creature}.{keyframes}.keyframes.json")),
+            &model,
+        )
+        .unwrap();
+        Env::flight(model, &kf, horizon)
+    }
+
     /// The shipped spore flying its flap keyframes for `horizon` control steps.
     pub(crate) fn spore_flight(horizon: usize) -> Env {
-        let dir = skeleton::data::workspace_root().join("assets/creatures");
-        let model = flight_sim::Model::load(&dir.join("spore.json")).unwrap();
-        let kf =
-            flight_sim::Keyframes::load(&dir.join("spore.flap.keyframes.json"), &model).unwrap();
-        Env::flight(model, &kf, horizon)
+        flight_env("spore", "flap", horizon)
     }
 
     /// Gym-style reset noise: each goal gives its own start, the same one on every reset to it,

@@ -124,12 +124,7 @@ mod tests {
     /// The light dragon on its energetic keyframes, targets anywhere it flies in `horizon`
     /// steps.
     fn dragon(horizon: usize) -> Env {
-        let dir = skeleton::data::workspace_root().join("assets/creatures");
-        let model = flight_sim::Model::load(&dir.join("dragon_light.json")).unwrap();
-        let kf =
-            flight_sim::Keyframes::load(&dir.join("dragon_light.energetic.keyframes.json"), &model)
-                .unwrap();
-        let mut env = Env::flight(model, &kf, horizon);
+        let mut env = crate::env::tests::flight_env("dragon_light", "energetic", horizon);
         env.region = TargetRegion {
             distance: (0.5, 200.0),
             azimuth: std::f64::consts::PI,

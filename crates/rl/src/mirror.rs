@@ -204,12 +204,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     fn dragon(horizon: usize) -> Env {
-        let dir = skeleton::data::workspace_root().join("assets/creatures");
-        let model = flight_sim::Model::load(&dir.join("dragon_light.json")).unwrap();
-        let kf =
-            flight_sim::Keyframes::load(&dir.join("dragon_light.energetic.keyframes.json"), &model)
-                .unwrap();
-        Env::flight(model, &kf, horizon)
+        crate::env::tests::flight_env("dragon_light", "energetic", horizon)
     }
 
     /// The claim, checked by flying: lopsided actions and their mirror images, towards a

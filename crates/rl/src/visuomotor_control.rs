@@ -191,18 +191,8 @@ pub fn evaluate(
 mod tests {
     use super::*;
     use crate::dql::{OBSTACLE_BRANCH, network_specs};
+    use crate::env::tests::flight_env;
     use crate::obstacles::ObstacleRegion;
-
-    fn flight_env(creature: &str, keyframes: &str, horizon: usize) -> Env {
-        let dir = skeleton::data::workspace_root().join("assets/creatures");
-        let model = flight_sim::Model::load(&dir.join(format!("{creature}.json"))).unwrap();
-        let kf = flight_sim::Keyframes::load(
-            &dir.join(format!("{creature}.{keyframes}.keyframes.json")),
-            &model,
-        )
-        .unwrap();
-        Env::flight(model, &kf, horizon)
-    }
 
     /// A policy of `env`'s shape that outputs 0 (plays the keyframes).
     fn zero_policy(env: &Env) -> Mlp {
