@@ -23,14 +23,24 @@ fn ok(args: &[&str]) -> Value {
 /// `choreo flight train` of the spore on its flap keyframes without the initial trajectory
 /// optimization, into `run`, with `extra` arguments.
 fn train_spore(run: &std::path::Path, extra: &[&str]) -> std::process::Output {
-    let creature = creatures().join("spore.json");
+    train_creature("spore", "flap", run, extra)
+}
+
+/// [`train_spore`] for a shipped `creature` flying its `keyframes` set.
+fn train_creature(
+    creature: &str,
+    keyframes: &str,
+    run: &std::path::Path,
+    extra: &[&str],
+) -> std::process::Output {
+    let creature = creatures().join(format!("{creature}.json"));
     let mut args = vec![
         "flight",
         "train",
         "--creature",
         creature.to_str().unwrap(),
         "--keyframes",
-        "flap",
+        keyframes,
         "--init-generations",
         "0",
         "--out",
@@ -40,6 +50,16 @@ fn train_spore(run: &std::path::Path, extra: &[&str]) -> std::process::Output {
     args.extend_from_slice(extra);
     choreo(&args)
 }
+
+/// Two targets of one CMA-ES generation each optimized before learning, and no episode.
+const TWO_INIT_TARGETS: [&str; 6] = [
+    "--init-targets",
+    "2",
+    "--init-target-generations",
+    "1",
+    "--episodes",
+    "0",
+];
 
 /// A run's `initial_targets.json`.
 fn initial_targets(run: &std::path::Path) -> Value {
@@ -426,22 +446,8 @@ fn initial_targets_are_optimized_and_counted() {
 fn initial_targets_give_mirror_images() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
-    let creature = creatures().join("dragon_light.json");
-    ok(&[
-        "flight",
-        "train",
-        "--creature",
-        creature.to_str().unwrap(),
-        "--keyframes",
-        "energetic",
-        "--init-generations",
-        "0",
-        "--init-targets",
-        "2",
-        "--init-target-generations",
-        "1",
-        "--episodes",
-        "0",
+    let mut args = TWO_INIT_TARGETS.to_vec();
+    args.extend([
         "--horizon",
         "6",
         "--target-region",
@@ -450,10 +456,9 @@ fn initial_targets_give_mirror_images() {
         "--hindsight",
         "2",
         "--mirror",
-        "--out",
-        run.to_str().unwrap(),
-        "--json",
     ]);
+    let r = train_creature("dragon_light", "energetic", &run, &args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let init = initial_targets(&run);
     let count = |k: &str| init[k].as_u64().unwrap();
     let reached = count("reached");
@@ -474,24 +479,17 @@ fn initial_targets_give_mirror_images() {
 fn initial_targets_give_hindsight_successes() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
-    train_spore_ok(
-        &run,
-        &[
-            "--init-targets",
-            "2",
-            "--init-target-generations",
-            "1",
-            "--episodes",
-            "0",
-            "--horizon",
-            "4",
-            "--target-region",
-            "0,3,3.1,-6,6",
-            "--imitate-success",
-            "--hindsight",
-            "2",
-        ],
-    );
+    let mut args = TWO_INIT_TARGETS.to_vec();
+    args.extend([
+        "--horizon",
+        "4",
+        "--target-region",
+        "0,3,3.1,-6,6",
+        "--imitate-success",
+        "--hindsight",
+        "2",
+    ]);
+    train_spore_ok(&run, &args);
     let init = initial_targets(&run);
     let hindsight = init["hindsight_tuples"].as_u64().unwrap();
     let fitted = init["fitted_tuples"].as_u64().unwrap();
