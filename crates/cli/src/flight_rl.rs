@@ -211,6 +211,12 @@ pub struct TrainArgs {
     #[arg(long)]
     #[serde(default)]
     pub mirror: bool,
+    /// Flight: a creature that rolls past 90° flies on (the thesis' upside-down stunt flight,
+    /// §5.3.4, charged only by Eq. 5.19's upright term); only a 15 m drop is a fall. Kept in
+    /// the run, so `flight eval` judges alike. Default: rolling over is a fall.
+    #[arg(long)]
+    #[serde(default)]
+    pub upside_down: bool,
     /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
     #[arg(long, default_value_t = default_updates())]
     #[serde(default = "default_updates")]
@@ -638,6 +644,7 @@ pub(crate) fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
             if let Some(region) = a.target_region {
                 env.region = region;
             }
+            env.upside_down = a.upside_down;
             if a.obstacles > 0 {
                 let region = rl::obstacles::ObstacleRegion {
                     count: a.obstacles,
@@ -756,6 +763,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 ("--imitate-success", args.imitate_success),
                 ("--hindsight", args.hindsight > 0),
                 ("--mirror", args.mirror),
+                ("--upside-down", args.upside_down),
                 ("--target-region", args.target_region.is_some()),
             ];
             if let Some((flag, _)) = flight_only.iter().find(|(_, set)| *set) {

@@ -174,6 +174,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         &["--imitate-success"][..],
         &["--hindsight", "2"][..],
         &["--mirror"][..],
+        &["--upside-down"][..],
         &["--target-region", "4,8,1,-2,4"][..],
     ] {
         let mut bad = base.to_vec();

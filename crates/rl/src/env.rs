@@ -159,6 +159,10 @@ pub struct Env {
     /// evaluations) start from different states; drawn from the episode's goal, so each reset
     /// to one goal starts alike. 0 = the reference state (flight).
     pub reset_noise: f64,
+    /// Flight: rolling past 90° is flight, not a fall — the thesis' learned "upside-down stunt
+    /// flight" (§5.3.4), whose only penalty is Eq. 5.19's upright term; a 15 m drop still is a
+    /// fall. Off = rolling over ends the episode as a fall.
+    pub upside_down: bool,
     start: Vector3<f64>,
 }
 
@@ -315,6 +319,7 @@ impl Env {
             obstacles: None,
             last_penetration: 0.0,
             reset_noise: 0.0,
+            upside_down: false,
             start,
         }
     }
@@ -487,7 +492,7 @@ impl Env {
                     deviation_sq: dev,
                 };
                 let r = RewardTerms::new(&self.weights, &inputs).total();
-                let fell = q[1] < self.start.y - 15.0 || up_dot < 0.0;
+                let fell = q[1] < self.start.y - 15.0 || (up_dot < 0.0 && !self.upside_down);
                 (r, fell)
             }
             TaskKind::Swimmer => ((q[0] - x0.x) / dt - 1e-3 * a2, false),
@@ -685,6 +690,43 @@ pub(crate) mod tests {
     /// The shipped spore flying its flap keyframes for `horizon` control steps.
     pub(crate) fn spore_flight(horizon: usize) -> Env {
         flight_env("spore", "flap", horizon)
+    }
+
+    /// Rolling over ends a flight as a fall unless upside-down flight is allowed; then the
+    /// same actions fly on, inverted, past the step that fell.
+    #[test]
+    fn upside_down_flight_is_a_fall_only_when_not_allowed() {
+        use rand::SeedableRng;
+        let env = flight_env("dragon_light", "energetic", 25);
+        let na = env.dims().action;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let held: Vec<f32> = (0..na).map(|_| rng.random_range(-1.5..1.5)).collect();
+        let actions: Vec<f32> = (0..25).flat_map(|_| held.clone()).collect();
+        let goal = env.start() + Vector3::new(100.0, 0.0, 0.0);
+        let strict = crate::episode::open_loop(&mut env.clone(), goal, &actions);
+        assert!(
+            strict.fell && strict.transitions.len() < 25,
+            "the held lopsided pose rolls over"
+        );
+        let last = strict.root_frames.last().unwrap();
+        assert!(
+            (last.world_from_root * Vector3::y()).y < 0.0,
+            "it fell by rolling over"
+        );
+        assert!(last.position.y > env.start().y - 15.0, "not by dropping");
+        let mut free = env.clone();
+        free.upside_down = true;
+        let on = crate::episode::open_loop(&mut free, goal, &actions);
+        assert!(on.transitions.len() > strict.transitions.len());
+        let same = on.root_frames.get(strict.transitions.len()).unwrap();
+        assert_eq!(same.position, last.position, "the same flight up to there");
+        if on.fell {
+            let dropped = on
+                .root_frames
+                .iter()
+                .any(|f| f.position.y < env.start().y - 15.0);
+            assert!(dropped, "upside down, only a drop is a fall");
+        }
     }
 
     /// Gym-style reset noise: each goal gives its own start, the same one on every reset to it,
