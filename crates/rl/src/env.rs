@@ -411,7 +411,11 @@ impl Env {
         out.push(phase.cos() as f32);
         if self.kind == TaskKind::Flight {
             let root = root_position(&self.sim);
-            out.extend(encode_target(&self.root_frame(), &self.goal));
+            let frame = RootFrame {
+                position: root,
+                world_from_root,
+            };
+            out.extend(encode_target(&frame, &self.goal));
             if let Some((region, _)) = &self.obstacles {
                 obstacles::encode(
                     &self.sim.config.environment.obstacles,
