@@ -9,6 +9,7 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
+use rl::correction::{self, CorrectionOptions, RoundSummary};
 use rl::dql::{
     CaclaAdvantage, DqlOptions, EvalSummary, IterationRow, Learner, Method, Strategy,
     evaluation_episodes,
@@ -136,6 +137,22 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 200)]
     #[serde(default = "default_init_epochs")]
     pub init_epochs: usize,
+    /// Flight, with --init-targets: rounds of corrections after π is fitted (DAgger, Ross et
+    /// al. 2011). Each round π flies to --init-targets fresh targets; from states of each missed
+    /// flight (--correction-every, --correction-points) the optimizer of --init-targets flies
+    /// the rest of the way, and π is fitted again to every success so far, these included.
+    #[arg(long, default_value_t = 0)]
+    #[serde(default)]
+    pub corrections: usize,
+    /// Flight, with --corrections: control steps between the restart points of a missed flight
+    /// (steps N, 2N, … before its closest approach).
+    #[arg(long, default_value_t = 5)]
+    #[serde(default = "default_correction_every")]
+    pub correction_every: usize,
+    /// Flight, with --corrections: restart points per missed flight, at most (the earliest).
+    #[arg(long, default_value_t = 2)]
+    #[serde(default = "default_correction_points")]
+    pub correction_points: usize,
     /// Stop after this many evaluations without improvement (0 = never).
     #[arg(long, default_value_t = 0)]
     pub patience: u32,
@@ -759,6 +776,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         if env.kind != TaskKind::Flight {
             let flight_only = [
                 ("--init-targets", args.init_targets > 0),
+                ("--corrections", args.corrections > 0),
                 ("--init-target-holds", args.init_target_holds != 1),
                 ("--imitate-success", args.imitate_success),
                 ("--hindsight", args.hindsight > 0),
@@ -850,6 +868,12 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 bail!("--mirror: mirror images are imitated; pass --imitate-success too");
             }
             rl::mirror::Mirror::of(&env).map_err(|e| anyhow::anyhow!("--{e}"))?;
+        }
+        if args.corrections > 0 && args.init_targets == 0 {
+            bail!("--corrections: corrects the policy fitted to --init-targets; pass that too");
+        }
+        if args.corrections > 0 && args.correction_every == 0 {
+            bail!("--correction-every: expected at least 1 control step");
         }
         if opts.hindsight > 0 && args.obstacles > 0 {
             bail!(
@@ -985,6 +1009,14 @@ fn default_init_epochs() -> usize {
     200
 }
 
+fn default_correction_every() -> usize {
+    5
+}
+
+fn default_correction_points() -> usize {
+    2
+}
+
 /// What `--init-targets` did (`initial_targets.json`).
 #[derive(Serialize)]
 struct InitialTargets {
@@ -1000,17 +1032,20 @@ struct InitialTargets {
     fitted_tuples: usize,
     hindsight_tuples: usize,
     mirrored_tuples: usize,
+    /// The rounds of --corrections.
+    corrections: Vec<RoundSummary>,
     seconds: f64,
 }
 
 /// `--init-targets`: trajectory optimization over random targets of the task region; all
-/// flights into the replay memory, π fitted to the ones that reach their targets.
+/// flights into the replay memory, π fitted to the ones that reach their targets; then the
+/// rounds of `--corrections`.
 fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed ^ 0x1a17_7a26);
-    let goals: Vec<Vector3<f64>> = (0..args.init_targets)
-        .map(|_| env.sample_goal(&mut rng))
-        .collect();
+    let mut draw =
+        |n: usize| -> Vec<Vector3<f64>> { (0..n).map(|_| env.sample_goal(&mut rng)).collect() };
+    let goals = draw(args.init_targets);
     let pieces = args.init_target_holds.clamp(1, env.horizon.max(1));
     let topts = TrajOptOptions {
         generations: args.init_target_generations.max(1),
@@ -1028,22 +1063,57 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
         pb.inc(1);
     })?;
     pb.finish_and_clear();
-    let mut success = Vec::new();
-    let (mut tuples, mut hindsight_tuples, mut mirrored_tuples) = (0, 0, 0);
     let mirror = l.mirror(env);
+    let mut success = Vec::new();
+    let mut counts = ImitationCounts::default();
     for r in &results {
-        tuples += r.tuples.len();
-        l.add_experience(&r.tuples, r.reached());
-        if r.reached() {
-            success.extend_from_slice(&r.tuples);
-        }
-        let extras = l.add_imitation_extras(env, &r.flight(), mirror.as_ref());
-        hindsight_tuples += extras.hindsight;
-        mirrored_tuples += extras.mirrored;
-        success.extend(extras.tuples);
+        counts.absorb(l, env, r, mirror.as_ref(), &mut success);
     }
+    let untrained = l.policy.clone();
     l.fit_policy(&success, args.init_epochs)?;
-    let simulations: u64 = results.iter().map(|r| r.simulations).sum();
+    let mut simulations: u64 = results.iter().map(|r| r.simulations).sum();
+    let mut rounds = Vec::new();
+    let copts = CorrectionOptions {
+        every: args.correction_every,
+        points: args.correction_points,
+    };
+    for round in 0..args.corrections {
+        let goals = draw(args.init_targets);
+        let round_topts = TrajOptOptions {
+            seed: topts.seed.wrapping_add(((round as u64) + 1) << 32),
+            ..topts.clone()
+        };
+        let pb = bar(0, &format!("corrections, round {}", round + 1));
+        let corrected = correction::correct(
+            env,
+            &l.policy,
+            &goals,
+            &round_topts,
+            &copts,
+            |n, k, total| {
+                pb.set_length(total as u64);
+                pb.set_message(format!("{k} reached"));
+                pb.set_position(n as u64);
+            },
+        )?;
+        pb.finish_and_clear();
+        for r in &corrected.corrections {
+            counts.absorb(l, env, r, mirror.as_ref(), &mut success);
+        }
+        l.fit_policy_afresh(&untrained, &success, args.init_epochs)?;
+        let summary = corrected.summary();
+        simulations += summary.simulations;
+        eprintln!(
+            "corrections, round {}: π reached {} of {} targets ({} falls); {} of {} restarts reached",
+            round + 1,
+            summary.policy_reached,
+            summary.targets,
+            summary.policy_fell,
+            summary.corrected,
+            summary.corrections
+        );
+        rounds.push(summary);
+    }
     l.steps += simulations * env.horizon as u64;
     let report = InitialTargets {
         targets: goals.len(),
@@ -1051,10 +1121,11 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
         reached,
         fell: results.iter().filter(|r| r.fell).count(),
         simulations,
-        tuples,
+        tuples: counts.tuples,
         fitted_tuples: success.len(),
-        hindsight_tuples,
-        mirrored_tuples,
+        hindsight_tuples: counts.hindsight,
+        mirrored_tuples: counts.mirrored,
+        corrections: rounds,
         seconds: t0.elapsed().as_secs_f64(),
     };
     eprintln!(
@@ -1062,6 +1133,37 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
         report.reached, report.targets, report.simulations, report.seconds
     );
     write_json(&args.out.join("initial_targets.json"), &report)
+}
+
+/// Tuples an optimized flight gave the learner ([`ImitationCounts::absorb`]).
+#[derive(Default)]
+struct ImitationCounts {
+    tuples: usize,
+    hindsight: usize,
+    mirrored: usize,
+}
+
+impl ImitationCounts {
+    /// Puts `r` into the replay memory, and into `success` (what π is fitted to) if it reached
+    /// its target, with its hindsight successes and mirror images.
+    fn absorb(
+        &mut self,
+        l: &mut Learner,
+        env: &Env,
+        r: &trajopt::TrajOptResult,
+        mirror: Option<&rl::mirror::Mirror>,
+        success: &mut Vec<rl::replay::Transition>,
+    ) {
+        self.tuples += r.tuples.len();
+        l.add_experience(&r.tuples, r.reached());
+        if r.reached() {
+            success.extend_from_slice(&r.tuples);
+        }
+        let extras = l.add_imitation_extras(env, &r.flight(), mirror);
+        self.hindsight += extras.hindsight;
+        self.mirrored += extras.mirrored;
+        success.extend(extras.tuples);
+    }
 }
 
 fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
@@ -1170,7 +1272,7 @@ fn flights_from_above(goals: &[Vector3<f64>], episodes: &[Episode], radius: f64)
             name.to_string()
         };
         out.push(Series {
-            points: e.root_path.iter().map(|p| (p[0], p[2])).collect(),
+            points: e.root_path().iter().map(|p| (p[0], p[2])).collect(),
             color,
             label,
         });

@@ -174,6 +174,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         &["--imitate-success"][..],
         &["--hindsight", "2"][..],
         &["--mirror"][..],
+        &["--corrections", "1"][..],
         &["--upside-down"][..],
         &["--target-region", "4,8,1,-2,4"][..],
     ] {
@@ -474,6 +475,50 @@ fn initial_targets_give_mirror_images() {
     assert!(count("fitted_tuples") >= hindsight + mirrored, "{init}");
 }
 
+/// `--corrections`: each round flies the fitted π to fresh targets, optimizes the rest of
+/// every miss from its restart points and refits π; the rounds are reported and their
+/// simulations counted in the run's steps.
+#[test]
+fn corrections_restart_the_optimizer_from_the_policy_misses() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let mut args = TWO_INIT_TARGETS.to_vec();
+    args.extend([
+        "--horizon",
+        "8",
+        "--imitate-success",
+        "--corrections",
+        "2",
+        "--correction-every",
+        "2",
+        "--correction-points",
+        "1",
+    ]);
+    let r = train_creature("dragon_light", "energetic", &run, &args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: Value = serde_json::from_slice(&r.stdout).unwrap();
+    let init = initial_targets(&run);
+    let rounds = init["corrections"].as_array().unwrap();
+    assert_eq!(rounds.len(), 2);
+    let mut round_simulations = 0;
+    for round in rounds {
+        let n = |k: &str| round[k].as_u64().unwrap();
+        assert_eq!(n("targets"), 2);
+        // One restart (step 2) at most per missed flight, one generation of 8 and the final
+        // nominal rollout per restart (the first generation also tries the miss itself).
+        let misses = 2 - n("policy_reached");
+        assert!(n("corrections") <= misses, "{round}");
+        assert!(n("corrected") <= n("corrections"), "{round}");
+        assert_eq!(n("simulations"), n("corrections") * (8 + 1 + 1), "{round}");
+        round_simulations += n("simulations");
+    }
+    // 1.6 s of flight cannot cover the 15 m to the nearest targets: π misses, and restarts run.
+    assert!(round_simulations > 0, "{init}");
+    let simulations = init["simulations"].as_u64().unwrap();
+    assert_eq!(simulations, 2 * (8 + 1 + 1) + round_simulations);
+    assert_eq!(report["steps"].as_u64().unwrap(), simulations * 8);
+}
+
 /// `--hindsight`: the hovering spore's optimized flights, relabelled with points of their own
 /// paths inside a region around the start, are fitted too.
 #[test]
@@ -563,6 +608,11 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
             "not with --obstacles",
         ),
         (&["--mirror"][..], "pass --imitate-success"),
+        (&["--corrections", "1"][..], "pass that too"),
+        (
+            &["--corrections", "1", "--init-targets", "2", "--correction-every", "0"][..],
+            "at least 1 control step",
+        ),
         // The spore's four wings are named by direction, not by side.
         (
             &["--mirror", "--imitate-success"][..],

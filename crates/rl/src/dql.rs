@@ -661,10 +661,7 @@ impl Learner {
     /// episode that reached its target.
     pub fn add_experience(&mut self, tuples: &[Transition], reached: bool) {
         for t in tuples {
-            let t = Transition {
-                r: t.r * self.opts.reward_scale,
-                ..t.clone()
-            };
+            let t = self.scaled(t);
             self.replay.push(&t);
             if reached {
                 self.successes.push(&t);
@@ -674,13 +671,19 @@ impl Learner {
 
     /// Puts tuples (rewards scaled as in [`Learner::add_experience`]) into the memory of
     /// successes only: hindsight successes ([`crate::hindsight`]), whose relabelled targets
-    /// were never the episode's own.
+    /// were never the episode's own, and mirror images ([`crate::mirror`]), never flown.
     pub fn add_successes(&mut self, tuples: &[Transition]) {
         for t in tuples {
-            self.successes.push(&Transition {
-                r: t.r * self.opts.reward_scale,
-                ..t.clone()
-            });
+            let t = self.scaled(t);
+            self.successes.push(&t);
+        }
+    }
+
+    /// `t` with its reward as the memories store it (× [`DqlOptions::reward_scale`]).
+    fn scaled(&self, t: &Transition) -> Transition {
+        Transition {
+            r: t.r * self.opts.reward_scale,
+            ..t.clone()
         }
     }
 
@@ -753,6 +756,19 @@ impl Learner {
         }
         self.policy_target = self.policy.clone();
         Ok(())
+    }
+
+    /// [`Learner::fit_policy`] from `initial` weights and a fresh Adam state: a new fit to an
+    /// aggregated data set (DAgger's per-round policy, [`crate::correction`]).
+    pub fn fit_policy_afresh(
+        &mut self,
+        initial: &Mlp,
+        tuples: &[Transition],
+        epochs: usize,
+    ) -> Result<(), MlpError> {
+        self.policy = initial.clone();
+        self.adam_policy = Adam::new(initial.n_params(), self.opts.lr_policy);
+        self.fit_policy(tuples, epochs)
     }
 
     /// Whether the budget or the no-improvement rule has ended training.
@@ -1512,6 +1528,17 @@ mod tests {
         assert!(mse < 0.002, "{mse}");
         assert_eq!(fit().policy.params, l.policy.params);
         assert_eq!(l.policy_target.params, l.policy.params);
+        // A fit afresh forgets the fit before it: from the untrained weights it ends where a
+        // new learner's fit does, not where a second fit on top of the first would.
+        let untrained = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 9)
+            .unwrap()
+            .policy;
+        let mut again = fit();
+        again.fit_policy_afresh(&untrained, &tuples, 60).unwrap();
+        assert_eq!(again.policy.params, l.policy.params);
+        let mut twice = fit();
+        twice.fit_policy(&tuples, 60).unwrap();
+        assert_ne!(twice.policy.params, l.policy.params);
     }
 
     fn swimmer() -> Env {

@@ -163,6 +163,9 @@ pub struct Env {
     /// flight" (§5.3.4), whose only penalty is Eq. 5.19's upright term; a 15 m drop still is a
     /// fall. Off = rolling over ends the episode as a fall.
     pub upside_down: bool,
+    /// Control step a reset starts at (0; a [`Env::restarted`] copy starts mid-flight, with the
+    /// horizon's remaining steps and the keyframe phase of that step).
+    pub initial_step: usize,
     start: Vector3<f64>,
 }
 
@@ -320,6 +323,7 @@ impl Env {
             last_penetration: 0.0,
             reset_noise: 0.0,
             upside_down: false,
+            initial_step: 0,
             start,
         }
     }
@@ -364,10 +368,38 @@ impl Env {
                 obstacles::field_for_goal(region, *seed, &self.start, &goal);
         }
         self.goal = goal;
-        self.t = 0;
+        self.t = self.initial_step;
         self.last_penetration = 0.0;
         self.min_distance = (root_position(&self.sim) - goal).norm();
         Ok(())
+    }
+
+    /// A copy whose resets start where open-loop `actions` toward `goal` are after `steps`
+    /// control steps: that state, that step (the horizon's remaining steps to go) and the same
+    /// start, so that targets, rewards and falls are judged as in the whole flight. `None` if
+    /// the flight ends before then.
+    pub fn restarted(
+        &self,
+        goal: Vector3<f64>,
+        actions: &[f32],
+        steps: usize,
+    ) -> Result<Option<Env>, SimError> {
+        let mut e = self.clone();
+        e.reset(goal)?;
+        let na = e.dims().action.max(1);
+        if actions.len() < steps * na {
+            return Ok(None);
+        }
+        for a in actions.chunks_exact(na).take(steps) {
+            if e.step(a)?.done {
+                return Ok(None);
+            }
+        }
+        e.initial = e.sim.state.clone();
+        e.initial_step = e.t;
+        // The state drawn already holds any reset perturbation.
+        e.reset_noise = 0.0;
+        Ok(Some(e))
     }
 
     /// Root position of the reference initial state (targets are drawn around it).

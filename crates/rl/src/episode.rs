@@ -16,8 +16,6 @@ pub struct Episode {
     /// The target flown to (flight; the benchmarks' goal is unused).
     pub goal: Vector3<f64>,
     pub transitions: Vec<Transition>,
-    /// Root position after every control step.
-    pub root_path: Vec<[f64; 3]>,
     /// Root frame of every observed state: before each control step and after the last
     /// (one more than the transitions; what [`crate::hindsight`] relabels with).
     pub root_frames: Vec<RootFrame>,
@@ -48,12 +46,20 @@ impl Episode {
         }
     }
 
+    /// Root position after every control step (the root frames after the first).
+    pub fn root_path(&self) -> Vec<[f64; 3]> {
+        self.root_frames
+            .iter()
+            .skip(1)
+            .map(|f| [f.position.x, f.position.y, f.position.z])
+            .collect()
+    }
+
     /// An episode that could not run (the reset state or the actor was rejected).
     pub fn failed() -> Episode {
         Episode {
             goal: Vector3::zeros(),
             transitions: Vec::new(),
-            root_path: Vec::new(),
             root_frames: Vec::new(),
             ret: -1e6,
             fell: true,
@@ -146,8 +152,6 @@ pub fn run<E>(
         });
         let mut s2 = Vec::new();
         env.observe(&mut s2);
-        let p = root_position(&env.sim);
-        ep.root_path.push([p.x, p.y, p.z]);
         ep.root_frames.push(env.root_frame());
         ep.ret += r.reward;
         ep.collided |= env.last_penetration > 0.0;

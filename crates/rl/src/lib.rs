@@ -6,6 +6,7 @@
 
 pub mod checkpoint;
 pub mod conv;
+pub mod correction;
 pub mod curve;
 pub mod dql;
 pub mod env;

@@ -42,6 +42,20 @@ pub struct TrajOptOptions {
     /// Control steps each offset pose is held before the next one: 1 = one per step (the
     /// keyframe slots); ⌈horizon / slots⌉ = piecewise-constant offsets over the flight.
     pub hold: usize,
+    /// Per-step normalized actions the offsets are added to (a flight to correct, as
+    /// [`crate::correction`] does); empty = none, the offsets act on the keyframes alone.
+    pub base: Vec<f32>,
+}
+
+impl TrajOptOptions {
+    /// The per-step actions of compact parameters `theta`: [`expand`]ed, plus [`Self::base`].
+    pub fn actions(&self, env: &Env, theta: &[f64]) -> Vec<f32> {
+        let mut a = expand(env, theta, self.hold);
+        for (x, b) in a.iter_mut().zip(&self.base) {
+            *x += b;
+        }
+        a
+    }
 }
 
 impl Default for TrajOptOptions {
@@ -55,6 +69,7 @@ impl Default for TrajOptOptions {
             seed: 1,
             slots: None,
             hold: 1,
+            base: Vec::new(),
         }
     }
 }
@@ -173,7 +188,7 @@ pub fn optimize(
         }
         let noise = perturbations(&mut rng, opts, env.horizon * env.dims().action, k);
         let nominal = opts.robust_k > 0;
-        let (expected, nominal_ok) = estimate(env, goal, &pop, &noise, nominal, opts.hold);
+        let (expected, nominal_ok) = estimate(env, goal, &pop, &noise, nominal, opts);
         simulations += (pop.len() * (noise.len() + usize::from(nominal))) as u64;
         let n_ask = if generation == 0 {
             pop.len() - 1
@@ -208,7 +223,7 @@ pub fn optimize(
             env.horizon * env.dims().action,
             k * FINAL_NEIGHBOURS,
         );
-        let (expected, nominal_ok) = estimate(env, goal, &pool, &noise, true, opts.hold);
+        let (expected, nominal_ok) = estimate(env, goal, &pool, &noise, true, opts);
         simulations += (pool.len() * (noise.len() + 1)) as u64;
         let mut pick = 0;
         for j in 1..pool.len() {
@@ -224,14 +239,14 @@ pub fn optimize(
         finalists.into_iter().next().map(|f| f.2)
     };
     let theta = best.unwrap_or_else(|| vec![0.0; dim]);
-    let actions = expand(env, &theta, opts.hold);
+    let actions = opts.actions(env, &theta);
     let nominal = crate::episode::open_loop(&mut env.clone(), goal, &actions);
     Ok(TrajOptResult {
         theta,
         actions,
         reward: nominal.ret,
         fell: nominal.fell,
-        root_path: nominal.root_path,
+        root_path: nominal.root_path(),
         history,
         tuples: nominal.transitions,
         root_frames: nominal.root_frames,
@@ -275,7 +290,7 @@ fn estimate(
     pop: &[Vec<f64>],
     noise: &[Vec<f32>],
     nominal: bool,
-    hold: usize,
+    opts: &TrajOptOptions,
 ) -> (Vec<f64>, Vec<bool>) {
     let mut jobs: Vec<(usize, Option<&[f32]>)> = Vec::new();
     for j in 0..pop.len() {
@@ -289,7 +304,7 @@ fn estimate(
         .map_init(
             || env.clone(),
             |e, (j, n)| {
-                let mut a = pop.get(*j).map_or_else(Vec::new, |x| expand(e, x, hold));
+                let mut a = pop.get(*j).map_or_else(Vec::new, |x| opts.actions(e, x));
                 if let Some(n) = n {
                     for (v, d) in a.iter_mut().zip(n.iter()) {
                         *v += d;
@@ -493,7 +508,7 @@ mod tests {
         assert_eq!(noise.len(), 3);
         let a = vec![0.3; dim];
         let b = vec![-0.3; dim];
-        let (expected, ok) = estimate(&env, goal, &[a.clone(), b, a.clone()], &noise, true, 1);
+        let (expected, ok) = estimate(&env, goal, &[a.clone(), b, a.clone()], &noise, true, &opts);
         assert_eq!(expected[0], expected[2]);
         assert_ne!(expected[0], expected[1]);
         assert!(ok.iter().all(|s| *s));
@@ -515,7 +530,7 @@ mod tests {
             ..opts
         };
         let zero = perturbations(&mut rng, &plain, env.horizon * na, 1);
-        let (nominal, _) = estimate(&env, goal, std::slice::from_ref(&a), &zero, false, 1);
+        let (nominal, _) = estimate(&env, goal, std::slice::from_ref(&a), &zero, false, &plain);
         let direct = episode_reward(&mut env.clone(), goal, &expand(&env, &a, 1)).0;
         assert_eq!(nominal[0], direct);
     }
