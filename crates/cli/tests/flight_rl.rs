@@ -610,7 +610,14 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
         (&["--mirror"][..], "pass --imitate-success"),
         (&["--corrections", "1"][..], "pass that too"),
         (
-            &["--corrections", "1", "--init-targets", "2", "--correction-every", "0"][..],
+            &[
+                "--corrections",
+                "1",
+                "--init-targets",
+                "2",
+                "--correction-every",
+                "0",
+            ][..],
             "at least 1 control step",
         ),
         // The spore's four wings are named by direction, not by side.
