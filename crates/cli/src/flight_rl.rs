@@ -146,11 +146,11 @@ pub struct TrainArgs {
     pub corrections: usize,
     /// Flight, with --corrections: control steps between the restart points of a missed flight
     /// (steps N, 2N, … before its closest approach).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 3)]
     #[serde(default = "default_correction_every")]
     pub correction_every: usize,
     /// Flight, with --corrections: restart points per missed flight, at most (the earliest).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 1)]
     #[serde(default = "default_correction_points")]
     pub correction_points: usize,
     /// Stop after this many evaluations without improvement (0 = never).
@@ -1010,11 +1010,11 @@ fn default_init_epochs() -> usize {
 }
 
 fn default_correction_every() -> usize {
-    5
+    3
 }
 
 fn default_correction_points() -> usize {
-    2
+    1
 }
 
 /// What `--init-targets` did (`initial_targets.json`).

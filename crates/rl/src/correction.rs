@@ -28,8 +28,8 @@ pub struct CorrectionOptions {
 impl Default for CorrectionOptions {
     fn default() -> Self {
         CorrectionOptions {
-            every: 5,
-            points: 2,
+            every: 3,
+            points: 1,
         }
     }
 }
