@@ -1072,6 +1072,7 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     let untrained = l.policy.clone();
     l.fit_policy(&success, args.init_epochs)?;
     let mut simulations: u64 = results.iter().map(|r| r.simulations).sum();
+    let mut policy_steps = 0;
     let mut rounds = Vec::new();
     let copts = CorrectionOptions {
         every: args.correction_every,
@@ -1103,6 +1104,7 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
         l.fit_policy_afresh(&untrained, &success, args.init_epochs)?;
         let summary = corrected.summary();
         simulations += summary.simulations;
+        policy_steps += summary.policy_steps;
         eprintln!(
             "corrections, round {}: π reached {} of {} targets ({} falls); {} of {} restarts reached",
             round + 1,
@@ -1114,7 +1116,7 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
         );
         rounds.push(summary);
     }
-    l.steps += simulations * env.horizon as u64;
+    l.steps += simulations * env.horizon as u64 + policy_steps;
     let report = InitialTargets {
         targets: goals.len(),
         holds: pieces,

@@ -477,7 +477,7 @@ fn initial_targets_give_mirror_images() {
 
 /// `--corrections`: each round flies the fitted π to fresh targets, optimizes the rest of
 /// every miss from its restart points and refits π; the rounds are reported and their
-/// simulations counted in the run's steps.
+/// simulations, π's flights included, counted in the run's steps.
 #[test]
 fn corrections_restart_the_optimizer_from_the_policy_misses() {
     let out = tempfile::tempdir().unwrap();
@@ -500,7 +500,7 @@ fn corrections_restart_the_optimizer_from_the_policy_misses() {
     let init = initial_targets(&run);
     let rounds = init["corrections"].as_array().unwrap();
     assert_eq!(rounds.len(), 2);
-    let mut round_simulations = 0;
+    let (mut round_simulations, mut policy_steps) = (0, 0);
     for round in rounds {
         let n = |k: &str| round[k].as_u64().unwrap();
         assert_eq!(n("targets"), 2);
@@ -510,13 +510,19 @@ fn corrections_restart_the_optimizer_from_the_policy_misses() {
         assert!(n("corrections") <= misses, "{round}");
         assert!(n("corrected") <= n("corrections"), "{round}");
         assert_eq!(n("simulations"), n("corrections") * (8 + 1 + 1), "{round}");
+        assert!((1..=2 * 8).contains(&n("policy_steps")), "{round}");
         round_simulations += n("simulations");
+        policy_steps += n("policy_steps");
     }
     // 1.6 s of flight cannot cover the 15 m to the nearest targets: π misses, and restarts run.
     assert!(round_simulations > 0, "{init}");
     let simulations = init["simulations"].as_u64().unwrap();
     assert_eq!(simulations, 2 * (8 + 1 + 1) + round_simulations);
-    assert_eq!(report["steps"].as_u64().unwrap(), simulations * 8);
+    // Every optimizer rollout counts as a whole flight, π's own flights step by step.
+    assert_eq!(
+        report["steps"].as_u64().unwrap(),
+        simulations * 8 + policy_steps
+    );
 }
 
 /// `--hindsight`: the hovering spore's optimized flights, relabelled with points of their own

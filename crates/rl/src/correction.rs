@@ -47,6 +47,8 @@ pub struct RoundSummary {
     /// Targets π reached on its own before this round's refit.
     pub policy_reached: usize,
     pub policy_fell: usize,
+    /// Control steps π's flights simulated.
+    pub policy_steps: u64,
     /// Restarts optimized, and those whose continuation reached the target.
     pub corrections: usize,
     pub corrected: usize,
@@ -59,6 +61,11 @@ impl CorrectionRound {
             targets: self.flights.len(),
             policy_reached: self.flights.iter().filter(|e| e.reached()).count(),
             policy_fell: self.flights.iter().filter(|e| e.fell).count(),
+            policy_steps: self
+                .flights
+                .iter()
+                .map(|e| e.transitions.len() as u64)
+                .sum(),
             corrections: self.corrections.len(),
             corrected: self.corrections.iter().filter(|r| r.reached()).count(),
             simulations: self.corrections.iter().map(|r| r.simulations).sum(),
