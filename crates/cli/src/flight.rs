@@ -24,6 +24,9 @@ pub enum FlightCommand {
     Train(Box<crate::flight_rl::TrainArgs>),
     /// Evaluate a trained run on random targets.
     Eval(crate::flight_rl::EvalArgs),
+    /// Corrections of a trained flight run's policy (DAgger): the optimizer flies on from
+    /// states of π's misses, π imitates the continuations that reach their targets.
+    Correct(crate::flight_correct::CorrectArgs),
     /// Mean learning curves per method over several runs (PNG) and steps to the base's return.
     Compare(crate::flight_rl::CompareArgs),
     /// Visuomotor stage (§5.3.3) on a run trained with obstacles: collect depth images with the
@@ -190,6 +193,7 @@ pub fn run(cmd: &FlightCommand) -> anyhow::Result<()> {
         FlightCommand::Optimize(args) => crate::flight_rl::optimize(args),
         FlightCommand::Train(args) => crate::flight_rl::train(args),
         FlightCommand::Eval(args) => crate::flight_rl::eval(args),
+        FlightCommand::Correct(args) => crate::flight_correct::correct(args),
         FlightCommand::Compare(args) => crate::flight_rl::compare(args),
         FlightCommand::Visuomotor(args) => crate::flight_visuomotor::run(args),
         FlightCommand::Skill(args) => crate::flight_skill::run(args),

@@ -2,6 +2,7 @@
 //! uncertainty, evolutionary deep Q-learning, evaluation on random targets) and
 //! `choreo bench mlp`.
 
+use crate::flight_correct::{ImitationCounts, correction_rounds, rounds_steps};
 use anyhow::{Context, bail};
 use flight_sim::{Keyframes, Model};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -9,7 +10,7 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
-use rl::correction::{self, CorrectionOptions, RoundSummary};
+use rl::correction::{CorrectionOptions, RoundSummary};
 use rl::dql::{
     CaclaAdvantage, DqlOptions, EvalSummary, IterationRow, Learner, Method, Strategy,
     evaluation_episodes,
@@ -1043,18 +1044,10 @@ struct InitialTargets {
 fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed ^ 0x1a17_7a26);
-    let mut draw =
-        |n: usize| -> Vec<Vector3<f64>> { (0..n).map(|_| env.sample_goal(&mut rng)).collect() };
-    let goals = draw(args.init_targets);
-    let pieces = args.init_target_holds.clamp(1, env.horizon.max(1));
-    let topts = TrajOptOptions {
-        generations: args.init_target_generations.max(1),
-        robust_k: 0,
-        slots: Some(pieces),
-        hold: env.horizon.div_ceil(pieces),
-        seed: args.seed,
-        ..TrajOptOptions::default()
-    };
+    let goals: Vec<Vector3<f64>> = (0..args.init_targets)
+        .map(|_| env.sample_goal(&mut rng))
+        .collect();
+    let topts = target_trajopt_options(env, args);
     let pb = bar(goals.len() as u64, "target trajectories");
     let mut reached = 0;
     let results = trajopt::optimize_goals(env, &goals, &topts, |_, r| {
@@ -1071,58 +1064,33 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     }
     let untrained = l.policy.clone();
     l.fit_policy(&success, args.init_epochs)?;
-    let mut simulations: u64 = results.iter().map(|r| r.simulations).sum();
-    let mut policy_steps = 0;
-    let mut rounds = Vec::new();
+    let simulations: u64 = results.iter().map(|r| r.simulations).sum();
     let copts = CorrectionOptions {
         every: args.correction_every,
         points: args.correction_points,
     };
-    for round in 0..args.corrections {
-        let goals = draw(args.init_targets);
-        let round_topts = TrajOptOptions {
-            seed: topts.seed.wrapping_add(((round as u64) + 1) << 32),
-            ..topts.clone()
-        };
-        let pb = bar(0, &format!("corrections, round {}", round + 1));
-        let corrected = correction::correct(
-            env,
-            &l.policy,
-            &goals,
-            &round_topts,
-            &copts,
-            |n, k, total| {
-                pb.set_length(total as u64);
-                pb.set_message(format!("{k} reached"));
-                pb.set_position(n as u64);
-            },
-        )?;
-        pb.finish_and_clear();
-        for r in &corrected.corrections {
-            counts.absorb(l, env, r, mirror.as_ref(), &mut success);
-        }
-        l.fit_policy_afresh(&untrained, &success, args.init_epochs)?;
-        let summary = corrected.summary();
-        simulations += summary.simulations;
-        policy_steps += summary.policy_steps;
-        eprintln!(
-            "corrections, round {}: π reached {} of {} targets ({} falls); {} of {} restarts reached",
-            round + 1,
-            summary.policy_reached,
-            summary.targets,
-            summary.policy_fell,
-            summary.corrected,
-            summary.corrections
-        );
-        rounds.push(summary);
-    }
-    l.steps += simulations * env.horizon as u64 + policy_steps;
+    let rounds = correction_rounds(
+        env,
+        l,
+        args.corrections,
+        || {
+            (0..args.init_targets)
+                .map(|_| env.sample_goal(&mut rng))
+                .collect()
+        },
+        &topts,
+        &copts,
+        &mut counts,
+        &mut success,
+        |l, success| Ok(l.fit_policy_afresh(&untrained, success, args.init_epochs)?),
+    )?;
+    l.steps += simulations * env.horizon as u64 + rounds_steps(&rounds, env.horizon);
     let report = InitialTargets {
         targets: goals.len(),
-        holds: pieces,
+        holds: topts.slots.unwrap_or(1),
         reached,
         fell: results.iter().filter(|r| r.fell).count(),
-        simulations,
+        simulations: simulations + rounds.iter().map(|r| r.simulations).sum::<u64>(),
         tuples: counts.tuples,
         fitted_tuples: success.len(),
         hindsight_tuples: counts.hindsight,
@@ -1137,38 +1105,21 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     write_json(&args.out.join("initial_targets.json"), &report)
 }
 
-/// Tuples an optimized flight gave the learner ([`ImitationCounts::absorb`]).
-#[derive(Default)]
-struct ImitationCounts {
-    tuples: usize,
-    hindsight: usize,
-    mirrored: usize,
-}
-
-impl ImitationCounts {
-    /// Puts `r` into the replay memory, and into `success` (what π is fitted to) if it reached
-    /// its target, with its hindsight successes and mirror images.
-    fn absorb(
-        &mut self,
-        l: &mut Learner,
-        env: &Env,
-        r: &trajopt::TrajOptResult,
-        mirror: Option<&rl::mirror::Mirror>,
-        success: &mut Vec<rl::replay::Transition>,
-    ) {
-        self.tuples += r.tuples.len();
-        l.add_experience(&r.tuples, r.reached());
-        if r.reached() {
-            success.extend_from_slice(&r.tuples);
-        }
-        let extras = l.add_imitation_extras(env, &r.flight(), mirror);
-        self.hindsight += extras.hindsight;
-        self.mirrored += extras.mirrored;
-        success.extend(extras.tuples);
+/// The optimizer of `--init-targets` (and of the corrections): CMA-ES over
+/// `--init-target-holds` offsets held in turn, `--init-target-generations` × 8.
+pub(crate) fn target_trajopt_options(env: &Env, args: &TrainArgs) -> TrajOptOptions {
+    let pieces = args.init_target_holds.clamp(1, env.horizon.max(1));
+    TrajOptOptions {
+        generations: args.init_target_generations.max(1),
+        robust_k: 0,
+        slots: Some(pieces),
+        hold: env.horizon.div_ceil(pieces),
+        seed: args.seed,
+        ..TrajOptOptions::default()
     }
 }
 
-fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
+pub(crate) fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
     let csv = rl::curve::to_csv(&l.curve);
     skeleton::atomic::write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
     let mut csv =
@@ -1208,6 +1159,9 @@ struct EvalReport {
     mean_min_distance: f64,
     falls: usize,
     mean_return: f64,
+    /// Flight: indices (in draw order) of the targets not reached within the radius.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    missed_targets: Vec<usize>,
 }
 
 /// `choreo flight eval`.
@@ -1232,6 +1186,14 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         mean_min_distance: s.mean_min_distance,
         falls: s.falls,
         mean_return: s.mean_return,
+        missed_targets: if env.kind == TaskKind::Flight {
+            (episodes.iter().enumerate())
+                .filter(|(_, e)| e.min_distance > args.radius)
+                .map(|(i, _)| i)
+                .collect()
+        } else {
+            Vec::new()
+        },
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&r)?);

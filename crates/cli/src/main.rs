@@ -7,6 +7,7 @@ mod bench_step;
 mod convert;
 mod demo;
 mod flight;
+mod flight_correct;
 mod flight_rl;
 mod flight_skill;
 mod flight_visuomotor;

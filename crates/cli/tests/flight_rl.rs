@@ -230,6 +230,10 @@ fn train_resume_eval_compare_on_the_swimmer() {
     let e = ok(&["flight", "eval", rs, "--targets", "3", "--json"]);
     assert_eq!(e["targets"], 3);
     assert!(e["mean_return"].as_f64().unwrap().is_finite());
+    assert!(
+        e.get("missed_targets").is_none(),
+        "a planar task has no targets: {e}"
+    );
     let png = out.path().join("cmp.png");
     let compare = || {
         ok(&[
@@ -525,6 +529,126 @@ fn corrections_restart_the_optimizer_from_the_policy_misses() {
     );
 }
 
+/// `flight correct` on a trained run: rounds of corrections join the memory of successes and
+/// count in the run's steps; repeated from the same run they repeat; a run that would never
+/// learn them is refused.
+#[test]
+fn flight_correct_adds_the_continuations_to_a_trained_run() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let mut args = TWO_INIT_TARGETS.to_vec();
+    args.extend([
+        "--horizon",
+        "8",
+        "--target-region",
+        "4,12,0.6,-2,2",
+        "--imitate-success",
+        "--correction-every",
+        "2",
+    ]);
+    let trained = train_creature("dragon_light", "energetic", &run, &args);
+    assert!(
+        trained.status.success(),
+        "{}",
+        String::from_utf8_lossy(&trained.stderr)
+    );
+    let before: Value = serde_json::from_slice(&trained.stdout).unwrap();
+    let copy = out.path().join("copy");
+    std::fs::create_dir(&copy).unwrap();
+    for f in ["config.json", "checkpoint.bin"] {
+        std::fs::copy(run.join(f), copy.join(f)).unwrap();
+    }
+    let correct = |dir: &std::path::Path, targets: &str, epochs: &str, weight: &str| {
+        let mut r = ok(&[
+            "flight",
+            "correct",
+            dir.to_str().unwrap(),
+            "--rounds",
+            "2",
+            "--targets",
+            targets,
+            "--epochs",
+            epochs,
+            "--weight",
+            weight,
+            "--json",
+        ]);
+        r.as_object_mut().unwrap().remove("seconds");
+        r
+    };
+    let r = correct(&run, "4", "0", "3");
+    assert_eq!(
+        r,
+        correct(&copy, "4", "0", "3"),
+        "same run, same corrections"
+    );
+    let rounds = r["rounds"].as_array().unwrap();
+    assert_eq!(rounds.len(), 2);
+    let mut steps = before["steps"].as_u64().unwrap();
+    for round in rounds {
+        let n = |k: &str| round[k].as_u64().unwrap();
+        assert_eq!(n("targets"), 4);
+        assert!(n("corrections") <= 4 - n("policy_reached"), "{round}");
+        steps += n("simulations") * 8 + n("policy_steps");
+    }
+    assert!(
+        rounds
+            .iter()
+            .any(|x| x["corrections"].as_u64().unwrap() > 0),
+        "{r}"
+    );
+    assert_eq!(r["steps"].as_u64().unwrap(), steps, "{r}");
+    assert_eq!(r["imitation_minibatches"], 0);
+    assert!(
+        r["success_tuples"].as_u64().unwrap() > 0,
+        "some continuation reached: {r}"
+    );
+    let written = run.join(format!("corrections_0_{steps}.json"));
+    assert!(written.is_file(), "{}", written.display());
+    // A second call adds its successes to the memory the first one left.
+    let again = correct(&run, "4", "40", "1");
+    // At most 40 passes over the memory, in minibatches of 32, after each of the two rounds
+    // (`Learner::imitate_successes`, tested in `rl`).
+    let memory = again["successes_memory"].as_u64().unwrap();
+    let minibatches = again["imitation_minibatches"].as_u64().unwrap();
+    assert!(minibatches <= 2 * 40 * memory / 32, "{again}");
+    assert_eq!(
+        again["successes_memory"].as_u64().unwrap(),
+        r["successes_memory"].as_u64().unwrap() + again["success_tuples"].as_u64().unwrap(),
+        "{again}"
+    );
+    // The run goes on from the corrected checkpoint.
+    let resumed = ok(&[
+        "flight",
+        "train",
+        "--out",
+        run.to_str().unwrap(),
+        "--resume",
+        "--episodes",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(resumed["episodes"], 1);
+    assert!(resumed["steps"].as_u64().unwrap() > again["steps"].as_u64().unwrap());
+
+    let zero = choreo(&["flight", "correct", run.to_str().unwrap(), "--weight", "0"]);
+    assert!(!zero.status.success());
+    assert!(String::from_utf8_lossy(&zero.stderr).contains("--weight"));
+    // Without --imitate-success π would never learn them.
+    let plain = out.path().join("plain");
+    let mut args = TWO_INIT_TARGETS.to_vec();
+    args.extend(["--horizon", "4"]);
+    let t = train_creature("dragon_light", "energetic", &plain, &args);
+    assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
+    let refused = choreo(&["flight", "correct", plain.to_str().unwrap()]);
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("--imitate-success") && err.contains("plain"),
+        "{err}"
+    );
+}
+
 /// `--hindsight`: the hovering spore's optimized flights, relabelled with points of their own
 /// paths inside a region around the start, are fitted too.
 #[test]
@@ -687,6 +811,7 @@ fn target_regions_are_validated_and_kept_through_eval() {
         "--json",
     ]);
     assert_eq!(e["success_rate"], 1.0);
+    assert!(e.get("missed_targets").is_none(), "{e}");
     assert!(e["mean_min_distance"].as_f64().unwrap() < 1e-9, "{e}");
     // Every flight reached: the picture has the reached colour and not the missed one.
     let img = image::open(&png).unwrap().to_rgb8();
@@ -721,6 +846,13 @@ fn obstacle_runs_keep_their_fields_through_eval() {
     let e2 = ok(&["flight", "eval", rs, "--targets", "4", "--json"]);
     assert_eq!(e1, e2);
     assert_eq!(e1["targets"], 4);
+    // The missed targets named are the ones the success rate does not count.
+    let missed: Vec<u64> = e1["missed_targets"]
+        .as_array()
+        .map_or(vec![], |m| m.iter().map(|v| v.as_u64().unwrap()).collect());
+    let rate = e1["success_rate"].as_f64().unwrap();
+    assert_eq!(missed.len() as f64, (4.0 * (1.0 - rate)).round(), "{e1}");
+    assert!(missed.windows(2).all(|w| w[0] < w[1]) && missed.iter().all(|&i| i < 4));
 
     // The visuomotor stage on that run: data, image-path training, Fig. 5.14 rows.
     let vm = out.path().join("vm");

@@ -6,7 +6,8 @@
 //! - `steer YAW_DOF,K_YAW,PITCH_DOF,K_PITCH`: a proportional law on the target's bearing and
 //!   elevation in the root frame, over 100 targets of the training region;
 //! - `cma HOLD GENERATIONS POPSIZE SIGMA`: CMA-ES per target over offsets held HOLD steps, best
-//!   of the run, over 40 targets — what an optimizer that knows the target can reach.
+//!   of the run, over the first `TARGETS` (default 40) targets of `flight eval --seed 7` — what
+//!   an optimizer that knows the target can reach.
 //!
 //! - `distil TARGETS GENERATIONS EPOCHS`: CMA-ES (one offset held all flight, × 8, σ 0.5) per
 //!   training target; the best flights that reach their targets become (observation, action)
@@ -149,7 +150,8 @@ fn main() -> Res<()> {
             let pop: usize = arg(7, "8").parse()?;
             let sigma: f64 = arg(8, "0.5").parse()?;
             let mut rng = ChaCha8Rng::seed_from_u64(7);
-            let goals: Vec<_> = (0..40).map(|_| env.sample_goal(&mut rng)).collect();
+            let n: usize = std::env::var("TARGETS").map_or(Ok(40), |t| t.parse())?;
+            let goals: Vec<_> = (0..n).map(|_| env.sample_goal(&mut rng)).collect();
             let outs: Vec<Outcome> = goals
                 .par_iter()
                 .enumerate()
@@ -336,6 +338,11 @@ fn report(what: &str, outs: &[Outcome]) {
         outs.len(),
         100.0 * ok as f64 / n
     );
+    let missed: Vec<String> = (outs.iter().enumerate())
+        .filter(|(_, o)| !o.reached)
+        .map(|(i, _)| i.to_string())
+        .collect();
+    println!("  missed targets: {}", missed.join(" "));
     // Reached / all by the goal's bearing (|azimuth|) and height.
     let band = |lo: f64, hi: f64, h: fn(f64) -> bool| {
         let inside: Vec<&Outcome> = outs

@@ -1004,15 +1004,9 @@ impl Learner {
             return Ok(true);
         }
         if self.opts.imitate_success {
-            if self.successes.len() < self.opts.batch {
+            if !self.imitation_gradient(rng, &mut ws, &mut d, &mut g)? {
                 return Ok(true);
             }
-            let mut sb = Batch::default();
-            self.successes.sample(self.opts.batch, rng, &mut sb);
-            let y = output_targets(&sb.a, is_bounded(&self.policy));
-            self.policy.forward(&sb.s, sb.len, &mut ws)?;
-            Mlp::mse_grad(&ws, &y, &mut d)?;
-            self.policy.backward(&mut ws, &d, &mut g, None)?;
         } else if self.method.cacla() {
             let keep = self.cacla_kept(&b, y, &mut ws)?;
             if keep.is_empty() {
@@ -1035,6 +1029,50 @@ impl Learner {
         }
         self.adam_policy.step(&mut self.policy.params, &g)?;
         Ok(true)
+    }
+
+    /// The π gradient (into `g`) of imitating one minibatch drawn from the memory of successes
+    /// ([`DqlOptions::imitate_success`]); false, and nothing computed, while it holds less than
+    /// a batch.
+    fn imitation_gradient(
+        &self,
+        rng: &mut ChaCha8Rng,
+        ws: &mut Workspace,
+        d: &mut Vec<f32>,
+        g: &mut Vec<f32>,
+    ) -> Result<bool, MlpError> {
+        if self.successes.len() < self.opts.batch {
+            return Ok(false);
+        }
+        let mut sb = Batch::default();
+        self.successes.sample(self.opts.batch, rng, &mut sb);
+        let y = output_targets(&sb.a, is_bounded(&self.policy));
+        self.policy.forward(&sb.s, sb.len, ws)?;
+        Mlp::mse_grad(ws, &y, d)?;
+        self.policy.backward(ws, d, g, None)?;
+        Ok(true)
+    }
+
+    /// π imitates the memory of successes for `epochs` passes (minibatches drawn as the
+    /// updates of [`DqlOptions::imitate_success`] draw them, memory length / batch of them per
+    /// pass), continuing from its weights and Adam state; the minibatches taken.
+    pub fn imitate_successes(
+        &mut self,
+        epochs: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<usize, MlpError> {
+        let batches = epochs * self.successes.len() / self.opts.batch.max(1);
+        let (mut ws, mut d, mut g) = (Workspace::default(), Vec::new(), Vec::new());
+        let mut taken = 0;
+        for _ in 0..batches {
+            if !self.imitation_gradient(rng, &mut ws, &mut d, &mut g)? {
+                break;
+            }
+            self.adam_policy.step(&mut self.policy.params, &g)?;
+            taken += 1;
+        }
+        self.policy_target = self.policy.clone();
+        Ok(taken)
     }
 
     /// Alg. 7 line 19: the batch tuples whose action π learns, those where y − Q(s, π(s))
@@ -1539,6 +1577,50 @@ mod tests {
         let mut twice = fit();
         twice.fit_policy(&tuples, 60).unwrap();
         assert_ne!(twice.policy.params, l.policy.params);
+    }
+
+    /// Imitating the memory of successes: memory length / batch minibatches per pass, none
+    /// while it holds less than a batch, and π learns the rule the memory shows.
+    #[test]
+    fn imitating_the_memory_of_successes_learns_its_rule() {
+        let env = swimmer();
+        let d = env.dims();
+        let (ns, na) = (d.dynamic + d.task, d.action);
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let states = random_states(&mut rng, 100, ns, 1.0);
+        let tuples: Vec<Transition> = states
+            .chunks(ns)
+            .map(|s| Transition {
+                s: s.to_vec(),
+                a: vec![-0.5 * s[1]; na],
+                r: 0.0,
+                s2: s.to_vec(),
+                done: true,
+            })
+            .collect();
+        let mse = |l: &Learner| {
+            let mut ws = Workspace::default();
+            let a = policy_actions(&l.policy, &states, tuples.len(), &mut ws).unwrap();
+            a.iter()
+                .zip(tuples.iter().flat_map(|t| t.a.iter()))
+                .map(|(x, y)| f64::from(x - y).powi(2))
+                .sum::<f64>()
+                / a.len() as f64
+        };
+        let mut l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 2).unwrap();
+        l.add_successes(&tuples[..20]);
+        assert_eq!(
+            l.imitate_successes(5, &mut rng).unwrap(),
+            0,
+            "less than a batch"
+        );
+        l.add_successes(&tuples[20..]);
+        let before = mse(&l);
+        assert_eq!(l.imitate_successes(50, &mut rng).unwrap(), 50 * 100 / 32);
+        let after = mse(&l);
+        assert!(after < 0.1 * before && after < 0.01, "{before} → {after}");
+        assert_eq!(l.policy_target.params, l.policy.params);
+        assert_eq!(l.replay.len(), 0);
     }
 
     fn swimmer() -> Env {
