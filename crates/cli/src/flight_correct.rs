@@ -106,7 +106,7 @@ pub(crate) fn correction_rounds(
         let pb = bar(0, &format!("corrections, round {}", round + 1));
         let corrected = correction::correct(
             env,
-            &l.policy,
+            l.actor(),
             &goals,
             &round_topts,
             copts,
@@ -172,6 +172,7 @@ pub fn correct(args: &CorrectArgs) -> anyhow::Result<()> {
     let ck = args.run_dir.join("checkpoint.bin");
     let mut l = checkpoint::load(&ck)?;
     let env = train_env(&cfg)?;
+    l.symmetric = crate::flight_rl::symmetric_policy(&env, &cfg)?;
     if env.kind != TaskKind::Flight {
         bail!(
             "{}: corrections are for flight to targets (--creature), not a planar --task",

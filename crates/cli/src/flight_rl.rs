@@ -12,11 +12,12 @@ use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
 use rl::correction::{CorrectionOptions, RoundSummary};
 use rl::dql::{
-    CaclaAdvantage, DqlOptions, EvalSummary, IterationRow, Learner, Method, Strategy,
+    Actor, CaclaAdvantage, DqlOptions, EvalSummary, IterationRow, Learner, Method, Strategy,
     evaluation_episodes,
 };
 use rl::env::{Env, TargetRegion, TaskKind};
 use rl::episode::Episode;
+use rl::mirror::{Side, SymmetricPolicy};
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, cross, write_png};
 use rl::trajopt::{self, TrajOptOptions};
@@ -229,6 +230,12 @@ pub struct TrainArgs {
     #[arg(long)]
     #[serde(default)]
     pub mirror: bool,
+    /// Flight: π made left–right symmetric by reflection in every flight, and every tuple
+    /// stored and fitted with its target on one side (`rl::mirror::SymmetricPolicy`): π
+    /// learns one side's turns for both. Kept in the run (`flight eval` flies it so).
+    #[arg(long)]
+    #[serde(default)]
+    pub symmetric: bool,
     /// Flight: a creature that rolls past 90° flies on (the thesis' upside-down stunt flight,
     /// §5.3.4, charged only by Eq. 5.19's upright term); only a 15 m drop is a fall. Kept in
     /// the run, so `flight eval` judges alike. Default: rolling over is a fall.
@@ -317,8 +324,23 @@ pub struct EvalArgs {
     /// a cross in its flight's colour.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Flight: fly π made left–right symmetric by reflection (`rl::mirror::SymmetricPolicy`):
+    /// π's own actions while the target is on this side, their mirror images on the other.
+    /// `auto` picks the side that reaches more of --targets validation targets (the same
+    /// seed's second random stream, never the evaluation targets). A run trained with
+    /// --symmetric is flown symmetric (right) without this.
+    #[arg(long, value_enum)]
+    pub symmetric: Option<SymmetricChoice>,
     #[arg(long)]
     pub json: bool,
+}
+
+/// `flight eval --symmetric`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SymmetricChoice {
+    Left,
+    Right,
+    Auto,
 }
 
 /// Arguments of `choreo flight compare`.
@@ -870,6 +892,9 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             }
             rl::mirror::Mirror::of(&env).map_err(|e| anyhow::anyhow!("--{e}"))?;
         }
+        if args.symmetric && opts.mirror {
+            bail!("--symmetric: π is symmetric already; --mirror would only repeat its tuples");
+        }
         if args.corrections > 0 && args.init_targets == 0 {
             bail!("--corrections: corrects the policy fitted to --init-targets; pass that too");
         }
@@ -885,6 +910,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("{}: cannot create", args.out.display()))?;
         let mut l = Learner::new(&env, method, opts, args.seed)?;
+        l.symmetric = symmetric_policy(&env, args)?;
         if env.kind == TaskKind::Flight && args.init_generations > 0 {
             let goal = trajopt::straight_goal(&env, 20.0);
             let topts = TrajOptOptions {
@@ -925,6 +951,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         (args.clone(), l)
     };
     let env = train_env(&cfg)?;
+    learner.symmetric = symmetric_policy(&env, &cfg)?;
     let t0 = Instant::now();
     let limit = cfg.budget_minutes.map(|m| m * 60.0);
     let total = learner.opts.max_episodes.unwrap_or(0);
@@ -1105,6 +1132,22 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     write_json(&args.out.join("initial_targets.json"), &report)
 }
 
+/// The symmetric policy of a `--symmetric` run (π's side: right), checked to have one.
+pub(crate) fn symmetric_policy(
+    env: &Env,
+    args: &TrainArgs,
+) -> anyhow::Result<Option<SymmetricPolicy>> {
+    if !args.symmetric {
+        return Ok(None);
+    }
+    if env.kind != TaskKind::Flight || env.obstacles.is_some() {
+        bail!("--symmetric: only for flight to targets without obstacles");
+    }
+    let sym =
+        SymmetricPolicy::new(env, Side::Right).map_err(|e| anyhow::anyhow!("--symmetric: {e}"))?;
+    Ok(Some(sym))
+}
+
 /// The optimizer of `--init-targets` (and of the corrections): CMA-ES over
 /// `--init-target-holds` offsets held in turn, `--init-target-generations` × 8.
 pub(crate) fn target_trajopt_options(env: &Env, args: &TrainArgs) -> TrajOptOptions {
@@ -1151,6 +1194,15 @@ pub(crate) fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// What `flight eval --symmetric` flew.
+#[derive(Serialize)]
+struct SymmetryReport {
+    side: Side,
+    /// With `auto`: the validation targets' success rates flown left and right.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    validation_success: Option<[f64; 2]>,
+}
+
 #[derive(Serialize)]
 struct EvalReport {
     targets: usize,
@@ -1162,6 +1214,8 @@ struct EvalReport {
     /// Flight: indices (in draw order) of the targets not reached within the radius.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     missed_targets: Vec<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    symmetric: Option<SymmetryReport>,
 }
 
 /// `choreo flight eval`.
@@ -1173,7 +1227,16 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let goals: Vec<Vector3<f64>> = (0..args.targets)
         .map(|_| env.sample_goal(&mut rng))
         .collect();
-    let episodes = evaluation_episodes(&l.policy, &env, &goals);
+    // A --symmetric run is flown as it was trained, unless a side is asked for.
+    let symmetry = match args.symmetric {
+        None => symmetric_policy(&env, &cfg)?.map(|sym| (sym, None)),
+        Some(choice) => Some(symmetric_side(&l.policy, &env, args, choice)?),
+    };
+    let actor = Actor {
+        policy: &l.policy,
+        symmetric: symmetry.as_ref().map(|(sym, _)| sym),
+    };
+    let episodes = evaluation_episodes(actor, &env, &goals);
     let s = EvalSummary::of(&episodes, args.radius, env.kind == TaskKind::Flight);
     if let Some(path) = &args.plot {
         write_png(path, &flights_from_above(&goals, &episodes, args.radius))
@@ -1194,6 +1257,10 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         } else {
             Vec::new()
         },
+        symmetric: symmetry.map(|(sym, validation_success)| SymmetryReport {
+            side: sym.side,
+            validation_success,
+        }),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
@@ -1208,6 +1275,44 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The symmetric policy of `--symmetric`; with `auto`, the side whose flights reach more of
+/// `args.targets` validation targets (success rates left and right).
+fn symmetric_side(
+    policy: &Mlp,
+    env: &Env,
+    args: &EvalArgs,
+    choice: SymmetricChoice,
+) -> anyhow::Result<(SymmetricPolicy, Option<[f64; 2]>)> {
+    if env.kind != TaskKind::Flight || env.obstacles.is_some() {
+        bail!("--symmetric: only for flight to targets without obstacles");
+    }
+    let of =
+        |side| SymmetricPolicy::new(env, side).map_err(|e| anyhow::anyhow!("--symmetric: {e}"));
+    match choice {
+        SymmetricChoice::Left => Ok((of(Side::Left)?, None)),
+        SymmetricChoice::Right => Ok((of(Side::Right)?, None)),
+        SymmetricChoice::Auto => {
+            let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+            rng.set_stream(1);
+            let goals: Vec<Vector3<f64>> = (0..args.targets)
+                .map(|_| env.sample_goal(&mut rng))
+                .collect();
+            let rate = |sym: &SymmetricPolicy| {
+                let actor = Actor {
+                    policy,
+                    symmetric: Some(sym),
+                };
+                let episodes = evaluation_episodes(actor, env, &goals);
+                EvalSummary::of(&episodes, args.radius, true).success_rate
+            };
+            let (left, right) = (of(Side::Left)?, of(Side::Right)?);
+            let rates = [rate(&left), rate(&right)];
+            let best = if rates[1] > rates[0] { right } else { left };
+            Ok((best, Some(rates)))
+        }
+    }
 }
 
 /// Top view (x, z) of evaluation flights: each root path and a cross on its target, coloured

@@ -649,6 +649,135 @@ fn flight_correct_adds_the_continuations_to_a_trained_run() {
     );
 }
 
+/// `flight eval --symmetric`: π made left–right symmetric by reflection; `auto` picks its side
+/// on validation targets; creatures without a mirror image are refused.
+#[test]
+fn symmetric_evaluation_picks_a_side_on_validation_targets() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let mut args = TWO_INIT_TARGETS.to_vec();
+    args.extend(["--horizon", "6", "--target-region", "4,12,0.6,-2,2"]);
+    let t = train_creature("dragon_light", "energetic", &run, &args);
+    assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
+    let rs = run.to_str().unwrap();
+    let eval = |extra: &[&str]| {
+        let mut a = vec!["flight", "eval", rs, "--targets", "6", "--json"];
+        a.extend(extra);
+        ok(&a)
+    };
+    let auto = eval(&["--symmetric", "auto"]);
+    let rates: Vec<f64> = auto["symmetric"]["validation_success"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(rates.len(), 2);
+    let side = if rates[1] > rates[0] { "right" } else { "left" };
+    assert_eq!(auto["symmetric"]["side"], side, "{auto}");
+    // The chosen side flown explicitly is the same evaluation, without the validation.
+    let mut fixed = eval(&["--symmetric", side]);
+    assert!(
+        fixed["symmetric"].get("validation_success").is_none(),
+        "{fixed}"
+    );
+    fixed["symmetric"] = auto["symmetric"].clone();
+    assert_eq!(fixed, auto);
+    assert!(eval(&[]).get("symmetric").is_none());
+
+    let spore = out.path().join("spore");
+    train_spore_ok(&spore, &["--episodes", "0", "--horizon", "3"]);
+    let refused = choreo(&[
+        "flight",
+        "eval",
+        spore.to_str().unwrap(),
+        "--symmetric",
+        "left",
+    ]);
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("--symmetric") && err.contains("mirror"),
+        "{err}"
+    );
+}
+
+/// `flight train --symmetric`: kept in the run, flown by `flight eval`, resumed identically;
+/// refused with --mirror and for a creature without a mirror image.
+#[test]
+fn symmetric_runs_fly_symmetric_and_resume_identically() {
+    let out = tempfile::tempdir().unwrap();
+    let args = |episodes: &'static str| {
+        let mut a = TWO_INIT_TARGETS[..4].to_vec();
+        a.extend([
+            "--horizon",
+            "6",
+            "--target-region",
+            "4,12,0.6,-2,2",
+            "--imitate-success",
+            "--symmetric",
+            "--critic-warmup",
+            "0",
+            "--episodes",
+            episodes,
+            "--seed",
+            "3",
+        ]);
+        a
+    };
+    let whole = out.path().join("whole");
+    let t = train_creature("dragon_light", "energetic", &whole, &args("6"));
+    assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
+    let cut = out.path().join("cut");
+    let t = train_creature("dragon_light", "energetic", &cut, &args("3"));
+    assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
+    ok(&[
+        "flight",
+        "train",
+        "--out",
+        cut.to_str().unwrap(),
+        "--resume",
+        "--episodes",
+        "6",
+        "--json",
+    ]);
+    let bytes = |d: &std::path::Path| std::fs::read(d.join("checkpoint.bin")).unwrap();
+    assert!(
+        bytes(&whole) == bytes(&cut),
+        "a resumed symmetric run ends as the whole one"
+    );
+    let e = ok(&[
+        "flight",
+        "eval",
+        whole.to_str().unwrap(),
+        "--targets",
+        "4",
+        "--json",
+    ]);
+    assert_eq!(e["symmetric"]["side"], "right", "{e}");
+
+    let mut with_mirror = args("0");
+    with_mirror.push("--mirror");
+    let m = train_creature(
+        "dragon_light",
+        "energetic",
+        &out.path().join("m"),
+        &with_mirror,
+    );
+    assert!(!m.status.success());
+    assert!(String::from_utf8_lossy(&m.stderr).contains("--symmetric"));
+    let spore = train_spore(
+        &out.path().join("spore"),
+        &["--episodes", "0", "--horizon", "3", "--symmetric"],
+    );
+    assert!(!spore.status.success());
+    let err = String::from_utf8_lossy(&spore.stderr);
+    assert!(
+        err.contains("--symmetric") && err.contains("mirror"),
+        "{err}"
+    );
+}
+
 /// `--hindsight`: the hovering spore's optimized flights, relabelled with points of their own
 /// paths inside a region around the start, are fitted too.
 #[test]

@@ -7,10 +7,9 @@
 //! lies on an expert's path, so π never learns to recover once its own small errors have
 //! carried it off one.
 
-use crate::dql::evaluation_episodes;
+use crate::dql::{Actor, evaluation_episodes};
 use crate::env::Env;
 use crate::episode::Episode;
-use crate::mlp::Mlp;
 use crate::trajopt::{self, TrajOptOptions, TrajOptResult};
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -101,7 +100,7 @@ pub fn restart_steps(flight: &Episode, opts: &CorrectionOptions) -> Vec<usize> {
 /// order); `progress` gets the counts of restarts done, of those reached and of all restarts.
 pub fn correct(
     env: &Env,
-    policy: &Mlp,
+    policy: Actor,
     goals: &[Vector3<f64>],
     topts: &TrajOptOptions,
     opts: &CorrectionOptions,

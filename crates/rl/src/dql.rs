@@ -18,7 +18,7 @@
 use crate::env::{Env, TaskKind};
 use crate::episode::{self, Episode, Perturbation};
 use crate::hindsight;
-use crate::mirror::Mirror;
+use crate::mirror::{Mirror, SymmetricPolicy};
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
 use crate::replay::{Batch, ReplayMemory, Transition};
 use cma::{Cma, CmaOptions, StopOptions};
@@ -498,6 +498,12 @@ pub struct Learner {
     pub td_sq: f64,
     /// Tuples of the episodes that reached their targets ([`DqlOptions::imitate_success`]).
     pub successes: ReplayMemory,
+    /// π made left–right symmetric by reflection in every episode, and every tuple stored
+    /// and fitted in the canonical frame of [`SymmetricPolicy::canonical`] (its states with
+    /// the target on π's side), so that π learns one side's turns for both. A setting of the
+    /// run, not state: not in checkpoints; set again after [`crate::checkpoint::load`].
+    #[serde(skip)]
+    pub symmetric: Option<SymmetricPolicy>,
 }
 
 /// What [`Learner::add_imitation_extras`] added: tuple counts and the tuples.
@@ -566,7 +572,7 @@ pub fn evo_hold_steps(opts: &DqlOptions, env: &Env) -> usize {
 /// environment gives a failed episode.
 fn rollout(
     env: &mut Env,
-    policy: &Mlp,
+    actor: Actor,
     ws: &mut Workspace,
     goal: Vector3<f64>,
     offsets: Option<&[f32]>,
@@ -578,8 +584,34 @@ fn rollout(
         noise,
         hold,
     };
-    let actor = |_: usize, _: &Env, s: &[f32]| policy_actions(policy, s, 1, ws);
-    episode::run(env, goal, actor, perturbation).unwrap_or_else(|_| Episode::failed())
+    let act = |_: usize, _: &Env, s: &[f32]| actor.act(s, ws);
+    episode::run(env, goal, act, perturbation).unwrap_or_else(|_| Episode::failed())
+}
+
+/// What acts in an episode: π, or π made left–right symmetric by reflection
+/// ([`SymmetricPolicy`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Actor<'a> {
+    pub policy: &'a Mlp,
+    pub symmetric: Option<&'a SymmetricPolicy>,
+}
+
+impl<'a> Actor<'a> {
+    /// π's own actions.
+    pub fn plain(policy: &'a Mlp) -> Actor<'a> {
+        Actor {
+            policy,
+            symmetric: None,
+        }
+    }
+
+    /// The action of one observation.
+    pub fn act(&self, s: &[f32], ws: &mut Workspace) -> Result<Vec<f32>, MlpError> {
+        match self.symmetric {
+            Some(sym) => sym.action(self.policy, s, ws),
+            None => policy_actions(self.policy, s, 1, ws),
+        }
+    }
 }
 
 /// Sets the weights and biases of the last stage to zero (the network then outputs 0).
@@ -653,6 +685,7 @@ impl Learner {
             eval_goals,
             td_sq: 0.0,
             opts,
+            symmetric: None,
         })
     }
 
@@ -679,11 +712,16 @@ impl Learner {
         }
     }
 
-    /// `t` with its reward as the memories store it (× [`DqlOptions::reward_scale`]).
+    /// `t` as the memories store it: reward × [`DqlOptions::reward_scale`], and in the
+    /// canonical frame of [`Learner::symmetric`].
     fn scaled(&self, t: &Transition) -> Transition {
+        let t = match &self.symmetric {
+            Some(sym) => sym.canonical(t),
+            None => t.clone(),
+        };
         Transition {
             r: t.r * self.opts.reward_scale,
-            ..t.clone()
+            ..t
         }
     }
 
@@ -731,6 +769,10 @@ impl Learner {
         if tuples.is_empty() {
             return Ok(());
         }
+        let tuples: std::borrow::Cow<[Transition]> = match &self.symmetric {
+            Some(sym) => tuples.iter().map(|t| sym.canonical(t)).collect(),
+            None => tuples.into(),
+        };
         let bounded = is_bounded(&self.policy);
         let batch = self.opts.batch.max(1);
         let mut order: Vec<usize> = (0..tuples.len()).collect();
@@ -809,13 +851,13 @@ impl Learner {
         let mut simulated = Vec::new();
         let episodes = match strategy {
             Strategy::Exploitation => {
-                vec![rollout(&mut e, &self.policy, &mut ws, goal, None, None, 1)]
+                vec![rollout(&mut e, self.actor(), &mut ws, goal, None, None, 1)]
             }
             Strategy::RandomExploration => {
                 let sigma = self.opts.explore_sigma;
                 vec![rollout(
                     &mut e,
-                    &self.policy,
+                    self.actor(),
                     &mut ws,
                     goal,
                     None,
@@ -926,7 +968,7 @@ impl Learner {
             return Vec::new();
         };
         let mut all: Vec<Episode> = Vec::new();
-        let policy = &self.policy;
+        let actor = self.actor();
         for _ in 0..self.opts.evo_generations {
             let pop: Vec<Vec<f32>> = es
                 .ask()
@@ -937,7 +979,7 @@ impl Learner {
                 .par_iter()
                 .map_init(
                     || (env.clone(), Workspace::default()),
-                    |(e, ws), off| rollout(e, policy, ws, goal, Some(off), None, hold),
+                    |(e, ws), off| rollout(e, actor, ws, goal, Some(off), None, hold),
                 )
                 .collect();
             let fit: Vec<f64> = eps.iter().map(|e| -e.ret).collect();
@@ -1115,7 +1157,16 @@ impl Learner {
             .iter()
             .map(|g| Vector3::new(g[0], g[1], g[2]))
             .collect();
-        evaluate_policy(&self.policy, env, &goals, success_radius)
+        let episodes = evaluation_episodes(self.actor(), env, &goals);
+        EvalSummary::of(&episodes, success_radius, env.kind == TaskKind::Flight)
+    }
+
+    /// π as it acts in this run: made symmetric by reflection with [`Learner::symmetric`].
+    pub fn actor(&self) -> Actor<'_> {
+        Actor {
+            policy: &self.policy,
+            symmetric: self.symmetric.as_ref(),
+        }
     }
 }
 
@@ -1126,18 +1177,18 @@ pub fn evaluate_policy(
     goals: &[Vector3<f64>],
     success_radius: f64,
 ) -> EvalSummary {
-    let episodes = evaluation_episodes(policy, env, goals);
+    let episodes = evaluation_episodes(Actor::plain(policy), env, goals);
     EvalSummary::of(&episodes, success_radius, env.kind == TaskKind::Flight)
 }
 
-/// The greedy episodes of `policy` to each of `goals`, in order (what [`evaluate_policy`]
+/// The greedy episodes of `actor` to each of `goals`, in order (what [`evaluate_policy`]
 /// summarizes).
-pub fn evaluation_episodes(policy: &Mlp, env: &Env, goals: &[Vector3<f64>]) -> Vec<Episode> {
+pub fn evaluation_episodes(actor: Actor, env: &Env, goals: &[Vector3<f64>]) -> Vec<Episode> {
     goals
         .par_iter()
         .map_init(
             || (env.clone(), Workspace::default()),
-            |(e, ws), g| rollout(e, policy, ws, *g, None, None, 1),
+            |(e, ws), g| rollout(e, actor, ws, *g, None, None, 1),
         )
         .collect()
 }
@@ -1390,7 +1441,7 @@ mod tests {
         let goal = env.sample_goal(&mut rng);
         let own = rollout(
             &mut env.clone(),
-            &before.policy,
+            before.actor(),
             &mut Workspace::default(),
             goal,
             None,
@@ -1577,6 +1628,64 @@ mod tests {
         let mut twice = fit();
         twice.fit_policy(&tuples, 60).unwrap();
         assert_ne!(twice.policy.params, l.policy.params);
+    }
+
+    /// A symmetric learner stores every tuple with its states' targets on π's side (right),
+    /// reflecting a state's action with it, and fits π to the same canonical tuples.
+    #[test]
+    fn a_symmetric_learner_stores_and_fits_every_state_on_its_side() {
+        let env = crate::env::tests::flight_env("dragon_light", "energetic", 8);
+        let d = env.dims();
+        let (ns, na, z) = (d.dynamic + d.task, d.action, d.dynamic + 2);
+        let opts = DqlOptions {
+            imitate_success: true,
+            ..DqlOptions::default()
+        };
+        let sym = SymmetricPolicy::new(&env, crate::mirror::Side::Right).unwrap();
+        let mut l = Learner::new(&env, Method::EvoCacla, opts.clone(), 1).unwrap();
+        l.symmetric = Some(sym.clone());
+        // A flight to a target on the left, lopsided actions.
+        let goal = env.start() + Vector3::new(16.0, 0.0, -6.0);
+        let actions: Vec<f32> = (0..8 * na).map(|i| 0.05 * (i % 7) as f32 - 0.1).collect();
+        let flight = episode::open_loop(&mut env.clone(), goal, &actions);
+        assert!(flight.transitions.len() >= 4);
+        assert!(
+            sym.reflects(&flight.transitions[0].s),
+            "the target starts on the left"
+        );
+        l.add_experience(&flight.transitions, true);
+        assert_eq!(l.successes.len(), flight.transitions.len());
+        let mut b = Batch::default();
+        l.successes
+            .sample(64, &mut ChaCha8Rng::seed_from_u64(2), &mut b);
+        for i in 0..b.len {
+            assert!(b.s[i * ns + z] >= 0.0 && b.s2[i * ns + z] >= 0.0, "row {i}");
+        }
+        let first = sym.canonical(&flight.transitions[0]);
+        assert_eq!(first.s, sym.mirror.observation(&flight.transitions[0].s));
+        assert_eq!(first.a, sym.mirror.action(&flight.transitions[0].a));
+        // Its fit is the plain learner's fit to the canonical tuples.
+        l.fit_policy(&flight.transitions, 5).unwrap();
+        let mut plain = Learner::new(&env, Method::EvoCacla, opts, 1).unwrap();
+        let canonical: Vec<Transition> = flight
+            .transitions
+            .iter()
+            .map(|t| sym.canonical(t))
+            .collect();
+        plain.fit_policy(&canonical, 5).unwrap();
+        assert_eq!(l.policy.params, plain.policy.params);
+        // And it flies symmetric: its evaluation is the symmetric actor's.
+        let goals = [goal];
+        let own = evaluation_episodes(l.actor(), &env, &goals);
+        let by_hand = evaluation_episodes(
+            Actor {
+                policy: &plain.policy,
+                symmetric: Some(&sym),
+            },
+            &env,
+            &goals,
+        );
+        assert_eq!(own[0].transitions, by_hand[0].transitions);
     }
 
     /// Imitating the memory of successes: memory length / batch minibatches per pass, none

@@ -192,6 +192,96 @@ impl Mirror {
     }
 }
 
+/// A side of the root frame (x forward, y up): right is +z.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    Left,
+    Right,
+}
+
+impl Side {
+    fn sign(self) -> f32 {
+        match self {
+            Side::Left => -1.0,
+            Side::Right => 1.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+}
+
+/// A left–right symmetric policy made from π by reflection (Yu, Turk & Liu 2018 build
+/// symmetry into their locomotion policies): while the target lies on `side` of the root frame
+/// (or straight ahead), π's own action; on the other side, the mirror image of π's action in the
+/// mirrored state. Every turn is then flown the way π flies it toward `side`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SymmetricPolicy {
+    pub mirror: Mirror,
+    pub side: Side,
+    /// Index of the target's root-frame z in the observation.
+    target_z: usize,
+}
+
+impl SymmetricPolicy {
+    pub fn new(env: &Env, side: Side) -> Result<SymmetricPolicy, MirrorError> {
+        Ok(SymmetricPolicy {
+            mirror: Mirror::of(env)?,
+            side,
+            target_z: env.dims().dynamic + 2,
+        })
+    }
+
+    /// Whether observation `s` is flown by reflection (its target on the other side).
+    pub fn reflects(&self, s: &[f32]) -> bool {
+        s.get(self.target_z)
+            .is_some_and(|z| z * self.side.sign() < 0.0)
+    }
+
+    /// `t` in the canonical frame, every state with its target on π's side: state and action
+    /// reflected when the state's target is on the other side, the next state when its own
+    /// is (the rewards, and so the values, are symmetric).
+    pub fn canonical(&self, t: &Transition) -> Transition {
+        let (s, a) = if self.reflects(&t.s) {
+            (self.mirror.observation(&t.s), self.mirror.action(&t.a))
+        } else {
+            (t.s.clone(), t.a.clone())
+        };
+        let s2 = if self.reflects(&t.s2) {
+            self.mirror.observation(&t.s2)
+        } else {
+            t.s2.clone()
+        };
+        Transition {
+            s,
+            a,
+            r: t.r,
+            s2,
+            done: t.done,
+        }
+    }
+
+    /// The action of one observation `s`.
+    pub fn action(
+        &self,
+        policy: &crate::mlp::Mlp,
+        s: &[f32],
+        ws: &mut crate::mlp::Workspace,
+    ) -> Result<Vec<f32>, crate::mlp::MlpError> {
+        if self.reflects(s) {
+            let a = crate::dql::policy_actions(policy, &self.mirror.observation(s), 1, ws)?;
+            Ok(self.mirror.action(&a))
+        } else {
+            crate::dql::policy_actions(policy, s, 1, ws)
+        }
+    }
+}
+
 /// The reflection of world point `p` about the vertical plane through `start` along x.
 pub fn reflect_point(start: &Vector3<f64>, p: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(p.x, p.y, 2.0 * start.z - p.z)
@@ -242,6 +332,69 @@ mod tests {
                 assert!((u - v).abs() < 1e-3, "step {t}, state {i}: {u} against {v}");
             }
             assert!((x.r - y.r).abs() <= 1e-3 * x.r.abs().max(1.0), "step {t}");
+        }
+    }
+
+    /// The symmetric policy is π on its side and π's mirror image on the other, so its flight
+    /// to a target's reflection is the reflection of its flight to the target, whatever π.
+    #[test]
+    fn a_symmetric_policy_flies_mirror_images_to_mirrored_targets() {
+        let env = dragon(8);
+        let (spec, _) = crate::dql::network_specs(&env, 32);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let policy = crate::mlp::Mlp::new(&spec, &mut rng).unwrap();
+        let mut ws = crate::mlp::Workspace::default();
+        for side in [Side::Left, Side::Right] {
+            let sym = SymmetricPolicy::new(&env, side).unwrap();
+            let goal = env.start() + Vector3::new(18.0, 1.0, 7.0);
+            let flights: Vec<_> = [goal, reflect_point(&env.start(), &goal)]
+                .iter()
+                .map(|g| {
+                    let actor = crate::dql::Actor {
+                        policy: &policy,
+                        symmetric: Some(&sym),
+                    };
+                    crate::dql::evaluation_episodes(actor, &env, std::slice::from_ref(g)).remove(0)
+                })
+                .collect();
+            let (a, b) = (&flights[0], &flights[1]);
+            assert_eq!(a.transitions.len(), b.transitions.len(), "{side:?}");
+            assert!(
+                a.transitions.len() >= 4,
+                "{side:?}: {} steps",
+                a.transitions.len()
+            );
+            let mut own = 0;
+            for (t, (x, y)) in a.transitions.iter().zip(&b.transitions).enumerate() {
+                let m = sym.mirror.transition(x);
+                for (u, v) in m.s.iter().zip(&y.s).chain(m.a.iter().zip(&y.a)) {
+                    assert!((u - v).abs() < 1e-3, "{side:?}, step {t}: {u} against {v}");
+                }
+                // On its side the action is π's own, on the other the mirror image.
+                let pi = crate::dql::policy_actions(&policy, &x.s, 1, &mut ws).unwrap();
+                let expected = if sym.reflects(&x.s) {
+                    let m = crate::dql::policy_actions(
+                        &policy,
+                        &sym.mirror.observation(&x.s),
+                        1,
+                        &mut ws,
+                    )
+                    .unwrap();
+                    sym.mirror.action(&m)
+                } else {
+                    own += 1;
+                    pi.clone()
+                };
+                let clipped: Vec<f32> = expected
+                    .iter()
+                    .map(|v| v.clamp(-crate::env::ACTION_BOUND, crate::env::ACTION_BOUND))
+                    .collect();
+                assert_eq!(x.a, clipped, "{side:?}, step {t}");
+            }
+            // The target starts at +z, on the right: π's own action first there, a reflected
+            // one on the left.
+            assert_eq!(sym.reflects(&a.transitions[0].s), side == Side::Left);
+            assert!(own > 0, "{side:?}");
         }
     }
 
