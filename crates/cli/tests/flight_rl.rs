@@ -1,7 +1,7 @@
 //! End-to-end runs of `choreo flight optimize | train | eval | compare` and `choreo bench mlp`.
 
 mod common;
-use common::choreo;
+use common::{choreo, fails_with};
 
 use serde_json::Value;
 use std::path::PathBuf;
@@ -631,22 +631,21 @@ fn flight_correct_adds_the_continuations_to_a_trained_run() {
     assert_eq!(resumed["episodes"], 1);
     assert!(resumed["steps"].as_u64().unwrap() > again["steps"].as_u64().unwrap());
 
-    let zero = choreo(&["flight", "correct", run.to_str().unwrap(), "--weight", "0"]);
-    assert!(!zero.status.success());
-    assert!(String::from_utf8_lossy(&zero.stderr).contains("--weight"));
+    fails_with(
+        &["flight", "correct", run.to_str().unwrap(), "--weight", "0"],
+        "--weight",
+    );
     // Without --imitate-success π would never learn them.
     let plain = out.path().join("plain");
     let mut args = TWO_INIT_TARGETS.to_vec();
     args.extend(["--horizon", "4"]);
     let t = train_creature("dragon_light", "energetic", &plain, &args);
     assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
-    let refused = choreo(&["flight", "correct", plain.to_str().unwrap()]);
-    assert!(!refused.status.success());
-    let err = String::from_utf8_lossy(&refused.stderr);
-    assert!(
-        err.contains("--imitate-success") && err.contains("plain"),
-        "{err}"
+    let err = fails_with(
+        &["flight", "correct", plain.to_str().unwrap()],
+        "--imitate-success",
     );
+    assert!(err.contains("plain"), "{err}");
 }
 
 /// `flight eval --symmetric`: π made left–right symmetric by reflection; `auto` picks its side
@@ -687,19 +686,17 @@ fn symmetric_evaluation_picks_a_side_on_validation_targets() {
 
     let spore = out.path().join("spore");
     train_spore_ok(&spore, &["--episodes", "0", "--horizon", "3"]);
-    let refused = choreo(&[
-        "flight",
-        "eval",
-        spore.to_str().unwrap(),
+    let err = fails_with(
+        &[
+            "flight",
+            "eval",
+            spore.to_str().unwrap(),
+            "--symmetric",
+            "left",
+        ],
         "--symmetric",
-        "left",
-    ]);
-    assert!(!refused.status.success());
-    let err = String::from_utf8_lossy(&refused.stderr);
-    assert!(
-        err.contains("--symmetric") && err.contains("mirror"),
-        "{err}"
     );
+    assert!(err.contains("mirror"), "{err}");
 }
 
 /// `flight train --symmetric`: kept in the run, flown by `flight eval`, resumed identically;
