@@ -723,10 +723,10 @@ fn symmetric_runs_fly_symmetric_and_resume_identically() {
         a
     };
     let whole = out.path().join("whole");
-    let t = train_creature("dragon_light", "energetic", &whole, &args("6"));
+    let t = train_creature("dragon_light", "energetic", &whole, &args("12"));
     assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
     let cut = out.path().join("cut");
-    let t = train_creature("dragon_light", "energetic", &cut, &args("3"));
+    let t = train_creature("dragon_light", "energetic", &cut, &args("4"));
     assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
     ok(&[
         "flight",
@@ -735,7 +735,7 @@ fn symmetric_runs_fly_symmetric_and_resume_identically() {
         cut.to_str().unwrap(),
         "--resume",
         "--episodes",
-        "6",
+        "12",
         "--json",
     ]);
     let bytes = |d: &std::path::Path| std::fs::read(d.join("checkpoint.bin")).unwrap();
