@@ -1140,12 +1140,15 @@ pub(crate) fn symmetric_policy(
     if !args.symmetric {
         return Ok(None);
     }
+    Ok(Some(symmetric_on(env, Side::Right)?))
+}
+
+/// The symmetric policy of `env` with π's `side`, or why `--symmetric` cannot have one.
+fn symmetric_on(env: &Env, side: Side) -> anyhow::Result<SymmetricPolicy> {
     if env.kind != TaskKind::Flight || env.obstacles.is_some() {
         bail!("--symmetric: only for flight to targets without obstacles");
     }
-    let sym =
-        SymmetricPolicy::new(env, Side::Right).map_err(|e| anyhow::anyhow!("--symmetric: {e}"))?;
-    Ok(Some(sym))
+    SymmetricPolicy::new(env, side).map_err(|e| anyhow::anyhow!("--symmetric: {e}"))
 }
 
 /// The optimizer of `--init-targets` (and of the corrections): CMA-ES over
@@ -1285,11 +1288,7 @@ fn symmetric_side(
     args: &EvalArgs,
     choice: SymmetricChoice,
 ) -> anyhow::Result<(SymmetricPolicy, Option<[f64; 2]>)> {
-    if env.kind != TaskKind::Flight || env.obstacles.is_some() {
-        bail!("--symmetric: only for flight to targets without obstacles");
-    }
-    let of =
-        |side| SymmetricPolicy::new(env, side).map_err(|e| anyhow::anyhow!("--symmetric: {e}"));
+    let of = |side| symmetric_on(env, side);
     match choice {
         SymmetricChoice::Left => Ok((of(Side::Left)?, None)),
         SymmetricChoice::Right => Ok((of(Side::Right)?, None)),

@@ -9,45 +9,12 @@
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
-use rl::dql::policy_actions;
+use rl::dql::{Actor, evaluation_episodes};
 use rl::env::Env;
-use rl::episode::{self, Episode, Perturbation};
-use rl::mirror::Mirror;
-use rl::mlp::{Mlp, Workspace};
+use rl::episode::Episode;
+use rl::mirror::{Side, SymmetricPolicy};
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
-
-/// Which actions π gives.
-#[derive(Clone, Copy, Debug)]
-enum Mode {
-    /// π as trained.
-    Plain,
-    /// π for targets on the side of this sign of the root-frame z (and ahead, z = 0); the
-    /// mirror image of π's action in the mirrored state for the others.
-    Canonical(f32),
-}
-
-fn fly(env: &Env, policy: &Mlp, mirror: &Mirror, goal: Vector3<f64>, mode: Mode) -> Episode {
-    let mut e = env.clone();
-    let mut ws = Workspace::default();
-    let target_z = env.dims().dynamic + 2;
-    let actor = |_: usize, _: &Env, s: &[f32]| -> Result<Vec<f32>, rl::mlp::MlpError> {
-        match mode {
-            Mode::Canonical(side) if s.get(target_z).is_some_and(|z| z * side < 0.0) => {
-                let a = policy_actions(policy, &mirror.observation(s), 1, &mut ws)?;
-                Ok(mirror.action(&a))
-            }
-            _ => policy_actions(policy, s, 1, &mut ws),
-        }
-    };
-    let none = Perturbation {
-        offsets: None,
-        noise: None,
-        hold: 1,
-    };
-    episode::run(&mut e, goal, actor, none).unwrap_or_else(|_| Episode::failed())
-}
 
 fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -64,15 +31,24 @@ fn main() -> Res<()> {
     let kf = flight_sim::Keyframes::load(&kf_path, &model)?;
     let env = Env::flight(model, &kf, steps);
     let learner = rl::checkpoint::load(std::path::Path::new(&arg(4)?))?;
-    let mirror = Mirror::of(&env)?;
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let goals: Vec<Vector3<f64>> = (0..100).map(|_| env.sample_goal(&mut rng)).collect();
     let start = env.start();
-    for mode in [Mode::Plain, Mode::Canonical(-1.0), Mode::Canonical(1.0)] {
-        let flights: Vec<Episode> = goals
-            .par_iter()
-            .map(|g| fly(&env, &learner.policy, &mirror, *g, mode))
-            .collect();
+    let symmetric = [
+        SymmetricPolicy::new(&env, Side::Left)?,
+        SymmetricPolicy::new(&env, Side::Right)?,
+    ];
+    let modes = [
+        ("π as trained", None),
+        ("symmetric, π's left", Some(&symmetric[0])),
+        ("symmetric, π's right", Some(&symmetric[1])),
+    ];
+    for (mode, sym) in modes {
+        let actor = Actor {
+            policy: &learner.policy,
+            symmetric: sym,
+        };
+        let flights = evaluation_episodes(actor, &env, &goals);
         let side = |sign: f64| {
             let on: Vec<&Episode> = (goals.iter().zip(&flights))
                 .filter(|(g, _)| (g.z - start.z) * sign > 0.0)
@@ -84,7 +60,7 @@ fn main() -> Res<()> {
         let ok = flights.iter().filter(|f| f.min_distance <= 2.0).count();
         let falls = flights.iter().filter(|f| f.fell).count();
         println!(
-            "{mode:?}: reached {ok}/100, falls {falls}; targets at z < 0: {}, z > 0: {}",
+            "{mode}: reached {ok}/100, falls {falls}; targets on the left (z < 0): {}, right: {}",
             side(-1.0),
             side(1.0)
         );
