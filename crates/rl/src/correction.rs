@@ -95,18 +95,18 @@ pub fn restart_steps(flight: &Episode, opts: &CorrectionOptions) -> Vec<usize> {
         .collect()
 }
 
-/// Flies `policy` to each of `goals` and optimizes, from the [`restart_steps`] of each miss,
+/// Flies `actor` to each of `goals` and optimizes, from the [`restart_steps`] of each miss,
 /// the rest of the flight to its goal (`topts`, seeds `topts.seed + i` over the restarts in
 /// order); `progress` gets the counts of restarts done, of those reached and of all restarts.
 pub fn correct(
     env: &Env,
-    policy: Actor,
+    actor: Actor,
     goals: &[Vector3<f64>],
     topts: &TrajOptOptions,
     opts: &CorrectionOptions,
     progress: impl Fn(usize, usize, usize) + Sync,
 ) -> Result<CorrectionRound, cma::CmaError> {
-    let flights = evaluation_episodes(policy, env, goals);
+    let flights = evaluation_episodes(actor, env, goals);
     let na = env.dims().action;
     let mut restarts: Vec<(Env, Vector3<f64>, Vec<f32>)> = Vec::new();
     for f in &flights {

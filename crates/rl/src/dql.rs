@@ -694,7 +694,7 @@ impl Learner {
     /// episode that reached its target.
     pub fn add_experience(&mut self, tuples: &[Transition], reached: bool) {
         for t in tuples {
-            let t = self.scaled(t);
+            let t = self.stored(t);
             self.replay.push(&t);
             if reached {
                 self.successes.push(&t);
@@ -702,19 +702,19 @@ impl Learner {
         }
     }
 
-    /// Puts tuples (rewards scaled as in [`Learner::add_experience`]) into the memory of
+    /// Puts tuples (stored as [`Learner::add_experience`] stores them) into the memory of
     /// successes only: hindsight successes ([`crate::hindsight`]), whose relabelled targets
     /// were never the episode's own, and mirror images ([`crate::mirror`]), never flown.
     pub fn add_successes(&mut self, tuples: &[Transition]) {
         for t in tuples {
-            let t = self.scaled(t);
+            let t = self.stored(t);
             self.successes.push(&t);
         }
     }
 
     /// `t` as the memories store it: reward × [`DqlOptions::reward_scale`], and in the
     /// canonical frame of [`Learner::symmetric`].
-    fn scaled(&self, t: &Transition) -> Transition {
+    fn stored(&self, t: &Transition) -> Transition {
         let t = match &self.symmetric {
             Some(sym) => sym.canonical(t),
             None => t.clone(),
@@ -1587,16 +1587,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let states = random_states(&mut rng, 200, ns, 1.0);
         // The demonstrated rule: every action component is 0.5 × the first state value.
-        let tuples: Vec<Transition> = states
-            .chunks(ns)
-            .map(|s| Transition {
-                s: s.to_vec(),
-                a: vec![0.5 * s[0]; na],
-                r: 0.0,
-                s2: s.to_vec(),
-                done: true,
-            })
-            .collect();
+        let tuples = demonstrations(&states, ns, na, |s| 0.5 * s[0]);
         let fit = || {
             let mut l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 9).unwrap();
             l.fit_policy(&tuples, 60).unwrap();
@@ -1605,14 +1596,7 @@ mod tests {
         let l = fit();
         assert_eq!(l.replay.len(), 0);
         assert_eq!(l.successes.len(), 0);
-        let mut ws = Workspace::default();
-        let a = policy_actions(&l.policy, &states, tuples.len(), &mut ws).unwrap();
-        let mse = a
-            .iter()
-            .zip(tuples.iter().flat_map(|t| t.a.iter()))
-            .map(|(x, y)| f64::from(x - y).powi(2))
-            .sum::<f64>()
-            / a.len() as f64;
+        let mse = imitation_mse(&l.policy, &states, &tuples);
         // The rule's own variance is 0.25 / 3 ≈ 0.083 per component.
         assert!(mse < 0.002, "{mse}");
         assert_eq!(fit().policy.params, l.policy.params);
@@ -1697,25 +1681,8 @@ mod tests {
         let (ns, na) = (d.dynamic + d.task, d.action);
         let mut rng = ChaCha8Rng::seed_from_u64(6);
         let states = random_states(&mut rng, 100, ns, 1.0);
-        let tuples: Vec<Transition> = states
-            .chunks(ns)
-            .map(|s| Transition {
-                s: s.to_vec(),
-                a: vec![-0.5 * s[1]; na],
-                r: 0.0,
-                s2: s.to_vec(),
-                done: true,
-            })
-            .collect();
-        let mse = |l: &Learner| {
-            let mut ws = Workspace::default();
-            let a = policy_actions(&l.policy, &states, tuples.len(), &mut ws).unwrap();
-            a.iter()
-                .zip(tuples.iter().flat_map(|t| t.a.iter()))
-                .map(|(x, y)| f64::from(x - y).powi(2))
-                .sum::<f64>()
-                / a.len() as f64
-        };
+        let tuples = demonstrations(&states, ns, na, |s| -0.5 * s[1]);
+        let mse = |l: &Learner| imitation_mse(&l.policy, &states, &tuples);
         let mut l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 2).unwrap();
         l.add_successes(&tuples[..20]);
         assert_eq!(
@@ -1734,6 +1701,37 @@ mod tests {
 
     fn swimmer() -> Env {
         Env::planar(TaskKind::Swimmer).unwrap()
+    }
+
+    /// One terminal tuple per state of `states` (rows of `ns`), every action component
+    /// `rule(state)`.
+    fn demonstrations(
+        states: &[f32],
+        ns: usize,
+        na: usize,
+        rule: impl Fn(&[f32]) -> f32,
+    ) -> Vec<Transition> {
+        states
+            .chunks(ns)
+            .map(|s| Transition {
+                s: s.to_vec(),
+                a: vec![rule(s); na],
+                r: 0.0,
+                s2: s.to_vec(),
+                done: true,
+            })
+            .collect()
+    }
+
+    /// Mean squared difference between π's actions on `states` and the tuples' actions.
+    fn imitation_mse(policy: &Mlp, states: &[f32], tuples: &[Transition]) -> f64 {
+        let mut ws = Workspace::default();
+        let a = policy_actions(policy, states, tuples.len(), &mut ws).unwrap();
+        a.iter()
+            .zip(tuples.iter().flat_map(|t| t.a.iter()))
+            .map(|(x, y)| f64::from(x - y).powi(2))
+            .sum::<f64>()
+            / a.len() as f64
     }
 
     fn random_states(rng: &mut ChaCha8Rng, n: usize, dim: usize, scale: f32) -> Vec<f32> {

@@ -207,13 +207,6 @@ impl Side {
             Side::Right => 1.0,
         }
     }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        }
-    }
 }
 
 /// A left–right symmetric policy made from π by reflection (Yu, Turk & Liu 2018 build
