@@ -162,6 +162,9 @@ struct CorrectReport {
     imitation_minibatches: usize,
     /// The run's simulated control steps afterwards (the rounds' counted in).
     steps: u64,
+    /// With model selection: the corrected π's validation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    validation: Option<rl::selection::SelectionRow>,
     seconds: f64,
 }
 
@@ -230,6 +233,8 @@ pub fn correct(args: &CorrectArgs) -> anyhow::Result<()> {
         },
     )?;
     l.steps += rounds_steps(&rounds, env.horizon);
+    // The corrected π competes with the kept one.
+    let validation = (l.selection.every > 0).then(|| l.select(&env));
     checkpoint::save(&ck, &l)?;
     crate::flight_rl::write_outputs(&args.run_dir, &l)?;
     let report = CorrectReport {
@@ -241,6 +246,7 @@ pub fn correct(args: &CorrectArgs) -> anyhow::Result<()> {
         successes_memory: l.successes.len(),
         imitation_minibatches: minibatches,
         steps: l.steps,
+        validation,
         seconds: t0.elapsed().as_secs_f64(),
     };
     let path = args.run_dir.join(format!(

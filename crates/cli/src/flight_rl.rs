@@ -20,6 +20,7 @@ use rl::episode::Episode;
 use rl::mirror::{Side, SymmetricPolicy};
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, cross, write_png};
+use rl::selection::{Flown, SelectionSettings};
 use rl::trajopt::{self, TrajOptOptions};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -155,9 +156,25 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 1)]
     #[serde(default = "default_correction_points")]
     pub correction_points: usize,
-    /// Stop after this many evaluations without improvement (0 = never).
+    /// Stop after this many evaluations without improvement (0 = never); with
+    /// --select-every, validations without a better π.
     #[arg(long, default_value_t = 0)]
     pub patience: u32,
+    /// Model selection (`rl::selection`): every this many episodes π flies --select-targets
+    /// validation tasks (drawn from the run's seed, never `flight eval`'s) and the best π so
+    /// far is kept; `flight eval` flies that one. With --resume, switches it on (or changes
+    /// it) for the continuation. Default: off.
+    #[arg(long)]
+    #[serde(default)]
+    pub select_every: Option<u64>,
+    #[arg(long, default_value_t = SelectionSettings::default().goals)]
+    #[serde(default = "default_select_targets")]
+    pub select_targets: usize,
+    /// Flight, with --select-every: also validate π flown symmetric with each side's actions,
+    /// and keep the best way with the best π (`flight eval` flies it so).
+    #[arg(long)]
+    #[serde(default)]
+    pub select_symmetric: bool,
     /// Flight: episodes in which only Q learns before π is updated.
     #[arg(long, default_value_t = 200)]
     #[serde(default)]
@@ -331,8 +348,20 @@ pub struct EvalArgs {
     /// --symmetric is flown symmetric (right) without this.
     #[arg(long, value_enum)]
     pub symmetric: Option<SymmetricChoice>,
+    /// Which π flies: the one model selection kept (a run trained with --select-every), or the
+    /// one the run ended with. Default: the kept one where there is one.
+    #[arg(long, value_enum)]
+    pub policy: Option<PolicyChoice>,
     #[arg(long)]
     pub json: bool,
+}
+
+/// `flight eval --policy`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyChoice {
+    Selected,
+    Final,
 }
 
 /// `flight eval --symmetric`.
@@ -778,7 +807,13 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             cfg.budget_steps = args.budget_steps;
             l.opts.max_steps = args.budget_steps;
         }
-        if args.episodes.is_some() || args.budget_steps.is_some() {
+        if let Some(every) = args.select_every {
+            cfg.select_every = Some(every);
+            cfg.select_targets = args.select_targets;
+            cfg.select_symmetric = args.select_symmetric;
+            l.selection = selection_settings(&cfg, &train_env(&cfg)?)?;
+        }
+        if args.episodes.is_some() || args.budget_steps.is_some() || args.select_every.is_some() {
             write_json(&args.out.join("config.json"), &cfg)?;
         }
         (cfg, l)
@@ -911,6 +946,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             .with_context(|| format!("{}: cannot create", args.out.display()))?;
         let mut l = Learner::new(&env, method, opts, args.seed)?;
         l.symmetric = symmetric_policy(&env, args)?;
+        l.selection = selection_settings(args, &env)?;
         if env.kind == TaskKind::Flight && args.init_generations > 0 {
             let goal = trajopt::straight_goal(&env, 20.0);
             let topts = TrajOptOptions {
@@ -1025,6 +1061,10 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn default_select_targets() -> usize {
+    SelectionSettings::default().goals
+}
+
 fn default_init_target_generations() -> usize {
     10
 }
@@ -1132,6 +1172,31 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     write_json(&args.out.join("initial_targets.json"), &report)
 }
 
+/// The model selection of `--select-every` / `--select-targets`.
+fn selection_settings(args: &TrainArgs, env: &Env) -> anyhow::Result<SelectionSettings> {
+    let every = args.select_every.unwrap_or(0);
+    if every > 0 && args.select_targets == 0 {
+        bail!("--select-targets: expected at least 1 validation task");
+    }
+    if args.select_symmetric && every == 0 {
+        bail!("--select-symmetric: a way to validate; pass --select-every too");
+    }
+    if args.select_symmetric && args.symmetric {
+        bail!("--select-symmetric: π of a --symmetric run flies symmetric already");
+    }
+    if args.select_symmetric && env.kind == TaskKind::Flight {
+        SymmetricPolicy::new(env, Side::Right)
+            .map_err(|e| anyhow::anyhow!("--select-symmetric: {e}"))?;
+    } else if args.select_symmetric {
+        bail!("--select-symmetric: only for flight to targets (--creature)");
+    }
+    Ok(SelectionSettings {
+        every,
+        goals: args.select_targets,
+        symmetric: args.select_symmetric,
+    })
+}
+
 /// The symmetric policy of a `--symmetric` run (π's side: right), checked to have one.
 pub(crate) fn symmetric_policy(
     env: &Env,
@@ -1194,6 +1259,48 @@ pub(crate) fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
     }];
     write_png(&dir.join("curve.png"), &series).map_err(anyhow::Error::msg)?;
     skeleton::atomic::write_atomic(&dir.join("policy.bin"), &l.policy.to_bytes())?;
+    if !l.selections.is_empty() {
+        write_selection(dir, l)?;
+    }
+    Ok(())
+}
+
+/// Model selection's outputs: `validation.csv` (one row per validation), `validation.png`
+/// (success rate against simulated steps) and the kept π as `selected_policy.bin`.
+fn write_selection(dir: &Path, l: &Learner) -> anyhow::Result<()> {
+    let mut csv = String::from("episode,steps,success_rate,mean_return,selected,flown\n");
+    let chosen = l.selected.as_ref().map(|b| b.row.episode);
+    for r in &l.selections {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            r.episode,
+            r.steps,
+            r.success_rate,
+            r.mean_return,
+            u8::from(chosen == Some(r.episode)),
+            r.flown.name()
+        ));
+    }
+    skeleton::atomic::write_atomic(&dir.join("validation.csv"), csv.as_bytes())?;
+    let mut series = vec![Series {
+        points: (l.selections.iter())
+            .map(|r| (r.steps as f64, 100.0 * r.success_rate))
+            .collect(),
+        color: PALETTE[0],
+        label: "validation success (%) vs steps".into(),
+    }];
+    if let Some(best) = &l.selected {
+        let x = best.row.steps as f64;
+        series.push(Series {
+            points: vec![(x, 0.0), (x, 100.0)],
+            color: PALETTE[1],
+            label: format!("kept: episode {}", best.row.episode),
+        });
+    }
+    write_png(&dir.join("validation.png"), &series).map_err(anyhow::Error::msg)?;
+    if let Some(policy) = l.selected_policy() {
+        skeleton::atomic::write_atomic(&dir.join("selected_policy.bin"), &policy.to_bytes())?;
+    }
     Ok(())
 }
 
@@ -1219,6 +1326,29 @@ struct EvalReport {
     missed_targets: Vec<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
     symmetric: Option<SymmetryReport>,
+    policy: PolicyChoice,
+    /// With the selected π: the validation that kept it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    selected: Option<rl::selection::SelectionRow>,
+}
+
+/// The π `flight eval` flies ([`EvalArgs::policy`]) and the validation that kept it.
+fn flown_policy(
+    l: &Learner,
+    choice: Option<PolicyChoice>,
+    run_dir: &Path,
+) -> anyhow::Result<(Mlp, PolicyChoice)> {
+    let selected = l.selected_policy();
+    match (choice, selected) {
+        (Some(PolicyChoice::Final), _) | (None, None) => {
+            Ok((l.policy.clone(), PolicyChoice::Final))
+        }
+        (_, Some(p)) => Ok((p, PolicyChoice::Selected)),
+        (Some(PolicyChoice::Selected), None) => bail!(
+            "--policy selected: {} was trained without model selection (--select-every)",
+            run_dir.display()
+        ),
+    }
 }
 
 /// `choreo flight eval`.
@@ -1230,13 +1360,19 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let goals: Vec<Vector3<f64>> = (0..args.targets)
         .map(|_| env.sample_goal(&mut rng))
         .collect();
-    // A --symmetric run is flown as it was trained, unless a side is asked for.
-    let symmetry = match args.symmetric {
-        None => symmetric_policy(&env, &cfg)?.map(|sym| (sym, None)),
-        Some(choice) => Some(symmetric_side(&l.policy, &env, args, choice)?),
+    let (policy, which) = flown_policy(&l, args.policy, &args.run_dir)?;
+    let selected = (which == PolicyChoice::Selected)
+        .then(|| l.selected.as_ref().map(|b| b.row))
+        .flatten();
+    // A --symmetric run is flown as it was trained, and a selected π the way it was kept,
+    // unless a side is asked for.
+    let symmetry = match (args.symmetric, selected.map(|r| r.flown)) {
+        (None, Some(Flown::Symmetric(side))) => Some((symmetric_on(&env, side)?, None)),
+        (None, _) => symmetric_policy(&env, &cfg)?.map(|sym| (sym, None)),
+        (Some(choice), _) => Some(symmetric_side(&policy, &env, args, choice)?),
     };
     let actor = Actor {
-        policy: &l.policy,
+        policy: &policy,
         symmetric: symmetry.as_ref().map(|(sym, _)| sym),
     };
     let episodes = evaluation_episodes(actor, &env, &goals);
@@ -1264,12 +1400,18 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
             side: sym.side,
             validation_success,
         }),
+        policy: which,
+        selected,
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
+        let flown = match &r.selected {
+            Some(b) => format!("; π kept at episode {}", b.episode),
+            None => String::new(),
+        };
         println!(
-            "{} targets: success {:.0}% (within {} m), mean final distance {:.2} m, falls {}",
+            "{} targets: success {:.0}% (within {} m), mean final distance {:.2} m, falls {}{flown}",
             r.targets,
             100.0 * r.success_rate,
             args.radius,

@@ -1042,3 +1042,166 @@ fn visuomotor_needs_a_run_trained_with_obstacles() {
         "{err}"
     );
 }
+
+#[test]
+fn model_selection_keeps_the_best_validated_policy_and_eval_flies_it() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let s = train_spore_ok(&run, &["--episodes", "4", "--horizon", "4", "--seed", "2"]);
+    assert_eq!(s["episodes"], 4);
+    let dir = run.to_str().unwrap();
+    assert!(
+        !run.join("validation.csv").exists(),
+        "no selection asked for"
+    );
+    fails_with(
+        &[
+            "flight",
+            "eval",
+            dir,
+            "--targets",
+            "2",
+            "--policy",
+            "selected",
+        ],
+        "without model selection",
+    );
+    // Switched on for the continuation: validations at episodes 6, 8 and 10.
+    ok(&[
+        "flight",
+        "train",
+        "--out",
+        dir,
+        "--resume",
+        "--episodes",
+        "10",
+        "--select-every",
+        "2",
+        "--select-targets",
+        "3",
+        "--json",
+    ]);
+    let csv = std::fs::read_to_string(run.join("validation.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').take(5).map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(
+        rows.iter().map(|r| r[0]).collect::<Vec<_>>(),
+        [6.0, 8.0, 10.0]
+    );
+    let kept: Vec<&Vec<f64>> = rows.iter().filter(|r| r[4] == 1.0).collect();
+    assert_eq!(kept.len(), 1, "{csv}");
+    let best = kept[0];
+    // More successes, then a higher mean return: nothing beats the kept one.
+    assert!(
+        rows.iter().all(|r| (r[2], r[3]) <= (best[2], best[3])),
+        "{csv}"
+    );
+    assert!(run.join("validation.png").exists() && run.join("selected_policy.bin").exists());
+    assert!(
+        csv.lines().skip(1).all(|l| l.ends_with(",as-trained")),
+        "{csv}"
+    );
+    let e = ok(&["flight", "eval", dir, "--targets", "2", "--json"]);
+    assert_eq!(e["policy"], "selected", "{e}");
+    assert_eq!(e["selected"]["episode"].as_f64(), Some(best[0]), "{e}");
+    let f = ok(&[
+        "flight",
+        "eval",
+        dir,
+        "--targets",
+        "2",
+        "--policy",
+        "final",
+        "--json",
+    ]);
+    assert_eq!(f["policy"], "final");
+    assert!(f.get("selected").is_none(), "{f}");
+    let text = std::fs::read_to_string(run.join("config.json")).unwrap();
+    let cfg: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(cfg["select_every"], 2, "kept in the run's settings");
+}
+
+#[test]
+fn symmetric_model_selection_flies_the_kept_way() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let mut args = TWO_INIT_TARGETS[..4].to_vec();
+    args.extend([
+        "--horizon",
+        "6",
+        "--target-region",
+        "4,12,0.6,-2,2",
+        "--imitate-success",
+        "--critic-warmup",
+        "0",
+        "--episodes",
+        "4",
+        "--seed",
+        "3",
+        "--select-every",
+        "2",
+        "--select-targets",
+        "4",
+        "--select-symmetric",
+    ]);
+    let t = train_creature("dragon_light", "energetic", &run, &args);
+    assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
+    let csv = std::fs::read_to_string(run.join("validation.csv")).unwrap();
+    let kept = csv
+        .lines()
+        .skip(1)
+        .find(|l| l.split(',').nth(4) == Some("1"))
+        .unwrap();
+    let flown = kept.rsplit(',').next().unwrap().to_string();
+    assert!(
+        ["as-trained", "symmetric-left", "symmetric-right"].contains(&flown.as_str()),
+        "{csv}"
+    );
+    let dir = run.to_str().unwrap();
+    let e = ok(&["flight", "eval", dir, "--targets", "3", "--json"]);
+    match flown.strip_prefix("symmetric-") {
+        Some(side) => {
+            assert_eq!(e["selected"]["flown"]["symmetric"], side, "{e}");
+            assert_eq!(e["symmetric"]["side"], side, "{e}");
+        }
+        None => {
+            assert_eq!(e["selected"]["flown"], "as-trained", "{e}");
+            assert!(e.get("symmetric").is_none(), "{e}");
+        }
+    }
+    // A side asked for overrides the kept way.
+    let l = ok(&[
+        "flight",
+        "eval",
+        dir,
+        "--targets",
+        "3",
+        "--symmetric",
+        "left",
+        "--json",
+    ]);
+    assert_eq!(l["symmetric"]["side"], "left");
+    // Only where π can be mirrored, and only with --select-every.
+    let spore = train_spore(
+        &out.path().join("spore"),
+        &[
+            "--episodes",
+            "0",
+            "--horizon",
+            "3",
+            "--select-every",
+            "1",
+            "--select-symmetric",
+        ],
+    );
+    assert!(!spore.status.success());
+    assert!(String::from_utf8_lossy(&spore.stderr).contains("--select-symmetric"));
+    let bare = train_spore(
+        &out.path().join("bare"),
+        &["--episodes", "0", "--horizon", "3", "--select-symmetric"],
+    );
+    assert!(String::from_utf8_lossy(&bare.stderr).contains("pass --select-every"));
+}

@@ -4,13 +4,15 @@
 
 use crate::dql::{Learner, Strategy};
 use crate::env::Env;
+use crate::selection::{SelectedPolicy, SelectionRow, SelectionSettings};
 use std::path::Path;
 
+/// Version 10: model selection (`Learner::selections`, `selected`, `DqlOptions::select_*`).
 /// Version 07: `Learner::iterations` (06 added `DqlOptions::cacla_advantage`, 05 `evo_hold`,
 /// 04 `soft_target_tau`).
 /// Postcard is not self-describing, so every layout change bumps the version and older files
 /// are refused by their header.
-const MAGIC: &[u8; 8] = b"CHRLCK09";
+const MAGIC: &[u8; 8] = b"CHRLCK10";
 
 /// Checkpoint errors, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -62,9 +64,29 @@ pub fn save(path: &Path, l: &Learner) -> Result<(), CheckpointError> {
     })
 }
 
-/// Decodes bytes written by [`encode`]; `file` names the source in errors.
+/// Version 09, which this build still reads: the layout without the model-selection fields,
+/// which come last in [`Learner`].
+const MAGIC_09: &[u8; 8] = b"CHRLCK09";
+
+/// Decodes bytes written by [`encode`], or by a version-09 build (read as a run without model
+/// selection); `file` names the source in errors.
 pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
-    let Some(body) = bytes.strip_prefix(MAGIC.as_slice()) else {
+    let upgraded;
+    let body = if let Some(body) = bytes.strip_prefix(MAGIC.as_slice()) {
+        body
+    } else if let Some(old) = bytes.strip_prefix(MAGIC_09.as_slice()) {
+        // Postcard writes fields in order, so the old body followed by the new trailing
+        // fields' encodings is the new layout.
+        let none: (SelectionSettings, Vec<SelectionRow>, Option<SelectedPolicy>) =
+            (SelectionSettings::default(), Vec::new(), None);
+        let tail = postcard::to_allocvec(&none).map_err(|e| CheckpointError::Decode {
+            file: file.into(),
+            offset: bytes.len(),
+            message: e.to_string(),
+        })?;
+        upgraded = [old, tail.as_slice()].concat();
+        upgraded.as_slice()
+    } else {
         let expected = String::from_utf8_lossy(MAGIC).into_owned();
         return Err(match bytes.get(..MAGIC.len()) {
             Some(h) if h.starts_with(b"CHRLCK") => CheckpointError::Version {
@@ -101,6 +123,19 @@ pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
             offset: MAGIC.len(),
             message: format!("{name}: {message}"),
         })?;
+    }
+    if let Some(best) = &l.selected
+        && best.params.len() != l.policy.params.len()
+    {
+        return Err(CheckpointError::Decode {
+            file: file.into(),
+            offset: MAGIC.len(),
+            message: format!(
+                "selected policy: {} parameters, expected {} (the policy's)",
+                best.params.len(),
+                l.policy.params.len()
+            ),
+        });
     }
     Ok(l)
 }
@@ -169,7 +204,12 @@ mod tests {
             max_episodes: Some(12),
             ..DqlOptions::default()
         };
-        let l = Learner::new(&env, Method::EvoCacla, opts, 11).unwrap();
+        let mut l = Learner::new(&env, Method::EvoCacla, opts, 11).unwrap();
+        l.selection = SelectionSettings {
+            every: 3,
+            goals: 2,
+            symmetric: false,
+        };
         (env, l)
     }
 
@@ -198,6 +238,8 @@ mod tests {
         assert_eq!(c.replay, a.replay);
         assert_eq!(c.rng, a.rng);
         assert_eq!(c.curve, a.curve);
+        assert_eq!(c.selections.len(), 4);
+        assert_eq!(c.selected, a.selected);
         assert_eq!(encode(&c), encode(&a));
         // Damaged files are reported, not loaded.
         let bytes = std::fs::read(&path).unwrap();
@@ -212,5 +254,28 @@ mod tests {
         let e = decode(&old, "old.bin").unwrap_err();
         assert!(matches!(e, CheckpointError::Version { .. }), "{e}");
         assert!(e.to_string().contains("\"CHRLCK03\"") && e.to_string().contains("old.bin"));
+    }
+
+    #[test]
+    fn a_version_09_checkpoint_reads_as_a_run_without_model_selection() {
+        let (env, mut a) = setup();
+        a.selection = SelectionSettings::default();
+        a.opts.max_episodes = Some(3);
+        train(&mut a, &env, None, 0, None, |_, _| true).unwrap();
+        let new = encode(&a);
+        // What version 09 wrote: the same body without the three trailing selection fields.
+        let tail = postcard::to_allocvec(&(SelectionSettings::default(), 0u8, 0u8)).unwrap();
+        assert_eq!(tail.len(), 5, "every, goals, symmetric, no rows, no policy");
+        let body = new[MAGIC.len()..new.len() - tail.len()].to_vec();
+        let old = [MAGIC_09.as_slice(), &body].concat();
+        let b = decode(&old, "v09.bin").unwrap();
+        assert_eq!(b.selection, SelectionSettings::default());
+        assert!(b.selections.is_empty() && b.selected.is_none());
+        assert_eq!(encode(&b), new);
+        // Cut short, it is still reported as corrupt.
+        assert!(matches!(
+            decode(&old[..old.len() - 40], "v09.bin"),
+            Err(CheckpointError::Decode { .. })
+        ));
     }
 }

@@ -21,6 +21,7 @@ use crate::hindsight;
 use crate::mirror::{Mirror, SymmetricPolicy};
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
 use crate::replay::{Batch, ReplayMemory, Transition};
+use crate::selection::{SelectedPolicy, SelectionRow, SelectionSettings};
 use cma::{Cma, CmaOptions, StopOptions};
 use nalgebra::Vector3;
 use rand::seq::SliceRandom;
@@ -216,7 +217,8 @@ pub struct DqlOptions {
     /// Evaluate the greedy policy every this many episodes on `eval_goals` fixed tasks.
     pub eval_every: u64,
     pub eval_goals: usize,
-    /// Stop after this many evaluations without improvement (0 = never).
+    /// Stop after this many evaluations without improvement (0 = never); with model
+    /// selection, validations without a better π ([`Learner::validations_since_kept`]).
     pub patience: u32,
     /// Budgets (None = unlimited): episodes, simulated control steps.
     pub max_episodes: Option<u64>,
@@ -504,6 +506,12 @@ pub struct Learner {
     /// run, not state: not in checkpoints; set again after [`crate::checkpoint::load`].
     #[serde(skip)]
     pub symmetric: Option<SymmetricPolicy>,
+    /// Model selection ([`crate::selection`]): its settings, every validation so far and the
+    /// best π they found. Last in the layout, so that a version-09 checkpoint reads as one
+    /// without selection ([`crate::checkpoint::decode`]).
+    pub selection: SelectionSettings,
+    pub selections: Vec<SelectionRow>,
+    pub selected: Option<SelectedPolicy>,
 }
 
 /// What [`Learner::add_imitation_extras`] added: tuple counts and the tuples.
@@ -686,6 +694,9 @@ impl Learner {
             td_sq: 0.0,
             opts,
             symmetric: None,
+            selection: SelectionSettings::default(),
+            selections: Vec::new(),
+            selected: None,
         })
     }
 
@@ -919,9 +930,18 @@ impl Learner {
                 self.evals_since_best = 0;
             } else {
                 self.evals_since_best += 1;
-                if self.opts.patience > 0 && self.evals_since_best >= self.opts.patience {
+                if self.selection.every == 0
+                    && self.opts.patience > 0
+                    && self.evals_since_best >= self.opts.patience
+                {
                     self.finished = true;
                 }
+            }
+        }
+        if self.selection_due() {
+            self.select(env);
+            if self.opts.patience > 0 && self.validations_since_kept() >= self.opts.patience {
+                self.finished = true;
             }
         }
         Ok(strategy)

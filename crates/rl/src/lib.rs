@@ -18,6 +18,7 @@ pub mod obstacles;
 pub mod plot;
 pub mod replay;
 pub mod reward;
+pub mod selection;
 pub mod skill;
 pub mod trajopt;
 pub mod vision;

@@ -1,0 +1,310 @@
+//! Model selection: "stop on no improvement" (§5.3.3) with the best policy kept. A learner's π
+//! swings from one evaluation to the next, so the π a run ends with is seldom its best. Every
+//! [`SelectionSettings::every`] episodes π flies a fixed set of validation tasks, drawn from the
+//! run's seed apart from the learning curve's evaluation tasks and from `flight eval`'s, and the
+//! best π so far is kept with its scores.
+
+use crate::dql::{Actor, EvalSummary, Learner, evaluation_episodes};
+use crate::env::{Env, TaskKind};
+use crate::mirror::{Side, SymmetricPolicy};
+use crate::mlp::Mlp;
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Success radius of the validation flights (m), as in `flight eval`.
+pub const SELECTION_RADIUS: f64 = 2.0;
+
+/// When π is validated, and on how many tasks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SelectionSettings {
+    /// Episodes between validations (0 = no model selection).
+    pub every: u64,
+    pub goals: usize,
+    /// Flight, π not trained symmetric: also validate π flown symmetric with each side's
+    /// actions ([`SymmetricPolicy`]), and keep the best π with the best of the three ways.
+    pub symmetric: bool,
+}
+
+impl Default for SelectionSettings {
+    fn default() -> Self {
+        SelectionSettings {
+            every: 0,
+            goals: 100,
+            symmetric: false,
+        }
+    }
+}
+
+/// How π flew a validation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Flown {
+    /// As the run acts ([`Learner::actor`]).
+    AsTrained,
+    /// Made symmetric with this side's actions.
+    Symmetric(Side),
+}
+
+impl Flown {
+    /// Short name for tables: `as-trained`, `symmetric-left`, `symmetric-right`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Flown::AsTrained => "as-trained",
+            Flown::Symmetric(Side::Left) => "symmetric-left",
+            Flown::Symmetric(Side::Right) => "symmetric-right",
+        }
+    }
+}
+
+/// One validation of π: the best of the ways it flew ([`SelectionSettings::symmetric`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SelectionRow {
+    pub episode: u64,
+    pub steps: u64,
+    pub flown: Flown,
+    /// Flight: share of the validation targets reached within [`SELECTION_RADIUS`].
+    pub success_rate: f64,
+    pub mean_return: f64,
+}
+
+impl SelectionRow {
+    /// Whether this validation beats `other`: more successes, then a higher mean return.
+    pub fn beats(&self, other: &SelectionRow) -> bool {
+        (self.success_rate, self.mean_return) > (other.success_rate, other.mean_return)
+    }
+}
+
+/// The best π of the validations so far: its parameters and the validation that chose it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SelectedPolicy {
+    pub row: SelectionRow,
+    pub params: Vec<f32>,
+}
+
+impl Learner {
+    /// The run's validation tasks: `select_goals` draws from the seed's own stream.
+    pub fn validation_goals(&self, env: &Env) -> Vec<Vector3<f64>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0x5e1e_c7ed);
+        rng.set_stream(2);
+        (0..self.selection.goals)
+            .map(|_| env.sample_goal(&mut rng))
+            .collect()
+    }
+
+    /// Flies π to the validation tasks in each way [`SelectionSettings`] asks for, records
+    /// the best way's result and keeps π when it beats the best so far. Returns the row.
+    pub fn select(&mut self, env: &Env) -> SelectionRow {
+        let goals = self.validation_goals(env);
+        let mut row = self.validation(env, &goals, Flown::AsTrained, None);
+        if self.selection.symmetric && env.kind == TaskKind::Flight && self.symmetric.is_none() {
+            for side in [Side::Left, Side::Right] {
+                if let Ok(sym) = SymmetricPolicy::new(env, side) {
+                    let r = self.validation(env, &goals, Flown::Symmetric(side), Some(&sym));
+                    if r.beats(&row) {
+                        row = r;
+                    }
+                }
+            }
+        }
+        self.selections.push(row);
+        if self.selected.as_ref().is_none_or(|b| row.beats(&b.row)) {
+            self.selected = Some(SelectedPolicy {
+                row,
+                params: self.policy.params.clone(),
+            });
+        }
+        row
+    }
+
+    /// π's flights to `goals`, made symmetric by `sym` when given.
+    fn validation(
+        &self,
+        env: &Env,
+        goals: &[Vector3<f64>],
+        flown: Flown,
+        sym: Option<&SymmetricPolicy>,
+    ) -> SelectionRow {
+        let actor = match sym {
+            Some(sym) => Actor {
+                policy: &self.policy,
+                symmetric: Some(sym),
+            },
+            None => self.actor(),
+        };
+        let episodes = evaluation_episodes(actor, env, goals);
+        let s = EvalSummary::of(&episodes, SELECTION_RADIUS, env.kind == TaskKind::Flight);
+        SelectionRow {
+            episode: self.episode,
+            steps: self.steps,
+            flown,
+            success_rate: s.success_rate,
+            mean_return: s.mean_return,
+        }
+    }
+
+    /// Whether a validation is due after the episode just counted.
+    pub fn selection_due(&self) -> bool {
+        self.selection.every > 0 && self.episode.is_multiple_of(self.selection.every)
+    }
+
+    /// Validations since the one that kept the current best π.
+    pub fn validations_since_kept(&self) -> u32 {
+        let kept = self.selected.as_ref().map_or(0, |b| b.row.episode);
+        let after = self.selections.iter().filter(|r| r.episode > kept).count();
+        u32::try_from(after).unwrap_or(u32::MAX)
+    }
+
+    /// The kept π of model selection, as a network; `None` when the run has not validated.
+    pub fn selected_policy(&self) -> Option<Mlp> {
+        let best = self.selected.as_ref()?;
+        let mut policy = self.policy.clone();
+        if policy.params.len() != best.params.len() {
+            return None;
+        }
+        policy.params.copy_from_slice(&best.params);
+        Some(policy)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::checkpoint::train;
+    use crate::dql::{Actor, DqlOptions, Method};
+
+    #[test]
+    fn the_kept_policy_is_the_best_validated_one_and_flies_as_validated() {
+        let mut env = Env::planar(TaskKind::Swimmer).unwrap();
+        env.horizon = 10;
+        let opts = DqlOptions {
+            hidden: 16,
+            batch: 8,
+            updates_per_episode: 8,
+            evo_generations: 2,
+            evo_popsize: 4,
+            evo_keep: 2,
+            eval_every: 0,
+            max_episodes: Some(24),
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, Method::EvoCacla, opts, 5).unwrap();
+        l.selection = SelectionSettings {
+            every: 4,
+            goals: 3,
+            symmetric: false,
+        };
+        train(&mut l, &env, None, 0, None, |_, _| true).unwrap();
+        let episodes: Vec<u64> = l.selections.iter().map(|r| r.episode).collect();
+        assert_eq!(episodes, [4, 8, 12, 16, 20, 24]);
+        let best = l.selected.clone().unwrap();
+        assert!(l.selections.iter().all(|r| !r.beats(&best.row)));
+        // The returns differ from validation to validation, so selection chose among policies.
+        let first = l.selections[0].mean_return;
+        assert!(l.selections.iter().any(|r| r.mean_return != first));
+        let policy = l.selected_policy().unwrap();
+        let goals = l.validation_goals(&env);
+        assert_eq!(goals.len(), 3);
+        let flown = evaluation_episodes(Actor::plain(&policy), &env, &goals);
+        let s = EvalSummary::of(&flown, SELECTION_RADIUS, false);
+        assert_eq!(s.mean_return, best.row.mean_return);
+        assert_eq!(
+            l.validation_goals(&env),
+            goals,
+            "validation tasks are fixed"
+        );
+        let after = l
+            .selections
+            .iter()
+            .filter(|r| r.episode > best.row.episode)
+            .count();
+        assert_eq!(l.validations_since_kept() as usize, after);
+    }
+
+    #[test]
+    fn patience_counts_validations_without_a_better_policy() {
+        let mut env = Env::planar(TaskKind::Swimmer).unwrap();
+        env.horizon = 6;
+        let opts = DqlOptions {
+            hidden: 8,
+            batch: 4,
+            updates_per_episode: 2,
+            evo_generations: 1,
+            evo_popsize: 2,
+            evo_keep: 1,
+            eval_every: 0,
+            patience: 2,
+            max_episodes: Some(400),
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, Method::EvoCacla, opts, 9).unwrap();
+        l.selection = SelectionSettings {
+            every: 1,
+            goals: 1,
+            symmetric: false,
+        };
+        train(&mut l, &env, None, 0, None, |_, _| true).unwrap();
+        assert!(l.finished && l.episode < 400, "stopped at {}", l.episode);
+        assert_eq!(l.validations_since_kept(), 2);
+        let kept = l.selected.as_ref().unwrap().row.episode;
+        assert_eq!(
+            l.episode,
+            kept + 2,
+            "two validations without improvement end the run"
+        );
+    }
+
+    #[test]
+    fn symmetric_validation_keeps_the_best_of_the_three_ways_to_fly() {
+        use rand::SeedableRng;
+        let env = crate::env::tests::flight_env("dragon_light", "energetic", 8);
+        let mut l = Learner::new(&env, Method::EvoCacla, DqlOptions::default(), 4).unwrap();
+        // Random offsets everywhere (a new learner flies the keyframes, the same all three ways).
+        let (spec, _) = crate::dql::network_specs(&env, l.opts.hidden);
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        l.policy = Mlp::new(&spec, &mut rng).unwrap();
+        l.selection = SelectionSettings {
+            every: 1,
+            goals: 4,
+            symmetric: true,
+        };
+        let goals = l.validation_goals(&env);
+        let fly = |sym: Option<SymmetricPolicy>| {
+            let actor = Actor {
+                policy: &l.policy,
+                symmetric: sym.as_ref(),
+            };
+            EvalSummary::of(&evaluation_episodes(actor, &env, &goals), 2.0, true)
+        };
+        let ways = [
+            (Flown::AsTrained, fly(None)),
+            (
+                Flown::Symmetric(Side::Left),
+                fly(SymmetricPolicy::new(&env, Side::Left).ok()),
+            ),
+            (
+                Flown::Symmetric(Side::Right),
+                fly(SymmetricPolicy::new(&env, Side::Right).ok()),
+            ),
+        ];
+        assert!(
+            ways[1].1.mean_return != ways[2].1.mean_return,
+            "the two sides fly differently"
+        );
+        let row = l.select(&env);
+        let (flown, best) = (ways.iter())
+            .max_by(|a, b| {
+                (a.1.success_rate, a.1.mean_return)
+                    .partial_cmp(&(b.1.success_rate, b.1.mean_return))
+                    .unwrap()
+            })
+            .unwrap();
+        assert_eq!(row.flown, *flown);
+        assert_eq!(
+            (row.success_rate, row.mean_return),
+            (best.success_rate, best.mean_return)
+        );
+        assert_eq!(l.selected.as_ref().map(|b| b.row), Some(row));
+    }
+}
