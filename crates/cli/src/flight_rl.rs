@@ -163,7 +163,7 @@ pub struct TrainArgs {
     /// Model selection (`rl::selection`): every this many episodes π flies --select-targets
     /// validation tasks (drawn from the run's seed, never `flight eval`'s) and the best π so
     /// far is kept; `flight eval` flies that one. With --resume, switches it on (or changes
-    /// it) for the continuation. Default: off.
+    /// it) for the continuation. Default: 250 for flight, off (0) for the planar tasks.
     #[arg(long)]
     #[serde(default)]
     pub select_every: Option<u64>,
@@ -748,6 +748,10 @@ struct TrainReport {
     returns_by_strategy: Vec<StrategyReturns>,
     best_eval: f64,
     final_eval: Option<f64>,
+    /// Model selection's settings and the validation of the kept π.
+    selection: SelectionSettings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    selected: Option<rl::selection::SelectionRow>,
     seconds: f64,
     finished_by: String,
 }
@@ -1042,6 +1046,8 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         returns_by_strategy: returns_by_strategy(&learner),
         best_eval: learner.best_eval,
         final_eval: learner.curve.last().map(|c| c.eval_return),
+        selection: learner.selection,
+        selected: learner.selected.as_ref().map(|b| b.row),
         seconds: t0.elapsed().as_secs_f64(),
         finished_by: finished_by.into(),
     };
@@ -1172,14 +1178,24 @@ fn initial_targets(env: &Env, args: &TrainArgs, l: &mut Learner) -> anyhow::Resu
     write_json(&args.out.join("initial_targets.json"), &report)
 }
 
+/// Episodes between validations of a flight run without `--select-every`: π swings by up to
+/// 30 points of validation success over a few hundred episodes (BENCHMARKS.md, session 29).
+const FLIGHT_SELECT_EVERY: u64 = 250;
+
 /// The model selection of `--select-every` / `--select-targets`.
 fn selection_settings(args: &TrainArgs, env: &Env) -> anyhow::Result<SelectionSettings> {
-    let every = args.select_every.unwrap_or(0);
+    let every = args
+        .select_every
+        .unwrap_or(if env.kind == TaskKind::Flight {
+            FLIGHT_SELECT_EVERY
+        } else {
+            0
+        });
     if every > 0 && args.select_targets == 0 {
         bail!("--select-targets: expected at least 1 validation task");
     }
     if args.select_symmetric && every == 0 {
-        bail!("--select-symmetric: a way to validate; pass --select-every too");
+        bail!("--select-symmetric: a way to validate; pass --select-every N > 0 too");
     }
     if args.select_symmetric && args.symmetric {
         bail!("--select-symmetric: π of a --symmetric run flies symmetric already");

@@ -188,6 +188,10 @@ fn train_resume_eval_compare_on_the_swimmer() {
     let r = ok(&base);
     assert_eq!(r["episodes"], 4);
     assert_eq!(r["finished_by"], "budget");
+    assert_eq!(
+        r["selection"]["every"], 0,
+        "planar runs do not validate by default"
+    );
     // A second start without --resume refuses to overwrite the run.
     assert!(!choreo(&base).status.success());
     let mut resume = base.to_vec();
@@ -1049,6 +1053,14 @@ fn model_selection_keeps_the_best_validated_policy_and_eval_flies_it() {
     let run = out.path().join("run");
     let s = train_spore_ok(&run, &["--episodes", "4", "--horizon", "4", "--seed", "2"]);
     assert_eq!(s["episodes"], 4);
+    assert_eq!(
+        s["selection"]["every"], 250,
+        "flight runs validate by default: {s}"
+    );
+    assert!(
+        s.get("selected").is_none(),
+        "no validation within 4 episodes: {s}"
+    );
     let dir = run.to_str().unwrap();
     assert!(
         !run.join("validation.csv").exists(),
@@ -1201,7 +1213,15 @@ fn symmetric_model_selection_flies_the_kept_way() {
     assert!(String::from_utf8_lossy(&spore.stderr).contains("--select-symmetric"));
     let bare = train_spore(
         &out.path().join("bare"),
-        &["--episodes", "0", "--horizon", "3", "--select-symmetric"],
+        &[
+            "--episodes",
+            "0",
+            "--horizon",
+            "3",
+            "--select-every",
+            "0",
+            "--select-symmetric",
+        ],
     );
     assert!(String::from_utf8_lossy(&bare.stderr).contains("pass --select-every"));
 }
