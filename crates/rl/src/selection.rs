@@ -151,9 +151,10 @@ impl Learner {
 
     /// Validations since the one that kept the current best π.
     pub fn validations_since_kept(&self) -> u32 {
-        let kept = self.selected.as_ref().map_or(0, |b| b.row.episode);
-        let after = self.selections.iter().filter(|r| r.episode > kept).count();
-        u32::try_from(after).unwrap_or(u32::MAX)
+        let kept = (self.selected.as_ref())
+            .and_then(|b| self.selections.iter().rposition(|r| *r == b.row))
+            .map_or(0, |i| i + 1);
+        u32::try_from(self.selections.len().saturating_sub(kept)).unwrap_or(u32::MAX)
     }
 
     /// The kept π of model selection, as a network; `None` when the run has not validated.
