@@ -20,7 +20,7 @@ use rl::episode::Episode;
 use rl::mirror::{Side, SymmetricPolicy};
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, cross, write_png};
-use rl::selection::{Flown, SelectionSettings};
+use rl::selection::{Flown, SelectionRow, SelectionSettings};
 use rl::trajopt::{self, TrajOptOptions};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -751,7 +751,7 @@ struct TrainReport {
     /// Model selection's settings and the validation of the kept π.
     selection: SelectionSettings,
     #[serde(skip_serializing_if = "Option::is_none")]
-    selected: Option<rl::selection::SelectionRow>,
+    selected: Option<SelectionRow>,
     seconds: f64,
     finished_by: String,
 }
@@ -1285,7 +1285,7 @@ pub(crate) fn write_outputs(dir: &Path, l: &Learner) -> anyhow::Result<()> {
 /// (success rate against simulated steps) and the kept π as `selected_policy.bin`.
 fn write_selection(dir: &Path, l: &Learner) -> anyhow::Result<()> {
     let mut csv = String::from("episode,steps,success_rate,mean_return,selected,flown\n");
-    let chosen = l.selected.as_ref().map(|b| b.row.episode);
+    let chosen = l.selected.as_ref().map(|b| b.row);
     for r in &l.selections {
         csv.push_str(&format!(
             "{},{},{},{},{},{}\n",
@@ -1293,7 +1293,7 @@ fn write_selection(dir: &Path, l: &Learner) -> anyhow::Result<()> {
             r.steps,
             r.success_rate,
             r.mean_return,
-            u8::from(chosen == Some(r.episode)),
+            u8::from(chosen == Some(*r)),
             r.flown.name()
         ));
     }
@@ -1345,21 +1345,22 @@ struct EvalReport {
     policy: PolicyChoice,
     /// With the selected π: the validation that kept it.
     #[serde(skip_serializing_if = "Option::is_none")]
-    selected: Option<rl::selection::SelectionRow>,
+    selected: Option<SelectionRow>,
 }
 
-/// The π `flight eval` flies ([`EvalArgs::policy`]) and the validation that kept it.
+/// The π `flight eval` flies ([`EvalArgs::policy`]), and with the selected one the validation
+/// that kept it.
 fn flown_policy(
     l: &Learner,
     choice: Option<PolicyChoice>,
     run_dir: &Path,
-) -> anyhow::Result<(Mlp, PolicyChoice)> {
-    let selected = l.selected_policy();
+) -> anyhow::Result<(Mlp, PolicyChoice, Option<SelectionRow>)> {
+    let selected = l.selected_policy().zip(l.selected.as_ref().map(|b| b.row));
     match (choice, selected) {
         (Some(PolicyChoice::Final), _) | (None, None) => {
-            Ok((l.policy.clone(), PolicyChoice::Final))
+            Ok((l.policy.clone(), PolicyChoice::Final, None))
         }
-        (_, Some(p)) => Ok((p, PolicyChoice::Selected)),
+        (_, Some((p, row))) => Ok((p, PolicyChoice::Selected, Some(row))),
         (Some(PolicyChoice::Selected), None) => bail!(
             "--policy selected: {} was trained without model selection (--select-every)",
             run_dir.display()
@@ -1376,10 +1377,7 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let goals: Vec<Vector3<f64>> = (0..args.targets)
         .map(|_| env.sample_goal(&mut rng))
         .collect();
-    let (policy, which) = flown_policy(&l, args.policy, &args.run_dir)?;
-    let selected = (which == PolicyChoice::Selected)
-        .then(|| l.selected.as_ref().map(|b| b.row))
-        .flatten();
+    let (policy, which, selected) = flown_policy(&l, args.policy, &args.run_dir)?;
     // A --symmetric run is flown as it was trained, and a selected π the way it was kept,
     // unless a side is asked for.
     let symmetry = match (args.symmetric, selected.map(|r| r.flown)) {
