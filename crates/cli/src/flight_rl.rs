@@ -1200,11 +1200,8 @@ fn selection_settings(args: &TrainArgs, env: &Env) -> anyhow::Result<SelectionSe
     if args.select_symmetric && args.symmetric {
         bail!("--select-symmetric: π of a --symmetric run flies symmetric already");
     }
-    if args.select_symmetric && env.kind == TaskKind::Flight {
-        SymmetricPolicy::new(env, Side::Right)
-            .map_err(|e| anyhow::anyhow!("--select-symmetric: {e}"))?;
-    } else if args.select_symmetric {
-        bail!("--select-symmetric: only for flight to targets (--creature)");
+    if args.select_symmetric {
+        symmetric_on(env, Side::Right, "--select-symmetric")?;
     }
     Ok(SelectionSettings {
         every,
@@ -1221,15 +1218,15 @@ pub(crate) fn symmetric_policy(
     if !args.symmetric {
         return Ok(None);
     }
-    Ok(Some(symmetric_on(env, Side::Right)?))
+    Ok(Some(symmetric_on(env, Side::Right, "--symmetric")?))
 }
 
-/// The symmetric policy of `env` with π's `side`, or why `--symmetric` cannot have one.
-fn symmetric_on(env: &Env, side: Side) -> anyhow::Result<SymmetricPolicy> {
+/// The symmetric policy of `env` with π's `side`, or why `flag` cannot have one.
+fn symmetric_on(env: &Env, side: Side, flag: &str) -> anyhow::Result<SymmetricPolicy> {
     if env.kind != TaskKind::Flight || env.obstacles.is_some() {
-        bail!("--symmetric: only for flight to targets without obstacles");
+        bail!("{flag}: only for flight to targets without obstacles");
     }
-    SymmetricPolicy::new(env, side).map_err(|e| anyhow::anyhow!("--symmetric: {e}"))
+    SymmetricPolicy::new(env, side).map_err(|e| anyhow::anyhow!("{flag}: {e}"))
 }
 
 /// The optimizer of `--init-targets` (and of the corrections): CMA-ES over
@@ -1381,7 +1378,9 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     // A --symmetric run is flown as it was trained, and a selected π the way it was kept,
     // unless a side is asked for.
     let symmetry = match (args.symmetric, selected.map(|r| r.flown)) {
-        (None, Some(Flown::Symmetric(side))) => Some((symmetric_on(&env, side)?, None)),
+        (None, Some(Flown::Symmetric(side))) => {
+            Some((symmetric_on(&env, side, "--symmetric")?, None))
+        }
         (None, _) => symmetric_policy(&env, &cfg)?.map(|sym| (sym, None)),
         (Some(choice), _) => Some(symmetric_side(&policy, &env, args, choice)?),
     };
@@ -1444,7 +1443,7 @@ fn symmetric_side(
     args: &EvalArgs,
     choice: SymmetricChoice,
 ) -> anyhow::Result<(SymmetricPolicy, Option<[f64; 2]>)> {
-    let of = |side| symmetric_on(env, side);
+    let of = |side| symmetric_on(env, side, "--symmetric");
     match choice {
         SymmetricChoice::Left => Ok((of(Side::Left)?, None)),
         SymmetricChoice::Right => Ok((of(Side::Right)?, None)),

@@ -89,7 +89,9 @@ pub fn run(args: &VisuomotorArgs) -> anyhow::Result<()> {
             args.run_dir.display()
         );
     };
-    let teacher = &learner.policy;
+    // The π model selection kept (obstacle runs validate it as trained), else the last one.
+    let kept = learner.selected_policy();
+    let teacher = kept.as_ref().unwrap_or(&learner.policy);
     if teacher.spec.branches.len() != OBSTACLE_BRANCH + 1 {
         bail!(
             "{}: the policy has {} input branches; the visuomotor stage needs dynamic, target \

@@ -1224,4 +1224,25 @@ fn symmetric_model_selection_flies_the_kept_way() {
         ],
     );
     assert!(String::from_utf8_lossy(&bare.stderr).contains("pass --select-every"));
+    let obstacles = train_creature(
+        "dragon_light",
+        "energetic",
+        &out.path().join("obst"),
+        &[
+            "--episodes",
+            "0",
+            "--horizon",
+            "3",
+            "--obstacles",
+            "2",
+            "--select-symmetric",
+        ],
+    );
+    let err = String::from_utf8_lossy(&obstacles.stderr);
+    assert!(
+        !obstacles.status.success()
+            && err.contains("--select-symmetric")
+            && err.contains("obstacles"),
+        "{err}"
+    );
 }

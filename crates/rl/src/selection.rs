@@ -22,8 +22,9 @@ pub struct SelectionSettings {
     /// Episodes between validations (0 = no model selection).
     pub every: u64,
     pub goals: usize,
-    /// Flight, π not trained symmetric: also validate π flown symmetric with each side's
-    /// actions ([`SymmetricPolicy`]), and keep the best π with the best of the three ways.
+    /// Flight without obstacles, π not trained symmetric: also validate π flown symmetric with
+    /// each side's actions ([`SymmetricPolicy`]), and keep the best π with the best of the
+    /// three ways.
     pub symmetric: bool,
 }
 
@@ -98,7 +99,8 @@ impl Learner {
     pub fn select(&mut self, env: &Env) -> SelectionRow {
         let goals = self.validation_goals(env);
         let mut row = self.validation(env, &goals, Flown::AsTrained, None);
-        if self.selection.symmetric && env.kind == TaskKind::Flight && self.symmetric.is_none() {
+        let mirrorable = env.kind == TaskKind::Flight && env.obstacles.is_none();
+        if self.selection.symmetric && mirrorable && self.symmetric.is_none() {
             for side in [Side::Left, Side::Right] {
                 if let Ok(sym) = SymmetricPolicy::new(env, side) {
                     let r = self.validation(env, &goals, Flown::Symmetric(side), Some(&sym));
