@@ -7,7 +7,7 @@ use crate::env::Env;
 use crate::selection::{SelectedPolicy, SelectionRow, SelectionSettings};
 use std::path::Path;
 
-/// Version 10: model selection (`Learner::selections`, `selected`, `DqlOptions::select_*`).
+/// Version 10: model selection (`Learner::selection`, `selections`, `selected`).
 /// Version 07: `Learner::iterations` (06 added `DqlOptions::cacla_advantage`, 05 `evo_hold`,
 /// 04 `soft_target_tau`).
 /// Postcard is not self-describing, so every layout change bumps the version and older files
