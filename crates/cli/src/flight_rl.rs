@@ -20,7 +20,7 @@ use rl::episode::Episode;
 use rl::mirror::{Side, SymmetricPolicy};
 use rl::mlp::{Adam, Mlp, Workspace};
 use rl::plot::{PALETTE, Series, cross, write_png};
-use rl::selection::{Flown, SelectionRow, SelectionSettings};
+use rl::selection::{SelectionRow, SelectionSettings};
 use rl::trajopt::{self, TrajOptOptions};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -175,6 +175,12 @@ pub struct TrainArgs {
     #[arg(long)]
     #[serde(default)]
     pub select_symmetric: bool,
+    /// With --select-every: also validate the running average of π's weights over about this
+    /// many episodes (`rl::selection::PolicyAverage`), and keep it when it validates better
+    /// than π. With --resume, switches it on (or changes it; 0 = off) for the continuation.
+    #[arg(long)]
+    #[serde(default)]
+    pub average_window: Option<u64>,
     /// Flight: episodes in which only Q learns before π is updated.
     #[arg(long, default_value_t = 200)]
     #[serde(default)]
@@ -348,8 +354,9 @@ pub struct EvalArgs {
     /// --symmetric is flown symmetric (right) without this.
     #[arg(long, value_enum)]
     pub symmetric: Option<SymmetricChoice>,
-    /// Which π flies: the one model selection kept (a run trained with --select-every), or the
-    /// one the run ended with. Default: the kept one where there is one.
+    /// Which π flies: the one model selection kept (a run trained with --select-every), the
+    /// one the run ended with, or the running average of its weights where the run kept one
+    /// (--average-window). Default: the kept one where there is one.
     #[arg(long, value_enum)]
     pub policy: Option<PolicyChoice>,
     #[arg(long)]
@@ -362,6 +369,7 @@ pub struct EvalArgs {
 pub enum PolicyChoice {
     Selected,
     Final,
+    Averaged,
 }
 
 /// `flight eval --symmetric`.
@@ -750,6 +758,8 @@ struct TrainReport {
     final_eval: Option<f64>,
     /// Model selection's settings and the validation of the kept π.
     selection: SelectionSettings,
+    /// Episodes π's validated running average spans (0: none).
+    average_window: u64,
     #[serde(skip_serializing_if = "Option::is_none")]
     selected: Option<SelectionRow>,
     seconds: f64,
@@ -817,7 +827,18 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
             cfg.select_symmetric = args.select_symmetric;
             l.selection = selection_settings(&cfg, &train_env(&cfg)?)?;
         }
-        if args.episodes.is_some() || args.budget_steps.is_some() || args.select_every.is_some() {
+        if let Some(window) = args.average_window {
+            cfg.average_window = Some(window);
+        }
+        l.average.window = average_window(&cfg, l.selection)?;
+        if l.average.window == 0 {
+            l.average.reset();
+        }
+        if args.episodes.is_some()
+            || args.budget_steps.is_some()
+            || args.select_every.is_some()
+            || args.average_window.is_some()
+        {
             write_json(&args.out.join("config.json"), &cfg)?;
         }
         (cfg, l)
@@ -945,12 +966,15 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 "--hindsight: not with --obstacles (each target brings its own obstacle field, so a relabelled flight is not a flight to its new target)"
             );
         }
+        let selection = selection_settings(args, &env)?;
+        let window = average_window(args, selection)?;
         // Only a valid request leaves a run directory behind.
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("{}: cannot create", args.out.display()))?;
         let mut l = Learner::new(&env, method, opts, args.seed)?;
         l.symmetric = symmetric_policy(&env, args)?;
-        l.selection = selection_settings(args, &env)?;
+        l.selection = selection;
+        l.average.window = window;
         if env.kind == TaskKind::Flight && args.init_generations > 0 {
             let goal = trajopt::straight_goal(&env, 20.0);
             let topts = TrajOptOptions {
@@ -1047,6 +1071,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         best_eval: learner.best_eval,
         final_eval: learner.curve.last().map(|c| c.eval_return),
         selection: learner.selection,
+        average_window: learner.average.window,
         selected: learner.selected.as_ref().map(|b| b.row),
         seconds: t0.elapsed().as_secs_f64(),
         finished_by: finished_by.into(),
@@ -1210,6 +1235,17 @@ fn selection_settings(args: &TrainArgs, env: &Env) -> anyhow::Result<SelectionSe
     })
 }
 
+/// The window of `--average-window`, which model selection validates.
+fn average_window(args: &TrainArgs, selection: SelectionSettings) -> anyhow::Result<u64> {
+    let window = args.average_window.unwrap_or(0);
+    if window > 0 && selection.every == 0 {
+        bail!(
+            "--average-window: the average is judged by model selection; pass --select-every N > 0 too"
+        );
+    }
+    Ok(window)
+}
+
 /// The symmetric policy of a `--symmetric` run (π's side: right), checked to have one.
 pub(crate) fn symmetric_policy(
     env: &Env,
@@ -1295,19 +1331,35 @@ fn write_selection(dir: &Path, l: &Learner) -> anyhow::Result<()> {
         ));
     }
     skeleton::atomic::write_atomic(&dir.join("validation.csv"), csv.as_bytes())?;
-    let mut series = vec![Series {
-        points: (l.selections.iter())
+    let success = |averaged: bool| -> Vec<(f64, f64)> {
+        (l.selections.iter())
+            .filter(|r| r.flown.averaged() == averaged)
             .map(|r| (r.steps as f64, 100.0 * r.success_rate))
-            .collect(),
+            .collect()
+    };
+    let mut series = vec![Series {
+        points: success(false),
         color: PALETTE[0],
         label: "validation success (%) vs steps".into(),
     }];
+    let averaged = success(true);
+    if !averaged.is_empty() {
+        series.push(Series {
+            points: averaged,
+            color: PALETTE[2],
+            label: format!("policy averaged over {} episodes", l.average.window),
+        });
+    }
     if let Some(best) = &l.selected {
         let x = best.row.steps as f64;
         series.push(Series {
             points: vec![(x, 0.0), (x, 100.0)],
             color: PALETTE[1],
-            label: format!("kept: episode {}", best.row.episode),
+            label: format!(
+                "kept: episode {}, {}",
+                best.row.episode,
+                best.row.flown.name()
+            ),
         });
     }
     write_png(&dir.join("validation.png"), &series).map_err(anyhow::Error::msg)?;
@@ -1357,6 +1409,13 @@ fn flown_policy(
         (Some(PolicyChoice::Final), _) | (None, None) => {
             Ok((l.policy.clone(), PolicyChoice::Final, None))
         }
+        (Some(PolicyChoice::Averaged), _) => match l.averaged_policy() {
+            Some(p) => Ok((p, PolicyChoice::Averaged, None)),
+            None => bail!(
+                "--policy averaged: {} keeps no average of π (train with --average-window)",
+                run_dir.display()
+            ),
+        },
         (_, Some((p, row))) => Ok((p, PolicyChoice::Selected, Some(row))),
         (Some(PolicyChoice::Selected), None) => bail!(
             "--policy selected: {} was trained without model selection (--select-every)",
@@ -1377,10 +1436,8 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let (policy, which, selected) = flown_policy(&l, args.policy, &args.run_dir)?;
     // A --symmetric run is flown as it was trained, and a selected π the way it was kept,
     // unless a side is asked for.
-    let symmetry = match (args.symmetric, selected.map(|r| r.flown)) {
-        (None, Some(Flown::Symmetric(side))) => {
-            Some((symmetric_on(&env, side, "--symmetric")?, None))
-        }
+    let symmetry = match (args.symmetric, selected.and_then(|r| r.flown.side())) {
+        (None, Some(side)) => Some((symmetric_on(&env, side, "--symmetric")?, None)),
         (None, _) => symmetric_policy(&env, &cfg)?.map(|sym| (sym, None)),
         (Some(choice), _) => Some(symmetric_side(&policy, &env, args, choice)?),
     };

@@ -67,6 +67,23 @@ fn initial_targets(run: &std::path::Path) -> Value {
     serde_json::from_str(&text).unwrap()
 }
 
+/// `choreo flight eval RUN --targets N --json` with `extra` arguments, which must succeed.
+fn eval_ok(run: impl AsRef<std::path::Path>, targets: usize, extra: &[&str]) -> Value {
+    let run = run.as_ref().to_str().unwrap();
+    let n = targets.to_string();
+    ok(&[&["flight", "eval", run, "--targets", &n, "--json"], extra].concat())
+}
+
+/// `choreo flight train --out RUN --resume --json` with `extra` arguments, which must succeed.
+fn resume_ok(run: impl AsRef<std::path::Path>, extra: &[&str]) -> Value {
+    let run = run.as_ref().to_str().unwrap();
+    ok(&[
+        &["flight", "train", "--out", run, "--resume", "--json"],
+        extra,
+    ]
+    .concat())
+}
+
 /// [`train_spore`] that must succeed; its JSON report.
 fn train_spore_ok(run: &std::path::Path, extra: &[&str]) -> Value {
     let out = train_spore(run, extra);
@@ -231,7 +248,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         .map(|v| v.as_u64().unwrap())
         .sum();
     assert_eq!(kept, contributed);
-    let e = ok(&["flight", "eval", rs, "--targets", "3", "--json"]);
+    let e = eval_ok(rs, 3, &[]);
     assert_eq!(e["targets"], 3);
     assert!(e["mean_return"].as_f64().unwrap().is_finite());
     assert!(
@@ -622,16 +639,7 @@ fn flight_correct_adds_the_continuations_to_a_trained_run() {
         "{again}"
     );
     // The run goes on from the corrected checkpoint.
-    let resumed = ok(&[
-        "flight",
-        "train",
-        "--out",
-        run.to_str().unwrap(),
-        "--resume",
-        "--episodes",
-        "1",
-        "--json",
-    ]);
+    let resumed = resume_ok(&run, &["--episodes", "1"]);
     assert_eq!(resumed["episodes"], 1);
     assert!(resumed["steps"].as_u64().unwrap() > again["steps"].as_u64().unwrap());
 
@@ -663,11 +671,7 @@ fn symmetric_evaluation_picks_a_side_on_validation_targets() {
     let t = train_creature("dragon_light", "energetic", &run, &args);
     assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
     let rs = run.to_str().unwrap();
-    let eval = |extra: &[&str]| {
-        let mut a = vec!["flight", "eval", rs, "--targets", "6", "--json"];
-        a.extend(extra);
-        ok(&a)
-    };
+    let eval = |extra: &[&str]| eval_ok(rs, 6, extra);
     let auto = eval(&["--symmetric", "auto"]);
     let rates: Vec<f64> = auto["symmetric"]["validation_success"]
         .as_array()
@@ -732,29 +736,13 @@ fn symmetric_runs_fly_symmetric_and_resume_identically() {
     let cut = out.path().join("cut");
     let t = train_creature("dragon_light", "energetic", &cut, &args("4"));
     assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
-    ok(&[
-        "flight",
-        "train",
-        "--out",
-        cut.to_str().unwrap(),
-        "--resume",
-        "--episodes",
-        "12",
-        "--json",
-    ]);
+    resume_ok(&cut, &["--episodes", "12"]);
     let bytes = |d: &std::path::Path| std::fs::read(d.join("checkpoint.bin")).unwrap();
     assert!(
         bytes(&whole) == bytes(&cut),
         "a resumed symmetric run ends as the whole one"
     );
-    let e = ok(&[
-        "flight",
-        "eval",
-        whole.to_str().unwrap(),
-        "--targets",
-        "4",
-        "--json",
-    ]);
+    let e = eval_ok(&whole, 4, &[]);
     assert_eq!(e["symmetric"]["side"], "right", "{e}");
 
     let mut with_mirror = args("0");
@@ -930,16 +918,7 @@ fn target_regions_are_validated_and_kept_through_eval() {
     }
     assert!(train("0,0,0,0,0").status.success());
     let png = out.path().join("flights.png");
-    let e = ok(&[
-        "flight",
-        "eval",
-        rs,
-        "--targets",
-        "5",
-        "--plot",
-        png.to_str().unwrap(),
-        "--json",
-    ]);
+    let e = eval_ok(rs, 5, &["--plot", png.to_str().unwrap()]);
     assert_eq!(e["success_rate"], 1.0);
     assert!(e.get("missed_targets").is_none(), "{e}");
     assert!(e["mean_min_distance"].as_f64().unwrap() < 1e-9, "{e}");
@@ -972,8 +951,7 @@ fn obstacle_runs_keep_their_fields_through_eval() {
         serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
     assert_eq!(cfg["obstacles"], 3);
     // Each target's field is a function of the target and the run's seed: evaluations repeat.
-    let e1 = ok(&["flight", "eval", rs, "--targets", "4", "--json"]);
-    let e2 = ok(&["flight", "eval", rs, "--targets", "4", "--json"]);
+    let (e1, e2) = (eval_ok(rs, 4, &[]), eval_ok(rs, 4, &[]));
     assert_eq!(e1, e2);
     assert_eq!(e1["targets"], 4);
     // The missed targets named are the ones the success rate does not count.
@@ -1079,20 +1057,17 @@ fn model_selection_keeps_the_best_validated_policy_and_eval_flies_it() {
         "without model selection",
     );
     // Switched on for the continuation: validations at episodes 6, 8 and 10.
-    ok(&[
-        "flight",
-        "train",
-        "--out",
+    resume_ok(
         dir,
-        "--resume",
-        "--episodes",
-        "10",
-        "--select-every",
-        "2",
-        "--select-targets",
-        "3",
-        "--json",
-    ]);
+        &[
+            "--episodes",
+            "10",
+            "--select-every",
+            "2",
+            "--select-targets",
+            "3",
+        ],
+    );
     let csv = std::fs::read_to_string(run.join("validation.csv")).unwrap();
     let rows: Vec<Vec<f64>> = csv
         .lines()
@@ -1119,21 +1094,93 @@ fn model_selection_keeps_the_best_validated_policy_and_eval_flies_it() {
     let e = ok(&["flight", "eval", dir, "--targets", "2", "--json"]);
     assert_eq!(e["policy"], "selected", "{e}");
     assert_eq!(e["selected"]["episode"].as_f64(), Some(best[0]), "{e}");
-    let f = ok(&[
-        "flight",
-        "eval",
-        dir,
-        "--targets",
-        "2",
-        "--policy",
-        "final",
-        "--json",
-    ]);
+    let f = eval_ok(dir, 2, &["--policy", "final"]);
     assert_eq!(f["policy"], "final");
     assert!(f.get("selected").is_none(), "{f}");
     let text = std::fs::read_to_string(run.join("config.json")).unwrap();
     let cfg: Value = serde_json::from_str(&text).unwrap();
     assert_eq!(cfg["select_every"], 2, "kept in the run's settings");
+}
+
+#[test]
+fn the_averaged_policy_is_validated_beside_pi_and_eval_flies_the_kept_one() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let common = ["--horizon", "4", "--seed", "3", "--select-targets", "3"];
+    let refused = train_spore(
+        &run,
+        &[
+            &common[..],
+            &["--select-every", "0", "--average-window", "3"],
+        ]
+        .concat(),
+    );
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("--average-window") && err.contains("--select-every"),
+        "{err}"
+    );
+    let extra = [
+        &common[..],
+        &[
+            "--episodes",
+            "6",
+            "--select-every",
+            "2",
+            "--average-window",
+            "3",
+        ],
+    ]
+    .concat();
+    let s = train_spore_ok(&run, &extra);
+    assert_eq!(s["average_window"], 3, "{s}");
+    let csv = std::fs::read_to_string(run.join("validation.csv")).unwrap();
+    let rows: Vec<(String, String)> = (csv.lines().skip(1))
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].to_string(), f[5].to_string())
+        })
+        .collect();
+    let expected: Vec<(String, String)> = ["2", "4", "6"]
+        .iter()
+        .flat_map(|e| {
+            [
+                (e.to_string(), "as-trained".to_string()),
+                (e.to_string(), "averaged".to_string()),
+            ]
+        })
+        .collect();
+    assert_eq!(rows, expected, "{csv}");
+    let e = eval_ok(&run, 2, &[]);
+    assert_eq!(e["policy"], "selected");
+    assert_eq!(e["selected"], s["selected"], "{e}");
+    let a = eval_ok(&run, 2, &["--policy", "averaged"]);
+    assert_eq!(a["policy"], "averaged", "{a}");
+    assert!(a.get("selected").is_none(), "{a}");
+    // Switched off for a continuation: π alone is validated from there on.
+    let dir = run.to_str().unwrap();
+    let r = resume_ok(dir, &["--episodes", "8", "--average-window", "0"]);
+    assert_eq!(r["average_window"], 0, "{r}");
+    let csv = std::fs::read_to_string(run.join("validation.csv")).unwrap();
+    let last = csv.lines().last().unwrap();
+    assert!(
+        last.starts_with("8,") && last.ends_with(",as-trained"),
+        "{csv}"
+    );
+    assert_eq!(csv.lines().count(), 1 + 6 + 1, "{csv}");
+    fails_with(
+        &[
+            "flight",
+            "eval",
+            dir,
+            "--targets",
+            "2",
+            "--policy",
+            "averaged",
+        ],
+        "keeps no average",
+    );
 }
 
 #[test]
@@ -1185,16 +1232,7 @@ fn symmetric_model_selection_flies_the_kept_way() {
         }
     }
     // A side asked for overrides the kept way.
-    let l = ok(&[
-        "flight",
-        "eval",
-        dir,
-        "--targets",
-        "3",
-        "--symmetric",
-        "left",
-        "--json",
-    ]);
+    let l = eval_ok(dir, 3, &["--symmetric", "left"]);
     assert_eq!(l["symmetric"]["side"], "left");
     // Only where π can be mirrored, and only with --select-every.
     let spore = train_spore(

@@ -4,15 +4,16 @@
 
 use crate::dql::{Learner, Strategy};
 use crate::env::Env;
-use crate::selection::{SelectedPolicy, SelectionRow, SelectionSettings};
+use crate::selection::{PolicyAverage, SelectedPolicy, SelectionRow, SelectionSettings};
 use std::path::Path;
 
+/// Version 11: π's running average (`Learner::average`).
 /// Version 10: model selection (`Learner::selection`, `selections`, `selected`).
 /// Version 07: `Learner::iterations` (06 added `DqlOptions::cacla_advantage`, 05 `evo_hold`,
 /// 04 `soft_target_tau`).
 /// Postcard is not self-describing, so every layout change bumps the version and older files
 /// are refused by their header.
-const MAGIC: &[u8; 8] = b"CHRLCK10";
+const MAGIC: &[u8; 8] = b"CHRLCK11";
 
 /// Checkpoint errors, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -64,28 +65,44 @@ pub fn save(path: &Path, l: &Learner) -> Result<(), CheckpointError> {
     })
 }
 
-/// Version 09, which this build still reads: the layout without the model-selection fields,
-/// which come last in [`Learner`].
+/// Versions 09 and 10, which this build still reads: the layout without the trailing fields
+/// they lacked (09: model selection and the average; 10: the average).
 const MAGIC_09: &[u8; 8] = b"CHRLCK09";
+const MAGIC_10: &[u8; 8] = b"CHRLCK10";
 
-/// Decodes bytes written by [`encode`], or by a version-09 build (read as a run without model
-/// selection); `file` names the source in errors.
+/// Postcard writes fields in order, so an older body followed by the encodings of the
+/// trailing fields it lacks is the new layout.
+fn upgraded(
+    old: &[u8],
+    tail: &impl serde::Serialize,
+    file: &str,
+) -> Result<Vec<u8>, CheckpointError> {
+    let tail = postcard::to_allocvec(tail).map_err(|e| CheckpointError::Decode {
+        file: file.into(),
+        offset: old.len(),
+        message: e.to_string(),
+    })?;
+    Ok([old, tail.as_slice()].concat())
+}
+
+/// Decodes bytes written by [`encode`], or by a version-09 or -10 build (read as a run
+/// without model selection, or without the average); `file` names the source in errors.
 pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
-    let upgraded;
+    let upgraded_body;
     let body = if let Some(body) = bytes.strip_prefix(MAGIC.as_slice()) {
         body
+    } else if let Some(old) = bytes.strip_prefix(MAGIC_10.as_slice()) {
+        upgraded_body = upgraded(old, &PolicyAverage::default(), file)?;
+        upgraded_body.as_slice()
     } else if let Some(old) = bytes.strip_prefix(MAGIC_09.as_slice()) {
-        // Postcard writes fields in order, so the old body followed by the new trailing
-        // fields' encodings is the new layout.
-        let none: (SelectionSettings, Vec<SelectionRow>, Option<SelectedPolicy>) =
-            (SelectionSettings::default(), Vec::new(), None);
-        let tail = postcard::to_allocvec(&none).map_err(|e| CheckpointError::Decode {
-            file: file.into(),
-            offset: bytes.len(),
-            message: e.to_string(),
-        })?;
-        upgraded = [old, tail.as_slice()].concat();
-        upgraded.as_slice()
+        let none: (
+            SelectionSettings,
+            Vec<SelectionRow>,
+            Option<SelectedPolicy>,
+            PolicyAverage,
+        ) = Default::default();
+        upgraded_body = upgraded(old, &none, file)?;
+        upgraded_body.as_slice()
     } else {
         let expected = String::from_utf8_lossy(MAGIC).into_owned();
         return Err(match bytes.get(..MAGIC.len()) {
@@ -124,18 +141,17 @@ pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
             message: format!("{name}: {message}"),
         })?;
     }
-    if let Some(best) = &l.selected
-        && best.params.len() != l.policy.params.len()
-    {
-        return Err(CheckpointError::Decode {
-            file: file.into(),
-            offset: MAGIC.len(),
-            message: format!(
-                "selected policy: {} parameters, expected {} (the policy's)",
-                best.params.len(),
-                l.policy.params.len()
-            ),
-        });
+    let n = l.policy.params.len();
+    let kept = l.selected.as_ref().map(|b| b.params.len());
+    let average = Some(l.average.params.len()).filter(|&m| m > 0);
+    for (name, m) in [("selected policy", kept), ("averaged policy", average)] {
+        if let Some(m) = m.filter(|&m| m != n) {
+            return Err(CheckpointError::Decode {
+                file: file.into(),
+                offset: MAGIC.len(),
+                message: format!("{name}: {m} parameters, expected {n} (the policy's)"),
+            });
+        }
     }
     Ok(l)
 }
@@ -210,6 +226,7 @@ mod tests {
             goals: 2,
             symmetric: false,
         };
+        l.average.window = 4;
         (env, l)
     }
 
@@ -238,8 +255,15 @@ mod tests {
         assert_eq!(c.replay, a.replay);
         assert_eq!(c.rng, a.rng);
         assert_eq!(c.curve, a.curve);
-        assert_eq!(c.selections.len(), 4);
+        // Four validations, each of π and of its average.
+        assert_eq!(c.selections.len(), 8);
+        assert_eq!(
+            c.selections.iter().filter(|r| r.flown.averaged()).count(),
+            4
+        );
         assert_eq!(c.selected, a.selected);
+        assert_eq!(c.average, a.average);
+        assert_eq!(c.average.params.len(), c.policy.params.len());
         assert_eq!(encode(&c), encode(&a));
         // Damaged files are reported, not loaded.
         let bytes = std::fs::read(&path).unwrap();
@@ -260,12 +284,18 @@ mod tests {
     fn a_version_09_checkpoint_reads_as_a_run_without_model_selection() {
         let (env, mut a) = setup();
         a.selection = SelectionSettings::default();
+        a.average = PolicyAverage::default();
         a.opts.max_episodes = Some(3);
         train(&mut a, &env, None, 0, None, |_, _| true).unwrap();
         let new = encode(&a);
-        // What version 09 wrote: the same body without the three trailing selection fields.
-        let tail = postcard::to_allocvec(&(SelectionSettings::default(), 0u8, 0u8)).unwrap();
-        assert_eq!(tail.len(), 5, "every, goals, symmetric, no rows, no policy");
+        // What version 09 wrote: the same body without the trailing selection and average.
+        let tail =
+            postcard::to_allocvec(&(SelectionSettings::default(), 0u8, 0u8, 0u8, 0u8)).unwrap();
+        assert_eq!(
+            tail.len(),
+            7,
+            "every, goals, symmetric, no rows, no policy, no window, no average"
+        );
         let body = new[MAGIC.len()..new.len() - tail.len()].to_vec();
         let old = [MAGIC_09.as_slice(), &body].concat();
         let b = decode(&old, "v09.bin").unwrap();
@@ -277,5 +307,35 @@ mod tests {
             decode(&old[..old.len() - 40], "v09.bin"),
             Err(CheckpointError::Decode { .. })
         ));
+    }
+
+    #[test]
+    fn a_version_10_checkpoint_reads_as_a_run_without_an_average() {
+        let (env, mut a) = setup();
+        a.average = PolicyAverage::default();
+        a.opts.max_episodes = Some(3);
+        train(&mut a, &env, None, 0, None, |_, _| true).unwrap();
+        assert!(!a.selections.is_empty() && a.selected.is_some());
+        let new = encode(&a);
+        // What version 10 wrote: the same body without the trailing average (window, weights).
+        let tail = postcard::to_allocvec(&PolicyAverage::default()).unwrap();
+        assert_eq!(tail, [0, 0]);
+        let body = new[MAGIC.len()..new.len() - tail.len()].to_vec();
+        let old = [MAGIC_10.as_slice(), &body].concat();
+        let b = decode(&old, "v10.bin").unwrap();
+        assert_eq!(b.selected, a.selected);
+        assert_eq!(b.average, PolicyAverage::default());
+        assert_eq!(encode(&b), new);
+        // An average of the wrong size is refused, naming it.
+        let mut bad = a.clone();
+        bad.average = PolicyAverage {
+            window: 4,
+            params: vec![0.0; 3],
+        };
+        let e = decode(&encode(&bad), "bad.bin").unwrap_err();
+        assert!(
+            e.to_string().contains("averaged policy: 3 parameters"),
+            "{e}"
+        );
     }
 }

@@ -21,7 +21,7 @@ use crate::hindsight;
 use crate::mirror::{Mirror, SymmetricPolicy};
 use crate::mlp::{Adam, Mlp, MlpError, MlpSpec, Workspace};
 use crate::replay::{Batch, ReplayMemory, Transition};
-use crate::selection::{SelectedPolicy, SelectionRow, SelectionSettings};
+use crate::selection::{PolicyAverage, SelectedPolicy, SelectionRow, SelectionSettings};
 use cma::{Cma, CmaOptions, StopOptions};
 use nalgebra::Vector3;
 use rand::seq::SliceRandom;
@@ -507,11 +507,14 @@ pub struct Learner {
     #[serde(skip)]
     pub symmetric: Option<SymmetricPolicy>,
     /// Model selection ([`crate::selection`]): its settings, every validation so far and the
-    /// best π they found. Last in the layout, so that a version-09 checkpoint reads as one
-    /// without selection ([`crate::checkpoint::decode`]).
+    /// best π they found. Last in the layout but for [`Learner::average`], so that a
+    /// version-09 checkpoint reads as one without selection ([`crate::checkpoint::decode`]).
     pub selection: SelectionSettings,
     pub selections: Vec<SelectionRow>,
     pub selected: Option<SelectedPolicy>,
+    /// π's weights averaged over the episodes, validated beside π by model selection. Last,
+    /// so that a version-10 checkpoint reads as one without it.
+    pub average: PolicyAverage,
 }
 
 /// What [`Learner::add_imitation_extras`] added: tuple counts and the tuples.
@@ -697,6 +700,7 @@ impl Learner {
             selection: SelectionSettings::default(),
             selections: Vec::new(),
             selected: None,
+            average: PolicyAverage::default(),
         })
     }
 
@@ -808,6 +812,7 @@ impl Learner {
             }
         }
         self.policy_target = self.policy.clone();
+        self.average.reset();
         Ok(())
     }
 
@@ -907,6 +912,7 @@ impl Learner {
                 self.soft_target_update();
             }
         }
+        self.average.absorb(&self.policy.params);
         self.episode += 1;
         if self.opts.soft_target_tau <= 0.0
             && self.episode.is_multiple_of(self.opts.target_every.max(1))
@@ -1134,6 +1140,7 @@ impl Learner {
             taken += 1;
         }
         self.policy_target = self.policy.clone();
+        self.average.reset();
         Ok(taken)
     }
 
