@@ -84,6 +84,16 @@ fn resume_ok(run: impl AsRef<std::path::Path>, extra: &[&str]) -> Value {
     .concat())
 }
 
+/// Checks that a run failed and that its error names every one of `expect`; the error.
+fn refused(out: &std::process::Output, expect: &[&str]) -> String {
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "succeeded: {err}");
+    for e in expect {
+        assert!(err.contains(e), "expected {e:?} in: {err}");
+    }
+    err
+}
+
 /// [`train_spore`] that must succeed; its JSON report.
 fn train_spore_ok(run: &std::path::Path, extra: &[&str]) -> Value {
     let out = train_spore(run, extra);
@@ -198,9 +208,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         let mut bad = base.to_vec();
         bad.extend_from_slice(flag);
         let run = choreo(&bad);
-        assert!(!run.status.success());
-        let err = String::from_utf8_lossy(&run.stderr);
-        assert!(err.contains(flag[0]) && err.contains("planar"), "{err}");
+        refused(&run, &[flag[0], "planar"]);
     }
     let r = ok(&base);
     assert_eq!(r["episodes"], 4);
@@ -294,9 +302,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
     text.push_str("70,seven,1.0,0\n");
     std::fs::write(&csv, text).unwrap();
     let bad = choreo(&["flight", "compare", rs, "--out", png.to_str().unwrap()]);
-    assert!(!bad.status.success());
-    let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(err.contains("curve.csv") && err.contains(&line), "{err}");
+    refused(&bad, &["curve.csv", line.as_str()]);
 }
 
 /// `choreo flight train` of DDPG on the swimmer into `run`: short episodes, a checkpoint (and
@@ -430,8 +436,7 @@ fn bench_mlp_runs_the_scalar_reference_and_rejects_unknown_isas() {
         .args(["bench", "mlp", "--isa", "sse9", "--iters", "1"])
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--isa sse9"));
+    refused(&out, &["--isa sse9"]);
 }
 
 /// `--init-targets`: trajectory optimization over random targets before learning; its
@@ -753,18 +758,12 @@ fn symmetric_runs_fly_symmetric_and_resume_identically() {
         &out.path().join("m"),
         &with_mirror,
     );
-    assert!(!m.status.success());
-    assert!(String::from_utf8_lossy(&m.stderr).contains("--symmetric"));
+    refused(&m, &["--symmetric"]);
     let spore = train_spore(
         &out.path().join("spore"),
         &["--episodes", "0", "--horizon", "3", "--symmetric"],
     );
-    assert!(!spore.status.success());
-    let err = String::from_utf8_lossy(&spore.stderr);
-    assert!(
-        err.contains("--symmetric") && err.contains("mirror"),
-        "{err}"
-    );
+    refused(&spore, &["--symmetric", "mirror"]);
 }
 
 /// `--hindsight`: the hovering spore's optimized flights, relabelled with points of their own
@@ -831,9 +830,7 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
                 value,
             ],
         );
-        assert!(!r.status.success());
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert!(err.contains(flag) && err.contains(why), "{err}");
+        refused(&r, &[flag, why]);
         assert!(!run.exists(), "nothing is written for a bad {flag}");
     }
     let r = train_spore(
@@ -908,12 +905,7 @@ fn target_regions_are_validated_and_kept_through_eval() {
         ("4,8,1,2,-2", "HMIN ≤ HMAX"),
     ] {
         let r = train(bad);
-        assert!(!r.status.success());
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert!(
-            err.contains("--target-region") && err.contains(why),
-            "{err}"
-        );
+        refused(&r, &["--target-region", why]);
         assert!(!run.exists(), "nothing is written for a bad region");
     }
     assert!(train("0,0,0,0,0").status.success());
@@ -1017,12 +1009,7 @@ fn visuomotor_needs_a_run_trained_with_obstacles() {
         "--out",
         out.path().join("vm").to_str().unwrap(),
     ]);
-    assert!(!r.status.success());
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(
-        err.contains("without obstacles") && err.contains("run"),
-        "{err}"
-    );
+    refused(&r, &["without obstacles", "run"]);
 }
 
 #[test]
@@ -1107,7 +1094,7 @@ fn the_averaged_policy_is_validated_beside_pi_and_eval_flies_the_kept_one() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
     let common = ["--horizon", "4", "--seed", "3", "--select-targets", "3"];
-    let refused = train_spore(
+    let bad = train_spore(
         &run,
         &[
             &common[..],
@@ -1115,12 +1102,7 @@ fn the_averaged_policy_is_validated_beside_pi_and_eval_flies_the_kept_one() {
         ]
         .concat(),
     );
-    assert!(!refused.status.success());
-    let err = String::from_utf8_lossy(&refused.stderr);
-    assert!(
-        err.contains("--average-window") && err.contains("--select-every"),
-        "{err}"
-    );
+    refused(&bad, &["--average-window", "--select-every"]);
     let extra = [
         &common[..],
         &[
@@ -1247,8 +1229,7 @@ fn symmetric_model_selection_flies_the_kept_way() {
             "--select-symmetric",
         ],
     );
-    assert!(!spore.status.success());
-    assert!(String::from_utf8_lossy(&spore.stderr).contains("--select-symmetric"));
+    refused(&spore, &["--select-symmetric"]);
     let bare = train_spore(
         &out.path().join("bare"),
         &[
