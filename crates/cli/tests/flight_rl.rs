@@ -84,6 +84,15 @@ fn resume_ok(run: impl AsRef<std::path::Path>, extra: &[&str]) -> Value {
     .concat())
 }
 
+/// `choreo flight eval RUN --targets 2` with `extra` arguments, which must fail naming `expect`.
+fn eval_fails(run: impl AsRef<std::path::Path>, extra: &[&str], expect: &str) -> String {
+    let run = run.as_ref().to_str().unwrap();
+    fails_with(
+        &[&["flight", "eval", run, "--targets", "2"], extra].concat(),
+        expect,
+    )
+}
+
 /// Checks that a run failed and that its error names every one of `expect`; the error.
 fn refused(out: &std::process::Output, expect: &[&str]) -> String {
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
@@ -699,16 +708,7 @@ fn symmetric_evaluation_picks_a_side_on_validation_targets() {
 
     let spore = out.path().join("spore");
     train_spore_ok(&spore, &["--episodes", "0", "--horizon", "3"]);
-    let err = fails_with(
-        &[
-            "flight",
-            "eval",
-            spore.to_str().unwrap(),
-            "--symmetric",
-            "left",
-        ],
-        "--symmetric",
-    );
+    let err = eval_fails(&spore, &["--symmetric", "left"], "--symmetric");
     assert!(err.contains("mirror"), "{err}");
 }
 
@@ -1031,18 +1031,7 @@ fn model_selection_keeps_the_best_validated_policy_and_eval_flies_it() {
         !run.join("validation.csv").exists(),
         "no selection asked for"
     );
-    fails_with(
-        &[
-            "flight",
-            "eval",
-            dir,
-            "--targets",
-            "2",
-            "--policy",
-            "selected",
-        ],
-        "without model selection",
-    );
+    eval_fails(dir, &["--policy", "selected"], "without model selection");
     // Switched on for the continuation: validations at episodes 6, 8 and 10.
     resume_ok(
         dir,
@@ -1151,18 +1140,7 @@ fn the_averaged_policy_is_validated_beside_pi_and_eval_flies_the_kept_one() {
         "{csv}"
     );
     assert_eq!(csv.lines().count(), 1 + 6 + 1, "{csv}");
-    fails_with(
-        &[
-            "flight",
-            "eval",
-            dir,
-            "--targets",
-            "2",
-            "--policy",
-            "averaged",
-        ],
-        "keeps no average",
-    );
+    eval_fails(dir, &["--policy", "averaged"], "keeps no average");
 }
 
 #[test]
