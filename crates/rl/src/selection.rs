@@ -249,16 +249,17 @@ impl Learner {
         self.selection.every > 0 && self.episode.is_multiple_of(self.selection.every)
     }
 
-    /// Validations since the one that kept the current best π (each validation's rows share
-    /// its episode).
+    /// Validations since the one that kept the current best π, counted from its row, since a
+    /// `flight correct` validation shares the episode of the one before. Each validation
+    /// writes one row of π (and one of its average), so π's rows count them.
     pub fn validations_since_kept(&self) -> u32 {
-        let kept = self.selected.as_ref().map(|b| b.row.episode);
-        let mut episodes: Vec<u64> = (self.selections.iter())
-            .map(|r| r.episode)
-            .filter(|&e| kept.is_none_or(|k| e > k))
-            .collect();
-        episodes.dedup();
-        u32::try_from(episodes.len()).unwrap_or(u32::MAX)
+        let kept = (self.selected.as_ref())
+            .and_then(|b| self.selections.iter().rposition(|r| *r == b.row))
+            .map_or(0, |i| i + 1);
+        let after = (self.selections.iter().skip(kept))
+            .filter(|r| !r.flown.averaged())
+            .count();
+        u32::try_from(after).unwrap_or(u32::MAX)
     }
 
     /// The kept π of model selection, as a network; `None` when the run has not validated.
@@ -398,6 +399,14 @@ mod tests {
             after,
             "validations, not rows"
         );
+        // A validation at the same episode, as `flight correct` makes one, counts too. π's
+        // weights ×10 saturate its outputs: a π that validates worse.
+        let mut again = l.clone();
+        again.policy.params.iter_mut().for_each(|w| *w *= 10.0);
+        let row = again.select(&env);
+        assert_eq!(row.episode, 24);
+        assert_eq!(again.selected, l.selected, "the saturated π is not kept");
+        assert_eq!(again.validations_since_kept() as usize, after + 1);
     }
 
     #[test]
