@@ -1,7 +1,7 @@
 //! End-to-end runs of `choreo flight optimize | train | eval | compare` and `choreo bench mlp`.
 
 mod common;
-use common::{choreo, fails_with};
+use common::{choreo, fails_with, refused};
 
 use serde_json::Value;
 use std::path::PathBuf;
@@ -91,16 +91,6 @@ fn eval_fails(run: impl AsRef<std::path::Path>, extra: &[&str], expect: &str) ->
         &[&["flight", "eval", run, "--targets", "2"], extra].concat(),
         expect,
     )
-}
-
-/// Checks that a run failed and that its error names every one of `expect`; the error.
-fn refused(out: &std::process::Output, expect: &[&str]) -> String {
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!out.status.success(), "succeeded: {err}");
-    for e in expect {
-        assert!(err.contains(e), "expected {e:?} in: {err}");
-    }
-    err
 }
 
 /// [`train_spore`] that must succeed; its JSON report.

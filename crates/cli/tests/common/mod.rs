@@ -36,9 +36,17 @@ pub fn ok(args: &[&str]) -> String {
 /// Stderr of a run that must fail with a message containing `expect`.
 pub fn fails_with(args: &[&str], expect: &str) -> String {
     let out = choreo(args);
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!out.status.success(), "choreo {args:?} succeeded");
-    assert!(err.contains(expect), "choreo {args:?}: {err}");
+    refused(&out, &[expect])
+}
+
+/// Checks that a run failed and that its error names every one of `expect`; the error.
+pub fn refused(out: &Output, expect: &[&str]) -> String {
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "succeeded: {err}");
+    for e in expect {
+        assert!(err.contains(e), "expected {e:?} in: {err}");
+    }
     err
 }
 
