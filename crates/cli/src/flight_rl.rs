@@ -11,6 +11,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rl::checkpoint;
 use rl::correction::{CorrectionOptions, RoundSummary};
+use rl::curriculum::MissedTargets;
 use rl::dql::{
     Actor, CaclaAdvantage, DqlOptions, EvalSummary, IterationRow, Learner, Method, Strategy,
     evaluation_episodes,
@@ -181,6 +182,16 @@ pub struct TrainArgs {
     #[arg(long)]
     #[serde(default)]
     pub average_window: Option<u64>,
+    /// Flight: the probability that an episode flies again to a target an earlier episode
+    /// missed, instead of a fresh one (`rl::curriculum::MissedTargets`; 0 = off). A target
+    /// stays kept while it is missed. With --resume, switches it on (or changes it).
+    #[arg(long)]
+    #[serde(default)]
+    pub retry_missed: Option<f64>,
+    /// Flight, with --retry-missed: the most missed targets kept (the oldest goes first).
+    #[arg(long, default_value_t = 100)]
+    #[serde(default = "default_retry_missed_keep")]
+    pub retry_missed_keep: usize,
     /// Flight: episodes in which only Q learns before π is updated.
     #[arg(long, default_value_t = 200)]
     #[serde(default)]
@@ -760,6 +771,9 @@ struct TrainReport {
     selection: SelectionSettings,
     /// Episodes π's validated running average spans (0: none).
     average_window: u64,
+    /// The curriculum's probability of a missed target (0: off) and the targets it keeps.
+    retry_missed: f64,
+    missed_kept: usize,
     #[serde(skip_serializing_if = "Option::is_none")]
     selected: Option<SelectionRow>,
     seconds: f64,
@@ -834,10 +848,19 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         if l.average.window == 0 {
             l.average.reset();
         }
+        if let Some(p) = args.retry_missed {
+            cfg.retry_missed = Some(p);
+            cfg.retry_missed_keep = args.retry_missed_keep;
+            let wanted = missed_targets(&cfg, &train_env(&cfg)?)?;
+            l.missed
+                .configure(wanted.probability, wanted.capacity)
+                .map_err(|e| anyhow::anyhow!("--retry-missed: {e}"))?;
+        }
         if args.episodes.is_some()
             || args.budget_steps.is_some()
             || args.select_every.is_some()
             || args.average_window.is_some()
+            || args.retry_missed.is_some()
         {
             write_json(&args.out.join("config.json"), &cfg)?;
         }
@@ -968,6 +991,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         }
         let selection = selection_settings(args, &env)?;
         let window = average_window(args, selection)?;
+        let missed = missed_targets(args, &env)?;
         // Only a valid request leaves a run directory behind.
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("{}: cannot create", args.out.display()))?;
@@ -975,6 +999,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         l.symmetric = symmetric_policy(&env, args)?;
         l.selection = selection;
         l.average.window = window;
+        l.missed = missed;
         if env.kind == TaskKind::Flight && args.init_generations > 0 {
             let goal = trajopt::straight_goal(&env, 20.0);
             let topts = TrajOptOptions {
@@ -1072,6 +1097,8 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         final_eval: learner.curve.last().map(|c| c.eval_return),
         selection: learner.selection,
         average_window: learner.average.window,
+        retry_missed: learner.missed.probability,
+        missed_kept: learner.missed.len(),
         selected: learner.selected.as_ref().map(|b| b.row),
         seconds: t0.elapsed().as_secs_f64(),
         finished_by: finished_by.into(),
@@ -1094,6 +1121,20 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
 
 fn default_select_targets() -> usize {
     SelectionSettings::default().goals
+}
+
+fn default_retry_missed_keep() -> usize {
+    100
+}
+
+/// The curriculum of `--retry-missed`, for flight only.
+fn missed_targets(args: &TrainArgs, env: &Env) -> anyhow::Result<MissedTargets> {
+    let p = args.retry_missed.unwrap_or(0.0);
+    if p > 0.0 && env.kind != TaskKind::Flight {
+        bail!("--retry-missed: only for flight to targets (--creature), not a planar --task");
+    }
+    MissedTargets::new(p, args.retry_missed_keep)
+        .map_err(|e| anyhow::anyhow!("--retry-missed: {e}"))
 }
 
 fn default_init_target_generations() -> usize {

@@ -203,6 +203,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         &["--corrections", "1"][..],
         &["--upside-down"][..],
         &["--target-region", "4,8,1,-2,4"][..],
+        &["--retry-missed", "0.5"][..],
     ] {
         let mut bad = base.to_vec();
         bad.extend_from_slice(flag);
@@ -1131,6 +1132,75 @@ fn the_averaged_policy_is_validated_beside_pi_and_eval_flies_the_kept_one() {
     );
     assert_eq!(csv.lines().count(), 1 + 6 + 1, "{csv}");
     eval_fails(dir, &["--policy", "averaged"], "keeps no average");
+}
+
+/// The spore cannot reach a target 15–25 m away in 0.8 s, so every episode misses. At
+/// probability 1 each episode after the first flies the first one's target again, and the
+/// curriculum keeps that one alone; a continuation can change or switch it off.
+#[test]
+fn missed_targets_are_flown_again_and_the_setting_resumes() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let common = ["--horizon", "4", "--seed", "3", "--episodes", "5"];
+    for p in ["--retry-missed=1.5", "--retry-missed=-1"] {
+        let bad = train_spore(&run, &[&common[..], &[p]].concat());
+        refused(&bad, &["--retry-missed", "[0, 1]"]);
+        assert!(!run.exists(), "a refused run leaves no directory");
+    }
+    let bad = train_spore(
+        &run,
+        &[
+            &common[..],
+            &["--retry-missed", "0.5", "--retry-missed-keep", "0"],
+        ]
+        .concat(),
+    );
+    refused(&bad, &["--retry-missed", "at least 1"]);
+    let exploit = ["--retry-missed", "1", "--strategy-ratio", "1,0,0"];
+    let s = train_spore_ok(&run, &[&common[..], &exploit].concat());
+    assert_eq!(
+        (s["retry_missed"].as_f64(), s["missed_kept"].as_u64()),
+        (Some(1.0), Some(1)),
+        "{s}"
+    );
+    // Every episode flew one target with one π (Q alone learns in the warm-up), so the five
+    // returns are one.
+    let iterations = std::fs::read_to_string(run.join("iterations.csv")).unwrap();
+    let returns: Vec<&str> = (iterations.lines().skip(1))
+        .map(|l| l.rsplit(',').next().unwrap_or(""))
+        .collect();
+    assert_eq!(returns.len(), 5, "{iterations}");
+    assert!(returns.windows(2).all(|w| w[0] == w[1]), "{iterations}");
+    let dir = run.to_str().unwrap();
+    let r = resume_ok(
+        dir,
+        &[
+            "--episodes",
+            "9",
+            "--retry-missed",
+            "0.5",
+            "--retry-missed-keep",
+            "3",
+        ],
+    );
+    assert_eq!(r["retry_missed"], 0.5, "{r}");
+    let kept = r["missed_kept"].as_u64().unwrap_or(0);
+    assert!((1..=3).contains(&kept), "{r}");
+    let cfg: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(
+        (
+            cfg["retry_missed"].as_f64(),
+            cfg["retry_missed_keep"].as_u64()
+        ),
+        (Some(0.5), Some(3))
+    );
+    let r = resume_ok(dir, &["--episodes", "10", "--retry-missed", "0"]);
+    assert_eq!(
+        (r["retry_missed"].as_f64(), r["missed_kept"].as_u64()),
+        (Some(0.0), Some(0)),
+        "{r}"
+    );
 }
 
 #[test]

@@ -2,18 +2,20 @@
 //! position, counters and curve) written atomically every N episodes; a resumed run continues
 //! bit-identically to an uninterrupted one with the same seed.
 
+use crate::curriculum::MissedTargets;
 use crate::dql::{Learner, Strategy};
 use crate::env::Env;
 use crate::selection::{PolicyAverage, SelectedPolicy, SelectionRow, SelectionSettings};
 use std::path::Path;
 
+/// Version 12: the missed-target curriculum (`Learner::missed`).
 /// Version 11: π's running average (`Learner::average`).
 /// Version 10: model selection (`Learner::selection`, `selections`, `selected`).
 /// Version 07: `Learner::iterations` (06 added `DqlOptions::cacla_advantage`, 05 `evo_hold`,
 /// 04 `soft_target_tau`).
 /// Postcard is not self-describing, so every layout change bumps the version and older files
 /// are refused by their header.
-const MAGIC: &[u8; 8] = b"CHRLCK11";
+const MAGIC: &[u8; 8] = b"CHRLCK12";
 
 /// Checkpoint errors, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -65,10 +67,12 @@ pub fn save(path: &Path, l: &Learner) -> Result<(), CheckpointError> {
     })
 }
 
-/// Versions 09 and 10, which this build still reads: the layout without the trailing fields
-/// they lacked (09: model selection and the average; 10: the average).
+/// Versions 09–11, which this build still reads: the layout without the trailing fields they
+/// lacked (09: model selection, the average and the curriculum; 10: the last two; 11: the
+/// curriculum).
 const MAGIC_09: &[u8; 8] = b"CHRLCK09";
 const MAGIC_10: &[u8; 8] = b"CHRLCK10";
+const MAGIC_11: &[u8; 8] = b"CHRLCK11";
 
 /// Postcard writes fields in order, so an older body followed by the encodings of the
 /// trailing fields it lacks is the new layout.
@@ -85,14 +89,19 @@ fn upgraded(
     Ok([old, tail.as_slice()].concat())
 }
 
-/// Decodes bytes written by [`encode`], or by a version-09 or -10 build (read as a run
-/// without model selection, or without the average); `file` names the source in errors.
+/// Decodes bytes written by [`encode`], or by a version-09, -10 or -11 build (read as a run
+/// without model selection, the average or the curriculum, as it lacked them); `file` names
+/// the source in errors.
 pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
     let upgraded_body;
     let body = if let Some(body) = bytes.strip_prefix(MAGIC.as_slice()) {
         body
+    } else if let Some(old) = bytes.strip_prefix(MAGIC_11.as_slice()) {
+        upgraded_body = upgraded(old, &MissedTargets::default(), file)?;
+        upgraded_body.as_slice()
     } else if let Some(old) = bytes.strip_prefix(MAGIC_10.as_slice()) {
-        upgraded_body = upgraded(old, &PolicyAverage::default(), file)?;
+        let none: (PolicyAverage, MissedTargets) = Default::default();
+        upgraded_body = upgraded(old, &none, file)?;
         upgraded_body.as_slice()
     } else if let Some(old) = bytes.strip_prefix(MAGIC_09.as_slice()) {
         let none: (
@@ -100,6 +109,7 @@ pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
             Vec<SelectionRow>,
             Option<SelectedPolicy>,
             PolicyAverage,
+            MissedTargets,
         ) = Default::default();
         upgraded_body = upgraded(old, &none, file)?;
         upgraded_body.as_slice()
@@ -141,6 +151,13 @@ pub fn decode(bytes: &[u8], file: &str) -> Result<Learner, CheckpointError> {
             message: format!("{name}: {message}"),
         })?;
     }
+    l.missed
+        .validate()
+        .map_err(|message| CheckpointError::Decode {
+            file: file.into(),
+            offset: MAGIC.len(),
+            message,
+        })?;
     let n = l.policy.params.len();
     let kept = l.selected.as_ref().map(|b| b.params.len());
     let average = Some(l.average.params.len()).filter(|&m| m > 0);
@@ -227,6 +244,7 @@ mod tests {
             symmetric: false,
         };
         l.average.window = 4;
+        l.missed = MissedTargets::new(0.5, 4).unwrap();
         (env, l)
     }
 
@@ -264,6 +282,9 @@ mod tests {
         assert_eq!(c.selected, a.selected);
         assert_eq!(c.average, a.average);
         assert_eq!(c.average.params.len(), c.policy.params.len());
+        // The swimmer reaches no target, so the curriculum holds its last four.
+        assert_eq!(c.missed, a.missed);
+        assert_eq!(c.missed.len(), 4);
         assert_eq!(encode(&c), encode(&a));
         // Damaged files are reported, not loaded.
         let bytes = std::fs::read(&path).unwrap();
@@ -285,16 +306,26 @@ mod tests {
         let (env, mut a) = setup();
         a.selection = SelectionSettings::default();
         a.average = PolicyAverage::default();
+        a.missed = MissedTargets::default();
         a.opts.max_episodes = Some(3);
         train(&mut a, &env, None, 0, None, |_, _| true).unwrap();
         let new = encode(&a);
-        // What version 09 wrote: the same body without the trailing selection and average.
-        let tail =
-            postcard::to_allocvec(&(SelectionSettings::default(), 0u8, 0u8, 0u8, 0u8)).unwrap();
+        // What version 09 wrote: the same body without the trailing selection, average and
+        // curriculum.
+        let tail = postcard::to_allocvec(&(
+            SelectionSettings::default(),
+            0u8,
+            0u8,
+            0u8,
+            0u8,
+            MissedTargets::default(),
+        ))
+        .unwrap();
         assert_eq!(
             tail.len(),
-            7,
-            "every, goals, symmetric, no rows, no policy, no window, no average"
+            17,
+            "every, goals, symmetric, no rows, no policy, no window, no average, \
+             probability (8 bytes), capacity, no missed targets"
         );
         let body = new[MAGIC.len()..new.len() - tail.len()].to_vec();
         let old = [MAGIC_09.as_slice(), &body].concat();
@@ -313,13 +344,16 @@ mod tests {
     fn a_version_10_checkpoint_reads_as_a_run_without_an_average() {
         let (env, mut a) = setup();
         a.average = PolicyAverage::default();
+        a.missed = MissedTargets::default();
         a.opts.max_episodes = Some(3);
         train(&mut a, &env, None, 0, None, |_, _| true).unwrap();
         assert!(!a.selections.is_empty() && a.selected.is_some());
         let new = encode(&a);
-        // What version 10 wrote: the same body without the trailing average (window, weights).
-        let tail = postcard::to_allocvec(&PolicyAverage::default()).unwrap();
-        assert_eq!(tail, [0, 0]);
+        // What version 10 wrote: the same body without the trailing average (window, weights)
+        // and curriculum (probability, capacity, targets).
+        let tail =
+            postcard::to_allocvec(&(PolicyAverage::default(), MissedTargets::default())).unwrap();
+        assert_eq!(tail, [0; 12]);
         let body = new[MAGIC.len()..new.len() - tail.len()].to_vec();
         let old = [MAGIC_10.as_slice(), &body].concat();
         let b = decode(&old, "v10.bin").unwrap();
@@ -335,6 +369,39 @@ mod tests {
         let e = decode(&encode(&bad), "bad.bin").unwrap_err();
         assert!(
             e.to_string().contains("averaged policy: 3 parameters"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_version_11_checkpoint_reads_as_a_run_without_the_curriculum() {
+        let (env, mut a) = setup();
+        a.missed = MissedTargets::default();
+        a.opts.max_episodes = Some(3);
+        train(&mut a, &env, None, 0, None, |_, _| true).unwrap();
+        let new = encode(&a);
+        let tail = postcard::to_allocvec(&MissedTargets::default()).unwrap();
+        let body = new[MAGIC.len()..new.len() - tail.len()].to_vec();
+        let old = [MAGIC_11.as_slice(), &body].concat();
+        let b = decode(&old, "v11.bin").unwrap();
+        assert_eq!(b.missed, MissedTargets::default());
+        assert_eq!(encode(&b), new);
+        // Kept targets beyond the capacity are refused, naming them.
+        let mut bad = a.clone();
+        bad.missed = MissedTargets::new(0.5, 2).unwrap();
+        for x in [1.0, 2.0, 3.0] {
+            bad.missed
+                .record(&nalgebra::Vector3::new(x, 0.0, 0.0), false);
+        }
+        let mut bytes = encode(&bad);
+        // The capacity is the byte before the two targets' count and their 48 bytes.
+        let at = bytes.len() - 1 - 2 * 24 - 1;
+        assert_eq!(bytes[at], 2);
+        bytes[at] = 1;
+        let e = decode(&bytes, "bad.bin").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("2 missed targets kept, more than the capacity of 1"),
             "{e}"
         );
     }

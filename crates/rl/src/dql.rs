@@ -15,6 +15,7 @@
 //! (a = A tanh(u)), and the actor gradient runs through that squash; the CACLA policies
 //! keep a linear output regressed onto actions.
 
+use crate::curriculum::MissedTargets;
 use crate::env::{Env, TaskKind};
 use crate::episode::{self, Episode, Perturbation};
 use crate::hindsight;
@@ -507,14 +508,17 @@ pub struct Learner {
     #[serde(skip)]
     pub symmetric: Option<SymmetricPolicy>,
     /// Model selection ([`crate::selection`]): its settings, every validation so far and the
-    /// best π they found. Last in the layout but for [`Learner::average`], so that a
+    /// best π they found. Last in the layout but for the fields after it, so that a
     /// version-09 checkpoint reads as one without selection ([`crate::checkpoint::decode`]).
     pub selection: SelectionSettings,
     pub selections: Vec<SelectionRow>,
     pub selected: Option<SelectedPolicy>,
-    /// π's weights averaged over the episodes, validated beside π by model selection. Last,
-    /// so that a version-10 checkpoint reads as one without it.
+    /// π's weights averaged over the episodes, validated beside π by model selection. Last
+    /// but for [`Learner::missed`], so that a version-10 checkpoint reads as one without it.
     pub average: PolicyAverage,
+    /// Flight: missed targets posed again ([`MissedTargets`]). Last, so that a version-11
+    /// checkpoint reads as a run without the curriculum.
+    pub missed: MissedTargets,
 }
 
 /// What [`Learner::add_imitation_extras`] added: tuple counts and the tuples.
@@ -701,6 +705,7 @@ impl Learner {
             selections: Vec::new(),
             selected: None,
             average: PolicyAverage::default(),
+            missed: MissedTargets::default(),
         })
     }
 
@@ -859,7 +864,7 @@ impl Learner {
     /// One iteration of Alg. 7: an episode with a random task, then minibatch updates.
     pub fn iterate(&mut self, env: &Env) -> Result<Strategy, MlpError> {
         let mut rng = self.rng.restore();
-        let goal = env.sample_goal(&mut rng);
+        let goal = self.missed.goal(&mut rng, |r| env.sample_goal(r));
         let strategy = self.strategy(&mut rng);
         let mut e = env.clone();
         let mut ws = Workspace::default();
@@ -902,6 +907,8 @@ impl Learner {
             &simulated,
             &kept,
         ));
+        self.missed
+            .record(&goal, episodes.iter().any(Episode::reached));
         let mirror = self.mirror(env);
         for ep in &episodes {
             self.add_experience(&ep.transitions, ep.reached());
@@ -1518,6 +1525,55 @@ mod tests {
                 .sum();
             assert_eq!(kept, l.contributions[k], "{strategy:?}");
         }
+    }
+
+    /// The curriculum: at probability 1 an episode flies to a kept missed target (its return
+    /// is that of π's flight there) and, missed again, the target is kept again; reached, it
+    /// goes. Switched off, the run is the run without one.
+    #[test]
+    fn missed_targets_are_posed_again_until_reached() {
+        let env = crate::env::tests::spore_flight(3);
+        let exploit = DqlOptions {
+            ratio: [1.0, 0.0, 0.0],
+            eval_every: 0,
+            ..DqlOptions::default()
+        };
+        let mut l = Learner::new(&env, Method::EvoCacla, exploit.clone(), 4).unwrap();
+        // 15–25 m away, out of reach in 0.6 s.
+        let missed = env.sample_goal(&mut ChaCha8Rng::seed_from_u64(9));
+        l.missed = MissedTargets::new(1.0, 8).unwrap();
+        l.missed.record(&missed, false);
+        let before = l.clone();
+        l.iterate(&env).unwrap();
+        let own = rollout(
+            &mut env.clone(),
+            before.actor(),
+            &mut Workspace::default(),
+            missed,
+            None,
+            None,
+            1,
+        );
+        assert!(!own.reached());
+        assert_eq!(l.iterations[0].kept_return, own.ret);
+        assert_eq!(l.missed.targets().collect::<Vec<_>>(), vec![missed]);
+        // Within reach (a 1 km radius), the target is reached and leaves the queue.
+        let mut near = env.clone();
+        near.reach_radius = 1000.0;
+        let mut r = before.clone();
+        r.iterate(&near).unwrap();
+        assert!(r.missed.is_empty());
+        // At probability 0 the draws are those of a run without the curriculum.
+        let mut off = Learner::new(&env, Method::EvoCacla, exploit.clone(), 4).unwrap();
+        off.missed = MissedTargets::new(0.0, 8).unwrap();
+        let mut plain = Learner::new(&env, Method::EvoCacla, exploit, 4).unwrap();
+        for _ in 0..3 {
+            off.iterate(&env).unwrap();
+            plain.iterate(&env).unwrap();
+        }
+        assert_eq!(off.rng, plain.rng);
+        assert_eq!(off.iterations, plain.iterations);
+        assert!(off.missed.is_empty());
     }
 
     /// CACLA's threshold: with an unreachable one π never learns while Q does; with the thesis'

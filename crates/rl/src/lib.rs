@@ -7,6 +7,7 @@
 pub mod checkpoint;
 pub mod conv;
 pub mod correction;
+pub mod curriculum;
 pub mod curve;
 pub mod dql;
 pub mod env;
