@@ -179,5 +179,9 @@ mod tests {
             assert!(e.contains(word), "{p} {c}: {e}");
         }
         assert!(MissedTargets::new(0.0, 0).is_ok());
+        let mut m = MissedTargets::new(0.5, 2).unwrap_or_default();
+        m.record(&Vector3::new(f64::NAN, 0.0, 0.0), false);
+        let e = m.validate().err().unwrap_or_default();
+        assert!(e.contains("not a finite point"), "{e}");
     }
 }

@@ -1473,15 +1473,7 @@ mod tests {
         l.iterate(&env).unwrap();
         let mut rng = before.rng.restore();
         let goal = env.sample_goal(&mut rng);
-        let own = rollout(
-            &mut env.clone(),
-            before.actor(),
-            &mut Workspace::default(),
-            goal,
-            None,
-            None,
-            1,
-        );
+        let own = greedy_flight(&before, &env, goal);
         let row = l.iterations[0];
         assert_eq!(row.strategy, Strategy::Exploitation);
         assert_eq!(
@@ -1527,6 +1519,12 @@ mod tests {
         }
     }
 
+    /// The learner's actor flown to `goal` without exploration, as an exploitation episode.
+    fn greedy_flight(l: &Learner, env: &Env, goal: Vector3<f64>) -> Episode {
+        let mut ws = Workspace::default();
+        rollout(&mut env.clone(), l.actor(), &mut ws, goal, None, None, 1)
+    }
+
     /// The curriculum: at probability 1 an episode flies to a kept missed target (its return
     /// is that of π's flight there) and, missed again, the target is kept again; reached, it
     /// goes. Switched off, the run is the run without one.
@@ -1545,15 +1543,7 @@ mod tests {
         l.missed.record(&missed, false);
         let before = l.clone();
         l.iterate(&env).unwrap();
-        let own = rollout(
-            &mut env.clone(),
-            before.actor(),
-            &mut Workspace::default(),
-            missed,
-            None,
-            None,
-            1,
-        );
+        let own = greedy_flight(&before, &env, missed);
         assert!(!own.reached());
         assert_eq!(l.iterations[0].kept_return, own.ret);
         assert_eq!(l.missed.targets().collect::<Vec<_>>(), vec![missed]);
