@@ -94,7 +94,20 @@ enum BenchCommand {
     Conv(bench_conv::BenchConvArgs),
 }
 
+/// A reader that closes the pipe early (`choreo … --json | head`) ends the program quietly,
+/// as it ends other Unix tools, instead of a panic in `println!`: Rust ignores SIGPIPE, so a
+/// write to the closed pipe fails, and the print macros panic on that.
+#[cfg(unix)]
+fn end_quietly_on_a_closed_pipe() {
+    // SAFETY: sets one signal back to its default action, before any other thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> std::process::ExitCode {
+    #[cfg(unix)]
+    end_quietly_on_a_closed_pipe();
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(error) => {

@@ -232,3 +232,30 @@ fn convert_to_metres_keeps_the_motion_in_metres() {
     assert_eq!(converted["metres_per_unit"].as_f64(), Some(1.0));
     assert_same_corner(&source, &converted, "bbox_max_m", |_| 1e-5);
 }
+
+/// A reader that closes the pipe before the report is written (`choreo … | head -0`) ends
+/// the run as other Unix tools end, by SIGPIPE, not by a panic in the print.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_a_run_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    let file = assets().join("mocap/cmu_mb2008/01_01.bvh");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .args(["info", path_str(&file), "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Closed at once: the file is read and parsed before anything is printed.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        out.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {err}",
+        out.status
+    );
+}
