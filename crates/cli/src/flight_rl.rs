@@ -276,6 +276,12 @@ pub struct TrainArgs {
     #[arg(long)]
     #[serde(default)]
     pub upside_down: bool,
+    /// Flight: reward per control step left unflown when the target is reached, paid on the
+    /// step that reaches it (`Env::reach_bonus`; the mirror image of the fall's charge of 20
+    /// per skipped step). Kept in the run. Default 0: the rewards of Table 5.1 alone.
+    #[arg(long, default_value_t = 0.0)]
+    #[serde(default)]
+    pub reach_bonus: f64,
     /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
     #[arg(long, default_value_t = default_updates())]
     #[serde(default = "default_updates")]
@@ -733,6 +739,7 @@ pub(crate) fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
                 env.region = region;
             }
             env.upside_down = a.upside_down;
+            env.reach_bonus = a.reach_bonus;
             if a.obstacles > 0 {
                 let region = rl::obstacles::ObstacleRegion {
                     count: a.obstacles,
@@ -888,6 +895,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 ("--hindsight", args.hindsight > 0),
                 ("--mirror", args.mirror),
                 ("--upside-down", args.upside_down),
+                ("--reach-bonus", args.reach_bonus != 0.0),
                 ("--target-region", args.target_region.is_some()),
             ];
             if let Some((flag, _)) = flight_only.iter().find(|(_, set)| *set) {
@@ -977,6 +985,12 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         }
         if args.symmetric && opts.mirror {
             bail!("--symmetric: π is symmetric already; --mirror would only repeat its tuples");
+        }
+        if !(args.reach_bonus >= 0.0 && args.reach_bonus.is_finite()) {
+            bail!(
+                "--reach-bonus: expected a finite reward of 0 or more per step, got {}",
+                args.reach_bonus
+            );
         }
         if args.corrections > 0 && args.init_targets == 0 {
             bail!("--corrections: corrects the policy fitted to --init-targets; pass that too");

@@ -204,6 +204,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         &["--upside-down"][..],
         &["--target-region", "4,8,1,-2,4"][..],
         &["--retry-missed", "0.5"][..],
+        &["--reach-bonus", "20"][..],
     ] {
         let mut bad = base.to_vec();
         bad.extend_from_slice(flag);
@@ -856,6 +857,14 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
             ][..],
             "at least 1 control step",
         ),
+        (
+            &["--reach-bonus=-1"][..],
+            "--reach-bonus: expected a finite reward",
+        ),
+        (
+            &["--reach-bonus", "inf"][..],
+            "--reach-bonus: expected a finite reward",
+        ),
         // The spore's four wings are named by direction, not by side.
         (
             &["--mirror", "--imitate-success"][..],
@@ -869,6 +878,31 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
         assert!(!r.status.success() && err.contains(why), "{err}");
         assert!(!run.exists());
     }
+}
+
+/// Targets within 0.5 m are reached on the first step, so a run trained with --reach-bonus 5
+/// and a horizon of 3 evaluates 5 × 3 above the same run without: the bonus is kept.
+#[test]
+fn the_reach_bonus_is_kept_through_eval() {
+    let out = tempfile::tempdir().unwrap();
+    let near = [
+        "--episodes",
+        "0",
+        "--horizon",
+        "3",
+        "--target-region",
+        "0,0.5,0,-0.2,0.2",
+    ];
+    let mean_return = |name: &str, extra: &[&str]| {
+        let run = out.path().join(name);
+        train_spore_ok(&run, &[&near[..], extra].concat());
+        let e = eval_ok(&run, 2, &[]);
+        assert_eq!(e["success_rate"], 1.0, "{e}");
+        e["mean_return"].as_f64().unwrap()
+    };
+    let plain = mean_return("plain", &[]);
+    let paid = mean_return("paid", &["--reach-bonus", "5"]);
+    assert!((paid - plain - 15.0).abs() < 1e-9, "{plain} {paid}");
 }
 
 #[test]

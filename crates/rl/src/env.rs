@@ -163,6 +163,12 @@ pub struct Env {
     /// flight" (§5.3.4), whose only penalty is Eq. 5.19's upright term; a 15 m drop still is a
     /// fall. Off = rolling over ends the episode as a fall.
     pub upside_down: bool,
+    /// Flight: reward per control step that reaching the target leaves unflown, paid on the
+    /// step that reaches it: the mirror image of the fall's charge of 20 per skipped step.
+    /// The Table 5.1 rewards (all ≤ 0) stop there anyway, so reaching sooner pays without
+    /// it; with it, a pass within the radius pays clearly more than one just outside.
+    /// 0 = Table 5.1 alone.
+    pub reach_bonus: f64,
     /// Control step a reset starts at (0; a [`Env::restarted`] copy starts mid-flight, with the
     /// horizon's remaining steps and the keyframe phase of that step).
     pub initial_step: usize,
@@ -323,6 +329,7 @@ impl Env {
             last_penetration: 0.0,
             reset_noise: 0.0,
             upside_down: false,
+            reach_bonus: 0.0,
             initial_step: 0,
             start,
         }
@@ -547,6 +554,11 @@ impl Env {
         };
         let reached =
             self.kind == TaskKind::Flight && !fell && self.min_distance <= self.reach_radius;
+        let reward = if reached {
+            reward + self.reach_bonus * (self.horizon.saturating_sub(self.t) + 1) as f64
+        } else {
+            reward
+        };
         Ok(StepResult {
             reward,
             done: fell || reached || self.t >= self.horizon,
@@ -726,6 +738,34 @@ pub(crate) mod tests {
     /// The shipped spore flying its flap keyframes for `horizon` control steps.
     pub(crate) fn spore_flight(horizon: usize) -> Env {
         flight_env("spore", "flap", horizon)
+    }
+
+    /// The reach bonus is paid once, on the step that reaches, for every step it leaves
+    /// unflown; a step that does not reach is rewarded as without it.
+    #[test]
+    fn the_reach_bonus_pays_the_steps_a_reach_leaves_unflown() {
+        use rand::SeedableRng;
+        let env = spore_flight(6);
+        let goal = env.sample_goal(&mut rand_chacha::ChaCha8Rng::seed_from_u64(2));
+        let na = env.dims().action;
+        let step = |bonus: f64, radius: f64, steps: usize| {
+            let mut e = env.clone();
+            e.reach_bonus = bonus;
+            e.reach_radius = radius;
+            e.reset(goal).unwrap();
+            (0..steps)
+                .map(|_| e.step(&vec![0.0; na]).unwrap())
+                .collect::<Vec<_>>()
+        };
+        // Out of reach: two steps alike.
+        let (plain, paid) = (step(0.0, 2.0, 2), step(3.0, 2.0, 2));
+        assert!(plain.iter().all(|r| !r.reached));
+        assert_eq!(plain, paid);
+        // Within reach from the start (a 1 km radius): the first step reaches and is paid for
+        // itself and the 5 steps it leaves.
+        let (plain, paid) = (step(0.0, 1000.0, 1), step(3.0, 1000.0, 1));
+        assert!(paid[0].reached && paid[0].done);
+        assert!((paid[0].reward - plain[0].reward - 3.0 * 6.0).abs() < 1e-9);
     }
 
     /// Rolling over ends a flight as a fall unless upside-down flight is allowed; then the
