@@ -94,6 +94,13 @@ fn eval_fails(run: impl AsRef<std::path::Path>, extra: &[&str], expect: &str) ->
 }
 
 /// [`train_spore`] that must succeed; its JSON report.
+/// [`train_spore`] with `args` joined, which must be refused naming every `expect` and
+/// leave no run directory.
+fn train_spore_refused(run: &std::path::Path, args: &[&[&str]], expect: &[&str]) {
+    refused(&train_spore(run, &args.concat()), expect);
+    assert!(!run.exists(), "a refused run leaves no directory");
+}
+
 fn train_spore_ok(run: &std::path::Path, extra: &[&str]) -> Value {
     let out = train_spore(run, extra);
     assert!(
@@ -1108,15 +1115,11 @@ fn the_averaged_policy_is_validated_beside_pi_and_eval_flies_the_kept_one() {
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
     let common = ["--horizon", "4", "--seed", "3", "--select-targets", "3"];
-    let bad = train_spore(
+    train_spore_refused(
         &run,
-        &[
-            &common[..],
-            &["--select-every", "0", "--average-window", "3"],
-        ]
-        .concat(),
+        &[&common, &["--select-every", "0", "--average-window", "3"]],
+        &["--average-window", "--select-every"],
     );
-    refused(&bad, &["--average-window", "--select-every"]);
     let extra = [
         &common[..],
         &[
@@ -1177,19 +1180,16 @@ fn missed_targets_are_flown_again_and_the_setting_resumes() {
     let run = out.path().join("run");
     let common = ["--horizon", "4", "--seed", "3", "--episodes", "5"];
     for p in ["--retry-missed=1.5", "--retry-missed=-1"] {
-        let bad = train_spore(&run, &[&common[..], &[p]].concat());
-        refused(&bad, &["--retry-missed", "[0, 1]"]);
-        assert!(!run.exists(), "a refused run leaves no directory");
+        train_spore_refused(&run, &[&common, &[p]], &["--retry-missed", "[0, 1]"]);
     }
-    let bad = train_spore(
+    train_spore_refused(
         &run,
         &[
-            &common[..],
+            &common,
             &["--retry-missed", "0.5", "--retry-missed-keep", "0"],
-        ]
-        .concat(),
+        ],
+        &["--retry-missed", "at least 1"],
     );
-    refused(&bad, &["--retry-missed", "at least 1"]);
     let exploit = ["--retry-missed", "1", "--strategy-ratio", "1,0,0"];
     let s = train_spore_ok(&run, &[&common[..], &exploit].concat());
     assert_eq!(
