@@ -858,10 +858,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         if let Some(p) = args.retry_missed {
             cfg.retry_missed = Some(p);
             cfg.retry_missed_keep = args.retry_missed_keep;
-            let wanted = missed_targets(&cfg, &train_env(&cfg)?)?;
-            l.missed
-                .configure(wanted.probability, wanted.capacity)
-                .map_err(|e| anyhow::anyhow!("--retry-missed: {e}"))?;
+            l.missed.configure(missed_targets(&cfg, &train_env(&cfg)?)?);
         }
         if args.episodes.is_some()
             || args.budget_steps.is_some()

@@ -32,16 +32,14 @@ impl MissedTargets {
         Ok(m)
     }
 
-    /// Changes the settings of a run (on resume); kept targets beyond the new capacity go,
-    /// oldest first, and switching off forgets them all.
-    pub fn configure(&mut self, probability: f64, capacity: usize) -> Result<(), String> {
-        let mut next = MissedTargets::new(probability, capacity)?;
-        if probability > 0.0 {
-            let skip = self.targets.len().saturating_sub(capacity);
+    /// Takes the settings of `next` (on resume); kept targets beyond its capacity go, oldest
+    /// first, and switching off forgets them all.
+    pub fn configure(&mut self, mut next: MissedTargets) {
+        if next.is_on() {
+            let skip = self.targets.len().saturating_sub(next.capacity);
             next.targets = self.targets.iter().skip(skip).copied().collect();
         }
         *self = next;
-        Ok(())
     }
 
     pub fn is_on(&self) -> bool {
@@ -144,9 +142,9 @@ mod tests {
         m.record(&point(9), true);
         let kept: Vec<f64> = m.targets().map(|t| t.x).collect();
         assert_eq!(kept, vec![2.0, 3.0, 4.0]);
-        m.configure(0.5, 2).unwrap_or_default();
+        m.configure(MissedTargets::new(0.5, 2).unwrap_or_default());
         assert_eq!(m.targets().map(|t| t.x).collect::<Vec<_>>(), vec![3.0, 4.0]);
-        m.configure(0.0, 2).unwrap_or_default();
+        m.configure(MissedTargets::new(0.0, 2).unwrap_or_default());
         assert!(m.is_empty());
     }
 

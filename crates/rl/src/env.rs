@@ -546,16 +546,15 @@ impl Env {
                 (5.0 * h + (h - h0) / dt - 0.01 * a2, false)
             }
         };
-        // A fall ends the episode: charge the steps it skips so that falling early never pays.
-        let reward = if fell {
-            reward - 20.0 * (self.horizon.saturating_sub(self.t) + 1) as f64
-        } else {
-            reward
-        };
         let reached =
             self.kind == TaskKind::Flight && !fell && self.min_distance <= self.reach_radius;
-        let reward = if reached {
-            reward + self.reach_bonus * (self.horizon.saturating_sub(self.t) + 1) as f64
+        // A fall ends the episode: charge the steps it skips so that falling early never pays;
+        // a reach is paid its bonus for them.
+        let unflown = (self.horizon.saturating_sub(self.t) + 1) as f64;
+        let reward = if fell {
+            reward - 20.0 * unflown
+        } else if reached {
+            reward + self.reach_bonus * unflown
         } else {
             reward
         };
