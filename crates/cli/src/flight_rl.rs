@@ -16,7 +16,7 @@ use rl::dql::{
     Actor, CaclaAdvantage, DqlOptions, EvalSummary, IterationRow, Learner, Method, Strategy,
     evaluation_episodes,
 };
-use rl::env::{Env, TargetRegion, TaskKind};
+use rl::env::{Env, TargetEncoding, TargetRegion, TaskKind};
 use rl::episode::Episode;
 use rl::mirror::{Side, SymmetricPolicy};
 use rl::mlp::{Adam, Mlp, Workspace};
@@ -282,6 +282,12 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0.0)]
     #[serde(default)]
     pub reach_bonus: f64,
+    /// Flight: how the task state encodes the target seen from the root: `linear` (× 0.05)
+    /// or `log` (direction × ln(1 + distance) / 3, finer near the target;
+    /// `rl::env::TargetEncoding`). Kept in the run.
+    #[arg(long, default_value = "linear")]
+    #[serde(default = "default_target_encoding")]
+    pub target_encoding: String,
     /// Minibatch updates of Q and π after each episode (Alg. 7 lines 12–25).
     #[arg(long, default_value_t = default_updates())]
     #[serde(default = "default_updates")]
@@ -341,6 +347,10 @@ fn default_evo_popsize() -> usize {
 
 fn default_evo_keep() -> usize {
     DqlOptions::default().evo_keep
+}
+
+fn default_target_encoding() -> String {
+    TargetEncoding::Linear.name().to_owned()
 }
 
 fn default_updates() -> usize {
@@ -740,6 +750,12 @@ pub(crate) fn train_env(a: &TrainArgs) -> anyhow::Result<Env> {
             }
             env.upside_down = a.upside_down;
             env.reach_bonus = a.reach_bonus;
+            env.target_encoding = TargetEncoding::parse(&a.target_encoding).with_context(|| {
+                format!(
+                    "--target-encoding: unknown `{}` (expected linear or log)",
+                    a.target_encoding
+                )
+            })?;
             if a.obstacles > 0 {
                 let region = rl::obstacles::ObstacleRegion {
                     count: a.obstacles,
@@ -893,6 +909,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 ("--mirror", args.mirror),
                 ("--upside-down", args.upside_down),
                 ("--reach-bonus", args.reach_bonus != 0.0),
+                ("--target-encoding", args.target_encoding != "linear"),
                 ("--target-region", args.target_region.is_some()),
             ];
             if let Some((flag, _)) = flight_only.iter().find(|(_, set)| *set) {

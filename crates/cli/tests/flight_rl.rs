@@ -212,6 +212,7 @@ fn train_resume_eval_compare_on_the_swimmer() {
         &["--target-region", "4,8,1,-2,4"][..],
         &["--retry-missed", "0.5"][..],
         &["--reach-bonus", "20"][..],
+        &["--target-encoding", "log"][..],
     ] {
         let mut bad = base.to_vec();
         bad.extend_from_slice(flag);
@@ -872,6 +873,10 @@ fn bad_learning_settings_are_refused_before_anything_is_written() {
             &["--reach-bonus", "inf"][..],
             "--reach-bonus: expected a finite reward",
         ),
+        (
+            &["--target-encoding", "polar"][..],
+            "--target-encoding: unknown `polar` (expected linear or log)",
+        ),
         // The spore's four wings are named by direction, not by side.
         (
             &["--mirror", "--imitate-success"][..],
@@ -910,6 +915,34 @@ fn the_reach_bonus_is_kept_through_eval() {
     let plain = mean_return("plain", &[]);
     let paid = mean_return("paid", &["--reach-bonus", "5"]);
     assert!((paid - plain - 15.0).abs() < 1e-9, "{plain} {paid}");
+}
+
+/// A trained policy flies otherwise when `flight eval` reads another target code from its
+/// config: the code is kept in the run.
+#[test]
+fn the_target_encoding_is_kept_through_eval() {
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("log");
+    // Enough tuples for minibatch updates that move π's zero output layer.
+    let args = ["--episodes", "20", "--critic-warmup", "0", "--horizon", "6"];
+    train_spore_ok(&run, &[&args[..], &["--target-encoding", "log"]].concat());
+    let config = run.join("config.json");
+    let text = std::fs::read_to_string(&config).unwrap();
+    let kept: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(kept["target_encoding"], "log");
+    let mean_return = || eval_ok(&run, 3, &[])["mean_return"].as_f64().unwrap();
+    let with_log = mean_return();
+    let key = "\"target_encoding\": ";
+    let as_linear = text.replace(&format!("{key}\"log\""), &format!("{key}\"linear\""));
+    assert_ne!(as_linear, text);
+    std::fs::write(&config, as_linear).unwrap();
+    let with_linear = mean_return();
+    assert!(
+        (with_log - with_linear).abs() > 1e-6,
+        "{with_log} {with_linear}"
+    );
+    std::fs::write(&config, text).unwrap();
+    assert_eq!(mean_return(), with_log);
 }
 
 #[test]

@@ -169,6 +169,8 @@ pub struct Env {
     /// it; with it, a pass within the radius pays clearly more than one just outside.
     /// 0 = Table 5.1 alone.
     pub reach_bonus: f64,
+    /// Flight: how the task state encodes the target ([`TargetEncoding`]).
+    pub target_encoding: TargetEncoding,
     /// Control step a reset starts at (0; a [`Env::restarted`] copy starts mid-flight, with the
     /// horizon's remaining steps and the keyframe phase of that step).
     pub initial_step: usize,
@@ -330,6 +332,7 @@ impl Env {
             reset_noise: 0.0,
             upside_down: false,
             reach_bonus: 0.0,
+            target_encoding: TargetEncoding::Linear,
             initial_step: 0,
             start,
         }
@@ -454,7 +457,7 @@ impl Env {
                 position: root,
                 world_from_root,
             };
-            out.extend(encode_target(&frame, &self.goal));
+            out.extend(self.target_encoding.encode(&frame, &self.goal));
             if let Some((region, _)) = &self.obstacles {
                 obstacles::encode(
                     &self.sim.config.environment.obstacles,
@@ -577,11 +580,48 @@ pub struct RootFrame {
     pub world_from_root: UnitQuaternion<f64>,
 }
 
-/// The flight task state's target: `goal` in the root frame, × 0.05 (roughly unit scale over
-/// the task region).
-pub fn encode_target(frame: &RootFrame, goal: &Vector3<f64>) -> [f32; 3] {
-    let p = frame.world_from_root.inverse() * (goal - frame.position);
-    [p.x, p.y, p.z].map(|x| (x * 0.05) as f32)
+/// How the flight task state encodes the target `p` = `goal` in the root frame. Either way
+/// the code is `p` scaled by a function of ‖p‖ alone, so a left–right reflection of `p` reflects
+/// its code (`rl::mirror`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TargetEncoding {
+    /// `p` × 0.05: roughly unit scale over the task region (15–25 m), 0.1 at the 2 m radius.
+    #[default]
+    Linear,
+    /// `p̂` · ln(1 + ‖p‖) / 3: about 1 at 20 m, as `Linear`, but 0.37 at the 2 m radius, where
+    /// a sideways metre moves it 0.18 (`Linear`: 0.05), so a near pass reads clearly.
+    Log,
+}
+
+impl TargetEncoding {
+    /// The encoding named `linear` or `log`.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "linear" => Some(Self::Linear),
+            "log" => Some(Self::Log),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Linear => "linear",
+            Self::Log => "log",
+        }
+    }
+
+    /// The task state's three target components for `goal` seen from `frame`.
+    pub fn encode(self, frame: &RootFrame, goal: &Vector3<f64>) -> [f32; 3] {
+        let p = frame.world_from_root.inverse() * (goal - frame.position);
+        let d = p.norm();
+        let scale = match self {
+            Self::Linear => 0.05,
+            Self::Log if d > 0.0 => (1.0 + d).ln() / (3.0 * d),
+            // The limit of ln(1 + d) / 3d at d = 0.
+            Self::Log => 1.0 / 3.0,
+        };
+        [p.x, p.y, p.z].map(|x| (x * scale) as f32)
+    }
 }
 
 /// Root (free joint) position.
@@ -737,6 +777,63 @@ pub(crate) mod tests {
     /// The shipped spore flying its flap keyframes for `horizon` control steps.
     pub(crate) fn spore_flight(horizon: usize) -> Env {
         flight_env("spore", "flap", horizon)
+    }
+
+    /// The log code points at the target in the root frame, with length ln(1 + d)/3; its
+    /// reflection in the root's left–right plane is the reflected target's code; it is what
+    /// the task state holds.
+    #[test]
+    fn the_log_target_code_is_the_direction_scaled_by_the_log_distance() {
+        let frame = RootFrame {
+            position: Vector3::new(1.0, 2.0, -3.0),
+            world_from_root: UnitQuaternion::from_euler_angles(0.3, -1.1, 0.4),
+        };
+        let code = |e: TargetEncoding, p: Vector3<f64>| {
+            Vector3::from(e.encode(&frame, &(frame.position + frame.world_from_root * p)))
+                .cast::<f64>()
+        };
+        for d in [1e-9, 0.5, 2.0, 20.0] {
+            let p = Vector3::new(0.6, -0.48, 0.64) * d;
+            let c = code(TargetEncoding::Log, p);
+            let want = p.normalize() * (1.0 + d).ln() / 3.0;
+            assert!(
+                (c - want).norm() < 1e-6 * want.norm().max(1e-3),
+                "{d}: {c:?} {want:?}"
+            );
+            let mirrored = code(TargetEncoding::Log, Vector3::new(p.x, p.y, -p.z));
+            assert!(
+                (mirrored - Vector3::new(c.x, c.y, -c.z)).norm() < 1e-6,
+                "{d}"
+            );
+            let lin = code(TargetEncoding::Linear, p);
+            assert!((lin - p * 0.05).norm() < 1e-6, "{d}");
+        }
+        assert_eq!(
+            code(TargetEncoding::Log, Vector3::zeros()),
+            Vector3::zeros()
+        );
+        // At the 2 m radius a sideways metre moves the log code ln(3)/6 = 0.18, Linear 0.05.
+        let side = |e| {
+            (code(e, Vector3::new(2.0, 0.0, 0.5)) - code(e, Vector3::new(2.0, 0.0, -0.5))).norm()
+        };
+        assert!(side(TargetEncoding::Log) > 3.0 * side(TargetEncoding::Linear));
+        for name in ["linear", "log"] {
+            assert_eq!(
+                TargetEncoding::parse(name).map(TargetEncoding::name),
+                Some(name)
+            );
+        }
+        assert_eq!(TargetEncoding::parse("Log"), None);
+
+        let mut env = spore_flight(5);
+        env.target_encoding = TargetEncoding::Log;
+        let goal = env.start() + Vector3::new(4.0, 1.0, -2.0);
+        env.reset(goal).unwrap();
+        let mut obs = Vec::new();
+        env.observe(&mut obs);
+        let at = env.dims().dynamic;
+        let want = TargetEncoding::Log.encode(&env.root_frame(), &goal);
+        assert_eq!(obs[at..at + 3], want);
     }
 
     /// The reach bonus is paid once, on the step that reaches, for every step it leaves

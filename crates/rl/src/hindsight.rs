@@ -8,7 +8,7 @@
 //! the relabelled tuples are exactly what the same actions give when flown towards the new
 //! target ([`relabel`]'s test replays them).
 
-use crate::env::{Env, RootFrame, TaskKind, encode_target};
+use crate::env::{Env, RootFrame, TaskKind};
 use crate::replay::Transition;
 use nalgebra::Vector3;
 
@@ -98,9 +98,9 @@ fn relabelled(
         let mut s = tuple.s.clone();
         let mut s2 = tuple.s2.clone();
         s.get_mut(task..task + 3)?
-            .copy_from_slice(&encode_target(before, &goal));
+            .copy_from_slice(&env.target_encoding.encode(before, &goal));
         s2.get_mut(task..task + 3)?
-            .copy_from_slice(&encode_target(after, &goal));
+            .copy_from_slice(&env.target_encoding.encode(after, &goal));
         // Eq. 5.16 is charged after the step: −w1 ‖goal − root‖².
         let old = (flight.goal - after.position).norm_squared();
         let new = (goal - after.position).norm_squared();
@@ -118,7 +118,7 @@ fn relabelled(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::TargetRegion;
+    use crate::env::{TargetEncoding, TargetRegion};
     use crate::episode::open_loop;
 
     /// The light dragon on its energetic keyframes, targets anywhere it flies in `horizon`
@@ -137,12 +137,19 @@ mod tests {
     /// target give exactly the relabelled tuples, and end on that target at their last one.
     #[test]
     fn relabelled_flights_are_what_flying_to_their_targets_gives() {
-        let env = dragon(12);
+        for encoding in [TargetEncoding::Linear, TargetEncoding::Log] {
+            let mut env = dragon(12);
+            env.target_encoding = encoding;
+            relabelled_flights_fly_as_claimed(&env);
+        }
+    }
+
+    fn relabelled_flights_fly_as_claimed(env: &Env) {
         let far = env.start() + Vector3::new(0.0, 50.0, 0.0);
         let ep = open_loop(&mut env.clone(), far, &[]);
         assert!(!ep.fell && !ep.reached());
         assert_eq!(ep.root_frames.len(), ep.transitions.len() + 1);
-        let relabelled = relabel(&env, &ep.flight(), 3);
+        let relabelled = relabel(env, &ep.flight(), 3);
         assert_eq!(relabelled.len(), 3);
         let na = env.dims().action;
         for r in &relabelled {
