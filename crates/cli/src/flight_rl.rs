@@ -909,7 +909,10 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 ("--mirror", args.mirror),
                 ("--upside-down", args.upside_down),
                 ("--reach-bonus", args.reach_bonus != 0.0),
-                ("--target-encoding", args.target_encoding != "linear"),
+                (
+                    "--target-encoding",
+                    args.target_encoding != TargetEncoding::Linear.name(),
+                ),
                 ("--target-region", args.target_region.is_some()),
             ];
             if let Some((flag, _)) = flight_only.iter().find(|(_, set)| *set) {
